@@ -1,0 +1,342 @@
+//! The trident command line. Exit status: 0 on success, 1 when a step failed
+//! or the IK did not converge (the result is still printed), 2 on bad input,
+//! with one line on standard error saying what is wrong.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use nalgebra::Matrix6xX;
+use serde_json::{json, Map, Value};
+
+use trident::kinematics::spatial_jacobian_into;
+use trident::model::spec::pose_from_rows;
+use trident::{
+    forward_kinematics, load_problem, solve_pose, FrameId, IkSettings, IkStatus, KinData, Model, PoseTarget, Problem,
+    Resolver, Se3, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+};
+
+#[derive(Parser)]
+#[command(name = "trident", version, about = "Redundancy resolution for tree-structured manipulators")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the joints (in q order) and frames of a problem's robot.
+    Joints {
+        problem: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Poses and spatial Jacobians of every frame at q.
+    Fk {
+        problem: PathBuf,
+        /// Joint positions, comma-separated, in joint order.
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Position inverse kinematics: q at which frames reach target poses.
+    Ik {
+        problem: PathBuf,
+        /// FRAME=16 numbers of the 4x4 pose, row-major; repeatable. Default:
+        /// the problem's [start] poses.
+        #[arg(long = "target", allow_hyphen_values = true)]
+        targets: Vec<String>,
+        /// Seed configuration. Default: the problem's start.seed, else zero.
+        #[arg(long, allow_hyphen_values = true)]
+        q: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// One velocity step of a resolver.
+    Step {
+        problem: PathBuf,
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        /// FRAME=6 numbers of a spatial twist (v, ω); repeatable.
+        #[arg(long = "twist", allow_hyphen_values = true)]
+        twists: Vec<String>,
+        /// FRAME=16 numbers of the current target pose (row-major); repeatable.
+        /// Adds pose feedback; the wrist resolver needs it.
+        #[arg(long = "target", allow_hyphen_values = true)]
+        targets: Vec<String>,
+        #[arg(long, value_enum, default_value = "unified")]
+        resolver: ResolverKind,
+        /// Control period (s).
+        #[arg(long, default_value = "0.01", allow_hyphen_values = true)]
+        dt: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ResolverKind {
+    /// The paper's unified pseudo-inverse (Eq. 7).
+    Unified,
+    /// The paper's simplified wrist-partitioned IK (Eqs. 8–15).
+    Wrist,
+}
+
+/// Bad input: printed as one line, exit status 2.
+struct Bad(String);
+
+impl<E: std::fmt::Display> From<E> for Bad {
+    fn from(e: E) -> Self {
+        Bad(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(cli.command) {
+        Ok(code) => code,
+        Err(Bad(msg)) => {
+            eprintln!("trident: error: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(command: Command) -> Result<ExitCode, Bad> {
+    match command {
+        Command::Joints { problem, json } => joints(&load_problem(problem)?, json),
+        Command::Fk { problem, q, json } => {
+            let p = load_problem(problem)?;
+            let q = parse_numbers("--q", &q, Some(p.model.nq()))?;
+            fk(&p.model, &q, json)
+        }
+        Command::Ik { problem, targets, q, json } => {
+            let p = load_problem(problem)?;
+            ik(&p, &targets, q.as_deref(), json)
+        }
+        Command::Step { problem, q, twists, targets, resolver, dt, json } => {
+            let p = load_problem(problem)?;
+            step(&p.model, &q, &twists, &targets, resolver, &dt, json)
+        }
+    }
+}
+
+fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
+    let m = &p.model;
+    if json {
+        let joints: Vec<Value> = m
+            .joints()
+            .iter()
+            .map(|j| {
+                json!({"name": j.name, "kind": j.kind.as_str(), "lower": j.limits.lower,
+                       "upper": j.limits.upper, "velocity": j.limits.velocity})
+            })
+            .collect();
+        print_json(&json!({"joints": joints, "frames": m.frame_names()}));
+    } else {
+        println!("{} — {} joints", m.name(), m.nq());
+        for b in &p.branches {
+            println!("{}:", b.name);
+            for &i in &b.joints {
+                let j = m.joint(i);
+                let l = &j.limits;
+                println!(
+                    "  q[{i:>2}] {:<8} {:<9} [{:>7.3}, {:>7.3}]  |v| ≤ {}",
+                    j.name,
+                    j.kind.as_str(),
+                    l.lower,
+                    l.upper,
+                    l.velocity
+                );
+            }
+        }
+        println!("frames: {}", m.frame_names().join(", "));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fk(m: &Model, q: &[f64], json: bool) -> Result<ExitCode, Bad> {
+    let mut data = KinData::new(m);
+    forward_kinematics(m, &mut data, q);
+    let mut jac = Matrix6xX::zeros(m.nq());
+    let mut frames = Map::new();
+    for (f, frame) in m.frames().iter().enumerate() {
+        spatial_jacobian_into(m, &data, f, &mut jac);
+        let pose = data.frame_pose(f).to_matrix();
+        if json {
+            let rows: Vec<Vec<f64>> = (0..4).map(|i| (0..4).map(|j| pose[(i, j)]).collect()).collect();
+            let jrows: Vec<Vec<f64>> = (0..6).map(|i| jac.row(i).iter().copied().collect()).collect();
+            frames.insert(frame.name.clone(), json!({"pose": rows, "jacobian": jrows}));
+        } else {
+            let p = data.frame_pose(f).translation;
+            println!("{:<4} position [{:.6}, {:.6}, {:.6}]", frame.name, p.x, p.y, p.z);
+            for i in 0..3 {
+                println!("     rotation [{:>9.6} {:>9.6} {:>9.6}]", pose[(i, 0)], pose[(i, 1)], pose[(i, 2)]);
+            }
+        }
+    }
+    if json {
+        print_json(&json!({ "frames": frames }));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn ik(p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result<ExitCode, Bad> {
+    let m = &p.model;
+    let targets: Vec<PoseTarget> = if targets.is_empty() {
+        if p.start.poses.is_empty() {
+            return Err(Bad(format!("{}: no --target given and the problem has no [start] poses", p.path.display())));
+        }
+        p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect()
+    } else {
+        targets
+            .iter()
+            .map(|t| {
+                let (frame, pose) = parse_pose(m, "--target", t)?;
+                Ok(PoseTarget { frame, pose })
+            })
+            .collect::<Result<_, Bad>>()?
+    };
+    let seed = match seed {
+        Some(s) => parse_numbers("--q", s, Some(m.nq()))?,
+        None => p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]),
+    };
+    let sol = solve_pose(m, &targets, &seed, &IkSettings::default());
+    if json {
+        print_json(&json!({"q": sol.q, "status": sol.status.as_str(), "residual": sol.residual,
+                           "iterations": sol.iterations}));
+    } else {
+        println!("status   {} after {} iterations", sol.status.as_str(), sol.iterations);
+        println!("residual {:.3e} (largest position m / orientation rad error)", sol.residual);
+        println!("q        {}", join(&sol.q));
+    }
+    Ok(if sol.status == IkStatus::Converged { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn step(
+    m: &Model,
+    q: &str,
+    twists: &[String],
+    poses: &[String],
+    kind: ResolverKind,
+    dt: &str,
+    json: bool,
+) -> Result<ExitCode, Bad> {
+    let q = parse_numbers("--q", q, Some(m.nq()))?;
+    let dt = parse_numbers("--dt", dt, Some(1))?[0];
+    if dt <= 0.0 {
+        return Err(Bad(format!("--dt must be positive, got {dt}")));
+    }
+    let mut targets: Vec<Target> = Vec::new();
+    for t in twists {
+        let (name, values) = split_frame("--twist", t)?;
+        let frame = m.find_frame(name)?;
+        let v = parse_numbers(&format!("--twist {name}"), values, Some(6))?;
+        let i = target_entry(&mut targets, frame);
+        targets[i].twist = Twist::from_row_slice(&v);
+    }
+    for t in poses {
+        let (frame, pose) = parse_pose(m, "--target", t)?;
+        let i = target_entry(&mut targets, frame);
+        targets[i].pose = Some(pose);
+    }
+    if targets.is_empty() {
+        return Err(Bad("give at least one --twist or --target".into()));
+    }
+    let frames: Vec<FrameId> = targets.iter().map(|t| t.frame).collect();
+    let mut resolver: Box<dyn Resolver> = match kind {
+        ResolverKind::Unified => Box::new(Unified::new(m, &frames, UnifiedSettings::default())),
+        ResolverKind::Wrist => {
+            if let Some(t) = targets.iter().find(|t| t.pose.is_none()) {
+                let name = &m.frame(t.frame).name;
+                return Err(Bad(format!("the wrist resolver needs --target {name}=POSE as well as its twist")));
+            }
+            Box::new(WristPartitioned::new(m, &frames, WristSettings::default())?)
+        }
+    };
+    let state = State::at_rest(q);
+    let name = resolver.name();
+    let result = resolver.step(m, &state, &targets, dt);
+    let detail = describe(m, &result.status);
+    if json {
+        print_json(&json!({"qd": result.qd, "status": result.status.as_str(), "detail": detail,
+                           "residual": finite_or_null(result.residual), "resolver": name}));
+    } else {
+        println!("status   {detail}");
+        println!("qd       {}", join(&result.qd));
+    }
+    Ok(if matches!(result.status, Status::Failed(_)) { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// The index of `frame`'s target, added at rest if it is new.
+fn target_entry(targets: &mut Vec<Target>, frame: FrameId) -> usize {
+    targets.iter().position(|t| t.frame == frame).unwrap_or_else(|| {
+        targets.push(Target { frame, twist: Twist::zeros(), pose: None });
+        targets.len() - 1
+    })
+}
+
+/// The status in words, with frame names instead of indices.
+fn describe(m: &Model, status: &Status) -> String {
+    let mut s = status.to_string();
+    for (i, f) in m.frames().iter().enumerate() {
+        s = s.replace(&format!("frame #{i}"), &format!("frame `{}`", f.name));
+    }
+    s
+}
+
+fn split_frame<'a>(flag: &str, arg: &'a str) -> Result<(&'a str, &'a str), Bad> {
+    arg.split_once('=').ok_or_else(|| Bad(format!("{flag} `{arg}`: expected FRAME=numbers")))
+}
+
+fn parse_pose(m: &Model, flag: &str, arg: &str) -> Result<(FrameId, Se3), Bad> {
+    let (name, values) = split_frame(flag, arg)?;
+    let frame = m.find_frame(name)?;
+    let v = parse_numbers(&format!("{flag} {name}"), values, Some(16))?;
+    let rows = [0, 1, 2, 3].map(|i| [v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]]);
+    let pose = pose_from_rows(&rows).map_err(|e| Bad(format!("{flag} {name}: {e}")))?;
+    Ok((frame, pose))
+}
+
+/// Comma-separated finite numbers, `count` of them when given.
+fn parse_numbers(what: &str, s: &str, count: Option<usize>) -> Result<Vec<f64>, Bad> {
+    let mut out = Vec::new();
+    for (i, part) in s.split(',').enumerate() {
+        let part = part.trim();
+        let x: f64 = part.parse().map_err(|_| Bad(format!("{what}: `{part}` (number {}) is not a number", i + 1)))?;
+        if !x.is_finite() {
+            return Err(Bad(format!("{what}: number {} is {x}, not finite", i + 1)));
+        }
+        out.push(x);
+    }
+    if let Some(n) = count {
+        if out.len() != n {
+            return Err(Bad(format!("{what}: expected {n} numbers, got {}", out.len())));
+        }
+    }
+    Ok(out)
+}
+
+fn finite_or_null(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+fn join(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(",")
+}
+
+fn print_json(v: &Value) {
+    println!("{}", serde_json::to_string_pretty(v).expect("JSON values always serialise"));
+}

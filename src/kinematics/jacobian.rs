@@ -1,0 +1,43 @@
+//! Frame Jacobians: spatial (V^s = ġ g⁻¹), body (V^b = g⁻¹ ġ) and the linear
+//! velocity of the frame origin.
+
+use nalgebra::{Matrix3xX, Matrix6xX};
+
+use super::KinData;
+use crate::model::{FrameId, Model};
+
+/// Writes the spatial Jacobian of `frame` into `out` (6 × nq): column j is
+/// the current twist of joint j when j supports the frame, zero otherwise.
+#[track_caller]
+pub fn spatial_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &mut Matrix6xX<f64>) {
+    assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
+    out.fill(0.0);
+    for &j in model.supports(frame) {
+        out.set_column(j, &data.joint_twist[j]);
+    }
+}
+
+/// Writes the body Jacobian of `frame` into `out`: Ad(g⁻¹) times the spatial.
+#[track_caller]
+pub fn body_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &mut Matrix6xX<f64>) {
+    assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
+    out.fill(0.0);
+    let ginv = data.frame_pose[frame].inverse();
+    for &j in model.supports(frame) {
+        out.set_column(j, &ginv.act_twist(&data.joint_twist[j]));
+    }
+}
+
+/// Writes the Jacobian of the frame origin's linear velocity (3 × nq):
+/// ṗ = v + ω × p for each joint twist (v, ω).
+#[track_caller]
+pub fn point_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &mut Matrix3xX<f64>) {
+    assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
+    out.fill(0.0);
+    let p = data.frame_pose[frame].translation;
+    for &j in model.supports(frame) {
+        let t = &data.joint_twist[j];
+        let col = t.fixed_rows::<3>(0) + t.fixed_rows::<3>(3).cross(&p);
+        out.set_column(j, &col);
+    }
+}

@@ -1,0 +1,59 @@
+//! Yoshikawa's manipulability w = sqrt(det(J Jᵀ)) of a frame and its analytic
+//! gradient from the product of exponentials.
+//!
+//! The spatial and body Jacobians give the same w (Ad has determinant 1), so
+//! the spatial one is used: its column i depends on θ_k only when k comes
+//! before i on the frame's path, through the Lie bracket
+//! ∂J_i/∂θ_k = [J_k, J_i]. With A = J Jᵀ, ∂w/∂θ_k = w · tr(A⁻¹ ∂J/∂θ_k Jᵀ)
+//! = w · Σ_{i after k} (A⁻¹ J_i) · [J_k, J_i].
+
+use nalgebra::Matrix6;
+
+use super::KinData;
+use crate::math::{bracket, Twist};
+use crate::model::{FrameId, Model};
+
+/// A = J Jᵀ below this (relative to its scale) counts as singular.
+const SINGULAR_TOL: f64 = 1e-14;
+
+/// Manipulability of `frame` at the last forward kinematics; 0 when the
+/// frame's Jacobian has rank below 6.
+pub fn manipulability(model: &Model, data: &KinData, frame: FrameId) -> f64 {
+    let a = gram(model, data, frame);
+    a.determinant().max(0.0).sqrt()
+}
+
+/// Returns the manipulability of `frame` and writes its gradient with respect
+/// to q into `grad` (length nq; zero off the frame's path). At a singular
+/// configuration (w = 0) the gradient is not defined and zero is written.
+#[track_caller]
+pub fn manipulability_gradient_into(model: &Model, data: &KinData, frame: FrameId, grad: &mut [f64]) -> f64 {
+    assert_eq!(grad.len(), model.nq(), "gradient needs {} entries", model.nq());
+    grad.fill(0.0);
+    let a = gram(model, data, frame);
+    let scale = a.trace().max(f64::MIN_POSITIVE);
+    let det = a.determinant();
+    if det <= (SINGULAR_TOL * scale).powi(6) {
+        return 0.0;
+    }
+    let Some(chol) = a.cholesky() else { return 0.0 };
+    let w = det.sqrt();
+    let path = model.supports(frame);
+    for (pi, &i) in path.iter().enumerate() {
+        let ji = &data.joint_twist[i];
+        let bi: Twist = chol.solve(ji);
+        for &k in &path[..pi] {
+            grad[k] += w * bi.dot(&bracket(&data.joint_twist[k], ji));
+        }
+    }
+    w
+}
+
+fn gram(model: &Model, data: &KinData, frame: FrameId) -> Matrix6<f64> {
+    let mut a = Matrix6::zeros();
+    for &j in model.supports(frame) {
+        let t = &data.joint_twist[j];
+        a += t * t.transpose();
+    }
+    a
+}

@@ -1,0 +1,67 @@
+//! The stacked spatial Jacobian of several frames as a faer sparse matrix.
+//!
+//! Its pattern is the tree's: frame block k (rows 6k..6k+6) has columns only
+//! where the joint supports frame k, so shared trunk joints fill a column in
+//! every block and the branches leave zero blocks between them. The pattern
+//! is made once; [`StackedJacobian::update`] rewrites the values in place.
+
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+
+use super::KinData;
+use crate::model::{FrameId, Model};
+
+#[derive(Clone, Debug)]
+pub struct StackedJacobian {
+    frames: Vec<FrameId>,
+    /// Per column: which frame blocks it enters, in ascending order.
+    blocks: Vec<Vec<usize>>,
+    matrix: SparseColMat<usize, f64>,
+}
+
+impl StackedJacobian {
+    /// The pattern for `frames` stacked in the given order.
+    pub fn new(model: &Model, frames: &[FrameId]) -> Self {
+        let n = model.nq();
+        let blocks: Vec<Vec<usize>> =
+            (0..n).map(|j| (0..frames.len()).filter(|&k| model.supports(frames[k]).contains(&j)).collect()).collect();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for b in &blocks {
+            for &k in b {
+                row_idx.extend(6 * k..6 * k + 6);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let nnz = row_idx.len();
+        let symbolic = SymbolicSparseColMat::new_checked(6 * frames.len(), n, col_ptr, None, row_idx);
+        Self { frames: frames.to_vec(), blocks, matrix: SparseColMat::new(symbolic, vec![0.0; nnz]) }
+    }
+
+    pub fn frames(&self) -> &[FrameId] {
+        &self.frames
+    }
+
+    /// Rewrites the values from the joint twists of the last forward
+    /// kinematics. No allocation.
+    pub fn update(&mut self, data: &KinData) {
+        let values = self.matrix.val_mut();
+        let mut at = 0;
+        for (j, b) in self.blocks.iter().enumerate() {
+            let twist = &data.joint_twist[j];
+            for _ in b {
+                values[at..at + 6].copy_from_slice(twist.as_slice());
+                at += 6;
+            }
+        }
+    }
+
+    pub fn matrix(&self) -> &SparseColMat<usize, f64> {
+        &self.matrix
+    }
+
+    /// Non-zeros in the pattern.
+    pub fn nnz(&self) -> usize {
+        self.matrix.val().len()
+    }
+}

@@ -1,0 +1,19 @@
+#![doc = include_str!("../README.md")]
+
+pub mod error;
+pub mod kinematics;
+pub mod math;
+pub mod model;
+pub mod resolve;
+
+pub use error::Error;
+pub use kinematics::{forward_kinematics, KinData, StackedJacobian};
+pub use math::{Se3, Twist};
+pub use model::spec::{load_problem, parse_problem, Problem, ProblemError};
+pub use model::{
+    FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
+};
+pub use resolve::{
+    solve_pose, IkSettings, IkSolution, IkStatus, NullSpace, PinvSettings, PoseTarget, Resolver, State, Status,
+    StepResult, Target, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+};

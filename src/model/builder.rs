@@ -1,0 +1,355 @@
+//! The validating builder: the only way to make a [`Model`].
+
+use nalgebra::{SymmetricEigen, Vector3};
+use thiserror::Error;
+
+use super::{Frame, Inertia, Joint, JointKind, Limits, Model};
+use crate::math::{so3, Se3, Twist};
+
+/// Tolerance on |ω| = 1, |v| = 1 and ω·v = 0 for joint twists.
+const UNIT_TOL: f64 = 1e-9;
+/// Tolerance on the orthonormality of a frame's rotation.
+const ROTATION_TOL: f64 = 1e-9;
+
+/// How a joint's screw axis is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Screw {
+    /// The unit twist (v, ω) in the space frame at the zero configuration.
+    Twist(Twist),
+    /// A direction and, for a revolute joint, a point on the axis; the
+    /// direction is normalised (a zero direction is refused).
+    Axis { axis: Vector3<f64>, point: Vector3<f64> },
+}
+
+/// One joint as given to the builder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointDef {
+    pub name: String,
+    pub kind: JointKind,
+    /// Name of the parent joint; `None` mounts the joint on the base.
+    pub parent: Option<String>,
+    pub screw: Screw,
+    pub limits: Limits,
+    pub inertia: Inertia,
+}
+
+/// One frame as given to the builder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameDef {
+    pub name: String,
+    /// Name of the joint whose link carries the frame; `None` for the base.
+    pub joint: Option<String>,
+    /// Pose at the zero configuration, in the space frame.
+    pub pose0: Se3,
+}
+
+/// Why a model was refused. Each error names the joint or frame and the
+/// field at fault; [`ModelError::field`] gives the field alone.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ModelError {
+    #[error("joint `{joint}`: the name is used twice")]
+    DuplicateJoint { joint: String },
+    #[error("frame `{frame}`: the name is used twice")]
+    DuplicateFrame { frame: String },
+    #[error("joint `{joint}`: unknown parent `{parent}`; joints are {known}")]
+    UnknownParent { joint: String, parent: String, known: String },
+    #[error("joint `{joint}`: its parent `{parent}` comes after it; list a parent before its children")]
+    ParentAfterChild { joint: String, parent: String },
+    #[error("frame `{frame}`: unknown joint `{parent}`; joints are {known}")]
+    UnknownFrameJoint { frame: String, parent: String, known: String },
+    #[error("unknown frame `{name}`; frames are {known}")]
+    UnknownFrame { name: String, known: String },
+    #[error("joint `{joint}`: {field} has a non-finite value")]
+    NonFinite { joint: String, field: &'static str },
+    #[error("joint `{joint}`: zero axis")]
+    ZeroAxis { joint: String },
+    #[error("joint `{joint}`: {what} must have unit length, |{what}| = {norm}")]
+    NonUnit { joint: String, what: &'static str, norm: f64 },
+    #[error("joint `{joint}`: a revolute twist needs v = −ω × q (zero pitch), but ω·v = {pitch}")]
+    Pitch { joint: String, pitch: f64 },
+    #[error("joint `{joint}`: a prismatic twist has ω = 0, but |ω| = {norm}")]
+    PrismaticRotates { joint: String, norm: f64 },
+    #[error("joint `{joint}`: lower limit {lower} exceeds upper limit {upper}")]
+    LimitOrder { joint: String, lower: f64, upper: f64 },
+    #[error("joint `{joint}`: {field} must be finite and positive, got {value}")]
+    NonPositive { joint: String, field: &'static str, value: f64 },
+    #[error("joint `{joint}`: {reason}")]
+    BadInertia { joint: String, reason: String },
+    #[error("frame `{frame}`: the rotation is not orthonormal with determinant 1")]
+    BadRotation { frame: String },
+    #[error("frame `{frame}`: the position has a non-finite value")]
+    BadPosition { frame: String },
+    #[error("the model has no joints")]
+    Empty,
+}
+
+impl ModelError {
+    /// The joint or frame the error is about, if any.
+    pub fn subject(&self) -> Option<&str> {
+        use ModelError::*;
+        match self {
+            DuplicateJoint { joint }
+            | UnknownParent { joint, .. }
+            | ParentAfterChild { joint, .. }
+            | NonFinite { joint, .. }
+            | ZeroAxis { joint }
+            | NonUnit { joint, .. }
+            | Pitch { joint, .. }
+            | PrismaticRotates { joint, .. }
+            | LimitOrder { joint, .. }
+            | NonPositive { joint, .. }
+            | BadInertia { joint, .. } => Some(joint),
+            DuplicateFrame { frame }
+            | UnknownFrameJoint { frame, .. }
+            | BadRotation { frame }
+            | BadPosition { frame } => Some(frame),
+            UnknownFrame { name, .. } => Some(name),
+            Empty => None,
+        }
+    }
+
+    /// The field of the joint or frame definition at fault.
+    pub fn field(&self) -> &'static str {
+        use ModelError::*;
+        match self {
+            DuplicateJoint { .. } | DuplicateFrame { .. } | UnknownFrame { .. } | Empty => "name",
+            UnknownParent { .. } | ParentAfterChild { .. } => "parent",
+            UnknownFrameJoint { .. } => "joint",
+            NonFinite { field, .. } | NonPositive { field, .. } => field,
+            ZeroAxis { .. } | NonUnit { .. } | Pitch { .. } | PrismaticRotates { .. } => "twist",
+            LimitOrder { .. } => "lower",
+            BadInertia { .. } => "inertia",
+            BadRotation { .. } => "rotation",
+            BadPosition { .. } => "position",
+        }
+    }
+}
+
+/// Collects joints and frames, then validates them all in [`build`](Self::build).
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use trident::{Inertia, JointDef, JointKind, Limits, ModelBuilder, Screw, Se3, FrameDef};
+///
+/// let limits = Limits { lower: -3.0, upper: 3.0, velocity: 1.0, acceleration: None };
+/// let revolute = |name: &str, parent: Option<&str>, x: f64| JointDef {
+///     name: name.into(),
+///     kind: JointKind::Revolute,
+///     parent: parent.map(Into::into),
+///     screw: Screw::Axis { axis: Vector3::z(), point: Vector3::new(x, 0.0, 0.0) },
+///     limits,
+///     inertia: Inertia::zero(),
+/// };
+/// let model = ModelBuilder::new("planar 2R")
+///     .joint(revolute("shoulder", None, 0.0))
+///     .joint(revolute("elbow", Some("shoulder"), 1.0))
+///     .frame(FrameDef {
+///         name: "tool".into(),
+///         joint: Some("elbow".into()),
+///         pose0: Se3::from_translation(Vector3::new(2.0, 0.0, 0.0)),
+///     })
+///     .build()?;
+/// assert_eq!(model.nq(), 2);
+/// assert_eq!(model.supports(0), &[0, 1]);
+/// # Ok::<(), trident::ModelError>(())
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct ModelBuilder {
+    name: String,
+    gravity: Vector3<f64>,
+    joints: Vec<JointDef>,
+    frames: Vec<FrameDef>,
+}
+
+impl ModelBuilder {
+    pub fn new(name: impl Into<String>) -> Self {
+        Self { name: name.into(), ..Self::default() }
+    }
+
+    /// Gravity in the space frame (m/s²). Zero by default (in orbit).
+    pub fn gravity(mut self, g: Vector3<f64>) -> Self {
+        self.gravity = g;
+        self
+    }
+
+    pub fn joint(mut self, joint: JointDef) -> Self {
+        self.joints.push(joint);
+        self
+    }
+
+    pub fn frame(mut self, frame: FrameDef) -> Self {
+        self.frames.push(frame);
+        self
+    }
+
+    pub fn build(self) -> Result<Model, ModelError> {
+        if self.joints.is_empty() {
+            return Err(ModelError::Empty);
+        }
+        let known = self.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ");
+        let mut joints: Vec<Joint> = Vec::with_capacity(self.joints.len());
+        for (i, def) in self.joints.iter().enumerate() {
+            if self.joints[..i].iter().any(|j| j.name == def.name) {
+                return Err(ModelError::DuplicateJoint { joint: def.name.clone() });
+            }
+            let parent = match &def.parent {
+                None => None,
+                Some(p) => match self.joints.iter().position(|j| &j.name == p) {
+                    Some(k) if k < i => Some(k),
+                    Some(_) => return Err(ModelError::ParentAfterChild { joint: def.name.clone(), parent: p.clone() }),
+                    None => {
+                        return Err(ModelError::UnknownParent {
+                            joint: def.name.clone(),
+                            parent: p.clone(),
+                            known: known.clone(),
+                        })
+                    }
+                },
+            };
+            joints.push(Joint {
+                name: def.name.clone(),
+                kind: def.kind,
+                parent,
+                twist: joint_twist(def)?,
+                limits: check_limits(&def.name, &def.limits)?,
+                inertia: check_inertia(&def.name, &def.inertia)?,
+            });
+        }
+
+        let mut frames: Vec<Frame> = Vec::with_capacity(self.frames.len());
+        for (i, def) in self.frames.iter().enumerate() {
+            if self.frames[..i].iter().any(|f| f.name == def.name) {
+                return Err(ModelError::DuplicateFrame { frame: def.name.clone() });
+            }
+            let joint = match &def.joint {
+                None => None,
+                Some(p) => Some(joints.iter().position(|j| &j.name == p).ok_or_else(|| {
+                    ModelError::UnknownFrameJoint { frame: def.name.clone(), parent: p.clone(), known: known.clone() }
+                })?),
+            };
+            if !so3::is_rotation(&def.pose0.rotation, ROTATION_TOL) {
+                return Err(ModelError::BadRotation { frame: def.name.clone() });
+            }
+            if !def.pose0.translation.iter().all(|x| x.is_finite()) {
+                return Err(ModelError::BadPosition { frame: def.name.clone() });
+            }
+            frames.push(Frame { name: def.name.clone(), joint, pose0: def.pose0 });
+        }
+
+        let supports = frames
+            .iter()
+            .map(|f| {
+                let mut path = Vec::new();
+                let mut j = f.joint;
+                while let Some(i) = j {
+                    path.push(i);
+                    j = joints[i].parent;
+                }
+                path.reverse();
+                path
+            })
+            .collect();
+        Ok(Model { name: self.name, joints, frames, supports, gravity: self.gravity })
+    }
+}
+
+fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {
+    let name = || def.name.clone();
+    let twist = match def.screw {
+        Screw::Twist(t) => {
+            if !t.iter().all(|x| x.is_finite()) {
+                return Err(ModelError::NonFinite { joint: name(), field: "twist" });
+            }
+            t
+        }
+        Screw::Axis { axis, point } => {
+            if !axis.iter().chain(point.iter()).all(|x| x.is_finite()) {
+                return Err(ModelError::NonFinite { joint: name(), field: "axis" });
+            }
+            let n = axis.norm();
+            if n < 1e-12 {
+                return Err(ModelError::ZeroAxis { joint: name() });
+            }
+            let a = axis / n;
+            match def.kind {
+                JointKind::Revolute => {
+                    let v = -a.cross(&point);
+                    Twist::new(v.x, v.y, v.z, a.x, a.y, a.z)
+                }
+                JointKind::Prismatic => Twist::new(a.x, a.y, a.z, 0.0, 0.0, 0.0),
+            }
+        }
+    };
+    let v = twist.fixed_rows::<3>(0);
+    let w = twist.fixed_rows::<3>(3);
+    match def.kind {
+        JointKind::Revolute => {
+            let n = w.norm();
+            if n < 1e-12 {
+                return Err(ModelError::ZeroAxis { joint: name() });
+            }
+            if (n - 1.0).abs() > UNIT_TOL {
+                return Err(ModelError::NonUnit { joint: name(), what: "ω", norm: n });
+            }
+            let pitch = w.dot(&v);
+            if pitch.abs() > UNIT_TOL {
+                return Err(ModelError::Pitch { joint: name(), pitch });
+            }
+        }
+        JointKind::Prismatic => {
+            if w.norm() > 0.0 {
+                return Err(ModelError::PrismaticRotates { joint: name(), norm: w.norm() });
+            }
+            let n = v.norm();
+            if n < 1e-12 {
+                return Err(ModelError::ZeroAxis { joint: name() });
+            }
+            if (n - 1.0).abs() > UNIT_TOL {
+                return Err(ModelError::NonUnit { joint: name(), what: "v", norm: n });
+            }
+        }
+    }
+    Ok(twist)
+}
+
+fn check_limits(joint: &str, l: &Limits) -> Result<Limits, ModelError> {
+    if l.lower.is_nan() || l.upper.is_nan() {
+        return Err(ModelError::NonFinite { joint: joint.into(), field: "lower" });
+    }
+    if l.lower > l.upper {
+        return Err(ModelError::LimitOrder { joint: joint.into(), lower: l.lower, upper: l.upper });
+    }
+    if !(l.velocity.is_finite() && l.velocity > 0.0) {
+        return Err(ModelError::NonPositive { joint: joint.into(), field: "velocity", value: l.velocity });
+    }
+    if let Some(a) = l.acceleration {
+        if !(a.is_finite() && a > 0.0) {
+            return Err(ModelError::NonPositive { joint: joint.into(), field: "acceleration", value: a });
+        }
+    }
+    Ok(*l)
+}
+
+fn check_inertia(joint: &str, i: &Inertia) -> Result<Inertia, ModelError> {
+    let bad = |reason: String| Err(ModelError::BadInertia { joint: joint.into(), reason });
+    if !(i.mass.is_finite() && i.mass >= 0.0) {
+        return bad(format!("mass must be finite and non-negative, got {}", i.mass));
+    }
+    if !i.com.iter().chain(i.rotational.iter()).all(|x| x.is_finite()) {
+        return bad("centre of mass or inertia tensor has a non-finite value".into());
+    }
+    let r = &i.rotational;
+    if (r - r.transpose()).amax() > 1e-12 * (1.0 + r.amax()) {
+        return bad("inertia tensor is not symmetric".into());
+    }
+    let eig = SymmetricEigen::new(*r).eigenvalues;
+    let scale = 1e-12 * (1.0 + r.amax());
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    if eig.iter().any(|&e| e < -scale) || a + b < c - scale || b + c < a - scale || a + c < b - scale {
+        return bad(format!(
+            "principal moments {a}, {b}, {c} are not those of a rigid body (non-negative, triangle inequality)"
+        ));
+    }
+    Ok(*i)
+}

@@ -1,0 +1,190 @@
+//! Redundancy resolution: every resolver turns the desired motion of some
+//! frames into joint velocities, behind one [`Resolver`] trait.
+//!
+//! - [`Unified`]: the paper's Eq. 7, θ̇ = J⁺ẋ + (I − J⁺J) z on the stacked
+//!   Jacobian of all task frames.
+//! - [`WristPartitioned`]: the paper's simplified IK (Eqs. 8–15): wrist
+//!   centres by pseudo-inverse, wrist angles in closed form.
+//! - [`solve_pose`]: position-level IK for waypoints.
+
+mod ik;
+mod nullspace;
+mod pinv;
+pub mod spherical;
+mod unified;
+mod wrist;
+
+pub use ik::{solve_pose, IkSettings, IkSolution, IkStatus, PoseTarget};
+pub use nullspace::NullSpace;
+pub use pinv::{PinvInfo, PinvSettings};
+pub use unified::{Unified, UnifiedSettings};
+pub use wrist::{WristPartitioned, WristSettings};
+
+use std::fmt;
+
+use crate::math::{Se3, Twist};
+use crate::model::{FrameId, Model};
+
+/// The robot's state at the start of a step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    /// Joint positions (rad, m), in joint order.
+    pub q: Vec<f64>,
+    /// Joint velocities of the previous step (rad/s, m/s).
+    pub qd: Vec<f64>,
+}
+
+impl State {
+    pub fn at_rest(q: Vec<f64>) -> Self {
+        let n = q.len();
+        Self { q, qd: vec![0.0; n] }
+    }
+}
+
+/// The desired motion of one frame now: a spatial twist (v, ω) and,
+/// optionally, the pose it should have, for closed-loop correction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    pub frame: FrameId,
+    pub twist: Twist,
+    pub pose: Option<Se3>,
+}
+
+/// Why a step returned zero velocity instead of a solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Failure {
+    NonPositiveDt(f64),
+    NonFiniteState,
+    NonFiniteTarget {
+        frame: FrameId,
+    },
+    /// A target names a frame the resolver was not set up for.
+    UnknownTarget {
+        frame: FrameId,
+    },
+    /// The resolver needs the target pose of this frame.
+    MissingPose {
+        frame: FrameId,
+    },
+    /// The wrist of this frame is at (or within tolerance of) its singularity:
+    /// the first and last wrist axes line up.
+    WristSingular {
+        frame: FrameId,
+    },
+    /// No wrist angles give the target orientation (non-orthogonal wrist).
+    WristUnreachable {
+        frame: FrameId,
+    },
+    /// The SVD did not converge or the result was not finite.
+    Numerical,
+}
+
+/// The outcome of a step, never to be ignored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Status {
+    /// Every task velocity met to tolerance.
+    Solved,
+    /// The best that could be done: the tasks lost rank or are not met.
+    Degraded { rank: usize, rows: usize, residual: f64 },
+    /// No solution; `qd` is zero.
+    Failed(Failure),
+}
+
+impl Status {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Solved => "solved",
+            Status::Degraded { .. } => "degraded",
+            Status::Failed(_) => "failed",
+        }
+    }
+
+    pub fn is_solved(&self) -> bool {
+        matches!(self, Status::Solved)
+    }
+}
+
+impl fmt::Display for Status {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Status::Solved => write!(f, "solved"),
+            Status::Degraded { rank, rows, residual } => {
+                write!(f, "degraded: task rank {rank} of {rows} rows, residual {residual:.3e}")
+            }
+            Status::Failed(why) => match why {
+                Failure::NonPositiveDt(dt) => write!(f, "failed: dt must be finite and positive, got {dt}"),
+                Failure::NonFiniteState => write!(f, "failed: the state has a non-finite value"),
+                Failure::NonFiniteTarget { frame } => write!(f, "failed: target of frame #{frame} is not finite"),
+                Failure::UnknownTarget { frame } => write!(f, "failed: frame #{frame} is not a task of this resolver"),
+                Failure::MissingPose { frame } => write!(f, "failed: frame #{frame} needs a target pose"),
+                Failure::WristSingular { frame } => write!(f, "failed: the wrist of frame #{frame} is singular"),
+                Failure::WristUnreachable { frame } => {
+                    write!(f, "failed: no wrist angles reach the orientation of frame #{frame}")
+                }
+                Failure::Numerical => write!(f, "failed: numerical breakdown"),
+            },
+        }
+    }
+}
+
+/// The result of a step: joint velocities, status and the largest task
+/// velocity residual |J θ̇ − ẋ|∞.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepResult {
+    pub qd: Vec<f64>,
+    pub status: Status,
+    pub residual: f64,
+}
+
+impl StepResult {
+    pub fn new(nq: usize) -> Self {
+        Self { qd: vec![0.0; nq], status: Status::Solved, residual: 0.0 }
+    }
+
+    fn fail(&mut self, why: Failure) -> &StepResult {
+        self.qd.fill(0.0);
+        self.status = Status::Failed(why);
+        self.residual = f64::INFINITY;
+        self
+    }
+}
+
+/// A redundancy resolver. Built once for a model and a set of task frames;
+/// `step` is called every control period and does not allocate.
+pub trait Resolver {
+    /// A short name: `unified`, `wrist`, …
+    fn name(&self) -> &'static str;
+
+    /// Joint velocities that realise `targets` (a subset of the resolver's
+    /// frames) from `state` over a period `dt` (s).
+    fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult;
+}
+
+/// Checks the inputs every resolver needs; `frames` are its task frames.
+pub(crate) fn check_inputs(state: &State, targets: &[Target], frames: &[FrameId], dt: f64) -> Result<(), Failure> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(Failure::NonPositiveDt(dt));
+    }
+    if !state.q.iter().chain(&state.qd).all(|x| x.is_finite()) {
+        return Err(Failure::NonFiniteState);
+    }
+    for t in targets {
+        if !frames.contains(&t.frame) {
+            return Err(Failure::UnknownTarget { frame: t.frame });
+        }
+        let pose_ok = t.pose.is_none_or(|g| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite()));
+        if !pose_ok || !t.twist.iter().all(|x| x.is_finite()) {
+            return Err(Failure::NonFiniteTarget { frame: t.frame });
+        }
+    }
+    Ok(())
+}
+
+/// The reference twist of a target: V_d + K·log(g_d g⁻¹) when a pose is
+/// given (closed-loop IK), V_d alone otherwise.
+pub(crate) fn reference_twist(target: &Target, current: &Se3, gain: f64) -> Twist {
+    match target.pose {
+        Some(gd) => target.twist + (gd * current.inverse()).log() * gain,
+        None => target.twist,
+    }
+}

@@ -1,0 +1,132 @@
+//! The dense Moore–Penrose pseudo-inverse with a null-space term,
+//! x = A⁺ b + (I − A⁺ A) z, by a thin SVD in preallocated faer buffers.
+
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
+use faer::reborrow::ReborrowMut;
+use faer::{Col, Mat, MatMut, Par};
+
+/// Settings of the pseudo-inverse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinvSettings {
+    /// Singular values below `rcond · σ_max` are treated as zero (rank
+    /// cut-off). Default 1e-9.
+    pub rcond: f64,
+    /// Damping λ (task units): 1/σ becomes σ/(σ² + λ²). Default 0, the plain
+    /// pseudo-inverse of the paper.
+    pub damping: f64,
+}
+
+impl Default for PinvSettings {
+    fn default() -> Self {
+        Self { rcond: 1e-9, damping: 0.0 }
+    }
+}
+
+/// What a solve found out about A.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinvInfo {
+    pub rank: usize,
+    pub rows: usize,
+    pub sigma_min: f64,
+    pub sigma_max: f64,
+}
+
+/// Workspace for A of up to `max_rows` rows and exactly `cols` columns.
+pub(crate) struct PseudoInverse {
+    a: Mat<f64>,
+    u: Mat<f64>,
+    v: Mat<f64>,
+    s: Diag<f64>,
+    r: Col<f64>,
+    c: Col<f64>,
+    mem: MemBuffer,
+}
+
+impl PseudoInverse {
+    pub fn new(max_rows: usize, cols: usize) -> Self {
+        let k = max_rows.min(cols);
+        let req = StackReq::any_of(&(1..=max_rows.max(1)).map(|m| scratch(m, cols)).collect::<Vec<_>>());
+        Self {
+            a: Mat::zeros(max_rows, cols),
+            u: Mat::zeros(max_rows, k),
+            v: Mat::zeros(cols, k),
+            s: Diag::zeros(k),
+            r: Col::zeros(max_rows),
+            c: Col::zeros(k),
+            mem: MemBuffer::new(req),
+        }
+    }
+
+    /// The matrix to fill, `rows × cols`, zeroed.
+    pub fn matrix_mut(&mut self, rows: usize) -> MatMut<'_, f64> {
+        let mut a = self.a.as_mut().subrows_mut(0, rows);
+        a.fill(0.0);
+        a
+    }
+
+    /// Solves with the matrix last filled through [`matrix_mut`](Self::matrix_mut)
+    /// (its first `b.len()` rows): writes x = z + A⁺ (b − A z) into `x`.
+    /// Returns `None` if the SVD did not converge.
+    pub fn solve(&mut self, b: &[f64], z: &[f64], x: &mut [f64], settings: &PinvSettings) -> Option<PinvInfo> {
+        let rows = b.len();
+        let cols = self.a.ncols();
+        let k = rows.min(cols);
+        let a = self.a.as_ref().subrows(0, rows);
+        let mut u = self.u.as_mut().submatrix_mut(0, 0, rows, k);
+        let mut v = self.v.as_mut().submatrix_mut(0, 0, cols, k);
+        let mut s = self.s.as_mut().column_vector_mut().subrows_mut(0, k);
+        let stack = MemStack::new(&mut self.mem);
+        svd(a, s.rb_mut().as_diagonal_mut(), Some(u.rb_mut()), Some(v.rb_mut()), Par::Seq, stack, Default::default())
+            .ok()?;
+
+        // r = b − A z
+        for i in 0..rows {
+            let mut acc = b[i];
+            for j in 0..cols {
+                acc -= a[(i, j)] * z[j];
+            }
+            self.r[i] = acc;
+        }
+        let sigma_max = (0..k).map(|i| s[i]).fold(0.0, f64::max);
+        let cut = settings.rcond * sigma_max;
+        let mut rank = 0;
+        let mut sigma_min = f64::INFINITY;
+        let lambda2 = settings.damping * settings.damping;
+        for i in 0..k {
+            let sigma = s[i];
+            let mut ui_r = 0.0;
+            for row in 0..rows {
+                ui_r += u[(row, i)] * self.r[row];
+            }
+            self.c[i] = if sigma > cut && sigma > 0.0 {
+                rank += 1;
+                sigma_min = sigma_min.min(sigma);
+                ui_r * sigma / (sigma * sigma + lambda2)
+            } else {
+                0.0
+            };
+        }
+        for j in 0..cols {
+            let mut acc = z[j];
+            for i in 0..k {
+                acc += v[(j, i)] * self.c[i];
+            }
+            x[j] = acc;
+        }
+        if rank == 0 {
+            sigma_min = 0.0;
+        }
+        Some(PinvInfo { rank, rows, sigma_min, sigma_max })
+    }
+
+    /// Row `i` of the last matrix times `x`.
+    pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        (0..self.a.ncols()).map(|j| self.a[(i, j)] * x[j]).sum()
+    }
+}
+
+fn scratch(rows: usize, cols: usize) -> StackReq {
+    svd_scratch::<f64>(rows, cols, ComputeSvdVectors::Thin, ComputeSvdVectors::Thin, Par::Seq, Default::default())
+}

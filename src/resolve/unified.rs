@@ -1,0 +1,100 @@
+//! The paper's unified inverse kinematics (Eq. 7): θ̇ = J⁺ẋ + (I − J⁺J) z on
+//! the Jacobian of every task frame stacked, so shared trunk joints serve all
+//! end effectors at once. With one target it is the single-arm form of
+//! Eqs. 2–3. It ignores joint limits: that is the baseline's point.
+
+use super::pinv::PseudoInverse;
+use super::{check_inputs, reference_twist, NullSpace, PinvSettings, Resolver, State, Status, StepResult, Target};
+use crate::kinematics::{forward_kinematics, KinData};
+use crate::model::{FrameId, Model};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UnifiedSettings {
+    pub pinv: PinvSettings,
+    /// Pose feedback gain K (1/s) of V_ref = V_d + K·log(g_d g⁻¹), used when a
+    /// target has a pose. Default 10.
+    pub gain: f64,
+    pub null_space: NullSpace,
+    /// A step counts as solved when |J θ̇ − ẋ|∞ ≤ tolerance · max(1, |ẋ|∞).
+    /// Default 1e-9.
+    pub tolerance: f64,
+}
+
+impl Default for UnifiedSettings {
+    fn default() -> Self {
+        Self { pinv: PinvSettings::default(), gain: 10.0, null_space: NullSpace::Zero, tolerance: 1e-9 }
+    }
+}
+
+pub struct Unified {
+    frames: Vec<FrameId>,
+    settings: UnifiedSettings,
+    data: KinData,
+    pinv: PseudoInverse,
+    b: Vec<f64>,
+    z: Vec<f64>,
+    scratch: Vec<f64>,
+    result: StepResult,
+}
+
+impl Unified {
+    /// A resolver for targets on `frames` (any subset of them per step).
+    pub fn new(model: &Model, frames: &[FrameId], settings: UnifiedSettings) -> Self {
+        let n = model.nq();
+        Self {
+            frames: frames.to_vec(),
+            settings,
+            data: KinData::new(model),
+            pinv: PseudoInverse::new(6 * frames.len(), n),
+            b: vec![0.0; 6 * frames.len()],
+            z: vec![0.0; n],
+            scratch: vec![0.0; n],
+            result: StepResult::new(n),
+        }
+    }
+
+    pub fn settings(&self) -> &UnifiedSettings {
+        &self.settings
+    }
+}
+
+impl Resolver for Unified {
+    fn name(&self) -> &'static str {
+        "unified"
+    }
+
+    fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
+        if let Err(why) = check_inputs(state, targets, &self.frames, dt) {
+            return self.result.fail(why);
+        }
+        forward_kinematics(model, &mut self.data, &state.q);
+        let rows = 6 * targets.len();
+        let mut a = self.pinv.matrix_mut(rows);
+        for (k, t) in targets.iter().enumerate() {
+            for &j in model.supports(t.frame) {
+                for (r, v) in self.data.joint_twist(j).iter().enumerate() {
+                    a[(6 * k + r, j)] = *v;
+                }
+            }
+            let v = reference_twist(t, self.data.frame_pose(t.frame), self.settings.gain);
+            self.b[6 * k..6 * k + 6].copy_from_slice(v.as_slice());
+        }
+        self.settings.null_space.write(model, &self.data, &state.q, &self.frames, &mut self.z, &mut self.scratch);
+        let b = &self.b[..rows];
+        let Some(info) = self.pinv.solve(b, &self.z, &mut self.result.qd, &self.settings.pinv) else {
+            return self.result.fail(super::Failure::Numerical);
+        };
+        if !self.result.qd.iter().all(|x| x.is_finite()) {
+            return self.result.fail(super::Failure::Numerical);
+        }
+        let residual = (0..rows).map(|i| (self.pinv.row_dot(i, &self.result.qd) - b[i]).abs()).fold(0.0, f64::max);
+        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        self.result.residual = residual;
+        self.result.status = if info.rank == rows && residual <= self.settings.tolerance * scale {
+            Status::Solved
+        } else {
+            Status::Degraded { rank: info.rank, rows, residual }
+        };
+        &self.result
+    }
+}
