@@ -1,0 +1,104 @@
+//! Nothing on the per-step path allocates once its workspace is made: a
+//! counting global allocator proves it.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use common::seed_robot_at_start;
+use nalgebra::{Matrix3xX, Matrix6xX};
+use trident::kinematics::{
+    body_jacobian_into, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into,
+};
+use trident::{
+    forward_kinematics, KinData, Resolver, StackedJacobian, State, Target, Twist, Unified, UnifiedSettings,
+    WristPartitioned, WristSettings,
+};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` (run on this thread; tests in this file run one
+/// at a time through the lock so counts do not mix).
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    let _guard = SERIAL.lock().unwrap();
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))) >= 1);
+}
+
+#[test]
+fn kinematics_does_not_allocate() {
+    let _guard = SERIAL.lock().unwrap();
+    let (model, frames, q) = seed_robot_at_start();
+    let mut data = KinData::new(&model);
+    let mut j6 = Matrix6xX::zeros(model.nq());
+    let mut j3 = Matrix3xX::zeros(model.nq());
+    let mut grad = vec![0.0; model.nq()];
+    let mut stacked = StackedJacobian::new(&model, &frames);
+    let n = allocations(|| {
+        for _ in 0..10 {
+            forward_kinematics(&model, &mut data, &q);
+            for &f in &frames {
+                spatial_jacobian_into(&model, &data, f, &mut j6);
+                body_jacobian_into(&model, &data, f, &mut j6);
+                point_jacobian_into(&model, &data, f, &mut j3);
+                manipulability_gradient_into(&model, &data, f, &mut grad);
+            }
+            stacked.update(&data);
+        }
+    });
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn resolver_steps_do_not_allocate() {
+    let _guard = SERIAL.lock().unwrap();
+    let (model, frames, q) = seed_robot_at_start();
+    let mut data = KinData::new(&model);
+    forward_kinematics(&model, &mut data, &q);
+    let targets: Vec<Target> = frames
+        .iter()
+        .map(|&f| Target { frame: f, twist: Twist::new(0.01, 0.0, -0.01, 0.0, 0.05, 0.0), pose: Some(*data.frame_pose(f)) })
+        .collect();
+    let state = State::at_rest(q);
+    let mut resolvers: Vec<Box<dyn Resolver>> = vec![
+        Box::new(Unified::new(&model, &frames, UnifiedSettings::default())),
+        Box::new(WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap()),
+    ];
+    for r in &mut resolvers {
+        r.step(&model, &state, &targets, 0.01); // warm-up
+        let n = allocations(|| {
+            for _ in 0..10 {
+                assert!(r.step(&model, &state, &targets, 0.01).status.is_solved());
+            }
+        });
+        assert_eq!(n, 0, "{} allocated", r.name());
+    }
+}
