@@ -85,7 +85,11 @@ fn resolver_steps_do_not_allocate() {
     forward_kinematics(&model, &mut data, &q);
     let targets: Vec<Target> = frames
         .iter()
-        .map(|&f| Target { frame: f, twist: Twist::new(0.01, 0.0, -0.01, 0.0, 0.05, 0.0), pose: Some(*data.frame_pose(f)) })
+        .map(|&f| Target {
+            frame: f,
+            twist: Twist::new(0.01, 0.0, -0.01, 0.0, 0.05, 0.0),
+            pose: Some(*data.frame_pose(f)),
+        })
         .collect();
     let state = State::at_rest(q);
     let mut resolvers: Vec<Box<dyn Resolver>> = vec![

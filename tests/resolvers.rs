@@ -8,8 +8,8 @@ use trident::kinematics::spatial_jacobian_into;
 use trident::math::so3;
 use trident::resolve::Failure;
 use trident::{
-    forward_kinematics, solve_pose, IkSettings, IkStatus, KinData, Model, NullSpace, PoseTarget, Resolver, Se3,
-    State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    forward_kinematics, solve_pose, IkSettings, IkStatus, KinData, Model, NullSpace, PoseTarget, Resolver, Se3, State,
+    Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
 };
 
 fn random_twist(rng: &mut Lcg, scale: f64) -> Twist {
@@ -51,7 +51,8 @@ fn null_space_terms_change_no_task_velocity() {
         Target { frame: e3, twist: Twist::new(0.0, 0.02, -0.01, 0.04, 0.0, -0.02), pose: None },
     ];
     let state = State::at_rest(q.clone());
-    let plain = Unified::new(&model, &[e2, e3], UnifiedSettings::default()).step(&model, &state, &targets, 0.01).clone();
+    let plain =
+        Unified::new(&model, &[e2, e3], UnifiedSettings::default()).step(&model, &state, &targets, 0.01).clone();
     for null_space in [NullSpace::JointCentering { gain: 5.0 }, NullSpace::Manipulability { gain: 50.0 }] {
         let settings = UnifiedSettings { null_space, ..UnifiedSettings::default() };
         let r = Unified::new(&model, &[e2, e3], settings).step(&model, &state, &targets, 0.01).clone();
@@ -68,7 +69,9 @@ fn null_space_terms_change_no_task_velocity() {
 fn unified_single_arm_form_leaves_the_other_arm_free() {
     let (model, [e2, _], q) = seed_robot_at_start();
     let targets = [Target { frame: e2, twist: Twist::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.1), pose: None }];
-    let r = Unified::new(&model, &[e2], UnifiedSettings::default()).step(&model, &State::at_rest(q.clone()), &targets, 0.01).clone();
+    let r = Unified::new(&model, &[e2], UnifiedSettings::default())
+        .step(&model, &State::at_rest(q.clone()), &targets, 0.01)
+        .clone();
     assert_eq!(r.status, Status::Solved);
     assert!(task_error(&model, &q, &r.qd, &targets[0]) < 1e-9);
     // Minimum norm: joints that cannot move E2 (branch 3) stay still.
@@ -77,7 +80,13 @@ fn unified_single_arm_form_leaves_the_other_arm_free() {
 
 /// Integrates a resolver toward fixed target poses and returns the largest
 /// position (m) and orientation (rad) error after `steps` steps.
-fn close_pose_error(model: &Model, resolver: &mut dyn Resolver, q: &mut [f64], targets: &[Target], steps: usize) -> f64 {
+fn close_pose_error(
+    model: &Model,
+    resolver: &mut dyn Resolver,
+    q: &mut [f64],
+    targets: &[Target],
+    steps: usize,
+) -> f64 {
     let dt = 0.01;
     let mut data = KinData::new(model);
     for _ in 0..steps {
@@ -142,8 +151,11 @@ fn wrist_resolver_follows_a_moving_target_to_first_order() {
     let mut data = KinData::new(&model);
     forward_kinematics(&model, &mut data, &q);
     let twists = [Twist::new(0.02, 0.01, -0.01, 0.0, 0.1, 0.0), Twist::new(0.0, -0.02, 0.01, 0.1, 0.0, 0.05)];
-    let targets: Vec<Target> =
-        frames.iter().zip(twists).map(|(&f, v)| Target { frame: f, twist: v, pose: Some(*data.frame_pose(f)) }).collect();
+    let targets: Vec<Target> = frames
+        .iter()
+        .zip(twists)
+        .map(|(&f, v)| Target { frame: f, twist: v, pose: Some(*data.frame_pose(f)) })
+        .collect();
     let dt = 0.001;
     let mut resolver = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
     let r = resolver.step(&model, &State::at_rest(q.clone()), &targets, dt).clone();

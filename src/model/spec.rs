@@ -269,8 +269,28 @@ impl Locator<'_> {
         (line, column)
     }
 
+    /// An error at `span`, or more precisely at the line where the field's
+    /// own key is written, when it can be found: inside the span, or for a
+    /// `[[table]]` (whose span is its header) in the lines up to the next header.
     fn error(&self, span: &Range<usize>, field: String, message: String) -> ProblemError {
-        let (line, column) = self.line_col(span.start);
+        let key = field.rsplit('.').next().unwrap_or_default();
+        let text = match self.src.get(span.clone()).unwrap_or_default() {
+            header if header.starts_with('[') => {
+                let body = &self.src[span.end..];
+                let end = body.find("\n[").map_or(body.len(), |i| i + 1);
+                &self.src[span.start..span.end + end]
+            }
+            inline => inline,
+        };
+        let mut offset = 0;
+        let at_key = text.split_inclusive('\n').find_map(|line| {
+            let here = offset;
+            offset += line.len();
+            let rest = line.trim_start().strip_prefix(key)?;
+            rest.trim_start().starts_with('=').then(|| here + line.len() - line.trim_start().len())
+        });
+        let start = if key.is_empty() { span.start } else { span.start + at_key.unwrap_or(0) };
+        let (line, column) = self.line_col(start);
         ProblemError::Invalid { file: self.file.clone(), line, column, field, message }
     }
 
