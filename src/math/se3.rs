@@ -67,11 +67,15 @@ impl Se3 {
         let v = xi.fixed_rows::<3>(0).into_owned();
         let w = xi.fixed_rows::<3>(3).into_owned();
         let theta2 = w.norm_squared();
-        let (b, c) = if theta2 < 1e-12 {
-            (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
+        // b = (1 − cos θ)/θ² in the form without cancellation; c = (θ − sin θ)/θ³
+        // by its series for small θ, where the difference cancels.
+        let theta = theta2.sqrt();
+        let half = 0.5 * theta;
+        let b = if theta2 < 1e-12 { 0.5 - theta2 / 24.0 } else { 0.5 * (half.sin() / half).powi(2) };
+        let c = if theta2 < 1e-4 {
+            1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0
         } else {
-            let theta = theta2.sqrt();
-            ((1.0 - theta.cos()) / theta2, (theta - theta.sin()) / (theta2 * theta))
+            (theta - theta.sin()) / (theta2 * theta)
         };
         let k = so3::hat(&w);
         // Left Jacobian of SO(3): V = I + b ŵ + c ŵ², so p = V v.
@@ -99,8 +103,10 @@ impl Se3 {
         let theta2 = w.norm_squared();
         let k = so3::hat(&w);
         // Inverse of the left Jacobian: V⁻¹ = I − ½ ŵ + d ŵ².
-        let d = if theta2 < 1e-12 {
-            1.0 / 12.0 + theta2 / 720.0
+        // d = (1 − (θ/2) cot(θ/2))/θ² cancels badly for small θ: use its
+        // series there (truncation error below 1e-16 for θ < 0.1).
+        let d = if theta2 < 1e-2 {
+            1.0 / 12.0 + theta2 * (1.0 / 720.0 + theta2 * (1.0 / 30240.0 + theta2 / 1209600.0))
         } else {
             let theta = theta2.sqrt();
             (1.0 - theta * theta.sin() / (2.0 * (1.0 - theta.cos()))) / theta2
@@ -176,10 +182,18 @@ mod tests {
         for xi in [
             twist([0.1, -0.2, 0.3, 0.0, 0.0, 0.0]),
             twist([0.1, -0.2, 0.3, 1e-8, 0.0, 0.0]),
+            twist([0.3, -0.5, 0.8, 0.0, 0.6e-6, 0.8e-6]),
+            twist([0.3, -0.5, 0.8, 0.0, 0.6e-4, 0.8e-4]),
+            twist([0.3, -0.5, 0.8, 0.0, 0.6e-2, 0.8e-2]),
+            twist([0.3, -0.5, 0.8, 0.0, 0.06, 0.08]),
+            twist([0.3, -0.5, 0.8, 0.0, 0.07, 0.08]),
             twist([0.4, 0.5, -0.6, 0.7, -1.1, 0.9]),
             twist([1.0, 2.0, 3.0, 0.0, 0.0, 3.1]),
         ] {
-            assert_relative_eq!(Se3::exp(&xi).log(), xi, epsilon = 1e-9);
+            // Relative to |ξ|: small rotations with a long translation are where
+            // the series matters.
+            let err = (Se3::exp(&xi).log() - xi).norm();
+            assert!(err <= 1e-13 * xi.norm(), "error {err:e} at {xi}");
         }
     }
 

@@ -15,7 +15,9 @@ pub fn exp(w: &Vector3<f64>) -> Matrix3<f64> {
         (1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0)
     } else {
         let theta = theta2.sqrt();
-        (theta.sin() / theta, (1.0 - theta.cos()) / theta2)
+        let half = 0.5 * theta;
+        // (1 − cos θ)/θ² written without the cancellation of 1 − cos θ.
+        (theta.sin() / theta, 0.5 * (half.sin() / half).powi(2))
     };
     let k = hat(w);
     Matrix3::identity() + k * a + k * k * b

@@ -1,0 +1,626 @@
+//! Kinematics checked against hand-computed closed forms and against finite
+//! differences on the group, on the seed robot and on random trees.
+
+use std::f64::consts::PI;
+use std::sync::LazyLock;
+
+use approx::assert_relative_eq;
+use nalgebra::{Matrix3, Matrix3xX, Matrix6xX, Vector3};
+use proptest::collection::vec;
+use proptest::prelude::*;
+use proptest::sample::Index;
+use proptest::test_runner::RngSeed;
+use trident::kinematics::{
+    body_jacobian_into, manipulability, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into,
+};
+use trident::math::{adjoint, so3};
+use trident::{
+    forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointKind, KinData, Limits, Model, ModelBuilder,
+    ModelError, Screw, Se3, StackedJacobian, Twist,
+};
+
+const SEED_PROBLEM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
+
+/// Step of the central differences: about the cube root of machine epsilon.
+const EPS: f64 = 1e-5;
+/// Tolerance of a finite-difference check, relative to 1 + the column's size:
+/// what truncation and rounding allow at this step.
+const FD_TOL: f64 = 1e-8;
+
+static SEED: LazyLock<Model> = LazyLock::new(|| trident::load_problem(SEED_PROBLEM).expect("seed problem loads").model);
+
+/// 100 cases from a fixed seed (the paper's year), so a run is reproducible; no regression files
+/// are written into the source tree.
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: 100,
+        rng_seed: RngSeed::Fixed(2005),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+// ---------------------------------------------------------------- building models
+
+fn limits() -> Limits {
+    Limits { lower: -PI, upper: PI, velocity: 1.0, acceleration: None }
+}
+
+fn joint(name: &str, kind: JointKind, parent: Option<&str>, screw: Screw) -> JointDef {
+    JointDef {
+        name: name.into(),
+        kind,
+        parent: parent.map(Into::into),
+        screw,
+        limits: limits(),
+        inertia: Inertia::zero(),
+    }
+}
+
+fn revolute(name: &str, parent: Option<&str>, axis: [f64; 3], point: [f64; 3]) -> JointDef {
+    let screw = Screw::Axis { axis: Vector3::from(axis), point: Vector3::from(point) };
+    joint(name, JointKind::Revolute, parent, screw)
+}
+
+fn prismatic(name: &str, parent: Option<&str>, axis: [f64; 3]) -> JointDef {
+    joint(name, JointKind::Prismatic, parent, Screw::Axis { axis: Vector3::from(axis), point: Vector3::zeros() })
+}
+
+fn frame(name: &str, joint: Option<&str>, pose0: Se3) -> FrameDef {
+    FrameDef { name: name.into(), joint: joint.map(Into::into), pose0 }
+}
+
+fn at(x: f64, y: f64, z: f64) -> Se3 {
+    Se3::from_translation(Vector3::new(x, y, z))
+}
+
+fn build(joints: Vec<JointDef>, frames: Vec<FrameDef>) -> Result<Model, ModelError> {
+    let builder = joints.into_iter().fold(ModelBuilder::new("test"), ModelBuilder::joint);
+    frames.into_iter().fold(builder, ModelBuilder::frame).build()
+}
+
+fn frame_id(model: &Model, name: &str) -> FrameId {
+    model.frame_id(name).unwrap_or_else(|| panic!("no frame {name}"))
+}
+
+/// A configuration of the seed robot inside its limits, from unit numbers.
+fn seed_configuration(u: &[f64]) -> Vec<f64> {
+    SEED.joints().iter().zip(u).map(|(j, &u)| j.limits.lower + u * (j.limits.upper - j.limits.lower)).collect()
+}
+
+// ---------------------------------------------------------------- random trees
+
+/// Per joint: its parent among the base and the earlier joints, whether it is
+/// prismatic, a unit axis and a point on it.
+type JointChoice = (Index, bool, Vector3<f64>, Vector3<f64>);
+/// Per frame: its joint among the base and all joints, rotation vector, position.
+type FrameChoice = (Index, Vector3<f64>, Vector3<f64>);
+
+/// A valid tree of 1..=12 joints with 1..=4 frames, and a configuration of it.
+#[derive(Clone, Debug)]
+struct RandomTree {
+    model: Model,
+    q: Vec<f64>,
+}
+
+impl RandomTree {
+    fn new(joints: Vec<JointChoice>, frames: Vec<FrameChoice>, q: Vec<f64>) -> Self {
+        let name = |i: usize| format!("j{i}");
+        // Index 0 is the base; index i + 1 is joint i.
+        let on = |pick: usize| pick.checked_sub(1).map(name);
+        let joints = joints
+            .iter()
+            .enumerate()
+            .map(|(i, (parent, is_prismatic, axis, point))| {
+                let parent = on(parent.index(i + 1));
+                let (kind, point) = if *is_prismatic {
+                    (JointKind::Prismatic, Vector3::zeros())
+                } else {
+                    (JointKind::Revolute, *point)
+                };
+                joint(&name(i), kind, parent.as_deref(), Screw::Axis { axis: *axis, point })
+            })
+            .collect::<Vec<_>>();
+        let frames = frames
+            .iter()
+            .enumerate()
+            .map(|(k, (on_joint, w, p))| {
+                let j = on(on_joint.index(joints.len() + 1));
+                frame(&format!("f{k}"), j.as_deref(), Se3::new(so3::exp(w), *p))
+            })
+            .collect();
+        Self { model: build(joints, frames).expect("a random tree is a valid model"), q }
+    }
+}
+
+fn unit_vector() -> impl Strategy<Value = Vector3<f64>> {
+    // Uniform on the sphere: z uniform, azimuth uniform.
+    (-1.0..=1.0f64, 0.0..2.0 * PI).prop_map(|(z, phi): (f64, f64)| {
+        let r = (1.0 - z * z).sqrt();
+        Vector3::new(r * phi.cos(), r * phi.sin(), z)
+    })
+}
+
+fn vector_in(range: f64) -> impl Strategy<Value = Vector3<f64>> {
+    prop::array::uniform3(-range..range).prop_map(Vector3::from)
+}
+
+fn random_tree() -> impl Strategy<Value = RandomTree> {
+    (1usize..=12)
+        .prop_flat_map(|n| {
+            let joint = (any::<Index>(), prop::bool::weighted(0.3), unit_vector(), vector_in(1.0));
+            let frame = (any::<Index>(), vector_in(PI), vector_in(1.0));
+            (vec(joint, n), vec(frame, 1..=4), vec(-PI..PI, n))
+        })
+        .prop_map(|(joints, frames, q)| RandomTree::new(joints, frames, q))
+}
+
+// ---------------------------------------------------------------- kinematics helpers
+
+fn kin(model: &Model, q: &[f64]) -> KinData {
+    let mut data = KinData::new(model);
+    forward_kinematics(model, &mut data, q);
+    data
+}
+
+fn pose_at(model: &Model, q: &[f64], f: FrameId) -> Se3 {
+    *kin(model, q).frame_pose(f)
+}
+
+fn shifted(q: &[f64], k: usize, h: f64) -> Vec<f64> {
+    let mut q = q.to_vec();
+    q[k] += h;
+    q
+}
+
+fn spatial(model: &Model, data: &KinData, f: FrameId) -> Matrix6xX<f64> {
+    let mut j = Matrix6xX::zeros(model.nq());
+    spatial_jacobian_into(model, data, f, &mut j);
+    j
+}
+
+fn body(model: &Model, data: &KinData, f: FrameId) -> Matrix6xX<f64> {
+    let mut j = Matrix6xX::zeros(model.nq());
+    body_jacobian_into(model, data, f, &mut j);
+    j
+}
+
+fn point(model: &Model, data: &KinData, f: FrameId) -> Matrix3xX<f64> {
+    let mut j = Matrix3xX::zeros(model.nq());
+    point_jacobian_into(model, data, f, &mut j);
+    j
+}
+
+/// Central difference of the spatial twist ġ g⁻¹ in joint k:
+/// log(g(q + εe_k) g(q − εe_k)⁻¹) / 2ε, exact to O(ε²).
+fn fd_spatial_column(model: &Model, q: &[f64], f: FrameId, k: usize) -> Twist {
+    let plus = pose_at(model, &shifted(q, k, EPS), f);
+    let minus = pose_at(model, &shifted(q, k, -EPS), f);
+    (plus * minus.inverse()).log() / (2.0 * EPS)
+}
+
+/// Central difference of the body twist g⁻¹ ġ: log(g(q − εe_k)⁻¹ g(q + εe_k)) / 2ε.
+fn fd_body_column(model: &Model, q: &[f64], f: FrameId, k: usize) -> Twist {
+    let plus = pose_at(model, &shifted(q, k, EPS), f);
+    let minus = pose_at(model, &shifted(q, k, -EPS), f);
+    (minus.inverse() * plus).log() / (2.0 * EPS)
+}
+
+fn fd_point_column(model: &Model, q: &[f64], f: FrameId, k: usize) -> Vector3<f64> {
+    let plus = pose_at(model, &shifted(q, k, EPS), f).translation;
+    let minus = pose_at(model, &shifted(q, k, -EPS), f).translation;
+    (plus - minus) / (2.0 * EPS)
+}
+
+/// Every column of every frame's Jacobian (spatial or body) against its group
+/// difference; columns off the support must be exactly zero, and moving such a
+/// joint must not move the frame at all.
+fn check_twist_jacobian(
+    model: &Model,
+    q: &[f64],
+    jacobian: fn(&Model, &KinData, FrameId) -> Matrix6xX<f64>,
+    difference: fn(&Model, &[f64], FrameId, usize) -> Twist,
+) {
+    let data = kin(model, q);
+    for f in 0..model.frames().len() {
+        let jac = jacobian(model, &data, f);
+        for k in 0..model.nq() {
+            let col = jac.column(k).into_owned();
+            if model.supports(f).contains(&k) {
+                let fd = difference(model, q, f, k);
+                assert_relative_eq!(col, fd, epsilon = FD_TOL * (1.0 + fd.norm()));
+            } else {
+                assert_eq!(col, Twist::zeros(), "frame {f}, joint {k} is off the support");
+                assert_frame_ignores_joint(model, q, f, k);
+            }
+        }
+    }
+}
+
+/// Moving a joint off the frame's support leaves the pose bit for bit.
+fn assert_frame_ignores_joint(model: &Model, q: &[f64], f: FrameId, k: usize) {
+    let plus = pose_at(model, &shifted(q, k, EPS), f);
+    let minus = pose_at(model, &shifted(q, k, -EPS), f);
+    assert_eq!(plus, minus, "frame {f} moves with joint {k}, which is off its support");
+}
+
+fn check_point_jacobian(model: &Model, q: &[f64]) {
+    let data = kin(model, q);
+    for f in 0..model.frames().len() {
+        let jac = point(model, &data, f);
+        for k in 0..model.nq() {
+            let col = jac.column(k).into_owned();
+            let fd = fd_point_column(model, q, f, k);
+            assert_relative_eq!(col, fd, epsilon = FD_TOL * (1.0 + fd.norm()));
+            if !model.supports(f).contains(&k) {
+                assert_eq!(col, Vector3::zeros(), "frame {f}, joint {k} is off the support");
+            }
+        }
+    }
+}
+
+fn check_spatial_is_adjoint_of_body(model: &Model, q: &[f64]) {
+    let data = kin(model, q);
+    for f in 0..model.frames().len() {
+        let s = spatial(model, &data, f);
+        let b = body(model, &data, f);
+        let ad = adjoint(data.frame_pose(f));
+        assert_relative_eq!(s, ad * b, epsilon = 1e-12 * (1.0 + s.amax()));
+    }
+}
+
+fn check_home_poses(model: &Model) {
+    let data = kin(model, &vec![0.0; model.nq()]);
+    for (f, frame) in model.frames().iter().enumerate() {
+        assert_relative_eq!(data.frame_pose(f).to_matrix(), frame.pose0.to_matrix(), epsilon = 1e-14);
+    }
+}
+
+/// The stacked sparse Jacobian, densified, is the dense spatial Jacobians one
+/// above the other, and a frame's block holds entries exactly in its support.
+fn check_stacked(model: &Model, frames: &[FrameId], q: &[f64]) {
+    let data = kin(model, q);
+    let mut stacked = StackedJacobian::new(model, frames);
+    stacked.update(&data);
+    let dense = stacked.matrix().to_dense();
+    assert_eq!((dense.nrows(), dense.ncols()), (6 * frames.len(), model.nq()));
+    for (b, &f) in frames.iter().enumerate() {
+        let jac = spatial(model, &data, f);
+        for (r, c) in (0..6).flat_map(|r| (0..model.nq()).map(move |c| (r, c))) {
+            assert_relative_eq!(dense[(6 * b + r, c)], jac[(r, c)], epsilon = 1e-14);
+        }
+        for c in 0..model.nq() {
+            let rows = block_rows(&stacked, c, b);
+            let expected = if model.supports(f).contains(&c) { 6 } else { 0 };
+            assert_eq!(rows, expected, "block {b} (frame {f}), column {c}");
+        }
+    }
+}
+
+/// How many stored entries column `col` has in frame block `block`: the
+/// pattern, not the values.
+fn block_rows(stacked: &StackedJacobian, col: usize, block: usize) -> usize {
+    let m = stacked.matrix();
+    let range = m.col_ptr()[col]..m.col_ptr()[col + 1];
+    m.row_idx()[range].iter().filter(|&&r| r / 6 == block).count()
+}
+
+// ---------------------------------------------------------------- closed forms
+
+fn rot_z(a: f64) -> Matrix3<f64> {
+    Matrix3::new(a.cos(), -a.sin(), 0.0, a.sin(), a.cos(), 0.0, 0.0, 0.0, 1.0)
+}
+
+fn rot_x(a: f64) -> Matrix3<f64> {
+    Matrix3::new(1.0, 0.0, 0.0, 0.0, a.cos(), -a.sin(), 0.0, a.sin(), a.cos())
+}
+
+const L1: f64 = 0.7;
+const L2: f64 = 0.4;
+
+/// Planar 2R arm in the xy-plane: shoulder at the origin, elbow at (l1, 0, 0),
+/// tool at (l1 + l2, 0, 0), both axes along z.
+fn planar_2r() -> Model {
+    let joints = vec![
+        revolute("shoulder", None, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+        revolute("elbow", Some("shoulder"), [0.0, 0.0, 1.0], [L1, 0.0, 0.0]),
+    ];
+    build(joints, vec![frame("tool", Some("elbow"), at(L1 + L2, 0.0, 0.0))]).expect("planar 2R is valid")
+}
+
+const CONFIGURATIONS_2: [[f64; 2]; 6] =
+    [[0.0, 0.0], [0.3, -0.4], [PI / 2.0, PI / 2.0], [-2.1, 1.3], [3.0, -3.0], [1.0, PI]];
+
+#[test]
+fn planar_2r_tool_pose_matches_closed_form() {
+    let model = planar_2r();
+    for [q1, q2] in CONFIGURATIONS_2 {
+        let g = pose_at(&model, &[q1, q2], 0);
+        let p = Vector3::new(L1 * q1.cos() + L2 * (q1 + q2).cos(), L1 * q1.sin() + L2 * (q1 + q2).sin(), 0.0);
+        assert_relative_eq!(g.translation, p, epsilon = 1e-12);
+        assert_relative_eq!(g.rotation, rot_z(q1 + q2), epsilon = 1e-12);
+    }
+}
+
+#[test]
+fn planar_2r_point_jacobian_matches_closed_form() {
+    let model = planar_2r();
+    for [q1, q2] in CONFIGURATIONS_2 {
+        let jac = point(&model, &kin(&model, &[q1, q2]), 0);
+        let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), (q1 + q2).sin(), (q1 + q2).cos());
+        #[rustfmt::skip]
+        let expected = Matrix3xX::from_row_slice(&[
+            -L1 * s1 - L2 * s12, -L2 * s12,
+            L1 * c1 + L2 * c12, L2 * c12,
+            0.0, 0.0,
+        ]);
+        assert_relative_eq!(jac, expected, epsilon = 1e-12);
+    }
+}
+
+/// A trunk joint about z carrying two branches: a prismatic joint along x
+/// (frame A) and a revolute joint about x through (0, 0, 1) (frame B).
+fn two_branch_tree() -> Model {
+    let joints = vec![
+        revolute("trunk", None, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+        prismatic("slide", Some("trunk"), [1.0, 0.0, 0.0]),
+        revolute("tilt", Some("trunk"), [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+    ];
+    let frames = vec![frame("A", Some("slide"), at(1.0, 0.0, 0.5)), frame("B", Some("tilt"), at(0.0, 1.0, 1.0))];
+    build(joints, frames).expect("two-branch tree is valid")
+}
+
+#[test]
+fn two_branch_tree_poses_match_closed_form() {
+    let model = two_branch_tree();
+    let (a, b) = (frame_id(&model, "A"), frame_id(&model, "B"));
+    for [t, s, r] in [[0.0, 0.0, 0.0], [0.5, 0.3, -0.7], [-2.0, -1.2, 2.5], [PI, 0.8, PI / 2.0], [1.1, -0.4, 0.0]] {
+        let data = kin(&model, &[t, s, r]);
+        // A slides out along the rotated x axis and turns with the trunk only.
+        let ga = data.frame_pose(a);
+        assert_relative_eq!(
+            ga.translation,
+            Vector3::new((1.0 + s) * t.cos(), (1.0 + s) * t.sin(), 0.5),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(ga.rotation, rot_z(t), epsilon = 1e-12);
+        // B swings on a unit circle about the tilt axis, then turns with the trunk.
+        let gb = data.frame_pose(b);
+        let p = Vector3::new(-t.sin() * r.cos(), t.cos() * r.cos(), 1.0 + r.sin());
+        assert_relative_eq!(gb.translation, p, epsilon = 1e-12);
+        assert_relative_eq!(gb.rotation, rot_z(t) * rot_x(r), epsilon = 1e-12);
+    }
+}
+
+#[test]
+fn zero_configuration_gives_home_poses_on_seed_robot() {
+    check_home_poses(&SEED);
+}
+
+// ---------------------------------------------------------------- seed robot, random configurations
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn seed_spatial_jacobian_matches_group_differences(u in vec(0.0..1.0f64, 16)) {
+        check_twist_jacobian(&SEED, &seed_configuration(&u), spatial, fd_spatial_column);
+    }
+
+    #[test]
+    fn seed_body_jacobian_matches_group_differences(u in vec(0.0..1.0f64, 16)) {
+        check_twist_jacobian(&SEED, &seed_configuration(&u), body, fd_body_column);
+    }
+
+    #[test]
+    fn seed_spatial_jacobian_is_adjoint_of_body(u in vec(0.0..1.0f64, 16)) {
+        check_spatial_is_adjoint_of_body(&SEED, &seed_configuration(&u));
+    }
+
+    #[test]
+    fn seed_point_jacobian_matches_position_differences(u in vec(0.0..1.0f64, 16)) {
+        check_point_jacobian(&SEED, &seed_configuration(&u));
+    }
+
+    #[test]
+    fn seed_stacked_jacobian_equals_dense_spatial_jacobians(u in vec(0.0..1.0f64, 16)) {
+        let frames = [frame_id(&SEED, "E2"), frame_id(&SEED, "E3"), frame_id(&SEED, "W2"), frame_id(&SEED, "W3")];
+        check_stacked(&SEED, &frames, &seed_configuration(&u));
+    }
+
+    #[test]
+    fn seed_manipulability_gradient_matches_central_differences(u in vec(0.0..1.0f64, 16)) {
+        let q = seed_configuration(&u);
+        for name in ["E2", "E3"] {
+            check_manipulability_gradient(&SEED, &q, frame_id(&SEED, name));
+        }
+    }
+}
+
+/// Below this manipulability the central difference of w is dominated by
+/// its curvature near the singularity, so the configuration is skipped.
+const MIN_MANIPULABILITY: f64 = 1e-3;
+
+fn check_manipulability_gradient(model: &Model, q: &[f64], f: FrameId) {
+    let mut grad = vec![0.0; model.nq()];
+    let w = manipulability_gradient_into(model, &kin(model, q), f, &mut grad);
+    assert_relative_eq!(w, manipulability(model, &kin(model, q), f), max_relative = 1e-12);
+    if w < MIN_MANIPULABILITY {
+        return;
+    }
+    let scale = grad.iter().fold(w, |m, g| m.max(g.abs()));
+    for (k, &g) in grad.iter().enumerate() {
+        let plus = manipulability(model, &kin(model, &shifted(q, k, EPS)), f);
+        let minus = manipulability(model, &kin(model, &shifted(q, k, -EPS)), f);
+        let fd = (plus - minus) / (2.0 * EPS);
+        assert_relative_eq!(g, fd, epsilon = 1e-7 * scale, max_relative = 1e-6);
+        if !model.supports(f).contains(&k) {
+            assert_eq!(g, 0.0, "joint {k} is off the support of frame {f}");
+        }
+    }
+}
+
+#[test]
+fn seed_stacked_jacobian_has_zero_blocks_between_branches() {
+    let (e2, e3) = (frame_id(&SEED, "E2"), frame_id(&SEED, "E3"));
+    let mut stacked = StackedJacobian::new(&SEED, &[e2, e3]);
+    stacked.update(&kin(&SEED, &seed_configuration(&[0.3; 16])));
+    for c in 0..6 {
+        assert_eq!((block_rows(&stacked, c, 0), block_rows(&stacked, c, 1)), (6, 6), "trunk column {c}");
+    }
+    for c in 6..11 {
+        assert_eq!((block_rows(&stacked, c, 0), block_rows(&stacked, c, 1)), (6, 0), "branch 2 column {c}");
+    }
+    for c in 11..16 {
+        assert_eq!((block_rows(&stacked, c, 0), block_rows(&stacked, c, 1)), (0, 6), "branch 3 column {c}");
+    }
+    assert_eq!(stacked.nnz(), 6 * (2 * 6 + 5 + 5));
+}
+
+// ---------------------------------------------------------------- random trees
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn random_tree_zero_configuration_gives_home_poses(tree in random_tree()) {
+        check_home_poses(&tree.model);
+    }
+
+    #[test]
+    fn random_tree_supports_are_ascending_paths_from_the_base(tree in random_tree()) {
+        let model = &tree.model;
+        for (f, frame) in model.frames().iter().enumerate() {
+            let path = model.supports(f);
+            // The path ends at the frame's joint, and each joint hangs on the one before it.
+            prop_assert_eq!(path.last().copied(), frame.joint);
+            prop_assert_eq!(path.first().and_then(|&j| model.joint(j).parent), None);
+            for pair in path.windows(2) {
+                prop_assert!(pair[0] < pair[1]);
+                prop_assert_eq!(model.joint(pair[1]).parent, Some(pair[0]));
+            }
+        }
+    }
+
+    #[test]
+    fn random_tree_spatial_jacobian_matches_group_differences(tree in random_tree()) {
+        check_twist_jacobian(&tree.model, &tree.q, spatial, fd_spatial_column);
+    }
+
+    #[test]
+    fn random_tree_body_jacobian_matches_group_differences(tree in random_tree()) {
+        check_twist_jacobian(&tree.model, &tree.q, body, fd_body_column);
+    }
+
+    #[test]
+    fn random_tree_spatial_jacobian_is_adjoint_of_body(tree in random_tree()) {
+        check_spatial_is_adjoint_of_body(&tree.model, &tree.q);
+    }
+
+    #[test]
+    fn random_tree_point_jacobian_matches_position_differences(tree in random_tree()) {
+        check_point_jacobian(&tree.model, &tree.q);
+    }
+
+    #[test]
+    fn random_tree_stacked_jacobian_follows_the_supports(tree in random_tree()) {
+        let frames: Vec<FrameId> = (0..tree.model.frames().len()).collect();
+        check_stacked(&tree.model, &frames, &tree.q);
+    }
+}
+
+// ---------------------------------------------------------------- builder validation
+
+/// shoulder → elbow with a tool on the elbow; each test breaks one thing.
+fn arm_joints() -> Vec<JointDef> {
+    vec![
+        revolute("shoulder", None, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+        revolute("elbow", Some("shoulder"), [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]),
+    ]
+}
+
+fn arm_frames() -> Vec<FrameDef> {
+    vec![frame("tool", Some("elbow"), at(2.0, 0.0, 0.0))]
+}
+
+fn refused(joints: Vec<JointDef>, frames: Vec<FrameDef>) -> ModelError {
+    build(joints, frames).expect_err("the builder must refuse this model")
+}
+
+#[test]
+fn the_unbroken_arm_builds() {
+    let model = build(arm_joints(), arm_frames()).expect("valid arm");
+    assert_eq!(model.supports(0), &[0, 1]);
+}
+
+#[test]
+fn zero_axis_is_refused() {
+    let mut joints = arm_joints();
+    joints[1].screw = Screw::Axis { axis: Vector3::zeros(), point: Vector3::new(1.0, 0.0, 0.0) };
+    let err = refused(joints, arm_frames());
+    assert!(matches!(&err, ModelError::ZeroAxis { joint } if joint == "elbow"), "{err:?}");
+    assert!(err.to_string().contains("`elbow`"), "{err}");
+
+    // The same through an explicit twist.
+    let mut joints = arm_joints();
+    joints[1].screw = Screw::Twist(Twist::zeros());
+    let err = refused(joints, arm_frames());
+    assert!(matches!(&err, ModelError::ZeroAxis { joint } if joint == "elbow"), "{err:?}");
+}
+
+#[test]
+fn non_unit_omega_is_refused() {
+    let mut joints = arm_joints();
+    joints[1].screw = Screw::Twist(Twist::new(0.0, -2.0, 0.0, 0.0, 0.0, 2.0));
+    let err = refused(joints, arm_frames());
+    assert!(matches!(&err, ModelError::NonUnit { joint, norm, .. } if joint == "elbow" && *norm == 2.0), "{err:?}");
+    assert!(err.to_string().contains("`elbow`"), "{err}");
+}
+
+#[test]
+fn parent_listed_after_its_child_is_refused() {
+    let joints = arm_joints().into_iter().rev().collect();
+    let err = refused(joints, arm_frames());
+    assert!(
+        matches!(&err, ModelError::ParentAfterChild { joint, parent } if joint == "elbow" && parent == "shoulder"),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("`elbow`"), "{err}");
+}
+
+#[test]
+fn unknown_parent_is_refused() {
+    let mut joints = arm_joints();
+    joints[1].parent = Some("ghost".into());
+    let err = refused(joints, arm_frames());
+    assert!(
+        matches!(&err, ModelError::UnknownParent { joint, parent, .. } if joint == "elbow" && parent == "ghost"),
+        "{err:?}"
+    );
+    let msg = err.to_string();
+    assert!(msg.contains("`elbow`") && msg.contains("`ghost`"), "{msg}");
+}
+
+#[test]
+fn unknown_frame_joint_is_refused() {
+    let frames = vec![frame("tool", Some("ghost"), at(2.0, 0.0, 0.0))];
+    let err = refused(arm_joints(), frames);
+    assert!(
+        matches!(&err, ModelError::UnknownFrameJoint { frame, parent, .. } if frame == "tool" && parent == "ghost"),
+        "{err:?}"
+    );
+    let msg = err.to_string();
+    assert!(msg.contains("`tool`") && msg.contains("`ghost`"), "{msg}");
+}
+
+#[test]
+fn lower_limit_above_upper_is_refused() {
+    let mut joints = arm_joints();
+    joints[1].limits = Limits { lower: 1.0, upper: -1.0, ..limits() };
+    let err = refused(joints, arm_frames());
+    assert!(
+        matches!(&err, ModelError::LimitOrder { joint, lower, upper } if joint == "elbow" && *lower == 1.0 && *upper == -1.0),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("`elbow`"), "{err}");
+}
