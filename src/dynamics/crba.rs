@@ -1,0 +1,55 @@
+//! The joint-space mass matrix by the composite-rigid-body algorithm.
+
+use nalgebra::DMatrix;
+
+use super::{moved_spatial_inertia, DynData};
+use crate::kinematics::forward_kinematics;
+use crate::model::Model;
+
+/// Writes the joint-space mass matrix M(q) into `m` (nq × nq), so that the
+/// kinetic energy is ½ q̇ᵀ M q̇.
+///
+/// Composite-rigid-body algorithm in spatial coordinates: the composite
+/// inertia I^c_j of the subtree carried by joint j is the sum of its links'
+/// spatial inertias, and M_ij = S_iᵀ I^c_j S_j for i an ancestor of j or
+/// i = j; entries between joints on different branches are zero. The matrix
+/// is filled symmetrically. Also refreshes the forward kinematics in `data`.
+///
+/// M is symmetric positive semi-definite for any model, and positive definite
+/// when every joint moves some inertia it can excite (a massless link at the
+/// tip of a branch gives a zero row).
+///
+/// # Panics
+/// If `q.len() != model.nq()` or `m` is not nq × nq (programmer errors), or
+/// if `data` was made for a model with fewer joints. Any finite `q` is valid.
+#[track_caller]
+pub fn mass_matrix_into(model: &Model, data: &mut DynData, q: &[f64], m: &mut DMatrix<f64>) {
+    let n = model.nq();
+    assert_eq!(q.len(), n, "q has {} entries, the model {} joints", q.len(), n);
+    assert_eq!(m.shape(), (n, n), "the mass matrix must be {n} × {n}");
+    forward_kinematics(model, &mut data.kin, q);
+    let joints = model.joints();
+    for (j, joint) in joints.iter().enumerate() {
+        data.inertia[j] = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
+        data.composite[j] = data.inertia[j];
+    }
+    // Children after parents: a reverse sweep completes each subtree before
+    // it is added to its parent.
+    for j in (0..n).rev() {
+        if let Some(p) = joints[j].parent {
+            let child = data.composite[j];
+            data.composite[p] += child;
+        }
+    }
+    m.fill(0.0);
+    for j in 0..n {
+        let force = data.composite[j] * data.kin.joint_twist[j];
+        let mut ancestor = Some(j);
+        while let Some(i) = ancestor {
+            let mij = data.kin.joint_twist[i].dot(&force);
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
+            ancestor = joints[i].parent;
+        }
+    }
+}

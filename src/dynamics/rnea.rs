@@ -1,0 +1,108 @@
+//! Inverse dynamics by the recursive Newton–Euler algorithm.
+
+use super::{ad_transpose, moved_spatial_inertia, DynData};
+use crate::kinematics::forward_kinematics;
+use crate::math::{bracket, Twist};
+use crate::model::Model;
+
+/// Writes the joint torques (forces for prismatic joints)
+/// τ = M(q) q̈ + C(q, q̇) q̇ + g(q) that produce the acceleration `qdd` at
+/// configuration `q` and velocity `qd` under the model's gravity.
+///
+/// Recursive Newton–Euler in spatial coordinates. Forward pass, parent
+/// before child: V_j = V_parent + S_j q̇_j and
+/// A_j = A_parent + S_j q̈_j + [V_j, S_j q̇_j] (the second-order term is the
+/// rate of change of the moving joint twist), starting from the base
+/// acceleration (−g, 0) so that gravity enters as an upward acceleration of
+/// the base; each link's net wrench is F_j = I_j A_j − ad_{V_j}ᵀ I_j V_j,
+/// the rate of change of its spatial momentum. Backward pass: each link's
+/// wrench is added into its parent's, and τ_j = S_jᵀ F_j. Also refreshes the
+/// forward kinematics in `data`.
+///
+/// # Panics
+/// If `q`, `qd`, `qdd` or `tau` does not have `model.nq()` entries
+/// (programmer errors), or if `data` was made for a model with fewer joints.
+/// Any finite inputs are valid.
+#[track_caller]
+pub fn inverse_dynamics_into(model: &Model, data: &mut DynData, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) {
+    check_len(model, q, "q");
+    check_len(model, qd, "qd");
+    check_len(model, qdd, "qdd");
+    check_len(model, tau, "tau");
+    newton_euler(model, data, q, Some(qd), Some(qdd), tau);
+}
+
+/// Writes the bias forces h(q, q̇) = C(q, q̇) q̇ + g(q) into `out`: the
+/// torques that hold the joints at zero acceleration, so that
+/// M(q) q̈ = τ − h(q, q̇). RNEA with q̈ = 0.
+///
+/// # Panics
+/// If `q`, `qd` or `out` does not have `model.nq()` entries, or if `data`
+/// was made for a model with fewer joints. Any finite inputs are valid.
+#[track_caller]
+pub fn bias_into(model: &Model, data: &mut DynData, q: &[f64], qd: &[f64], out: &mut [f64]) {
+    check_len(model, q, "q");
+    check_len(model, qd, "qd");
+    check_len(model, out, "out");
+    newton_euler(model, data, q, Some(qd), None, out);
+}
+
+/// Writes the gravity torques g(q) into `out`: the torques that hold the
+/// robot still at `q`; zero for a model without gravity. RNEA with
+/// q̇ = q̈ = 0.
+///
+/// # Panics
+/// If `q` or `out` does not have `model.nq()` entries, or if `data` was made
+/// for a model with fewer joints. Any finite `q` is valid.
+#[track_caller]
+pub fn gravity_into(model: &Model, data: &mut DynData, q: &[f64], out: &mut [f64]) {
+    check_len(model, q, "q");
+    check_len(model, out, "out");
+    newton_euler(model, data, q, None, None, out);
+}
+
+#[track_caller]
+fn check_len(model: &Model, x: &[f64], what: &str) {
+    assert_eq!(x.len(), model.nq(), "{what} has {} entries, the model {} joints", x.len(), model.nq());
+}
+
+/// RNEA; `None` stands for a zero velocity or acceleration, so the bias and
+/// gravity terms need no zero-filled buffer.
+fn newton_euler(
+    model: &Model,
+    data: &mut DynData,
+    q: &[f64],
+    qd: Option<&[f64]>,
+    qdd: Option<&[f64]>,
+    tau: &mut [f64],
+) {
+    forward_kinematics(model, &mut data.kin, q);
+    let g = model.gravity();
+    let base_acceleration = Twist::new(-g.x, -g.y, -g.z, 0.0, 0.0, 0.0);
+    let joints = model.joints();
+    for (j, joint) in joints.iter().enumerate() {
+        let s = data.kin.joint_twist[j];
+        let (v_parent, a_parent) = match joint.parent {
+            None => (Twist::zeros(), base_acceleration),
+            Some(p) => (data.velocity[p], data.acceleration[p]),
+        };
+        let rate = qd.map_or(0.0, |qd| qd[j]);
+        let v = v_parent + s * rate;
+        let mut a = a_parent + bracket(&v, &(s * rate));
+        if let Some(qdd) = qdd {
+            a += s * qdd[j];
+        }
+        let inertia = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
+        data.inertia[j] = inertia;
+        data.velocity[j] = v;
+        data.acceleration[j] = a;
+        data.wrench[j] = inertia * a - ad_transpose(&v, &(inertia * v));
+    }
+    for j in (0..joints.len()).rev() {
+        let f = data.wrench[j];
+        tau[j] = data.kin.joint_twist[j].dot(&f);
+        if let Some(p) = joints[j].parent {
+            data.wrench[p] += f;
+        }
+    }
+}
