@@ -16,6 +16,6 @@ pub use model::{
     FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
 };
 pub use resolve::{
-    solve_pose, IkSettings, IkSolution, IkStatus, NullSpace, PinvSettings, PoseTarget, Resolver, State, Status,
-    StepResult, Target, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    solve_pose, IkSettings, IkSolution, IkStatus, LevelSpec, Mode, NullSpace, PinvSettings, PoseTarget, QpResolver,
+    QpSettings, Resolver, State, Status, StepResult, Target, Unified, UnifiedSettings, WristPartitioned, WristSettings,
 };

@@ -49,13 +49,13 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 #[test]
 fn the_counter_sees_an_allocation() {
-    let _guard = SERIAL.lock().unwrap();
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))) >= 1);
 }
 
 #[test]
 fn kinematics_does_not_allocate() {
-    let _guard = SERIAL.lock().unwrap();
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (model, frames, q) = seed_robot_at_start();
     let mut data = KinData::new(&model);
     let mut j6 = Matrix6xX::zeros(model.nq());
@@ -79,7 +79,7 @@ fn kinematics_does_not_allocate() {
 
 #[test]
 fn resolver_steps_do_not_allocate() {
-    let _guard = SERIAL.lock().unwrap();
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (model, frames, q) = seed_robot_at_start();
     let mut data = KinData::new(&model);
     forward_kinematics(&model, &mut data, &q);
@@ -104,5 +104,49 @@ fn resolver_steps_do_not_allocate() {
             }
         });
         assert_eq!(n, 0, "{} allocated", r.name());
+    }
+}
+
+#[test]
+fn qp_steps_do_not_allocate() {
+    use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, LevelOutcome, MinTorque, MinVelocity, Task};
+    use trident::{LevelSpec, QpResolver, QpSettings};
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (model, frames, q) = seed_robot_at_start();
+    let tracking: Vec<Box<dyn Task>> =
+        frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect();
+    let levels = vec![
+        LevelSpec::new(tracking),
+        LevelSpec::new(vec![Box::new(MinTorque)]),
+        LevelSpec::new(vec![Box::new(JointCentering { gain: 1.0 })]),
+        LevelSpec::new(vec![Box::new(MinVelocity)]),
+    ];
+    let mut ranked = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
+    let tracking: Vec<Box<dyn Task>> =
+        frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect();
+    let mut plain = QpResolver::new(&model, vec![LevelSpec::new(tracking)], QpSettings::default()).unwrap();
+    // Slow targets and tracking alone take the dense path; the ranked goals
+    // push joints against their acceleration bounds, so clarabel solves.
+    for (ranked_goals, speed, uses_qp) in [(false, 0.001, false), (true, 0.001, true), (true, 1.0, true)] {
+        let qp = if ranked_goals { &mut ranked } else { &mut plain };
+        let targets: Vec<Target> =
+            frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(speed), pose: None }).collect();
+        let state = State::at_rest(q.clone());
+        qp.step(&model, &state, &targets, 0.01); // warm-up
+        assert_eq!(qp.report().used_qp, uses_qp);
+        let mut solves = 0;
+        let n = allocations(|| {
+            for _ in 0..5 {
+                qp.step(&model, &state, &targets, 0.01);
+                solves += qp.report().levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Qp(_))).count();
+            }
+        });
+        // clarabel 0.11 rebuilds the nested maps of its internal timers in
+        // every solve (up to three small allocations, not avoidable through its
+        // API); everything trident owns allocates nothing.
+        assert!(n <= 3 * solves, "the QP step allocated {n} times in {solves} clarabel solves");
+        if !uses_qp {
+            assert_eq!(n, 0, "the dense path allocated");
+        }
     }
 }

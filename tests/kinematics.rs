@@ -558,14 +558,14 @@ fn zero_axis_is_refused() {
     let mut joints = arm_joints();
     joints[1].screw = Screw::Axis { axis: Vector3::zeros(), point: Vector3::new(1.0, 0.0, 0.0) };
     let err = refused(joints, arm_frames());
-    assert!(matches!(&err, ModelError::ZeroAxis { joint } if joint == "elbow"), "{err:?}");
+    assert!(matches!(&err, ModelError::ZeroAxis { joint, field: "axis" } if joint == "elbow"), "{err:?}");
     assert!(err.to_string().contains("`elbow`"), "{err}");
 
     // The same through an explicit twist.
     let mut joints = arm_joints();
     joints[1].screw = Screw::Twist(Twist::zeros());
     let err = refused(joints, arm_frames());
-    assert!(matches!(&err, ModelError::ZeroAxis { joint } if joint == "elbow"), "{err:?}");
+    assert!(matches!(&err, ModelError::ZeroAxis { joint, field: "twist" } if joint == "elbow"), "{err:?}");
 }
 
 #[test]

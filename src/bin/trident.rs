@@ -9,11 +9,15 @@ use clap::{Parser, Subcommand, ValueEnum};
 use nalgebra::Matrix6xX;
 use serde_json::{json, Map, Value};
 
+use nalgebra::DMatrix;
+use trident::dynamics::{bias_into, gravity_into, mass_matrix_into, DynData};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::spec::pose_from_rows;
+use trident::resolve::config::{ResolverKind, ResolverSpec};
+use trident::resolve::qp::LevelOutcome;
 use trident::{
     forward_kinematics, load_problem, solve_pose, FrameId, IkSettings, IkStatus, KinData, Model, PoseTarget, Problem,
-    Resolver, Se3, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    QpResolver, Resolver, Se3, State, Status, StepResult, Target, Twist,
 };
 
 #[derive(Parser)]
@@ -53,6 +57,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Mass matrix, bias and gravity torques at q, q̇.
+    Dyn {
+        problem: PathBuf,
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        /// Joint velocities; default zero.
+        #[arg(long, allow_hyphen_values = true)]
+        qd: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
     /// One velocity step of a resolver.
     Step {
         problem: PathBuf,
@@ -65,8 +80,13 @@ enum Command {
         /// Adds pose feedback; the wrist resolver needs it.
         #[arg(long = "target", allow_hyphen_values = true)]
         targets: Vec<String>,
-        #[arg(long, value_enum, default_value = "unified")]
-        resolver: ResolverKind,
+        /// Default: the problem's [resolver] kind, else unified.
+        #[arg(long, value_enum)]
+        resolver: Option<ResolverArg>,
+        /// Joint velocities of the previous step (for acceleration bounds and
+        /// torque); default zero.
+        #[arg(long, allow_hyphen_values = true)]
+        qd: Option<String>,
         /// Control period (s).
         #[arg(long, default_value = "0.01", allow_hyphen_values = true)]
         dt: String,
@@ -76,11 +96,13 @@ enum Command {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
-enum ResolverKind {
+enum ResolverArg {
     /// The paper's unified pseudo-inverse (Eq. 7).
     Unified,
     /// The paper's simplified wrist-partitioned IK (Eqs. 8–15).
     Wrist,
+    /// The QP resolver: hard limits and ranked secondary goals.
+    Qp,
 }
 
 /// Bad input: printed as one line, exit status 2.
@@ -95,10 +117,16 @@ impl<E: std::fmt::Display> From<E> for Bad {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print(); // --help, --version
+            return ExitCode::SUCCESS;
+        }
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return ExitCode::from(code);
+            // clap's first line says what is wrong; the usage lines follow.
+            let text = e.render().to_string();
+            let line = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
+            eprintln!("trident: error: {line} (see trident --help)");
+            return ExitCode::from(2);
         }
     };
     match run(cli.command) {
@@ -122,9 +150,19 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
             let p = load_problem(problem)?;
             ik(&p, &targets, q.as_deref(), json)
         }
-        Command::Step { problem, q, twists, targets, resolver, dt, json } => {
+        Command::Dyn { problem, q, qd, json } => {
             let p = load_problem(problem)?;
-            step(&p.model, &q, &twists, &targets, resolver, &dt, json)
+            let q = parse_numbers("--q", &q, Some(p.model.nq()))?;
+            let qd = match qd {
+                Some(s) => parse_numbers("--qd", &s, Some(p.model.nq()))?,
+                None => vec![0.0; p.model.nq()],
+            };
+            dynamics(&p.model, &q, &qd, json)
+        }
+        Command::Step { problem, q, qd, twists, targets, resolver, dt, json } => {
+            let p = load_problem(problem)?;
+            let input = StepInput { q: &q, qd: qd.as_deref(), twists: &twists, poses: &targets, dt: &dt };
+            step(&p, input, resolver, json)
         }
     }
 }
@@ -166,6 +204,10 @@ fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
 fn fk(m: &Model, q: &[f64], json: bool) -> Result<ExitCode, Bad> {
     let mut data = KinData::new(m);
     forward_kinematics(m, &mut data, q);
+    let finite = |g: &Se3| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite());
+    if !(0..m.frames().len()).all(|f| finite(data.frame_pose(f))) {
+        return Err(Bad("--q is too large: forward kinematics overflowed".into()));
+    }
     let mut jac = Matrix6xX::zeros(m.nq());
     let mut frames = Map::new();
     for (f, frame) in m.frames().iter().enumerate() {
@@ -221,29 +263,35 @@ fn ik(p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result
     Ok(if sol.status == IkStatus::Converged { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-fn step(
-    m: &Model,
-    q: &str,
-    twists: &[String],
-    poses: &[String],
-    kind: ResolverKind,
-    dt: &str,
-    json: bool,
-) -> Result<ExitCode, Bad> {
-    let q = parse_numbers("--q", q, Some(m.nq()))?;
-    let dt = parse_numbers("--dt", dt, Some(1))?[0];
+/// The raw text of a `step` command's inputs.
+struct StepInput<'a> {
+    q: &'a str,
+    qd: Option<&'a str>,
+    twists: &'a [String],
+    poses: &'a [String],
+    dt: &'a str,
+}
+
+fn step(p: &Problem, input: StepInput<'_>, kind: Option<ResolverArg>, json: bool) -> Result<ExitCode, Bad> {
+    let m = &p.model;
+    let q = parse_numbers("--q", input.q, Some(m.nq()))?;
+    let qd = match input.qd {
+        Some(s) => parse_numbers("--qd", s, Some(m.nq()))?,
+        None => vec![0.0; m.nq()],
+    };
+    let dt = parse_numbers("--dt", input.dt, Some(1))?[0];
     if dt <= 0.0 {
         return Err(Bad(format!("--dt must be positive, got {dt}")));
     }
     let mut targets: Vec<Target> = Vec::new();
-    for t in twists {
+    for t in input.twists {
         let (name, values) = split_frame("--twist", t)?;
         let frame = m.find_frame(name)?;
         let v = parse_numbers(&format!("--twist {name}"), values, Some(6))?;
         let i = target_entry(&mut targets, frame);
         targets[i].twist = Twist::from_row_slice(&v);
     }
-    for t in poses {
+    for t in input.poses {
         let (frame, pose) = parse_pose(m, "--target", t)?;
         let i = target_entry(&mut targets, frame);
         targets[i].pose = Some(pose);
@@ -251,29 +299,124 @@ fn step(
     if targets.is_empty() {
         return Err(Bad("give at least one --twist or --target".into()));
     }
-    let frames: Vec<FrameId> = targets.iter().map(|t| t.frame).collect();
-    let mut resolver: Box<dyn Resolver> = match kind {
-        ResolverKind::Unified => Box::new(Unified::new(m, &frames, UnifiedSettings::default())),
-        ResolverKind::Wrist => {
-            if let Some(t) = targets.iter().find(|t| t.pose.is_none()) {
-                let name = &m.frame(t.frame).name;
-                return Err(Bad(format!("the wrist resolver needs --target {name}=POSE as well as its twist")));
-            }
-            Box::new(WristPartitioned::new(m, &frames, WristSettings::default())?)
+    let mut spec = p.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Unified));
+    if let Some(kind) = kind {
+        let kind = match kind {
+            ResolverArg::Unified => ResolverKind::Unified,
+            ResolverArg::Wrist => ResolverKind::Wrist,
+            ResolverArg::Qp => ResolverKind::Qp,
+        };
+        if kind != spec.kind {
+            spec = ResolverSpec::of_kind(kind);
         }
-    };
-    let state = State::at_rest(q);
-    let name = resolver.name();
-    let result = resolver.step(m, &state, &targets, dt);
-    let detail = describe(m, &result.status);
-    if json {
-        print_json(&json!({"qd": result.qd, "status": result.status.as_str(), "detail": detail,
-                           "residual": finite_or_null(result.residual), "resolver": name}));
-    } else {
-        println!("status   {detail}");
-        println!("qd       {}", join(&result.qd));
     }
-    Ok(if matches!(result.status, Status::Failed(_)) { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    if spec.kind == ResolverKind::Wrist {
+        if let Some(t) = targets.iter().find(|t| t.pose.is_none()) {
+            let name = &m.frame(t.frame).name;
+            return Err(Bad(format!("the wrist resolver needs --target {name}=POSE as well as its twist")));
+        }
+    }
+    let frames: Vec<FrameId> = targets.iter().map(|t| t.frame).collect();
+    let state = State { q, qd };
+    let mut out = Map::new();
+    let status = if spec.kind == ResolverKind::Qp {
+        let mut qp = spec.build_qp(m, &frames, &p.world).map_err(|e| Bad(format!("{}: {e}", p.path.display())))?;
+        let result = qp.step(m, &state, &targets, dt).clone();
+        step_json(m, &mut out, "qp", &result);
+        qp_json(m, &qp, &mut out);
+        result.status
+    } else {
+        let mut resolver = spec.build(m, &frames, &p.world).map_err(|e| Bad(format!("{}: {e}", p.path.display())))?;
+        let name = resolver.name();
+        let result = resolver.step(m, &state, &targets, dt).clone();
+        step_json(m, &mut out, name, &result);
+        result.status
+    };
+    if json {
+        print_json(&Value::Object(out));
+    } else {
+        println!("status   {}", out["detail"].as_str().unwrap_or_default());
+        println!("qd       {}", join(&qd_of(&out)));
+        if let Some(levels) = out.get("levels").and_then(Value::as_array) {
+            for (k, l) in levels.iter().enumerate() {
+                println!(
+                    "level {} {} residual {:.3e} ({})",
+                    k + 1,
+                    l["tasks"],
+                    l["residual"].as_f64().unwrap_or(f64::NAN),
+                    l["solver"].as_str().unwrap_or_default()
+                );
+            }
+        }
+    }
+    Ok(if matches!(status, Status::Failed(_)) { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+fn qd_of(out: &Map<String, Value>) -> Vec<f64> {
+    out["qd"].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect()).unwrap_or_default()
+}
+
+fn step_json(m: &Model, out: &mut Map<String, Value>, resolver: &str, result: &StepResult) {
+    out.insert("qd".into(), json!(result.qd));
+    out.insert("status".into(), json!(result.status.as_str()));
+    out.insert("detail".into(), json!(describe(m, &result.status)));
+    out.insert("residual".into(), finite_or_null(result.residual));
+    out.insert("resolver".into(), json!(resolver));
+}
+
+/// The QP's levels and active bounds.
+fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
+    let report = qp.report();
+    let levels: Vec<Value> = qp
+        .level_names()
+        .into_iter()
+        .zip(&report.levels)
+        .map(|(tasks, l)| {
+            let solver = match l.outcome {
+                LevelOutcome::Dense => "dense".to_string(),
+                LevelOutcome::Qp(s) => format!("clarabel {s:?}"),
+                LevelOutcome::Skipped => "skipped".to_string(),
+            };
+            json!({"tasks": tasks, "residual": finite_or_null(l.residual), "iterations": l.iterations,
+                   "solver": solver, "micros": l.micros})
+        })
+        .collect();
+    let active: Vec<Value> = report
+        .active
+        .iter()
+        .map(|a| json!({"joint": m.joint(a.joint).name, "bound": if a.upper { "upper" } else { "lower" }}))
+        .collect();
+    out.insert("levels".into(), json!(levels));
+    out.insert("active".into(), json!(active));
+    out.insert("used_qp".into(), json!(report.used_qp));
+    out.insert("min_clearance".into(), finite_or_null(report.min_clearance));
+    out.insert("micros".into(), json!(report.micros));
+}
+
+fn dynamics(m: &Model, q: &[f64], qd: &[f64], json: bool) -> Result<ExitCode, Bad> {
+    let n = m.nq();
+    let mut data = DynData::new(m);
+    let mut mass = DMatrix::zeros(n, n);
+    let mut bias = vec![0.0; n];
+    let mut gravity = vec![0.0; n];
+    mass_matrix_into(m, &mut data, q, &mut mass);
+    bias_into(m, &mut data, q, qd, &mut bias);
+    gravity_into(m, &mut data, q, &mut gravity);
+    if !mass.iter().chain(&bias).chain(&gravity).all(|x| x.is_finite()) {
+        return Err(Bad("q or qd is too large: the dynamics overflowed".into()));
+    }
+    if json {
+        let rows: Vec<Vec<f64>> = (0..n).map(|i| mass.row(i).iter().copied().collect()).collect();
+        print_json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity}));
+    } else {
+        println!("mass matrix (kg m^2, kg m, kg):");
+        for i in 0..n {
+            println!("  {}", (0..n).map(|j| format!("{:>9.4}", mass[(i, j)])).collect::<Vec<_>>().join(" "));
+        }
+        println!("bias    {}", join(&bias));
+        println!("gravity {}", join(&gravity));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The index of `frame`'s target, added at rest if it is new.

@@ -44,7 +44,8 @@ pub struct FrameDef {
 }
 
 /// Why a model was refused. Each error names the joint or frame and the
-/// field at fault; [`ModelError::field`] gives the field alone.
+/// field at fault; [`ModelError::joint`] or [`ModelError::frame`] gives the
+/// name alone, [`ModelError::field`] the field alone.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
     #[error("joint `{joint}`: the name is used twice")]
@@ -61,8 +62,9 @@ pub enum ModelError {
     UnknownFrame { name: String, known: String },
     #[error("joint `{joint}`: {field} has a non-finite value")]
     NonFinite { joint: String, field: &'static str },
+    /// `field` is `axis` or `twist`, as the screw was given.
     #[error("joint `{joint}`: zero axis")]
-    ZeroAxis { joint: String },
+    ZeroAxis { joint: String, field: &'static str },
     #[error("joint `{joint}`: {what} must have unit length, |{what}| = {norm}")]
     NonUnit { joint: String, what: &'static str, norm: f64 },
     #[error("joint `{joint}`: a revolute twist needs v = −ω × q (zero pitch), but ω·v = {pitch}")]
@@ -79,6 +81,8 @@ pub enum ModelError {
     BadRotation { frame: String },
     #[error("frame `{frame}`: the position has a non-finite value")]
     BadPosition { frame: String },
+    #[error("gravity {gravity:?} has a non-finite value")]
+    NonFiniteGravity { gravity: [f64; 3] },
     #[error("the model has no joints")]
     Empty,
 }
@@ -86,41 +90,64 @@ pub enum ModelError {
 impl ModelError {
     /// The joint or frame the error is about, if any.
     pub fn subject(&self) -> Option<&str> {
+        self.joint().or(self.frame())
+    }
+
+    /// The joint the error is about, if it is about a joint.
+    pub fn joint(&self) -> Option<&str> {
         use ModelError::*;
         match self {
             DuplicateJoint { joint }
             | UnknownParent { joint, .. }
             | ParentAfterChild { joint, .. }
             | NonFinite { joint, .. }
-            | ZeroAxis { joint }
+            | ZeroAxis { joint, .. }
             | NonUnit { joint, .. }
             | Pitch { joint, .. }
             | PrismaticRotates { joint, .. }
             | LimitOrder { joint, .. }
             | NonPositive { joint, .. }
             | BadInertia { joint, .. } => Some(joint),
+            DuplicateFrame { .. }
+            | UnknownFrameJoint { .. }
+            | BadRotation { .. }
+            | BadPosition { .. }
+            | UnknownFrame { .. }
+            | NonFiniteGravity { .. }
+            | Empty => None,
+        }
+    }
+
+    /// The frame the error is about, if it is about a frame.
+    pub fn frame(&self) -> Option<&str> {
+        use ModelError::*;
+        match self {
             DuplicateFrame { frame }
             | UnknownFrameJoint { frame, .. }
             | BadRotation { frame }
             | BadPosition { frame } => Some(frame),
             UnknownFrame { name, .. } => Some(name),
-            Empty => None,
+            // Errors of a joint or of the whole model; `joint` lists every variant.
+            _ => None,
         }
     }
 
-    /// The field of the joint or frame definition at fault.
+    /// The field at fault: of the joint or frame definition, or, for an error
+    /// of the whole model, `gravity` or `branch` (where joints are written).
     pub fn field(&self) -> &'static str {
         use ModelError::*;
         match self {
-            DuplicateJoint { .. } | DuplicateFrame { .. } | UnknownFrame { .. } | Empty => "name",
+            DuplicateJoint { .. } | DuplicateFrame { .. } | UnknownFrame { .. } => "name",
             UnknownParent { .. } | ParentAfterChild { .. } => "parent",
             UnknownFrameJoint { .. } => "joint",
-            NonFinite { field, .. } | NonPositive { field, .. } => field,
-            ZeroAxis { .. } | NonUnit { .. } | Pitch { .. } | PrismaticRotates { .. } => "twist",
+            NonFinite { field, .. } | NonPositive { field, .. } | ZeroAxis { field, .. } => field,
+            NonUnit { .. } | Pitch { .. } | PrismaticRotates { .. } => "twist",
             LimitOrder { .. } => "lower",
             BadInertia { .. } => "inertia",
             BadRotation { .. } => "rotation",
             BadPosition { .. } => "position",
+            NonFiniteGravity { .. } => "gravity",
+            Empty => "branch",
         }
     }
 }
@@ -186,6 +213,9 @@ impl ModelBuilder {
     pub fn build(self) -> Result<Model, ModelError> {
         if self.joints.is_empty() {
             return Err(ModelError::Empty);
+        }
+        if !self.gravity.iter().all(|g| g.is_finite()) {
+            return Err(ModelError::NonFiniteGravity { gravity: self.gravity.into() });
         }
         let known = self.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ");
         let mut joints: Vec<Joint> = Vec::with_capacity(self.joints.len());
@@ -264,12 +294,15 @@ fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {
             t
         }
         Screw::Axis { axis, point } => {
-            if !axis.iter().chain(point.iter()).all(|x| x.is_finite()) {
+            if !axis.iter().all(|x| x.is_finite()) {
                 return Err(ModelError::NonFinite { joint: name(), field: "axis" });
+            }
+            if !point.iter().all(|x| x.is_finite()) {
+                return Err(ModelError::NonFinite { joint: name(), field: "point" });
             }
             let n = axis.norm();
             if n < 1e-12 {
-                return Err(ModelError::ZeroAxis { joint: name() });
+                return Err(ModelError::ZeroAxis { joint: name(), field: "axis" });
             }
             let a = axis / n;
             match def.kind {
@@ -281,13 +314,14 @@ fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {
             }
         }
     };
+    // Only a given twist can fail from here on: one made from an axis is unit.
     let v = twist.fixed_rows::<3>(0);
     let w = twist.fixed_rows::<3>(3);
     match def.kind {
         JointKind::Revolute => {
             let n = w.norm();
             if n < 1e-12 {
-                return Err(ModelError::ZeroAxis { joint: name() });
+                return Err(ModelError::ZeroAxis { joint: name(), field: "twist" });
             }
             if (n - 1.0).abs() > UNIT_TOL {
                 return Err(ModelError::NonUnit { joint: name(), what: "ω", norm: n });
@@ -303,7 +337,7 @@ fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {
             }
             let n = v.norm();
             if n < 1e-12 {
-                return Err(ModelError::ZeroAxis { joint: name() });
+                return Err(ModelError::ZeroAxis { joint: name(), field: "twist" });
             }
             if (n - 1.0).abs() > UNIT_TOL {
                 return Err(ModelError::NonUnit { joint: name(), what: "v", norm: n });
@@ -315,7 +349,8 @@ fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {
 
 fn check_limits(joint: &str, l: &Limits) -> Result<Limits, ModelError> {
     if l.lower.is_nan() || l.upper.is_nan() {
-        return Err(ModelError::NonFinite { joint: joint.into(), field: "lower" });
+        let field = if l.lower.is_nan() { "lower" } else { "upper" };
+        return Err(ModelError::NonFinite { joint: joint.into(), field });
     }
     if l.lower > l.upper {
         return Err(ModelError::LimitOrder { joint: joint.into(), lower: l.lower, upper: l.upper });

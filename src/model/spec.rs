@@ -16,8 +16,11 @@ use serde::Deserialize;
 use thiserror::Error;
 use toml::Spanned;
 
-use super::{FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, Screw};
+use super::{FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
+use crate::geometry::Shape;
 use crate::math::{so3, Se3, Twist};
+use crate::resolve::config::ResolverSpec;
+use crate::resolve::qp::{Body, ClearanceSettings, World};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -36,6 +39,10 @@ pub struct Problem {
     /// The branches as the file gives them, with their joints.
     pub branches: Vec<Branch>,
     pub start: Start,
+    /// The `[resolver]` table, if the file has one.
+    pub resolver: Option<ResolverSpec>,
+    /// Link capsules and obstacles, and the clearance dampers' settings.
+    pub world: World,
 }
 
 /// A named chain of joints, as written in the problem file.
@@ -56,8 +63,58 @@ pub struct Start {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ProblemSpec {
-    robot: RobotSpec,
+    robot: Spanned<RobotSpec>,
     start: Option<StartSpec>,
+    resolver: Option<Spanned<ResolverSpec>>,
+    #[serde(default)]
+    obstacle: Vec<Spanned<ObstacleSpec>>,
+    clearance: Option<Spanned<ClearanceSpec>>,
+}
+
+/// A fixed obstacle: one of `sphere`, `capsule` or `box`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleSpec {
+    name: String,
+    sphere: Option<SphereSpec>,
+    capsule: Option<CapsuleSpec>,
+    #[serde(rename = "box")]
+    cuboid: Option<BoxSpec>,
+}
+
+#[derive(Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SphereSpec {
+    center: [f64; 3],
+    radius: f64,
+}
+
+/// The points within `radius` of the segment a–b (space frame, at the zero
+/// configuration for a link).
+#[derive(Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CapsuleSpec {
+    a: [f64; 3],
+    b: [f64; 3],
+    radius: f64,
+}
+
+#[derive(Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxSpec {
+    center: [f64; 3],
+    half_extents: [f64; 3],
+    /// Rows of the box's orientation; identity when absent.
+    rotation: Option<[[f64; 3]; 3]>,
+}
+
+/// The velocity dampers (see `ClearanceSettings`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClearanceSpec {
+    influence: Option<f64>,
+    safety: Option<f64>,
+    speed: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -66,11 +123,13 @@ struct RobotSpec {
     name: String,
     #[serde(default)]
     gravity: [f64; 3],
-    branch: Vec<BranchSpec>,
+    branch: Vec<Spanned<BranchSpec>>,
     #[serde(default)]
     frame: Vec<Spanned<FrameSpec>>,
 }
 
+/// A branch may be empty (`joint = []`): it mounts nothing, but its `parent`,
+/// like any, must name a joint listed before it.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct BranchSpec {
@@ -99,6 +158,8 @@ struct JointSpec {
     /// [ixx, iyy, izz, ixy, ixz, iyz] about the centre of mass.
     #[serde(default)]
     inertia: [f64; 6],
+    /// The link's collision capsule, for clearance.
+    capsule: Option<CapsuleSpec>,
 }
 
 #[derive(Deserialize)]
@@ -133,17 +194,37 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
     let spec: ProblemSpec = {
         let de = toml::Deserializer::parse(src).map_err(|e| at.toml(e, String::new()))?;
         serde_path_to_error::deserialize(de).map_err(|e| {
-            let field = e.path().to_string();
+            // `toml::Spanned` shows in the path as a field the user never wrote.
+            let field = e.path().to_string().replace(".$__serde_spanned_private_value", "");
             at.toml(e.into_inner(), field)
         })?
     };
+    let robot_span = spec.robot.span();
+    let robot = spec.robot.into_inner();
 
-    // Where each joint and frame was written, to place the builder's errors.
-    let mut places: Vec<(String, String, Range<usize>)> = Vec::new();
-    let mut builder = ModelBuilder::new(spec.robot.name.clone()).gravity(Vector3::from(spec.robot.gravity));
+    // Where each joint and frame was written, in order, to place the builder's errors.
+    let mut joints: Vec<(&str, String, Range<usize>)> = Vec::new();
+    let mut frames: Vec<(&str, String, Range<usize>)> = Vec::new();
+    // Every joint's name, in file order, which is q order.
+    let all: Vec<&str> =
+        robot.branch.iter().flat_map(|b| &b.get_ref().joint).map(|j| j.get_ref().name.as_str()).collect();
+    let mut builder = ModelBuilder::new(robot.name.clone()).gravity(Vector3::from(robot.gravity));
     let mut branches = Vec::new();
-    for (b, branch) in spec.robot.branch.iter().enumerate() {
-        let first = places.len();
+    let mut link_shapes: Vec<(String, Shape)> = Vec::new();
+    for (b, branch) in robot.branch.iter().enumerate() {
+        let (branch_span, branch) = (branch.span(), branch.get_ref());
+        // Checked here rather than by the builder, to blame the branch's own
+        // `parent` key, and to check the parent of an empty branch too.
+        let listed = &all[..joints.len()];
+        if let Some(p) = branch.parent.as_deref().filter(|p| !listed.contains(p)) {
+            let message = if all.contains(&p) {
+                format!("branch `{}`: its parent `{p}` comes after it; list a parent before its children", branch.name)
+            } else {
+                format!("branch `{}`: unknown parent `{p}`; joints are {}", branch.name, all.join(", "))
+            };
+            return Err(at.error(&branch_span, format!("robot.branch[{b}].parent"), message));
+        }
+        let first = joints.len();
         branches.push(Branch { name: branch.name.clone(), joints: (first..first + branch.joint.len()).collect() });
         let mut previous = branch.parent.clone();
         for (k, joint) in branch.joint.iter().enumerate() {
@@ -152,12 +233,16 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
             let j = joint.get_ref();
             let def = joint_def(j, previous.clone())
                 .map_err(|(field, message)| at.error(&span, format!("{key}.{field}"), message))?;
-            places.push((j.name.clone(), key, span));
+            if let Some(c) = j.capsule {
+                let shape = capsule(&c).map_err(|m| at.error(&span, format!("{key}.capsule"), m))?;
+                link_shapes.push((j.name.clone(), shape));
+            }
+            joints.push((&j.name, key, span));
             previous = Some(j.name.clone());
             builder = builder.joint(def);
         }
     }
-    for (k, frame) in spec.robot.frame.iter().enumerate() {
+    for (k, frame) in robot.frame.iter().enumerate() {
         let f = frame.get_ref();
         let key = format!("robot.frame[{k}]");
         let rotation = f.rotation.map(|r| Matrix3::from_fn(|i, j| r[i][j])).unwrap_or_else(Matrix3::identity);
@@ -166,14 +251,20 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
             joint: f.joint.clone(),
             pose0: Se3::new(rotation, Vector3::from(f.position)),
         });
-        places.push((f.name.clone(), key, frame.span()));
+        frames.push((&f.name, key, frame.span()));
     }
     let model = builder.build().map_err(|e| {
-        let place = e.subject().and_then(|s| places.iter().find(|(name, _, _)| name == s));
-        match place {
-            Some((_, key, span)) => at.error(span, format!("{key}.{}", e.field()), e.to_string()),
-            None => at.error(&(0..0), "robot".into(), e.to_string()),
-        }
+        // A repeated name is the fault of its second definition; any other
+        // error of a repeated name is met first, at its first definition.
+        let nth = usize::from(matches!(e, ModelError::DuplicateJoint { .. } | ModelError::DuplicateFrame { .. }));
+        let place = match (e.joint(), e.frame()) {
+            (Some(name), _) => joints.iter().filter(|p| p.0 == name).nth(nth),
+            (_, Some(name)) => frames.iter().filter(|p| p.0 == name).nth(nth),
+            (None, None) => None,
+        };
+        // Errors of the whole model (gravity, no joints) belong to `[robot]`.
+        let (key, span) = place.map_or(("robot", &robot_span), |(_, key, span)| (key.as_str(), span));
+        at.error(span, format!("{key}.{}", e.field()), e.to_string())
     })?;
 
     let mut start = Start::default();
@@ -199,7 +290,81 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
             start.poses.push((frame, g));
         }
     }
-    Ok(Problem { path: path.to_path_buf(), model, branches, start })
+    let resolver = match spec.resolver {
+        Some(r) => {
+            let (span, r) = (r.span(), r.into_inner());
+            r.check(&model)
+                .map_err(|(field, message, at_level)| at.error(&at_level.unwrap_or(span), field, message))?;
+            Some(r)
+        }
+        None => None,
+    };
+    let mut world = World::default();
+    for (name, shape) in link_shapes {
+        world.bodies.push(Body { joint: model.joint_id(&name), name: format!("link {name}"), shape });
+    }
+    for (k, obstacle) in spec.obstacle.iter().enumerate() {
+        let (span, o) = (obstacle.span(), obstacle.get_ref());
+        let field = format!("obstacle[{k}]");
+        let shape = match (o.sphere, o.capsule, o.cuboid) {
+            (Some(s), None, None) if s.radius.is_finite() && s.radius >= 0.0 && finite(&s.center) => {
+                Shape::Sphere { center: Vector3::from(s.center), radius: s.radius }
+            }
+            (Some(_), None, None) => {
+                return Err(at.error(&span, format!("{field}.sphere"), "needs a finite centre and radius ≥ 0".into()))
+            }
+            (None, Some(c), None) => capsule(&c).map_err(|m| at.error(&span, format!("{field}.capsule"), m))?,
+            (None, None, Some(b)) => cuboid(&b).map_err(|m| at.error(&span, format!("{field}.box"), m))?,
+            _ => {
+                let msg = format!("obstacle `{}`: give exactly one of `sphere`, `capsule` or `box`", o.name);
+                return Err(at.error(&span, field, msg));
+            }
+        };
+        world.bodies.push(Body { name: o.name.clone(), joint: None, shape });
+    }
+    if let Some(c) = spec.clearance {
+        let (span, c) = (c.span(), c.into_inner());
+        let d = ClearanceSettings::default();
+        let settings = ClearanceSettings {
+            influence: c.influence.unwrap_or(d.influence),
+            safety: c.safety.unwrap_or(d.safety),
+            speed: c.speed.unwrap_or(d.speed),
+        };
+        let ok = settings.safety.is_finite()
+            && settings.safety >= 0.0
+            && settings.influence.is_finite()
+            && settings.influence > settings.safety
+            && settings.speed.is_finite()
+            && settings.speed > 0.0;
+        if !ok {
+            let msg = "needs 0 ≤ safety < influence and speed > 0, all finite".to_string();
+            return Err(at.error(&span, "clearance".into(), msg));
+        }
+        world.settings = settings;
+    }
+    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world })
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn capsule(c: &CapsuleSpec) -> Result<Shape, String> {
+    if !(finite(&c.a) && finite(&c.b) && c.radius.is_finite() && c.radius >= 0.0) {
+        return Err("a capsule needs finite end points and a radius ≥ 0".into());
+    }
+    Ok(Shape::Capsule { a: Vector3::from(c.a), b: Vector3::from(c.b), radius: c.radius })
+}
+
+fn cuboid(b: &BoxSpec) -> Result<Shape, String> {
+    if !(finite(&b.center) && b.half_extents.iter().all(|h| h.is_finite() && *h >= 0.0)) {
+        return Err("a box needs a finite centre and half extents ≥ 0".into());
+    }
+    let rotation = b.rotation.map(|r| Matrix3::from_fn(|i, j| r[i][j])).unwrap_or_else(Matrix3::identity);
+    if !so3::is_rotation(&rotation, 1e-6) {
+        return Err("the box rotation is not orthonormal with determinant 1 (to 1e-6)".into());
+    }
+    Ok(Shape::Box { pose: Se3::new(rotation, Vector3::from(b.center)), half_extents: Vector3::from(b.half_extents) })
 }
 
 /// A homogeneous pose from its four rows, checked: a rotation block that is
@@ -265,7 +430,8 @@ impl Locator<'_> {
     fn line_col(&self, offset: usize) -> (usize, usize) {
         let before = &self.src[..offset.min(self.src.len())];
         let line = before.matches('\n').count() + 1;
-        let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+        // Characters, not bytes: editors count `ω` as one column.
+        let column = before[before.rfind('\n').map_or(0, |i| i + 1)..].chars().count() + 1;
         (line, column)
     }
 
@@ -273,7 +439,8 @@ impl Locator<'_> {
     /// own key is written, when it can be found: inside the span, or for a
     /// `[[table]]` (whose span is its header) in the lines up to the next header.
     fn error(&self, span: &Range<usize>, field: String, message: String) -> ProblemError {
-        let key = field.rsplit('.').next().unwrap_or_default();
+        // The key as written: the last segment of the path, without an index.
+        let key = field.rsplit('.').next().unwrap_or_default().split('[').next().unwrap_or_default();
         let text = match self.src.get(span.clone()).unwrap_or_default() {
             header if header.starts_with('[') => {
                 let body = &self.src[span.end..];

@@ -7,9 +7,11 @@
 //!   centres by pseudo-inverse, wrist angles in closed form.
 //! - [`solve_pose`]: position-level IK for waypoints.
 
+pub mod config;
 mod ik;
 mod nullspace;
 mod pinv;
+pub mod qp;
 pub mod spherical;
 mod unified;
 mod wrist;
@@ -17,6 +19,7 @@ mod wrist;
 pub use ik::{solve_pose, IkSettings, IkSolution, IkStatus, PoseTarget};
 pub use nullspace::NullSpace;
 pub use pinv::{PinvInfo, PinvSettings};
+pub use qp::{LevelSpec, Mode, QpResolver, QpSettings};
 pub use unified::{Unified, UnifiedSettings};
 pub use wrist::{WristPartitioned, WristSettings};
 
@@ -77,6 +80,9 @@ pub enum Failure {
     },
     /// The SVD did not converge or the result was not finite.
     Numerical,
+    /// The QP solver found no solution for level 1 (the hard constraints
+    /// conflict, or it did not converge).
+    Solver,
 }
 
 /// The outcome of a step, never to be ignored.
@@ -84,8 +90,9 @@ pub enum Failure {
 pub enum Status {
     /// Every task velocity met to tolerance.
     Solved,
-    /// The best that could be done: the tasks lost rank or are not met.
-    Degraded { rank: usize, rows: usize, residual: f64 },
+    /// The best that could be done: the tasks of `level` (0 is the first)
+    /// lost rank or could not be met within the hard constraints.
+    Degraded { level: usize, rank: usize, rows: usize, residual: f64 },
     /// No solution; `qd` is zero.
     Failed(Failure),
 }
@@ -108,8 +115,11 @@ impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Status::Solved => write!(f, "solved"),
-            Status::Degraded { rank, rows, residual } => {
-                write!(f, "degraded: task rank {rank} of {rows} rows, residual {residual:.3e}")
+            Status::Degraded { level, rank, rows, residual } if rank < rows => {
+                write!(f, "degraded: level {} lost rank ({rank} of {rows} rows), residual {residual:.3e}", level + 1)
+            }
+            Status::Degraded { level, residual, .. } => {
+                write!(f, "degraded: level {} cannot be met within the hard limits, residual {residual:.3e}", level + 1)
             }
             Status::Failed(why) => match why {
                 Failure::NonPositiveDt(dt) => write!(f, "failed: dt must be finite and positive, got {dt}"),
@@ -122,6 +132,7 @@ impl fmt::Display for Status {
                     write!(f, "failed: no wrist angles reach the orientation of frame #{frame}")
                 }
                 Failure::Numerical => write!(f, "failed: numerical breakdown"),
+                Failure::Solver => write!(f, "failed: the QP solver found no solution for level 1"),
             },
         }
     }

@@ -93,7 +93,7 @@ impl Resolver for Unified {
         self.result.status = if info.rank == rows && residual <= self.settings.tolerance * scale {
             Status::Solved
         } else {
-            Status::Degraded { rank: info.rank, rows, residual }
+            Status::Degraded { level: 0, rank: info.rank, rows, residual }
         };
         &self.result
     }

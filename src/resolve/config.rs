@@ -1,0 +1,284 @@
+//! The `[resolver]` table of a problem file: which resolver, its settings
+//! and, for the QP resolver, the ranked levels of tasks and objectives.
+//!
+//! ```toml
+//! [resolver]
+//! kind = "qp"            # "unified" (Eq. 7), "wrist" (Eqs. 8–15) or "qp"
+//! gain = 10.0            # pose feedback gain K, 1/s
+//! mode = "strict"        # QP: "strict" cascade or one "weighted" QP
+//!
+//! [[resolver.level]]     # QP: level 1, then 2, …
+//! tasks = ["E2", "E3"]   # a frame name tracks that frame's target
+//!
+//! [[resolver.level]]
+//! tasks = ["torque"]     # or an objective: torque, kinetic_energy,
+//!                        # manipulability, clearance, joint_centering,
+//!                        # min_velocity, min_acceleration
+//! ```
+//! A task may also be a table: `{ frame = "E2", position = [true, true, true],
+//! orientation = [false, false, false], gain = 5.0 }` to track selected axes,
+//! or `{ objective = "joint_centering", gain = 2.0 }`.
+
+use serde::Deserialize;
+
+use super::qp::{
+    ClearanceObjective, FrameAxes, FrameTask, JointCentering, LevelSpec, Manipulability, MinAcceleration,
+    MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, Task, World,
+};
+use super::{NullSpace, PinvSettings, Resolver, Unified, UnifiedSettings, WristPartitioned, WristSettings};
+use crate::model::{FrameId, Model};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ResolverKind {
+    #[default]
+    Unified,
+    Wrist,
+    Qp,
+}
+
+impl ResolverKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ResolverKind::Unified => "unified",
+            ResolverKind::Wrist => "wrist",
+            ResolverKind::Qp => "qp",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModeSpec {
+    Strict,
+    Weighted,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResolverSpec {
+    #[serde(default)]
+    pub kind: ResolverKind,
+    /// Pose feedback gain K (1/s). Default 10.
+    pub gain: Option<f64>,
+    /// Unified and wrist: the null-space term.
+    pub null_space: Option<NullSpaceSpec>,
+    /// Unified and wrist: the pseudo-inverse's rank cut-off and damping.
+    pub rcond: Option<f64>,
+    pub damping: Option<f64>,
+    /// QP settings (defaults in [`QpSettings`]).
+    pub mode: Option<ModeSpec>,
+    pub limit_zone: Option<f64>,
+    pub level_tolerance: Option<f64>,
+    pub regularization: Option<f64>,
+    pub max_iterations: Option<u32>,
+    pub tolerance: Option<f64>,
+    pub iterative_refinement: Option<bool>,
+    #[serde(default)]
+    pub level: Vec<toml::Spanned<LevelEntry>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum NullSpaceSpec {
+    Zero,
+    JointCentering { gain: f64 },
+    Manipulability { gain: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LevelEntry {
+    /// Weight of the level's tasks in weighted mode. Default 1.
+    pub weight: Option<f64>,
+    pub tasks: Vec<TaskEntry>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum TaskEntry {
+    /// A frame name, or an objective's name.
+    Name(String),
+    Frame {
+        frame: String,
+        position: Option<[bool; 3]>,
+        orientation: Option<[bool; 3]>,
+        gain: Option<f64>,
+    },
+    Objective {
+        objective: String,
+        gain: Option<f64>,
+    },
+}
+
+const OBJECTIVES: &str =
+    "torque, kinetic_energy, manipulability, clearance, joint_centering, min_velocity, min_acceleration";
+
+impl ResolverSpec {
+    /// The spec of a resolver of this kind with every default.
+    pub fn of_kind(kind: ResolverKind) -> Self {
+        Self {
+            kind,
+            gain: None,
+            null_space: None,
+            rcond: None,
+            damping: None,
+            mode: None,
+            limit_zone: None,
+            level_tolerance: None,
+            regularization: None,
+            max_iterations: None,
+            tolerance: None,
+            iterative_refinement: None,
+            level: Vec::new(),
+        }
+    }
+
+    /// Builds the resolver for targets on `frames`; the QP keeps clearance
+    /// between the bodies of `world`. A QP spec without levels tracks `frames`
+    /// at level 1 and nothing else. The error names the offending entry.
+    pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<Box<dyn Resolver>, String> {
+        let gain = self.gain.unwrap_or(10.0);
+        let pinv = PinvSettings {
+            rcond: self.rcond.unwrap_or(PinvSettings::default().rcond),
+            damping: self.damping.unwrap_or(0.0),
+        };
+        let null_space = match self.null_space {
+            None | Some(NullSpaceSpec::Zero) => NullSpace::Zero,
+            Some(NullSpaceSpec::JointCentering { gain }) => NullSpace::JointCentering { gain },
+            Some(NullSpaceSpec::Manipulability { gain }) => NullSpace::Manipulability { gain },
+        };
+        match self.kind {
+            ResolverKind::Unified => {
+                let s = UnifiedSettings { pinv, gain, null_space, ..UnifiedSettings::default() };
+                Ok(Box::new(Unified::new(model, frames, s)))
+            }
+            ResolverKind::Wrist => {
+                let s = WristSettings { pinv, gain, null_space, ..WristSettings::default() };
+                Ok(Box::new(WristPartitioned::new(model, frames, s)?))
+            }
+            ResolverKind::Qp => Ok(Box::new(self.build_qp(model, frames, world)?)),
+        }
+    }
+
+    /// Checks every name and number against `model`; the error gives the
+    /// field (`resolver.level[1].tasks[0]`), what is wrong and, for a level,
+    /// where the level is written.
+    pub fn check(&self, model: &Model) -> Result<(), (String, String, Option<std::ops::Range<usize>>)> {
+        let positive = |field: &str, v: Option<f64>| match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => {
+                Err((format!("resolver.{field}"), format!("must be finite and positive, got {x}"), None))
+            }
+            _ => Ok(()),
+        };
+        positive("gain", self.gain)?;
+        positive("limit_zone", self.limit_zone)?;
+        positive("level_tolerance", self.level_tolerance)?;
+        positive("regularization", self.regularization)?;
+        positive("tolerance", self.tolerance)?;
+        let tracked: Vec<FrameId> = Vec::new();
+        for (k, level) in self.level.iter().enumerate() {
+            let span = Some(level.span());
+            let level = level.get_ref();
+            positive(&format!("level[{k}].weight"), level.weight).map_err(|(f, m, _)| (f, m, span.clone()))?;
+            if level.tasks.is_empty() {
+                return Err((format!("resolver.level[{k}].tasks"), "a level needs at least one task".into(), span));
+            }
+            for (i, t) in level.tasks.iter().enumerate() {
+                task(model, t, 1.0, &tracked)
+                    .map_err(|e| (format!("resolver.level[{k}].tasks[{i}]"), e, span.clone()))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The QP resolver of this spec.
+    pub fn build_qp(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<QpResolver, String> {
+        let d = QpSettings::default();
+        let settings = QpSettings {
+            mode: match self.mode {
+                Some(ModeSpec::Weighted) => Mode::Weighted,
+                _ => Mode::Strict,
+            },
+            limit_zone: self.limit_zone.unwrap_or(d.limit_zone),
+            level_tolerance: self.level_tolerance.unwrap_or(d.level_tolerance),
+            regularization: self.regularization.unwrap_or(d.regularization),
+            max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
+            tolerance: self.tolerance.unwrap_or(d.tolerance),
+            iterative_refinement: self.iterative_refinement.unwrap_or(d.iterative_refinement),
+            ..d
+        };
+        let gain = self.gain.unwrap_or(10.0);
+        let levels = if self.level.is_empty() {
+            let tasks = frames
+                .iter()
+                .map(|&f| Box::new(FrameTask::new(model, f, FrameAxes::Full, gain)) as Box<dyn Task>)
+                .collect();
+            vec![LevelSpec::new(tasks)]
+        } else {
+            // Manipulability serves the frames that have tasks.
+            let tracked: Vec<FrameId> = self
+                .level
+                .iter()
+                .flat_map(|l| &l.get_ref().tasks)
+                .filter_map(|t| match t {
+                    TaskEntry::Name(name) | TaskEntry::Frame { frame: name, .. } => model.frame_id(name),
+                    TaskEntry::Objective { .. } => None,
+                })
+                .collect();
+            let mut levels = Vec::new();
+            for (k, entry) in self.level.iter().enumerate() {
+                let entry = entry.get_ref();
+                let tasks = entry
+                    .tasks
+                    .iter()
+                    .map(|t| task(model, t, gain, &tracked))
+                    .collect::<Result<Vec<_>, String>>()
+                    .map_err(|e| format!("resolver.level[{k}]: {e}"))?;
+                levels.push(LevelSpec { tasks, weight: entry.weight.unwrap_or(1.0) });
+            }
+            levels
+        };
+        QpResolver::with_world(model, levels, settings, world.clone())
+    }
+}
+
+fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]) -> Result<Box<dyn Task>, String> {
+    let frame_task = |name: &str, axes: FrameAxes, gain: f64| -> Result<Box<dyn Task>, String> {
+        let f = model.find_frame(name).map_err(|e| e.to_string())?;
+        Ok(Box::new(FrameTask::new(model, f, axes, gain)))
+    };
+    match entry {
+        TaskEntry::Name(name) => match objective(model, name, None, tracked) {
+            Some(t) => Ok(t),
+            None => frame_task(name, FrameAxes::Full, default_gain).map_err(|_| {
+                format!(
+                    "`{name}` is neither a frame ({}) nor an objective ({OBJECTIVES})",
+                    model.frame_names().join(", ")
+                )
+            }),
+        },
+        TaskEntry::Frame { frame, position, orientation, gain } => {
+            let axes = match (position, orientation) {
+                (None, None) => FrameAxes::Full,
+                (p, o) => FrameAxes::Axes { position: p.unwrap_or([false; 3]), orientation: o.unwrap_or([false; 3]) },
+            };
+            frame_task(frame, axes, gain.unwrap_or(default_gain))
+        }
+        TaskEntry::Objective { objective: name, gain } => objective(model, name, *gain, tracked)
+            .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}")),
+    }
+}
+
+fn objective(model: &Model, name: &str, gain: Option<f64>, tracked: &[FrameId]) -> Option<Box<dyn Task>> {
+    Some(match name {
+        "torque" => Box::new(MinTorque),
+        "kinetic_energy" => Box::new(MinKineticEnergy),
+        "manipulability" => Box::new(Manipulability::new(model, tracked.to_vec(), gain.unwrap_or(1.0))),
+        "clearance" => Box::new(ClearanceObjective { gain: gain.unwrap_or(1.0) }),
+        "joint_centering" => Box::new(JointCentering { gain: gain.unwrap_or(1.0) }),
+        "min_velocity" => Box::new(MinVelocity),
+        "min_acceleration" => Box::new(MinAcceleration),
+        _ => return None,
+    })
+}

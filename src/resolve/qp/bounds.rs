@@ -1,0 +1,82 @@
+//! Joint limits as one box on θ̇ per step: velocity bounds, position limits
+//! after integration (θ + θ̇·dt stays in [lo, hi]) with a damping zone,
+//! acceleration bounds, and locked joints.
+
+use crate::model::Model;
+
+/// Which bounds had to give way this step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BoxConflicts {
+    /// Joints whose acceleration bound could not be met together with their
+    /// position and velocity limits (those won).
+    pub acceleration: usize,
+}
+
+/// Writes lower[j] ≤ θ̇_j ≤ upper[j].
+///
+/// Toward a limit at distance d the speed is at most
+/// min(v_max, v_max·d/zone, d/dt, braking speed √(2 a d)), so joints slow
+/// down inside the zone, reach the limit at zero speed, and never pass it
+/// after integration. A joint already past a limit is driven back at up to
+/// v_max.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn joint_box(
+    model: &Model,
+    q: &[f64],
+    qd_prev: &[f64],
+    dt: f64,
+    locked: &[bool],
+    zone: f64,
+    lower: &mut [f64],
+    upper: &mut [f64],
+) -> BoxConflicts {
+    let mut conflicts = BoxConflicts::default();
+    for (j, joint) in model.joints().iter().enumerate() {
+        if locked[j] {
+            lower[j] = 0.0;
+            upper[j] = 0.0;
+            continue;
+        }
+        let l = &joint.limits;
+        let toward = |d: f64, accel: Option<f64>| -> f64 {
+            if d < 0.0 {
+                return (d / dt).max(-l.velocity); // negative: must move away
+            }
+            let mut s = l.velocity.min(d / dt);
+            if zone > 0.0 {
+                s = s.min(l.velocity * d / zone);
+            }
+            if let Some(a) = accel {
+                let half = 0.5 * a * dt;
+                s = s.min((2.0 * a * d + half * half).sqrt() - half);
+            }
+            s
+        };
+        let (d_lo, d_hi) = (q[j] - l.lower, l.upper - q[j]);
+        let (lo, hi) = (-toward(d_lo, l.acceleration), toward(d_hi, l.acceleration));
+        match l.acceleration {
+            Some(a) => {
+                let (alo, ahi) = (qd_prev[j] - a * dt, qd_prev[j] + a * dt);
+                if alo.max(lo) <= ahi.min(hi) {
+                    lower[j] = alo.max(lo);
+                    upper[j] = ahi.min(hi);
+                } else {
+                    conflicts.acceleration += 1;
+                    lower[j] = lo;
+                    upper[j] = hi;
+                }
+            }
+            None => {
+                lower[j] = lo;
+                upper[j] = hi;
+            }
+        }
+        if lower[j] > upper[j] {
+            // Past both limits at once is impossible; past one, move back.
+            let mid = 0.5 * (lower[j] + upper[j]);
+            lower[j] = mid;
+            upper[j] = mid;
+        }
+    }
+    conflicts
+}

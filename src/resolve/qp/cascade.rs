@@ -1,0 +1,154 @@
+//! The equality-only hierarchy, solved densely in closed form: each level is
+//! a least-squares problem in the null space left by the levels above.
+//!
+//! x ← x + Z y with y = (A Z)⁺ (b − A x), then Z ← Z V₀ where V₀ spans the
+//! null space of A Z. With one level this is the minimum-norm J⁺b of the
+//! unified resolver. When its result satisfies every inequality it is also
+//! the exact optimum of the constrained hierarchy, and no QP is needed.
+
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
+use faer::reborrow::ReborrowMut;
+use faer::{Mat, MatRef, Par};
+
+pub(crate) struct EqualityCascade {
+    n: usize,
+    /// Basis of the remaining null space, n × rank (first `rank` columns).
+    z: Mat<f64>,
+    z_next: Mat<f64>,
+    az: Mat<f64>,
+    u: Mat<f64>,
+    v: Mat<f64>,
+    s: Diag<f64>,
+    r: Vec<f64>,
+    rank: usize,
+    rcond: f64,
+    mem: MemBuffer,
+}
+
+/// What one level of the cascade achieved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct CascadeLevel {
+    /// Rank of the level's rows within the null space left to it.
+    pub rank: usize,
+}
+
+impl EqualityCascade {
+    pub fn new(n: usize, max_rows: usize, rcond: f64) -> Self {
+        let req = StackReq::any_of(
+            &(1..=max_rows.max(1))
+                .flat_map(|m| (1..=n).map(move |c| (m, c)))
+                .map(|(m, c)| {
+                    svd_scratch::<f64>(
+                        m,
+                        c,
+                        ComputeSvdVectors::Thin,
+                        ComputeSvdVectors::Full,
+                        Par::Seq,
+                        Default::default(),
+                    )
+                })
+                .collect::<Vec<_>>(),
+        );
+        let k = max_rows.min(n);
+        Self {
+            n,
+            z: Mat::identity(n, n),
+            z_next: Mat::zeros(n, n),
+            az: Mat::zeros(max_rows, n),
+            u: Mat::zeros(max_rows, k),
+            v: Mat::zeros(n, n),
+            s: Diag::zeros(k),
+            r: vec![0.0; max_rows],
+            rank: n,
+            rcond,
+            mem: MemBuffer::new(req),
+        }
+    }
+
+    /// Starts a new hierarchy: x = 0, the whole space free.
+    pub fn reset(&mut self, x: &mut [f64]) {
+        x.fill(0.0);
+        self.z.fill(0.0);
+        for i in 0..self.n {
+            self.z[(i, i)] = 1.0;
+        }
+        self.rank = self.n;
+    }
+
+    /// Adds a level A x ≈ b (A is `b.len()` × n) and updates `x`.
+    /// Returns `None` if the SVD did not converge.
+    pub fn push(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
+        let m = b.len();
+        let (n, r) = (self.n, self.rank);
+        if m == 0 {
+            return Some(CascadeLevel { rank: 0 });
+        }
+        // Residual left to this level and its rows in the free directions.
+        for i in 0..m {
+            let mut acc = b[i];
+            for j in 0..n {
+                acc -= a[(i, j)] * x[j];
+            }
+            self.r[i] = acc;
+        }
+        if r == 0 {
+            return Some(CascadeLevel { rank: 0 });
+        }
+        let mut az = self.az.as_mut().submatrix_mut(0, 0, m, r);
+        faer::linalg::matmul::matmul(
+            az.rb_mut(),
+            faer::Accum::Replace,
+            a,
+            self.z.as_ref().submatrix(0, 0, n, r),
+            1.0,
+            Par::Seq,
+        );
+        let k = m.min(r);
+        let mut u = self.u.as_mut().submatrix_mut(0, 0, m, k);
+        let mut v = self.v.as_mut().submatrix_mut(0, 0, r, r);
+        let mut s = self.s.as_mut().column_vector_mut().subrows_mut(0, k);
+        let stack = MemStack::new(&mut self.mem);
+        svd(
+            az.as_ref(),
+            s.rb_mut().as_diagonal_mut(),
+            Some(u.rb_mut()),
+            Some(v.rb_mut()),
+            Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .ok()?;
+        let sigma_max = (0..k).map(|i| s[i]).fold(0.0, f64::max);
+        let cut = self.rcond * sigma_max;
+        let rank = (0..k).filter(|&i| s[i] > cut && s[i] > 0.0).count();
+        // x += Z V Σ⁺ Uᵀ r over the kept singular values.
+        for i in 0..rank {
+            let mut c = 0.0;
+            for row in 0..m {
+                c += u[(row, i)] * self.r[row];
+            }
+            c /= s[i];
+            for (j, xj) in x.iter_mut().enumerate() {
+                let zv: f64 = (0..r).map(|l| self.z[(j, l)] * v[(l, i)]).sum();
+                *xj += zv * c;
+            }
+        }
+        // Z ← Z V₀: the directions this level leaves free.
+        let left = r - rank;
+        if left > 0 {
+            faer::linalg::matmul::matmul(
+                self.z_next.as_mut().submatrix_mut(0, 0, n, left),
+                faer::Accum::Replace,
+                self.z.as_ref().submatrix(0, 0, n, r),
+                v.as_ref().submatrix(0, rank, r, left),
+                1.0,
+                Par::Seq,
+            );
+            std::mem::swap(&mut self.z, &mut self.z_next);
+        }
+        self.rank = left;
+        Some(CascadeLevel { rank })
+    }
+}

@@ -1,0 +1,616 @@
+//! The QP resolver: every step, joint velocities that track the frame
+//! targets while joint limits hold exactly, with secondary goals met in the
+//! order the configuration ranks them.
+//!
+//! A level is a set of tasks (rows A θ̇ ≈ b, weighted within the level).
+//! Strict mode solves a cascade, one level after another, each keeping the
+//! rows of every level above within `level_tolerance` of their optimum;
+//! weighted mode merges all tasks into one level for comparison. Hard
+//! constraints (the joint box of [`bounds`]) hold at every level; task rows
+//! carry slack variables, so level 1 is never infeasible.
+//!
+//! First the equality-only cascade is solved densely in closed form; when its
+//! θ̇ already satisfies every bound it is the exact optimum of the
+//! constrained hierarchy and clarabel is not called. Otherwise each level is
+//! a clarabel QP built once with a fixed pattern and updated in place.
+
+mod bounds;
+mod cascade;
+pub mod clearance;
+mod level;
+mod tasks;
+
+pub use bounds::BoxConflicts;
+pub use clearance::{Body, Clearance, ClearanceSettings, World};
+pub use tasks::{
+    ClearanceObjective, FrameAxes, FrameTask, JointCentering, Manipulability, MinAcceleration, MinKineticEnergy,
+    MinTorque, MinVelocity, Needs, PostureTask, Task, TaskContext,
+};
+
+use std::time::Instant;
+
+use clarabel::solver::SolverStatus;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
+use faer::{Mat, Par};
+use nalgebra::DMatrix;
+
+use super::{check_inputs, Failure, Resolver, State, Status, StepResult, Target};
+use crate::dynamics::{bias_into, mass_matrix_into, DynData};
+use crate::kinematics::{forward_kinematics, KinData, StackedJacobian};
+use crate::model::{FrameId, JointId, Model};
+use cascade::EqualityCascade;
+use level::LevelQp;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// One QP per level, each keeping the optimum of the levels above.
+    Strict,
+    /// One QP with every task weighted by its level's weight.
+    Weighted,
+}
+
+/// Settings of the QP resolver; the defaults are the measured ones.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpSettings {
+    pub mode: Mode,
+    /// ε of the ½ ε |θ̇|² term that keeps each level's QP strictly convex.
+    /// Default 1e-9.
+    pub regularization: f64,
+    /// How far (absolute, plus the same relative) a lower level may move a
+    /// higher level's task velocity rows from their optimum. Default 1e-7.
+    pub level_tolerance: f64,
+    /// Width of the zone before a position limit in which a joint is slowed
+    /// down (rad or m). Default 0.1.
+    pub limit_zone: f64,
+    /// Level-1 tasks count as met when |A θ̇ − b|∞ ≤ tolerance · max(1, |b|∞).
+    /// Default 1e-8.
+    pub task_tolerance: f64,
+    /// Singular values below rcond · σ_max are dropped in the dense cascade.
+    /// Default 1e-9.
+    pub rcond: f64,
+    /// clarabel's iteration limit per level. Default 50.
+    pub max_iterations: u32,
+    /// clarabel's gap and feasibility tolerances. Default 1e-9.
+    pub tolerance: f64,
+    /// clarabel's iterative refinement of the KKT solves. Default on.
+    pub iterative_refinement: bool,
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Strict,
+            regularization: 1e-9,
+            level_tolerance: 1e-7,
+            limit_zone: 0.1,
+            task_tolerance: 1e-8,
+            rcond: 1e-9,
+            max_iterations: 50,
+            tolerance: 1e-9,
+            iterative_refinement: true,
+        }
+    }
+}
+
+/// One priority level as configured: its tasks and, for weighted mode, its
+/// weight.
+pub struct LevelSpec {
+    pub tasks: Vec<Box<dyn Task>>,
+    pub weight: f64,
+}
+
+impl LevelSpec {
+    pub fn new(tasks: Vec<Box<dyn Task>>) -> Self {
+        Self { tasks, weight: 1.0 }
+    }
+}
+
+/// How a level was solved this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LevelOutcome {
+    /// By the dense equality cascade (no bound was active).
+    Dense,
+    /// By clarabel.
+    Qp(SolverStatus),
+    /// Not solved: a level above failed, its solution was kept.
+    Skipped,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LevelReport {
+    /// |A θ̇ − b|∞ of the level's rows at the returned θ̇.
+    pub residual: f64,
+    pub iterations: u32,
+    pub outcome: LevelOutcome,
+    /// Time spent on the level's solve, µs.
+    pub micros: f64,
+}
+
+/// A clearance damper that the returned θ̇ sits on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ActiveClearance {
+    /// Index of the pair (see [`Clearance::pair_names`]).
+    pub pair: usize,
+}
+
+/// A joint bound that the returned θ̇ sits on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ActiveBound {
+    pub joint: JointId,
+    pub upper: bool,
+}
+
+/// Everything a step found out beyond [`StepResult`].
+#[derive(Clone, Debug, Default)]
+pub struct QpReport {
+    pub levels: Vec<LevelReport>,
+    pub active: Vec<ActiveBound>,
+    pub active_clearance: Vec<ActiveClearance>,
+    /// The smallest distance between watched bodies this step (m; ∞ with none).
+    pub min_clearance: f64,
+    pub conflicts: BoxConflicts,
+    /// Was clarabel called?
+    pub used_qp: bool,
+    /// Time of the whole step, µs.
+    pub micros: f64,
+}
+
+struct Level {
+    tasks: Vec<Box<dyn Task>>,
+    /// First row of each task.
+    offsets: Vec<usize>,
+    rows: usize,
+    row_weight: Vec<f64>,
+    a: Mat<f64>,
+    b: Vec<f64>,
+    /// The rows scaled by √w for the dense cascade.
+    scaled_a: Mat<f64>,
+    scaled_b: Vec<f64>,
+    /// A θ̇ at this level's optimum, held by the levels below.
+    achieved: Vec<f64>,
+    qp: LevelQp,
+}
+
+pub struct QpResolver {
+    levels: Vec<Level>,
+    frames: Vec<FrameId>,
+    settings: QpSettings,
+    needs: Needs,
+    kin: KinData,
+    stacked: StackedJacobian,
+    dynamics: DynData,
+    mass: DMatrix<f64>,
+    bias: Vec<f64>,
+    mass_factor: Mat<f64>,
+    factor_mem: MemBuffer,
+    cascade: EqualityCascade,
+    clearance: Clearance,
+    locked: Vec<bool>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    x: Vec<f64>,
+    result: StepResult,
+    report: QpReport,
+}
+
+impl QpResolver {
+    /// Builds every level's QP once. The frames of the frame tasks are the
+    /// frames this resolver accepts targets for.
+    pub fn new(model: &Model, levels: Vec<LevelSpec>, settings: QpSettings) -> Result<Self, String> {
+        Self::with_world(model, levels, settings, World::default())
+    }
+
+    /// As [`new`](Self::new), with clearance kept between the bodies of `world`.
+    pub fn with_world(
+        model: &Model,
+        levels: Vec<LevelSpec>,
+        settings: QpSettings,
+        world: World,
+    ) -> Result<Self, String> {
+        let n = model.nq();
+        let clearance = Clearance::new(model, world);
+        let pairs = clearance.len();
+        // Each level as (task, weight of its rows).
+        let grouped: Vec<Vec<(Box<dyn Task>, f64)>> = match settings.mode {
+            Mode::Strict => levels.into_iter().map(|l| l.tasks.into_iter().map(|t| (t, 1.0)).collect()).collect(),
+            Mode::Weighted => {
+                vec![levels.into_iter().flat_map(|l| l.tasks.into_iter().map(move |t| (t, l.weight))).collect()]
+            }
+        };
+        if grouped.iter().all(|l| l.is_empty()) {
+            return Err("the QP resolver needs at least one task".into());
+        }
+        let mut frames: Vec<FrameId> = Vec::new();
+        let mut needs = Needs::default();
+        for (t, w) in grouped.iter().flatten() {
+            if !(w.is_finite() && *w > 0.0) {
+                return Err(format!("task `{}`: weight must be finite and positive, got {w}", t.name()));
+            }
+            if let Some(f) = t.frame() {
+                if frames.contains(&f) {
+                    return Err(format!("frame `{}` has two tasks", model.frame(f).name));
+                }
+                frames.push(f);
+            }
+            needs.dynamics |= t.needs().dynamics;
+            needs.mass_factor |= t.needs().mass_factor;
+        }
+
+        let mut built: Vec<Level> = Vec::with_capacity(grouped.len());
+        let mut above = 0; // rows of the levels above
+        let mut max_rows = 0;
+        for group in grouped {
+            let mut offsets = Vec::new();
+            let mut row_weight = Vec::new();
+            let mut tasks = Vec::new();
+            for (t, w) in group {
+                offsets.push(row_weight.len());
+                row_weight.extend(std::iter::repeat_n(w, t.rows(model)));
+                tasks.push(t);
+            }
+            let rows = row_weight.len();
+            max_rows = max_rows.max(rows);
+            // Row pattern of every task row, for this level and the ones below.
+            let task_pattern = |tasks: &[Box<dyn Task>], offsets: &[usize], r: usize, c: usize| {
+                let k = offsets.iter().rposition(|&o| o <= r).unwrap_or(0);
+                tasks[k].pattern(model, r - offsets[k], c)
+            };
+            let higher: Vec<(usize, usize)> =
+                built.iter().enumerate().flat_map(|(i, l)| (0..l.rows).map(move |r| (i, r))).collect();
+            let pattern = |r: usize, c: usize| -> bool {
+                if r < rows {
+                    return task_pattern(&tasks, &offsets, r, c);
+                }
+                let r = r - rows;
+                if r < 2 * n {
+                    return r % n == c;
+                }
+                let r = r - 2 * n;
+                if r < 2 * higher.len() {
+                    let (i, hr) = higher[r / 2];
+                    return task_pattern(&built[i].tasks, &built[i].offsets, hr, c);
+                }
+                clearance.pattern(model, r - 2 * higher.len(), c)
+            };
+            let qp = LevelQp::new(n, rows, 2 * n + 2 * above + pairs, &row_weight, pattern, &settings)?;
+            above += rows;
+            built.push(Level {
+                tasks,
+                offsets,
+                rows,
+                row_weight,
+                a: Mat::zeros(rows, n),
+                b: vec![0.0; rows],
+                scaled_a: Mat::zeros(rows, n),
+                scaled_b: vec![0.0; rows],
+                achieved: vec![0.0; rows],
+                qp,
+            });
+        }
+        let report = QpReport {
+            levels: Vec::with_capacity(built.len()),
+            active: Vec::with_capacity(2 * n),
+            active_clearance: Vec::with_capacity(pairs),
+            min_clearance: f64::INFINITY,
+            ..QpReport::default()
+        };
+        Ok(Self {
+            stacked: StackedJacobian::new(model, &frames),
+            frames,
+            cascade: EqualityCascade::new(n, max_rows, settings.rcond),
+            levels: built,
+            clearance,
+            settings,
+            needs,
+            kin: KinData::new(model),
+            dynamics: DynData::new(model),
+            mass: DMatrix::zeros(n, n),
+            bias: vec![0.0; n],
+            mass_factor: Mat::zeros(n, n),
+            factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())),
+            locked: vec![false; n],
+            lower: vec![0.0; n],
+            upper: vec![0.0; n],
+            x: vec![0.0; n],
+            result: StepResult::new(n),
+            report,
+        })
+    }
+
+    /// Locks joint `j` (an actuator failure): from the next step θ̇_j = 0 and
+    /// the remaining redundancy serves the tasks.
+    pub fn lock(&mut self, j: JointId) {
+        self.locked[j] = true;
+    }
+
+    pub fn unlock(&mut self, j: JointId) {
+        self.locked[j] = false;
+    }
+
+    pub fn locked(&self) -> &[bool] {
+        &self.locked
+    }
+
+    pub fn settings(&self) -> &QpSettings {
+        &self.settings
+    }
+
+    /// The frames this resolver tracks.
+    pub fn frames(&self) -> &[FrameId] {
+        &self.frames
+    }
+
+    /// Per-level residuals, iterations and timings, and the active bounds, of
+    /// the last step.
+    pub fn report(&self) -> &QpReport {
+        &self.report
+    }
+
+    /// Names of each level's tasks, for reports.
+    pub fn level_names(&self) -> Vec<Vec<String>> {
+        self.levels.iter().map(|l| l.tasks.iter().map(|t| t.name().to_string()).collect()).collect()
+    }
+
+    /// The watched pairs and their proximities at the last step.
+    pub fn clearance(&self) -> &Clearance {
+        &self.clearance
+    }
+
+    /// Lower and upper joint-velocity bounds of the last step.
+    pub fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.lower, &self.upper)
+    }
+
+    fn write_tasks(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) {
+        let ctx = TaskContext {
+            model,
+            kin: &self.kin,
+            stacked: &self.stacked,
+            q: &state.q,
+            qd_prev: &state.qd,
+            dt,
+            targets,
+            mass: &self.mass,
+            bias: &self.bias,
+            mass_factor: &self.mass_factor,
+            clearance: &self.clearance,
+        };
+        for level in &mut self.levels {
+            level.a.fill(0.0);
+            for (k, task) in level.tasks.iter_mut().enumerate() {
+                let (start, rows) = (level.offsets[k], task.rows(model));
+                task.write(&ctx, level.a.as_mut().subrows_mut(start, rows), &mut level.b[start..start + rows]);
+            }
+            for r in 0..level.rows {
+                let w = level.row_weight[r].sqrt();
+                level.scaled_b[r] = w * level.b[r];
+                for c in 0..model.nq() {
+                    level.scaled_a[(r, c)] = w * level.a[(r, c)];
+                }
+            }
+        }
+    }
+
+    /// The dense equality cascade; `Some(rank of level 1)` when its θ̇ lies
+    /// in the box (then clamped onto it), `None` when a bound is violated or
+    /// the SVD failed.
+    fn solve_dense(&mut self) -> Option<usize> {
+        self.cascade.reset(&mut self.x);
+        let mut rank1 = 0;
+        for (k, level) in self.levels.iter().enumerate() {
+            let info = self.cascade.push(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x)?;
+            if k == 0 {
+                rank1 = info.rank;
+            }
+        }
+        let slack = |b: f64| 1e-10 * (1.0 + b.abs());
+        for j in 0..self.x.len() {
+            if self.x[j] < self.lower[j] - slack(self.lower[j]) || self.x[j] > self.upper[j] + slack(self.upper[j]) {
+                return None;
+            }
+            self.x[j] = self.x[j].clamp(self.lower[j], self.upper[j]);
+        }
+        for p in 0..self.clearance.len() {
+            if let Some(bound) = self.clearance.damper(p) {
+                let rate: f64 = (0..self.x.len()).map(|j| self.clearance.gradient[(p, j)] * self.x[j]).sum();
+                if -rate > bound + slack(bound) {
+                    return None;
+                }
+            }
+        }
+        Some(rank1)
+    }
+
+    /// The clarabel cascade. Returns the index of the first level that
+    /// failed, if any (its θ̇ is that of the level above).
+    fn solve_qp(&mut self, n: usize) -> Option<usize> {
+        let tol = self.settings.level_tolerance;
+        for k in 0..self.levels.len() {
+            let start = Instant::now();
+            let (above, rest) = self.levels.split_at_mut(k);
+            let level = &mut rest[0];
+            let rows = level.rows;
+            let qp = &mut level.qp;
+            for r in 0..rows {
+                for c in 0..n {
+                    *qp.at(r, c) = level.a[(r, c)];
+                }
+                qp.b[r] = level.b[r];
+            }
+            for j in 0..n {
+                *qp.at(rows + j, j) = 1.0;
+                qp.b[rows + j] = self.upper[j];
+                *qp.at(rows + n + j, j) = -1.0;
+                qp.b[rows + n + j] = -self.lower[j];
+            }
+            let mut row = rows + 2 * n;
+            for higher in above.iter() {
+                for r in 0..higher.rows {
+                    let held = higher.achieved[r];
+                    let slack = tol * (1.0 + held.abs());
+                    for c in 0..n {
+                        *qp.at(row, c) = higher.a[(r, c)];
+                        *qp.at(row + 1, c) = -higher.a[(r, c)];
+                    }
+                    qp.b[row] = held + slack;
+                    qp.b[row + 1] = -(held - slack);
+                    row += 2;
+                }
+            }
+            for p in 0..self.clearance.len() {
+                let damper = self.clearance.damper(p);
+                for c in 0..n {
+                    *qp.at(row, c) = if damper.is_some() { -self.clearance.gradient[(p, c)] } else { 0.0 };
+                }
+                // A hair inside the damper, so solver tolerance cannot cross it.
+                qp.b[row] = damper.map_or(clearance::LOOSE, |d| d - 1e-9);
+                row += 1;
+            }
+            let mut x = std::mem::take(&mut self.x);
+            let solve = qp.solve(&mut x);
+            let ok = matches!(solve.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+                && x.iter().all(|v| v.is_finite());
+            self.report.levels[k].iterations = solve.iterations;
+            self.report.levels[k].outcome = LevelOutcome::Qp(solve.status);
+            self.report.levels[k].micros = start.elapsed().as_secs_f64() * 1e6;
+            if !ok {
+                self.x = x;
+                return Some(k);
+            }
+            // Solver tolerance can leave θ̇ a hair outside the box: project.
+            for ((xj, lo), hi) in x.iter_mut().zip(&self.lower).zip(&self.upper) {
+                *xj = xj.clamp(*lo, *hi);
+            }
+            for r in 0..rows {
+                level.achieved[r] = (0..n).map(|c| level.a[(r, c)] * x[c]).sum();
+            }
+            self.result.qd.copy_from_slice(&x);
+            self.x = x;
+        }
+        None
+    }
+}
+
+impl Resolver for QpResolver {
+    fn name(&self) -> &'static str {
+        "qp"
+    }
+
+    fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
+        let start = Instant::now();
+        let n = model.nq();
+        self.report.levels.clear();
+        self.report.active.clear();
+        self.report.active_clearance.clear();
+        self.report.used_qp = false;
+        if let Err(why) = check_inputs(state, targets, &self.frames, dt) {
+            return self.result.fail(why);
+        }
+        forward_kinematics(model, &mut self.kin, &state.q);
+        self.stacked.update(&self.kin);
+        self.clearance.update(model, &self.kin);
+        self.report.min_clearance = self.clearance.min_distance();
+        if self.needs.dynamics {
+            mass_matrix_into(model, &mut self.dynamics, &state.q, &mut self.mass);
+            bias_into(model, &mut self.dynamics, &state.q, &state.qd, &mut self.bias);
+        }
+        if self.needs.mass_factor && !factor_in_place(&self.mass, &mut self.mass_factor, &mut self.factor_mem) {
+            return self.result.fail(Failure::Numerical);
+        }
+        self.report.conflicts = bounds::joint_box(
+            model,
+            &state.q,
+            &state.qd,
+            dt,
+            &self.locked,
+            self.settings.limit_zone,
+            &mut self.lower,
+            &mut self.upper,
+        );
+        self.write_tasks(model, state, targets, dt);
+        for _ in 0..self.levels.len() {
+            self.report.levels.push(LevelReport {
+                residual: 0.0,
+                iterations: 0,
+                outcome: LevelOutcome::Dense,
+                micros: 0.0,
+            });
+        }
+
+        let dense_start = Instant::now();
+        let dense = self.solve_dense();
+        let rank1 = dense.unwrap_or(self.levels[0].rows);
+        let failed = match dense {
+            Some(_) => {
+                self.result.qd.copy_from_slice(&self.x);
+                let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
+                self.report.levels.iter_mut().for_each(|l| l.micros = micros);
+                None
+            }
+            None => {
+                self.report.used_qp = true;
+                self.solve_qp(n)
+            }
+        };
+        if failed == Some(0) {
+            return self.result.fail(Failure::Solver);
+        }
+        if let Some(k) = failed {
+            for l in &mut self.report.levels[k + 1..] {
+                l.outcome = LevelOutcome::Skipped;
+            }
+        }
+        if !self.result.qd.iter().all(|v| v.is_finite()) {
+            return self.result.fail(Failure::Numerical);
+        }
+
+        // Residuals, the status and the bounds the answer sits on.
+        for (k, level) in self.levels.iter().enumerate() {
+            let mut worst = 0.0f64;
+            for r in 0..level.rows {
+                let ax: f64 = (0..n).map(|c| level.a[(r, c)] * self.result.qd[c]).sum();
+                worst = worst.max((ax - level.b[r]).abs());
+            }
+            self.report.levels[k].residual = worst;
+        }
+        for j in 0..n {
+            let eps = 1e-9 * (1.0 + self.upper[j].abs().max(self.lower[j].abs()));
+            if self.result.qd[j] >= self.upper[j] - eps {
+                self.report.active.push(ActiveBound { joint: j, upper: true });
+            } else if self.result.qd[j] <= self.lower[j] + eps {
+                self.report.active.push(ActiveBound { joint: j, upper: false });
+            }
+        }
+        for p in 0..self.clearance.len() {
+            if let Some(bound) = self.clearance.damper(p) {
+                let rate: f64 = (0..n).map(|j| self.clearance.gradient[(p, j)] * self.result.qd[j]).sum();
+                if -rate >= bound - 1e-9 * (1.0 + bound.abs()) {
+                    self.report.active_clearance.push(ActiveClearance { pair: p });
+                }
+            }
+        }
+        let first = &self.levels[0];
+        let scale = first.b.iter().fold(1.0f64, |m, b| m.max(b.abs()));
+        let residual = self.report.levels[0].residual;
+        self.result.residual = residual;
+        self.result.status = if residual <= self.settings.task_tolerance * scale {
+            Status::Solved
+        } else {
+            Status::Degraded { level: 0, rank: rank1, rows: first.rows, residual }
+        };
+        self.report.micros = start.elapsed().as_secs_f64() * 1e6;
+        &self.result
+    }
+}
+
+/// L with M = L Lᵀ into the lower triangle of `l` (faer, in place, scratch
+/// made once); false if M is not positive definite.
+fn factor_in_place(m: &DMatrix<f64>, l: &mut Mat<f64>, mem: &mut MemBuffer) -> bool {
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            l[(i, j)] = m[(i, j)];
+        }
+    }
+    cholesky_in_place(l.as_mut(), Default::default(), Par::Seq, MemStack::new(mem), Default::default()).is_ok()
+}

@@ -1,0 +1,353 @@
+//! Tasks and objectives: everything a level asks of θ̇ is a block of rows
+//! A θ̇ ≈ b behind one small trait, so new goals plug in without touching
+//! the solver.
+
+use faer::MatMut;
+use nalgebra::DMatrix;
+
+use crate::kinematics::{manipulability, manipulability_gradient_into, KinData, StackedJacobian};
+use crate::math::so3;
+use crate::model::{FrameId, Model};
+use crate::resolve::{reference_twist, Target};
+
+/// What a task may read in a step: kinematics at θ, and the dynamics when a
+/// task asked for them.
+pub struct TaskContext<'a> {
+    pub model: &'a Model,
+    pub kin: &'a KinData,
+    /// Spatial Jacobian of the resolver's frame tasks, stacked (faer sparse).
+    pub stacked: &'a StackedJacobian,
+    pub q: &'a [f64],
+    /// Joint velocities of the previous step.
+    pub qd_prev: &'a [f64],
+    pub dt: f64,
+    pub targets: &'a [Target],
+    /// M(θ), when some task needs dynamics.
+    pub mass: &'a DMatrix<f64>,
+    /// h(θ, θ̇_prev) = C θ̇_prev + g, when some task needs dynamics.
+    pub bias: &'a [f64],
+    /// L with M = L Lᵀ, when some task needs it.
+    pub mass_factor: &'a faer::Mat<f64>,
+    /// Proximities and distance gradients of the watched pairs.
+    pub clearance: &'a super::Clearance,
+}
+
+/// What a task needs computed before it writes its rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Needs {
+    pub dynamics: bool,
+    pub mass_factor: bool,
+}
+
+/// A block of rows A θ̇ ≈ b.
+pub trait Task {
+    /// A short name for reports: `E2`, `torque`, …
+    fn name(&self) -> &str;
+    fn rows(&self, model: &Model) -> usize;
+    /// Can entry (row, joint) be non-zero in any step? Fixes the QP's pattern.
+    fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool;
+    /// Writes the rows into `a` (rows × nq, zeroed) and `b`.
+    fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]);
+    fn needs(&self) -> Needs {
+        Needs::default()
+    }
+    /// The frame whose target the task tracks, if any.
+    fn frame(&self) -> Option<FrameId> {
+        None
+    }
+}
+
+/// Which part of a frame's motion a [`FrameTask`] tracks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FrameAxes {
+    /// The whole spatial twist, V_ref = V_d + K·log(g_d g⁻¹).
+    Full,
+    /// Selected world axes of the frame origin's velocity (ṗ, feedback
+    /// K(p_d − p)) and of its angular velocity (ω, feedback K·log(R_d Rᵀ)).
+    Axes { position: [bool; 3], orientation: [bool; 3] },
+}
+
+/// Track a frame's target (pose and twist); inactive (zero rows) in a step
+/// with no target for the frame.
+pub struct FrameTask {
+    name: String,
+    frame: FrameId,
+    axes: FrameAxes,
+    gain: f64,
+    /// Per row: 0..6 index into (ṗ or v, ω) and whether it is a point row.
+    rows: Vec<(usize, bool)>,
+}
+
+impl FrameTask {
+    /// Tracks `frame` with pose feedback gain `gain` (1/s).
+    pub fn new(model: &Model, frame: FrameId, axes: FrameAxes, gain: f64) -> Self {
+        let rows = match axes {
+            FrameAxes::Full => (0..6).map(|r| (r, false)).collect(),
+            FrameAxes::Axes { position, orientation } => (0..3)
+                .filter(|&i| position[i])
+                .map(|i| (i, true))
+                .chain((0..3).filter(|&i| orientation[i]).map(|i| (3 + i, false)))
+                .collect(),
+        };
+        Self { name: model.frame(frame).name.clone(), frame, axes, gain, rows }
+    }
+}
+
+impl Task for FrameTask {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn rows(&self, _model: &Model) -> usize {
+        self.rows.len()
+    }
+    fn pattern(&self, model: &Model, _row: usize, joint: usize) -> bool {
+        model.supports(self.frame).contains(&joint)
+    }
+    fn frame(&self) -> Option<FrameId> {
+        Some(self.frame)
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        let Some(target) = ctx.targets.iter().find(|t| t.frame == self.frame) else {
+            return; // no target this step: the frame is free
+        };
+        let g = ctx.kin.frame_pose(self.frame);
+        let p = g.translation;
+        // Columns from the faer stacked Jacobian: this frame's 6-row block.
+        let Some(block) = ctx.stacked.frames().iter().position(|&f| f == self.frame) else { return };
+        let (symbolic, values) = ctx.stacked.matrix().parts();
+        let (col_ptr, row_idx) = (symbolic.col_ptr(), symbolic.row_idx());
+        for j in 0..ctx.model.nq() {
+            let range = col_ptr[j]..col_ptr[j + 1];
+            let Some(start) = range.clone().find(|&i| row_idx[i] == 6 * block) else { continue };
+            let tw = &values[start..start + 6];
+            let w = nalgebra::Vector3::new(tw[3], tw[4], tw[5]);
+            let point = nalgebra::Vector3::new(tw[0], tw[1], tw[2]) + w.cross(&p);
+            for (r, &(k, is_point)) in self.rows.iter().enumerate() {
+                a[(r, j)] = if is_point { point[k] } else { tw[k] };
+            }
+        }
+        match self.axes {
+            FrameAxes::Full => {
+                let v = reference_twist(target, g, self.gain);
+                for (r, &(k, _)) in self.rows.iter().enumerate() {
+                    b[r] = v[k];
+                }
+            }
+            FrameAxes::Axes { .. } => {
+                let (v, w) = (target.twist.fixed_rows::<3>(0), target.twist.fixed_rows::<3>(3));
+                let (mut pd, mut wd) = (v + w.cross(&p), w.into_owned());
+                if let Some(gd) = target.pose {
+                    // The target's point velocity at its own origin, plus feedback.
+                    pd = v + w.cross(&gd.translation) + (gd.translation - p) * self.gain;
+                    wd += so3::log(&(gd.rotation * g.rotation.transpose())) * self.gain;
+                }
+                for (r, &(k, is_point)) in self.rows.iter().enumerate() {
+                    b[r] = if is_point { pd[k] } else { wd[k - 3] };
+                }
+            }
+        }
+    }
+}
+
+/// θ̇ ≈ K (q_ref − q): hold or reach a posture.
+pub struct PostureTask {
+    pub q_ref: Vec<f64>,
+    pub gain: f64,
+}
+
+/// θ̇ ≈ −K (q − mid): move joints toward the middle of their ranges.
+pub struct JointCentering {
+    pub gain: f64,
+}
+
+/// θ̇ ≈ 0: the least joint speed.
+pub struct MinVelocity;
+
+/// θ̇ ≈ θ̇_prev: the least joint acceleration (smoothness).
+pub struct MinAcceleration;
+
+/// τ ≈ 0 with τ = M (θ̇ − θ̇_prev)/dt + h(θ, θ̇_prev): the least joint torque.
+pub struct MinTorque;
+
+/// Lᵀ θ̇ ≈ 0 with M = L Lᵀ: the least kinetic energy ½ θ̇ᵀ M θ̇.
+pub struct MinKineticEnergy;
+
+/// θ̇ ≈ K ∇ log w_min: raise the smallest manipulability among the given
+/// frames (the one nearest a singularity), so that one frame's gain cannot
+/// pay for another's loss.
+pub struct Manipulability {
+    pub frames: Vec<FrameId>,
+    pub gain: f64,
+    /// Scratch for one frame's gradient.
+    grad: Vec<f64>,
+}
+
+impl Manipulability {
+    pub fn new(model: &Model, frames: Vec<FrameId>, gain: f64) -> Self {
+        Self { frames, gain, grad: vec![0.0; model.nq()] }
+    }
+}
+
+fn identity_rows(mut a: MatMut<'_, f64>) {
+    for j in 0..a.ncols() {
+        a[(j, j)] = 1.0;
+    }
+}
+
+macro_rules! per_joint_task {
+    ($ty:ty, $name:expr) => {
+        impl Task for $ty {
+            fn name(&self) -> &str {
+                $name
+            }
+            fn rows(&self, model: &Model) -> usize {
+                model.nq()
+            }
+            fn pattern(&self, _model: &Model, row: usize, joint: usize) -> bool {
+                row == joint
+            }
+            fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]) {
+                identity_rows(a);
+                self.target(ctx, b);
+            }
+        }
+    };
+}
+
+/// Per-joint tasks (A = I) only differ in their right-hand side.
+trait PerJointTarget {
+    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]);
+}
+
+impl PerJointTarget for PostureTask {
+    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+        for ((bj, r), q) in b.iter_mut().zip(&self.q_ref).zip(ctx.q) {
+            *bj = self.gain * (r - q);
+        }
+    }
+}
+
+impl PerJointTarget for JointCentering {
+    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+        for (j, joint) in ctx.model.joints().iter().enumerate() {
+            let l = &joint.limits;
+            b[j] = if l.lower.is_finite() && l.upper.is_finite() {
+                -self.gain * (ctx.q[j] - ctx.model.mid_range(j))
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+impl PerJointTarget for MinVelocity {
+    fn target(&mut self, _ctx: &TaskContext<'_>, b: &mut [f64]) {
+        b.fill(0.0);
+    }
+}
+
+impl PerJointTarget for MinAcceleration {
+    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+        b.copy_from_slice(ctx.qd_prev);
+    }
+}
+
+impl PerJointTarget for Manipulability {
+    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+        b.fill(0.0);
+        // The frame nearest a singularity sets the direction.
+        let Some((f, w)) =
+            self.frames.iter().map(|&f| (f, manipulability(ctx.model, ctx.kin, f))).min_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            return;
+        };
+        if w <= 0.0 {
+            return; // at a singularity the gradient is not defined
+        }
+        manipulability_gradient_into(ctx.model, ctx.kin, f, &mut self.grad);
+        for (bj, g) in b.iter_mut().zip(self.grad.iter()) {
+            *bj = self.gain * g / w; // ∇ log w: the same gain serves any scale
+        }
+    }
+}
+
+/// θ̇ ≈ K Σ ∇d_p · (d_i − d_p)/(d_i − d_s) over the pairs within influence:
+/// move away from what is near, beyond what the hard damper requires.
+pub struct ClearanceObjective {
+    pub gain: f64,
+}
+
+impl PerJointTarget for ClearanceObjective {
+    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+        b.fill(0.0);
+        let s = *ctx.clearance.settings();
+        for p in 0..ctx.clearance.len() {
+            let d = ctx.clearance.proximity[p].distance;
+            if d < s.influence {
+                let weight = self.gain * (s.influence - d) / (s.influence - s.safety);
+                for (j, bj) in b.iter_mut().enumerate() {
+                    *bj += weight * ctx.clearance.gradient[(p, j)];
+                }
+            }
+        }
+    }
+}
+
+per_joint_task!(ClearanceObjective, "clearance");
+per_joint_task!(PostureTask, "posture");
+per_joint_task!(JointCentering, "joint_centering");
+per_joint_task!(MinVelocity, "min_velocity");
+per_joint_task!(MinAcceleration, "min_acceleration");
+per_joint_task!(Manipulability, "manipulability");
+
+impl Task for MinTorque {
+    fn name(&self) -> &str {
+        "torque"
+    }
+    fn rows(&self, model: &Model) -> usize {
+        model.nq()
+    }
+    fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool {
+        // M_ij ≠ 0 only when one joint is an ancestor of the other.
+        model.is_ancestor(row, joint) || model.is_ancestor(joint, row)
+    }
+    fn needs(&self) -> Needs {
+        Needs { dynamics: true, mass_factor: false }
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        let n = ctx.model.nq();
+        for i in 0..n {
+            let mut m_qd = 0.0;
+            for j in 0..n {
+                a[(i, j)] = ctx.mass[(i, j)] / ctx.dt;
+                m_qd += ctx.mass[(i, j)] * ctx.qd_prev[j];
+            }
+            b[i] = m_qd / ctx.dt - ctx.bias[i];
+        }
+    }
+}
+
+impl Task for MinKineticEnergy {
+    fn name(&self) -> &str {
+        "kinetic_energy"
+    }
+    fn rows(&self, model: &Model) -> usize {
+        model.nq()
+    }
+    fn pattern(&self, _model: &Model, row: usize, joint: usize) -> bool {
+        // Lᵀ is upper triangular; with parents first, the factor fills in.
+        joint >= row
+    }
+    fn needs(&self) -> Needs {
+        Needs { dynamics: true, mass_factor: true }
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        let n = ctx.model.nq();
+        for i in 0..n {
+            for j in i..n {
+                a[(i, j)] = ctx.mass_factor[(j, i)];
+            }
+        }
+        b.fill(0.0);
+    }
+}

@@ -1,0 +1,628 @@
+//! Problem-file validation: every refused file gives `FILE:LINE:COLUMN: FIELD: message`
+//! with the line and field of the mistake, and a message that says what is wrong.
+//!
+//! Most cases are one edit of the bundled `problems/trinal16.toml`; the expected line is
+//! found in the edited text, so the tests survive edits elsewhere in the file.
+
+use std::path::Path;
+
+use trident::{parse_problem, JointKind, Problem, ProblemError, Twist};
+
+const TRINAL16: &str = include_str!("../problems/trinal16.toml");
+
+/// A small valid robot: one revolute joint `a` about z on branch `b`.
+const ONE_JOINT: &str = r#"[robot]
+name = "t"
+
+[[robot.branch]]
+name = "b"
+
+[[robot.branch.joint]]
+name = "a"
+kind = "revolute"
+twist = [0, 0, 0, 0, 0, 1]
+lower = -1
+upper = 1
+velocity = 1
+"#;
+
+/// One more joint for [`ONE_JOINT`]'s branch, with `extra` lines after its name.
+fn another_joint(name: &str, extra: &str) -> String {
+    format!(
+        "\n[[robot.branch.joint]]\nname = \"{name}\"\n{extra}\
+         kind = \"revolute\"\ntwist = [0, 0, 0, 0, 0, 1]\nlower = -1\nupper = 1\nvelocity = 1\n"
+    )
+}
+
+/// Joint `a` of [`ONE_JOINT`], to find its lines.
+const A: &str = "name = \"a\"";
+
+fn parse(src: &str) -> Result<Problem, ProblemError> {
+    parse_problem(src, Path::new("x.toml"))
+}
+
+/// The parts of an `Invalid` error.
+#[derive(Debug)]
+struct Located {
+    line: usize,
+    column: usize,
+    field: String,
+    message: String,
+}
+
+/// The error `src` must be refused with; also checks its one-line display format.
+#[track_caller]
+fn refused(src: &str) -> Located {
+    match parse(src) {
+        Ok(_) => panic!("the problem was accepted:\n{src}"),
+        Err(e @ ProblemError::Io { .. }) => panic!("expected a located error, got {e}"),
+        Err(ref e @ ProblemError::Invalid { ref file, line, column, ref field, ref message }) => {
+            assert_eq!(file, "x.toml");
+            assert!(line >= 1 && column >= 1, "{e}");
+            assert_eq!(e.to_string(), format!("x.toml:{line}:{column}: {field}: {message}"));
+            assert!(!e.to_string().contains('\n'), "the error spans several lines: {e}");
+            Located { line, column, field: field.clone(), message: message.clone() }
+        }
+    }
+}
+
+/// Checks the line, the field path and that the message holds each of `words`.
+#[track_caller]
+fn assert_refused(src: &str, line: usize, field: &str, words: &[&str]) -> Located {
+    let e = refused(src);
+    assert_eq!((e.line, e.field.as_str()), (line, field), "wrong place: {e:?}");
+    assert_message(&e, words);
+    e
+}
+
+#[track_caller]
+fn assert_message(e: &Located, words: &[&str]) {
+    for w in words {
+        assert!(e.message.contains(w), "message {:?} lacks {w:?}", e.message);
+    }
+}
+
+/// `src` with the first `from` after `anchor` replaced by `to`.
+#[track_caller]
+fn edit_after(src: &str, anchor: &str, from: &str, to: &str) -> String {
+    let a = src.find(anchor).unwrap_or_else(|| panic!("no {anchor:?} in the text"));
+    let at = a + src[a..].find(from).unwrap_or_else(|| panic!("no {from:?} after {anchor:?}"));
+    format!("{}{to}{}", &src[..at], &src[at + from.len()..])
+}
+
+/// `src` with its only `from` replaced by `to`.
+#[track_caller]
+fn edit(src: &str, from: &str, to: &str) -> String {
+    assert_eq!(src.matches(from).count(), 1, "{from:?} is not unique");
+    src.replacen(from, to, 1)
+}
+
+/// The 1-based line of the first occurrence of `needle`.
+#[track_caller]
+fn line_of(src: &str, needle: &str) -> usize {
+    let at = src.find(needle).unwrap_or_else(|| panic!("no {needle:?} in the text"));
+    src[..at].matches('\n').count() + 1
+}
+
+/// The line of the `[[...]]` header of the table that holds `needle`.
+#[track_caller]
+fn table_line(src: &str, needle: &str) -> usize {
+    let line = line_of(src, needle);
+    let lines: Vec<&str> = src.lines().collect();
+    (1..=line).rev().find(|&l| lines[l - 1].trim_start().starts_with("[[")).expect("no table header above")
+}
+
+/// The line where `key` is written in the table that holds `needle`.
+#[track_caller]
+fn key_line(src: &str, needle: &str, key: &str) -> usize {
+    let header = table_line(src, needle);
+    let lines: Vec<&str> = src.lines().collect();
+    (header + 1..=lines.len())
+        .take_while(|&l| !lines[l - 1].trim_start().starts_with('['))
+        .find(|&l| lines[l - 1].trim_start().strip_prefix(key).is_some_and(|r| r.trim_start().starts_with('=')))
+        .unwrap_or_else(|| panic!("no `{key} =` in the table of {needle:?}"))
+}
+
+// --- the bundled file ------------------------------------------------------------------------------------------------
+
+#[test]
+fn bundled_file_loads_with_its_branches_frames_and_the_design_twists() {
+    let p = parse(TRINAL16).expect("problems/trinal16.toml loads");
+    let m = &p.model;
+    assert_eq!(m.nq(), 16);
+    assert_eq!(m.frame_names(), ["W2", "E2", "W3", "E3"]);
+
+    let branches: Vec<(&str, Vec<usize>)> = p.branches.iter().map(|b| (b.name.as_str(), b.joints.clone())).collect();
+    let expected: Vec<(&str, Vec<usize>)> =
+        vec![("trunk", (0..6).collect()), ("branch2", (6..11).collect()), ("branch3", (11..16).collect())];
+    assert_eq!(branches, expected);
+
+    // DESIGN.md, "The seed robot": (v, ω) per joint.
+    #[rustfmt::skip]
+    let table: [[f64; 6]; 16] = [
+        [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        [0.0, 0.2, 0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        [-0.59, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.83, 0.1, 1.0, 0.0, 0.0],
+        [0.0, 1.21, 0.1, 1.0, 0.0, 0.0],
+        [-1.45, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [-0.2, 0.0, 0.0, 0.0, 0.0, 1.0],
+        [0.0, 1.84, 0.2, 1.0, 0.0, 0.0],
+        [-0.2, 0.0, 0.0, 0.0, 0.0, 1.0],
+        [0.0, 1.02, 0.43, 1.0, 0.0, 0.0],
+        [-0.67, 0.0, 0.0, 0.0, 0.0, 1.0],
+        [0.92, 0.0, 0.0, 0.0, 0.0, -1.0],
+        [-1.06, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.92, 0.0, 0.0, 0.0, 0.0, -1.0],
+    ];
+    for (j, (joint, xi)) in m.joints().iter().zip(table).enumerate() {
+        assert_eq!(joint.name, format!("j{j}"));
+        assert_eq!(joint.twist, Twist::from_row_slice(&xi), "twist of {}", joint.name);
+        let kind = if j == 0 { JointKind::Prismatic } else { JointKind::Revolute };
+        assert_eq!(joint.kind, kind, "kind of {}", joint.name);
+    }
+
+    let seed = p.start.seed.as_ref().expect("the file has a seed");
+    assert_eq!(seed.len(), 16);
+    let posed: Vec<&str> = p.start.poses.iter().map(|&(f, _)| m.frame(f).name.as_str()).collect();
+    assert_eq!(posed, ["E2", "E3"]);
+}
+
+#[test]
+fn small_hand_written_problem_loads() {
+    let p = parse(ONE_JOINT).expect("loads");
+    assert_eq!(p.model.nq(), 1);
+    assert!(p.model.frames().is_empty());
+    assert!(p.start.seed.is_none() && p.start.poses.is_empty());
+}
+
+// --- unknown keys ----------------------------------------------------------------------------------------------------
+
+#[test]
+fn unknown_key_in_robot() {
+    let src = edit(TRINAL16, "name = \"trinal16\"\n", "name = \"trinal16\"\ncolour = \"red\"\n");
+    assert_refused(&src, line_of(&src, "colour"), "robot.colour", &["unknown field `colour`", "`gravity`"]);
+}
+
+#[test]
+fn unknown_key_in_branch() {
+    let src = edit(TRINAL16, "name = \"branch2\"\n", "name = \"branch2\"\ncolour = 1\n");
+    assert_refused(&src, line_of(&src, "colour"), "robot.branch[1].colour", &["unknown field `colour`", "`parent`"]);
+}
+
+#[test]
+fn unknown_key_in_joint() {
+    let src = edit(TRINAL16, "name = \"j3\"\n", "name = \"j3\"\ncolour = 1\n");
+    // The path holds no trace of `toml::Spanned`, which wraps each joint.
+    assert_refused(
+        &src,
+        line_of(&src, "colour"),
+        "robot.branch[0].joint[3].colour",
+        &["unknown field `colour`", "`velocity`"],
+    );
+}
+
+#[test]
+fn unknown_key_in_frame() {
+    let src = edit(TRINAL16, "name = \"E2\"\n", "name = \"E2\"\ncolour = 1\n");
+    assert_refused(&src, line_of(&src, "colour"), "robot.frame[1].colour", &["unknown field `colour`", "`rotation`"]);
+}
+
+#[test]
+fn unknown_key_in_start() {
+    let src = edit(TRINAL16, "[start]\n", "[start]\ncolour = 1\n");
+    assert_refused(&src, line_of(&src, "colour"), "start.colour", &["unknown field `colour`", "`seed`", "`pose`"]);
+}
+
+// --- types and required fields ---------------------------------------------------------------------------------------
+
+#[test]
+fn string_where_a_number_goes_in_robot() {
+    let src = edit(TRINAL16, "gravity = [0.0, 0.0, 0.0]", "gravity = \"down\"");
+    assert_refused(&src, line_of(&src, "gravity ="), "robot.gravity", &["invalid type", "string \"down\""]);
+}
+
+#[test]
+fn string_where_a_number_goes_in_joint() {
+    let src = edit_after(TRINAL16, "name = \"j1\"", "velocity = 0.6", "velocity = \"fast\"");
+    let e = refused(&src);
+    assert_eq!((e.line, e.column), (line_of(&src, "\"fast\""), "velocity = ".len() + 1));
+    assert_message(&e, &["invalid type: string \"fast\", expected f64"]);
+    assert_eq!(e.field, "robot.branch[0].joint[1].velocity");
+}
+
+#[test]
+fn string_where_a_number_goes_in_seed() {
+    let src = format!("{ONE_JOINT}\n[start]\nseed = \"zero\"\n");
+    assert_refused(&src, line_of(&src, "seed"), "start.seed", &["invalid type: string \"zero\""]);
+}
+
+#[test]
+fn string_among_the_numbers_of_the_seed() {
+    let src = format!("{ONE_JOINT}\n[start]\nseed = [\"zero\"]\n");
+    assert_refused(&src, line_of(&src, "seed"), "start.seed[0]", &["invalid type: string \"zero\""]);
+}
+
+#[test]
+fn unknown_joint_kind() {
+    let src = edit(ONE_JOINT, "kind = \"revolute\"", "kind = \"spherical\"");
+    assert_refused(
+        &src,
+        line_of(&src, "spherical"),
+        "robot.branch[0].joint[0].kind",
+        &["unknown variant `spherical`", "`revolute`", "`prismatic`"],
+    );
+}
+
+#[test]
+fn missing_velocity() {
+    let src = edit_after(TRINAL16, "name = \"j0\"", "velocity = 0.2\n", "");
+    assert_refused(&src, table_line(&src, "name = \"j0\""), "robot.branch[0].joint[0]", &["missing field `velocity`"]);
+}
+
+#[test]
+fn missing_branch_name() {
+    let src = edit(ONE_JOINT, "name = \"b\"\n", "");
+    assert_refused(&src, line_of(&src, "[[robot.branch]]"), "robot.branch[0]", &["missing field `name`"]);
+}
+
+#[test]
+fn missing_robot() {
+    assert_refused("[start]\nseed = [0.0]\n", 1, "(document)", &["missing field `robot`"]);
+}
+
+// --- joints ----------------------------------------------------------------------------------------------------------
+//
+// The builder's errors are placed at the line of the key at fault, or at the table's
+// `[[robot.branch.joint]]` header when the key is missing.
+
+#[test]
+fn lower_above_upper() {
+    let src = edit_after(TRINAL16, "name = \"j0\"", "lower = -1.0", "lower = 1.5");
+    let line = key_line(&src, "name = \"j0\"", "lower");
+    assert_refused(&src, line, "robot.branch[0].joint[0].lower", &["`j0`", "lower limit 1.5 exceeds upper limit 1"]);
+}
+
+#[test]
+fn zero_velocity_limit() {
+    let src = edit(ONE_JOINT, "velocity = 1", "velocity = 0");
+    assert_refused(
+        &src,
+        key_line(&src, A, "velocity"),
+        "robot.branch[0].joint[0].velocity",
+        &["`a`", "finite and positive", "got 0"],
+    );
+}
+
+#[test]
+fn non_unit_omega() {
+    let src = edit_after(TRINAL16, "name = \"j3\"", "twist = [0, 0, 0, 0, 0, 1]", "twist = [0, 0, 0, 0, 0, 2]");
+    let line = key_line(&src, "name = \"j3\"", "twist");
+    assert_refused(&src, line, "robot.branch[0].joint[3].twist", &["`j3`", "unit length", "|ω| = 2"]);
+}
+
+#[test]
+fn twist_with_pitch() {
+    let src = edit(ONE_JOINT, "twist = [0, 0, 0, 0, 0, 1]", "twist = [0, 0, 0.5, 0, 0, 1]");
+    assert_refused(
+        &src,
+        key_line(&src, A, "twist"),
+        "robot.branch[0].joint[0].twist",
+        &["`a`", "zero pitch", "ω·v = 0.5"],
+    );
+}
+
+#[test]
+fn prismatic_twist_that_rotates() {
+    let src = edit(ONE_JOINT, "kind = \"revolute\"", "kind = \"prismatic\"");
+    assert_refused(
+        &src,
+        key_line(&src, A, "twist"),
+        "robot.branch[0].joint[0].twist",
+        &["`a`", "prismatic", "|ω| = 1"],
+    );
+}
+
+#[test]
+fn zero_twist() {
+    let src = edit(ONE_JOINT, "twist = [0, 0, 0, 0, 0, 1]", "twist = [0, 0, 0, 0, 0, 0]");
+    assert_refused(&src, key_line(&src, A, "twist"), "robot.branch[0].joint[0].twist", &["`a`", "zero axis"]);
+}
+
+#[test]
+fn zero_axis() {
+    let src =
+        edit_after(TRINAL16, "name = \"j3\"", "twist = [0, 0, 0, 0, 0, 1]", "axis = [0, 0, 0]\npoint = [0, 0, 0.4]");
+    let line = key_line(&src, "name = \"j3\"", "axis");
+    assert_refused(&src, line, "robot.branch[0].joint[3].axis", &["`j3`", "zero axis"]);
+}
+
+#[test]
+fn axis_point_not_finite() {
+    let src = edit(ONE_JOINT, "twist = [0, 0, 0, 0, 0, 1]", "axis = [0, 0, 1]\npoint = [0, nan, 0]");
+    assert_refused(&src, key_line(&src, A, "point"), "robot.branch[0].joint[0].point", &["`a`", "non-finite"]);
+}
+
+#[test]
+fn upper_limit_not_a_number() {
+    let src = edit(ONE_JOINT, "upper = 1", "upper = nan");
+    assert_refused(&src, key_line(&src, A, "upper"), "robot.branch[0].joint[0].upper", &["`a`", "non-finite"]);
+}
+
+#[test]
+fn both_twist_and_axis() {
+    let src = edit_after(TRINAL16, "name = \"j3\"", "  # axis through (0, 0, 0.4)", "\naxis = [0, 0, 1]");
+    let line = key_line(&src, "name = \"j3\"", "axis");
+    assert_refused(&src, line, "robot.branch[0].joint[3].axis", &["either `twist` or `axis`", "not both"]);
+}
+
+#[test]
+fn neither_twist_nor_axis() {
+    let src = edit(ONE_JOINT, "twist = [0, 0, 0, 0, 0, 1]\n", "");
+    assert_refused(&src, table_line(&src, A), "robot.branch[0].joint[0].twist", &["missing", "`twist`", "`axis`"]);
+}
+
+#[test]
+fn revolute_axis_without_point() {
+    let src = edit(ONE_JOINT, "twist = [0, 0, 0, 0, 0, 1]", "axis = [0, 0, 1]");
+    assert_refused(&src, table_line(&src, A), "robot.branch[0].joint[0].point", &["needs a `point`"]);
+}
+
+#[test]
+fn unknown_joint_parent() {
+    let src = format!("{ONE_JOINT}{}", another_joint("c", "parent = \"zz\"\n"));
+    let line = key_line(&src, "name = \"c\"", "parent");
+    assert_refused(&src, line, "robot.branch[0].joint[1].parent", &["`c`", "unknown parent `zz`", "joints are a, c"]);
+}
+
+#[test]
+fn unknown_branch_parent() {
+    let src = edit(TRINAL16, "name = \"branch2\"\nparent = \"j5\"", "name = \"branch2\"\nparent = \"j55\"");
+    let e = assert_refused(
+        &src,
+        line_of(&src, "\"j55\""),
+        "robot.branch[1].parent",
+        &["branch `branch2`", "unknown parent `j55`", "joints are j0, j1"],
+    );
+    assert_eq!(e.column, 1);
+}
+
+#[test]
+fn branch_parent_on_a_later_branch() {
+    let src = edit(TRINAL16, "name = \"branch2\"\nparent = \"j5\"", "name = \"branch2\"\nparent = \"j12\"");
+    assert_refused(
+        &src,
+        line_of(&src, "\"j12\""),
+        "robot.branch[1].parent",
+        &["branch `branch2`", "parent `j12` comes after it"],
+    );
+}
+
+#[test]
+fn empty_branch_with_an_unknown_parent() {
+    let src = format!("{ONE_JOINT}\n[[robot.branch]]\nname = \"e\"\nparent = \"nope\"\njoint = []\n");
+    assert_refused(
+        &src,
+        line_of(&src, "\"nope\""),
+        "robot.branch[1].parent",
+        &["branch `e`", "unknown parent `nope`", "joints are a"],
+    );
+}
+
+#[test]
+fn empty_branch_with_a_known_parent_loads() {
+    let src = format!("{ONE_JOINT}\n[[robot.branch]]\nname = \"e\"\nparent = \"a\"\njoint = []\n");
+    let p = parse(&src).expect("an empty branch is allowed");
+    assert_eq!(p.branches[1].name, "e");
+    assert!(p.branches[1].joints.is_empty());
+}
+
+#[test]
+fn parent_after_child() {
+    let src = edit(ONE_JOINT, "name = \"a\"\n", "name = \"a\"\nparent = \"c\"\n") + &another_joint("c", "");
+    assert_refused(
+        &src,
+        key_line(&src, A, "parent"),
+        "robot.branch[0].joint[0].parent",
+        &["`a`", "parent `c` comes after it"],
+    );
+}
+
+#[test]
+fn duplicate_joint_name() {
+    // The mistake is the repeated name, not the first one.
+    let src = edit(TRINAL16, "name = \"j12\"", "name = \"j11\"");
+    let line = key_line(&src, "twist = [-0.67", "name");
+    assert_refused(&src, line, "robot.branch[2].joint[1].name", &["`j11`", "used twice"]);
+}
+
+// --- frames ----------------------------------------------------------------------------------------------------------
+
+#[test]
+fn unknown_frame_joint() {
+    let src = edit(TRINAL16, "joint = \"j7\"", "joint = \"j77\"");
+    let line = key_line(&src, "joint = \"j77\"", "joint");
+    assert_refused(&src, line, "robot.frame[0].joint", &["`W2`", "unknown joint `j77`", "joints are j0, j1"]);
+}
+
+#[test]
+fn frame_rotation_not_orthonormal() {
+    let src = edit(
+        TRINAL16,
+        "position = [0.0, -0.2, 2.14]",
+        "position = [0.0, -0.2, 2.14]\nrotation = [[1, 0, 0], [0, 2, 0], [0, 0, 1]]",
+    );
+    let line = key_line(&src, "name = \"E2\"", "rotation");
+    assert_refused(&src, line, "robot.frame[1].rotation", &["`E2`", "not orthonormal"]);
+}
+
+#[test]
+fn frame_rotation_that_reflects() {
+    let frame = "[[robot.frame]]\nname = \"F\"\nposition = [0, 0, 0]\nrotation = [[-1, 0, 0], [0, 1, 0], [0, 0, 1]]\n";
+    let src = format!("{ONE_JOINT}\n{frame}");
+    assert_refused(
+        &src,
+        key_line(&src, "name = \"F\"", "rotation"),
+        "robot.frame[0].rotation",
+        &["`F`", "determinant 1"],
+    );
+}
+
+#[test]
+fn frame_position_not_finite() {
+    let src = format!("{ONE_JOINT}\n[[robot.frame]]\nname = \"F\"\nposition = [0, inf, 0]\n");
+    assert_refused(&src, key_line(&src, "name = \"F\"", "position"), "robot.frame[0].position", &["`F`", "non-finite"]);
+}
+
+#[test]
+fn frame_named_like_a_joint() {
+    let frame = "[[robot.frame]]\nname = \"a\"\njoint = \"a\"\nposition = [0, 0, 0]\n\
+                 rotation = [[1, 0, 0], [0, 2, 0], [0, 0, 1]]\n";
+    let src = format!("{ONE_JOINT}\n{frame}");
+    assert_refused(&src, line_of(&src, "rotation ="), "robot.frame[0].rotation", &["frame `a`", "not orthonormal"]);
+}
+
+#[test]
+fn joint_named_like_a_frame() {
+    // The other way round: a joint's error stays with the joint, even after a frame of its name.
+    let frame = "[[robot.frame]]\nname = \"c\"\nposition = [0, 0, 0]\n";
+    let src = format!("{ONE_JOINT}{}\n{frame}", another_joint("c", "parent = \"zz\"\n"));
+    let line = key_line(&src, "name = \"c\"", "parent");
+    assert_refused(&src, line, "robot.branch[0].joint[1].parent", &["joint `c`", "unknown parent `zz`"]);
+}
+
+#[test]
+fn duplicate_frame_name() {
+    let src = edit(TRINAL16, "name = \"W3\"", "name = \"W2\"");
+    let line = key_line(&src, "joint = \"j12\"", "name");
+    assert_refused(&src, line, "robot.frame[2].name", &["`W2`", "used twice"]);
+}
+
+// --- the robot -------------------------------------------------------------------------------------------------------
+
+#[test]
+fn gravity_not_finite() {
+    for value in ["nan", "inf", "-inf"] {
+        let src = edit(TRINAL16, "gravity = [0.0, 0.0, 0.0]", &format!("gravity = [{value}, 0.0, -9.81]"));
+        assert_refused(&src, line_of(&src, "gravity ="), "robot.gravity", &["gravity", "non-finite"]);
+    }
+}
+
+#[test]
+fn model_without_joints() {
+    let src = "# no joints\n\n[robot]\nname = \"t\"\n\n[[robot.branch]]\nname = \"b\"\njoint = []\n";
+    let e = assert_refused(src, line_of(src, "[robot]"), "robot.branch", &["no joints"]);
+    assert_eq!(e.column, 1);
+    // Nor with the branches written inline, where the `branch` key is blamed.
+    let src = "[robot]\nname = \"t\"\nbranch = []\n";
+    assert_refused(src, line_of(src, "branch ="), "robot.branch", &["no joints"]);
+}
+
+// --- start -----------------------------------------------------------------------------------------------------------
+
+#[test]
+fn seed_of_the_wrong_length() {
+    let src = edit(TRINAL16, "seed = [0.0, ", "seed = [");
+    let e = assert_refused(&src, line_of(&src, "seed ="), "start.seed", &["has 15 numbers", "the model has 16 joints"]);
+    assert_eq!(e.column, "seed = ".len() + 1);
+}
+
+#[test]
+fn seed_not_finite() {
+    let src = format!("{ONE_JOINT}\n[start]\nseed = [nan]\n");
+    assert_refused(&src, line_of(&src, "seed ="), "start.seed", &["non-finite"]);
+}
+
+#[test]
+fn start_pose_of_an_unknown_frame() {
+    let src = edit(TRINAL16, "pose.E3 =", "pose.E4 =");
+    let line = line_of(&src, "pose.E4");
+    assert_refused(&src, line, "start.pose.E4", &["unknown frame `E4`", "frames are W2, E2, W3, E3"]);
+}
+
+#[test]
+fn start_pose_not_orthonormal() {
+    let src = edit(TRINAL16, "pose.E3 = [[1.0, 0.0", "pose.E3 = [[1.1, 0.0");
+    assert_refused(&src, line_of(&src, "pose.E3"), "start.pose.E3", &["rotation block is not orthonormal"]);
+}
+
+#[test]
+fn start_pose_with_a_bad_bottom_row() {
+    let src = edit(TRINAL16, "0.5, 1.49], [0.0, 0.0, 0.0, 1.0]]", "0.5, 1.49], [0.0, 0.0, 1.0, 1.0]]");
+    assert_refused(&src, line_of(&src, "pose.E3"), "start.pose.E3", &["bottom row", "0 0 0 1"]);
+}
+
+// --- TOML syntax -----------------------------------------------------------------------------------------------------
+
+#[test]
+fn unterminated_string() {
+    let src = edit(TRINAL16, "name = \"j3\"", "name = \"j3");
+    assert_refused(&src, line_of(&src, "name = \"j3"), "(document)", &["invalid basic string"]);
+}
+
+#[test]
+fn unclosed_table_header() {
+    let src = edit(TRINAL16, "[start]", "[start");
+    assert_refused(&src, line_of(&src, "[start"), "(document)", &["unclosed table"]);
+}
+
+#[test]
+fn duplicate_key() {
+    let src = edit(ONE_JOINT, "name = \"t\"\n", "name = \"t\"\nname = \"u\"\n");
+    assert_refused(&src, 3, "(document)", &["duplicate key"]);
+}
+
+#[test]
+fn columns_count_characters_not_bytes() {
+    // Each `ω` is two bytes of UTF-8 but one column.
+    let frame = "frame = [{ name = \"ωωω\", position = [0, 0, \"up\"] }]\n";
+    let src = edit(ONE_JOINT, "name = \"t\"\n", &format!("name = \"t\"\n{frame}"));
+    let e =
+        assert_refused(&src, line_of(&src, "\"up\""), "robot.frame[0].position[2]", &["invalid type: string \"up\""]);
+    assert_eq!(e.column, frame[..frame.find("\"up\"").unwrap()].chars().count() + 1);
+}
+
+#[test]
+fn resolver_obstacles_and_clearance_load() {
+    let src = format!(
+        "{ONE_JOINT}capsule = {{ a = [0, 0, 0], b = [1, 0, 0], radius = 0.05 }}\n\n\
+         [resolver]\nkind = \"qp\"\nmode = \"weighted\"\n\n\
+         [[resolver.level]]\ntasks = [\"torque\", {{ objective = \"joint_centering\", gain = 2.0 }}]\n\n\
+         [[obstacle]]\nname = \"wall\"\nbox = {{ center = [0, 0, 2], half_extents = [1, 1, 0.1] }}\n\n\
+         [[obstacle]]\nname = \"ball\"\nsphere = {{ center = [2, 0, 0], radius = 0.2 }}\n\n\
+         [clearance]\ninfluence = 0.2\nsafety = 0.05\n"
+    );
+    let p = parse(&src).unwrap();
+    let r = p.resolver.expect("a [resolver] table");
+    assert_eq!(r.kind.as_str(), "qp");
+    assert_eq!(r.level.len(), 1);
+    let names: Vec<&str> = p.world.bodies.iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, ["link a", "wall", "ball"]);
+    assert_eq!(p.world.bodies[0].joint, Some(0));
+    assert_eq!((p.world.settings.influence, p.world.settings.safety), (0.2, 0.05));
+    // The bundled robot has a capsule on every link.
+    assert_eq!(parse(TRINAL16).unwrap().world.bodies.len(), 16);
+}
+
+#[test]
+fn resolver_with_an_unknown_task_names_the_level_line() {
+    let src = format!("{ONE_JOINT}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"torqe\"]\n");
+    let line = line_of(&src, "tasks = [\"torqe\"]");
+    assert_refused(&src, line, "resolver.level[0].tasks[0]", &["`torqe`", "neither a frame", "torque"]);
+    let src = format!("{ONE_JOINT}\n[resolver]\nkind = \"qq\"\n");
+    assert_refused(&src, line_of(&src, "kind = \"qq\""), "resolver.kind", &["qq"]);
+}
+
+#[test]
+fn obstacles_need_exactly_one_valid_shape() {
+    let both = format!("{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\nsphere = {{ center = [0, 0, 0], radius = 1 }}\ncapsule = {{ a = [0, 0, 0], b = [1, 0, 0], radius = 1 }}\n");
+    assert_refused(&both, line_of(&both, "[[obstacle]]"), "obstacle[0]", &["exactly one"]);
+    let negative = format!("{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\nsphere = {{ center = [0, 0, 0], radius = -1 }}\n");
+    assert_refused(&negative, line_of(&negative, "sphere ="), "obstacle[0].sphere", &["radius"]);
+    let tilted = format!("{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\nbox = {{ center = [0, 0, 0], half_extents = [1, 1, 1], rotation = [[1, 0, 0], [0, 2, 0], [0, 0, 1]] }}\n");
+    assert_refused(&tilted, line_of(&tilted, "box ="), "obstacle[0].box", &["orthonormal"]);
+    let clearance = format!("{ONE_JOINT}\n[clearance]\ninfluence = 0.01\nsafety = 0.05\n");
+    assert_refused(&clearance, line_of(&clearance, "[clearance]"), "clearance", &["safety < influence"]);
+}

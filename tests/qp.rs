@@ -1,0 +1,337 @@
+//! The QP resolver: hard limits, strict priorities and secondary goals.
+
+mod common;
+
+use common::{seed_robot_at_start, Lcg};
+use nalgebra::{DMatrix, DVector, Matrix6xX};
+use trident::kinematics::spatial_jacobian_into;
+use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, Task};
+use trident::{
+    forward_kinematics, KinData, LevelSpec, Model, QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist,
+    Unified, UnifiedSettings,
+};
+
+fn tracking(model: &Model, frames: &[usize]) -> LevelSpec {
+    LevelSpec::new(
+        frames.iter().map(|&f| Box::new(FrameTask::new(model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect(),
+    )
+}
+
+fn stacked_jacobian(model: &Model, q: &[f64], frames: &[usize]) -> DMatrix<f64> {
+    let mut data = KinData::new(model);
+    forward_kinematics(model, &mut data, q);
+    let mut out = DMatrix::zeros(6 * frames.len(), model.nq());
+    let mut j = Matrix6xX::zeros(model.nq());
+    for (k, &f) in frames.iter().enumerate() {
+        spatial_jacobian_into(model, &data, f, &mut j);
+        out.view_mut((6 * k, 0), (6, model.nq())).copy_from(&j);
+    }
+    out
+}
+
+fn twists(rng: &mut Lcg, frames: &[usize], scale: f64) -> Vec<Target> {
+    frames.iter().map(|&f| Target { frame: f, twist: Twist::from_fn(|_, _| scale * rng.next()), pose: None }).collect()
+}
+
+#[test]
+fn free_motion_tracks_exactly_and_equals_the_unified_pseudo_inverse() {
+    let (model, frames, q) = seed_robot_at_start();
+    let mut qp = QpResolver::new(&model, vec![tracking(&model, &frames)], QpSettings::default()).unwrap();
+    let mut unified = Unified::new(&model, &frames, UnifiedSettings::default());
+    let mut rng = Lcg(3);
+    let j = stacked_jacobian(&model, &q, &frames);
+    for _ in 0..10 {
+        let targets = twists(&mut rng, &frames, 0.05);
+        // Already moving at the pseudo-inverse's speed, so no acceleration bound binds.
+        let b = unified.step(&model, &State::at_rest(q.clone()), &targets, 0.01).clone();
+        let state = State { q: q.clone(), qd: b.qd.clone() };
+        let a = qp.step(&model, &state, &targets, 0.01).clone();
+        assert_eq!(a.status, Status::Solved);
+        assert!(!qp.report().used_qp, "nothing binds, so no QP is needed");
+        let xd: Vec<f64> = targets.iter().flat_map(|t| t.twist.iter().copied()).collect();
+        let err = (&j * DVector::from_column_slice(&a.qd) - DVector::from_column_slice(&xd)).amax();
+        assert!(err < 1e-8, "task error {err}");
+        let diff = a.qd.iter().zip(&b.qd).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(diff < 1e-9, "QP and unified differ by {diff}");
+    }
+}
+
+/// min ½|J θ̇ − ẋ|² over the box by projected gradient: slow, simple and
+/// independent of the resolver.
+fn brute_force_box_least_squares(j: &DMatrix<f64>, xd: &DVector<f64>, lo: &[f64], hi: &[f64]) -> f64 {
+    let h = j.transpose() * j;
+    let step = 1.0 / h.symmetric_eigenvalues().max();
+    let mut x = DVector::zeros(j.ncols());
+    for _ in 0..200_000 {
+        let g = j.transpose() * (j * &x - xd);
+        x -= g * step;
+        for i in 0..x.len() {
+            x[i] = x[i].clamp(lo[i], hi[i]);
+        }
+    }
+    0.5 * (j * &x - xd).norm_squared()
+}
+
+#[test]
+fn fast_targets_keep_every_bound_and_degrade_to_the_least_error() {
+    let (model, frames, q) = seed_robot_at_start();
+    let mut qp = QpResolver::new(&model, vec![tracking(&model, &frames)], QpSettings::default()).unwrap();
+    let j = stacked_jacobian(&model, &q, &frames);
+    let mut rng = Lcg(5);
+    let dt = 0.01;
+    let mut unified = Unified::new(&model, &frames, UnifiedSettings::default());
+    for trial in 0..4 {
+        let targets = twists(&mut rng, &frames, 1.0); // far beyond the 0.6 rad/s limits
+                                                      // At rest the acceleration bounds bind; moving at the (too fast)
+                                                      // pseudo-inverse speed clipped to the limits, the velocity bounds do.
+        let qd = if trial % 2 == 0 {
+            vec![0.0; model.nq()]
+        } else {
+            let v = unified.step(&model, &State::at_rest(q.clone()), &targets, dt).qd.clone();
+            v.iter().zip(model.joints()).map(|(x, j)| x.clamp(-j.limits.velocity, j.limits.velocity)).collect()
+        };
+        let state = State { q: q.clone(), qd: qd.clone() };
+        let r = qp.step(&model, &state, &targets, dt).clone();
+        assert!(matches!(r.status, Status::Degraded { level: 0, .. }), "{}", r.status);
+        assert!(qp.report().used_qp && !qp.report().active.is_empty());
+        let (lo, hi) = qp.bounds();
+        for (k, joint) in model.joints().iter().enumerate() {
+            let l = &joint.limits;
+            assert!(r.qd[k].abs() <= l.velocity + 1e-9, "velocity bound of {}", joint.name);
+            let next = q[k] + r.qd[k] * dt;
+            assert!(l.lower - 1e-9 <= next && next <= l.upper + 1e-9, "position limit of {}", joint.name);
+            if let Some(a) = l.acceleration {
+                assert!((r.qd[k] - qd[k]).abs() <= a * dt + 1e-9, "acceleration bound of {}", joint.name);
+            }
+            assert!(lo[k] - 1e-9 <= r.qd[k] && r.qd[k] <= hi[k] + 1e-9);
+        }
+        let xd = DVector::from_iterator(12, targets.iter().flat_map(|t| t.twist.iter().copied()));
+        let got = 0.5 * (&j * DVector::from_column_slice(&r.qd) - &xd).norm_squared();
+        let best = brute_force_box_least_squares(&j, &xd, lo, hi);
+        assert!(got <= best + 1e-6 * (1.0 + best), "QP error {got}, best {best}");
+    }
+}
+
+#[test]
+fn lower_levels_never_worsen_higher_ones() {
+    let (model, frames, q0) = seed_robot_at_start();
+    let levels = || {
+        vec![
+            tracking(&model, &frames),
+            LevelSpec::new(vec![Box::new(JointCentering { gain: 1.0 })]),
+            LevelSpec::new(vec![Box::new(MinTorque)]),
+            LevelSpec::new(vec![Box::new(MinVelocity)]),
+        ]
+    };
+    let mut full = QpResolver::new(&model, levels(), QpSettings::default()).unwrap();
+    let mut rng = Lcg(9);
+    for trial in 0..12 {
+        let q: Vec<f64> = q0.iter().map(|x| x + 0.2 * rng.next()).collect();
+        let scale = if trial % 2 == 0 { 0.05 } else { 1.0 }; // free, then binding
+        let targets = twists(&mut rng, &frames, scale);
+        let state = State::at_rest(q.clone());
+        full.step(&model, &state, &targets, 0.01);
+        let residuals: Vec<f64> = full.report().levels.iter().map(|l| l.residual).collect();
+        // Each prefix of the hierarchy alone: its last level's optimum.
+        for k in 1..=3 {
+            let mut prefix =
+                QpResolver::new(&model, levels().into_iter().take(k).collect(), QpSettings::default()).unwrap();
+            prefix.step(&model, &state, &targets, 0.01);
+            let alone = prefix.report().levels[k - 1].residual;
+            assert!(
+                residuals[k - 1] <= alone + 1e-6 * (1.0 + alone),
+                "trial {trial}: level {k} residual {} with lower levels, {alone} without",
+                residuals[k - 1]
+            );
+        }
+    }
+}
+
+/// A one-second run: E2 draws a line and turns while E3 holds its pose,
+/// both with pose feedback. Returns the resolver's joint velocities per step
+/// and the configurations.
+fn run(
+    model: &Model,
+    resolver: &mut QpResolver,
+    frames: &[usize],
+    q0: &[f64],
+    steps: usize,
+) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let dt = 0.01;
+    let mut data = KinData::new(model);
+    forward_kinematics(model, &mut data, q0);
+    let start: Vec<_> = frames.iter().map(|&f| *data.frame_pose(f)).collect();
+    let motion = [Twist::new(0.03, -0.02, 0.02, 0.0, 0.0, 0.1), Twist::zeros()];
+    let mut state = State::at_rest(q0.to_vec());
+    let mut out = Vec::new();
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let targets: Vec<Target> = frames
+            .iter()
+            .zip(&start)
+            .zip(motion)
+            .map(|((&frame, g0), v)| Target { frame, twist: v, pose: Some(Se3::exp(&(v * t)) * *g0) })
+            .collect();
+        let r = resolver.step(model, &state, &targets, dt);
+        assert!(!matches!(r.status, Status::Failed(_)), "{}", r.status);
+        let qd = r.qd.clone();
+        out.push((state.q.clone(), qd.clone()));
+        state.q = state.q.iter().zip(&qd).map(|(q, v)| q + v * dt).collect();
+        state.qd = qd;
+    }
+    out
+}
+
+fn with_levels(model: &Model, frames: &[usize], below: Vec<Box<dyn Task>>) -> QpResolver {
+    let mut levels = vec![tracking(model, frames)];
+    levels.extend(below.into_iter().map(|t| LevelSpec::new(vec![t])));
+    QpResolver::new(model, levels, QpSettings::default()).unwrap()
+}
+
+#[test]
+fn torque_minimisation_lowers_rms_torque_against_minimum_norm() {
+    use trident::dynamics::{inverse_dynamics_into, DynData};
+    let (model, frames, q0) = seed_robot_at_start();
+    let rms_torque = |path: &[(Vec<f64>, Vec<f64>)]| {
+        let mut data = DynData::new(&model);
+        let mut tau = vec![0.0; model.nq()];
+        let mut sum = 0.0;
+        for pair in path.windows(2) {
+            let ((_, prev), (q, qd)) = (&pair[0], &pair[1]);
+            let qdd: Vec<f64> = qd.iter().zip(prev).map(|(a, b)| (a - b) / 0.01).collect();
+            inverse_dynamics_into(&model, &mut data, q, qd, &qdd, &mut tau);
+            sum += tau.iter().map(|t| t * t).sum::<f64>();
+        }
+        (sum / (path.len() - 1) as f64).sqrt()
+    };
+    let plain = run(&model, &mut with_levels(&model, &frames, vec![Box::new(MinVelocity)]), &frames, &q0, 100);
+    let torque = run(&model, &mut with_levels(&model, &frames, vec![Box::new(MinTorque)]), &frames, &q0, 100);
+    // After the first 0.2 s, where the acceleration bounds shape both runs alike.
+    let (a, b) = (rms_torque(&plain[20..]), rms_torque(&torque[20..]));
+    assert!(b < 0.9 * a, "RMS torque {b} with torque minimisation, {a} with minimum norm");
+}
+
+#[test]
+fn manipulability_objective_raises_the_minimum_manipulability() {
+    use trident::kinematics::manipulability;
+    use trident::resolve::qp::Manipulability;
+    let (model, frames, q0) = seed_robot_at_start();
+    let min_w = |path: &[(Vec<f64>, Vec<f64>)]| {
+        let mut data = KinData::new(&model);
+        path.iter()
+            .map(|(q, _)| {
+                forward_kinematics(&model, &mut data, q);
+                frames.iter().map(|&f| manipulability(&model, &data, f)).fold(f64::INFINITY, f64::min)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let plain = run(&model, &mut with_levels(&model, &frames, vec![Box::new(MinVelocity)]), &frames, &q0, 100);
+    let goal = Manipulability::new(&model, frames.to_vec(), 2.0);
+    let raised = run(&model, &mut with_levels(&model, &frames, vec![Box::new(goal)]), &frames, &q0, 100);
+    let (a, b) = (min_w(&plain), min_w(&raised));
+    assert!(b > a * 1.001, "minimum manipulability {b} with the objective, {a} without");
+}
+
+#[test]
+fn joint_centering_moves_joints_toward_the_middle_of_their_ranges() {
+    let (model, frames, q0) = seed_robot_at_start();
+    let off_centre = |q: &[f64]| -> f64 {
+        model
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(j, joint)| {
+                let l = &joint.limits;
+                ((q[j] - model.mid_range(j)) / (l.upper - l.lower)).powi(2)
+            })
+            .sum()
+    };
+    let plain = run(&model, &mut with_levels(&model, &frames, vec![Box::new(MinVelocity)]), &frames, &q0, 100);
+    let centred =
+        run(&model, &mut with_levels(&model, &frames, vec![Box::new(JointCentering { gain: 1.0 })]), &frames, &q0, 100);
+    let (a, b) = (off_centre(&plain.last().unwrap().0), off_centre(&centred.last().unwrap().0));
+    assert!(b < a && b < off_centre(&q0), "{b} with centring, {a} without, {} at the start", off_centre(&q0));
+}
+
+#[test]
+fn swapping_two_levels_favours_the_one_ranked_higher() {
+    let (model, frames, q0) = seed_robot_at_start();
+    let targets: Vec<Target> = frames.iter().map(|&f| Target { frame: f, twist: Twist::zeros(), pose: None }).collect();
+    let state = State { q: q0.clone(), qd: vec![0.0; model.nq()] };
+    let residuals = |below: Vec<Box<dyn Task>>| {
+        let mut r = with_levels(&model, &frames, below);
+        r.step(&model, &state, &targets, 0.01);
+        r.report().levels.iter().map(|l| l.residual).collect::<Vec<_>>()
+    };
+    let centring_first = residuals(vec![Box::new(JointCentering { gain: 1.0 }), Box::new(MinVelocity)]);
+    let velocity_first = residuals(vec![Box::new(MinVelocity), Box::new(JointCentering { gain: 1.0 })]);
+    // [tracking, centring, velocity] against [tracking, velocity, centring].
+    assert!(centring_first[1] < velocity_first[2], "centring ranked higher is met better");
+    assert!(velocity_first[1] < centring_first[2], "minimum velocity ranked higher is met better");
+}
+
+#[test]
+fn a_locked_joint_never_moves_and_the_task_is_still_tracked() {
+    let (model, frames, q0) = seed_robot_at_start();
+    let mut resolver = with_levels(&model, &frames, vec![Box::new(MinVelocity)]);
+    resolver.lock(1); // trunk
+    resolver.lock(7); // branch 2 arm
+    let path = run(&model, &mut resolver, &frames, &q0, 100);
+    for (q, qd) in &path {
+        assert_eq!(qd[1], 0.0);
+        assert_eq!(qd[7], 0.0);
+        assert_eq!(q[1], q0[1]);
+        assert_eq!(q[7], q0[7]);
+    }
+    assert!(resolver.report().levels[0].residual < 1e-6, "{}", resolver.report().levels[0].residual);
+}
+
+#[test]
+fn clearance_keeps_a_branch_driven_at_an_obstacle_outside_the_safety_distance() {
+    use nalgebra::Vector3;
+    use trident::geometry::Shape;
+    use trident::resolve::qp::{Body, ClearanceSettings, World};
+    let (model, frames, q0) = seed_robot_at_start();
+    let mut data = KinData::new(&model);
+    forward_kinematics(&model, &mut data, &q0);
+    let e2 = data.frame_pose(frames[0]).translation;
+    // The tool link of branch 2 (wrist centre to tool point) and a ball 0.4 m
+    // ahead of E2 on its path.
+    let tool = Shape::Capsule { a: Vector3::new(0.0, -0.2, 1.84), b: Vector3::new(0.0, -0.2, 2.14), radius: 0.04 };
+    let direction = Vector3::new(1.0, 0.0, 0.0);
+    let ball = Shape::Sphere { center: e2 + direction * 0.4, radius: 0.1 };
+    let settings = ClearanceSettings { influence: 0.15, safety: 0.05, speed: 0.2 };
+    let world = World {
+        bodies: vec![
+            Body { name: "tool2".into(), joint: Some(10), shape: tool },
+            Body { name: "ball".into(), joint: None, shape: ball },
+        ],
+        settings,
+    };
+    let mut resolver =
+        QpResolver::with_world(&model, vec![tracking(&model, &frames)], QpSettings::default(), world).unwrap();
+    assert_eq!(resolver.clearance().len(), 1);
+    let dt = 0.01;
+    let start: Vec<_> = frames.iter().map(|&f| *data.frame_pose(f)).collect();
+    let speed = Twist::new(0.1, 0.0, 0.0, 0.0, 0.0, 0.0); // E2 straight at the ball
+    let mut state = State::at_rest(q0.clone());
+    let mut closest = f64::INFINITY;
+    let mut degraded = 0;
+    for k in 0..500 {
+        let t = k as f64 * dt;
+        let targets = [
+            Target { frame: frames[0], twist: speed, pose: Some(Se3::exp(&(speed * t)) * start[0]) },
+            Target { frame: frames[1], twist: Twist::zeros(), pose: Some(start[1]) },
+        ];
+        let r = resolver.step(&model, &state, &targets, dt).clone();
+        assert!(!matches!(r.status, Status::Failed(_)), "{}", r.status);
+        degraded += matches!(r.status, Status::Degraded { .. }) as usize;
+        closest = closest.min(resolver.report().min_clearance);
+        state.q = state.q.iter().zip(&r.qd).map(|(q, v)| q + v * dt).collect();
+        state.qd = r.qd;
+    }
+    // The tool stops outside d_s: the target runs on, so tracking degrades.
+    assert!(closest >= settings.safety - 1e-6, "closest approach {closest}");
+    assert!(closest < settings.influence, "the damper was never engaged ({closest})");
+    assert!(degraded > 0, "the obstacle should have stopped the tool");
+}
