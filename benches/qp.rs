@@ -103,9 +103,16 @@ fn qp(c: &mut Criterion) {
     for (name, secondary, speed, with_obstacles) in cases {
         let world = if with_obstacles { obstacles(m, &q0) } else { World::default() };
         let mut r = QpResolver::with_world(m, levels(m, &frames, secondary), QpSettings::default(), world).unwrap();
-        let (state, targets) = moving_state(m, &mut r, &frames, &q0, speed);
+        // Free motion: the state the unconstrained minimum-norm motion reaches;
+        // binding: the state the QP itself reaches while held at its limits.
+        let (state, targets) = if speed > 1.0 {
+            moving_state(m, &mut r, &frames, &q0, speed)
+        } else {
+            moving_state(m, &mut Unified::new(m, &frames, UnifiedSettings::default()), &frames, &q0, speed)
+        };
         let status = r.step(m, &state, &targets, 0.01).status;
-        eprintln!("{name}: clarabel used: {}, status {status}", r.report().used_qp);
+        let solvers: Vec<String> = r.report().levels.iter().map(|l| format!("{:?}", l.outcome)).collect();
+        eprintln!("{name}: {status}; levels solved by {}", solvers.join(", "));
         c.bench_function(name, |b| b.iter(|| black_box(r.step(m, &state, &targets, 0.01).qd[0])));
     }
 }

@@ -109,6 +109,17 @@ impl LevelQp {
     }
 }
 
+impl LevelQp {
+    /// Does the last solution sit on inequality `row` (counted from the first
+    /// inequality), to 1e-7? The slack decides, not the multiplier: a bound
+    /// held only by the tiny regularisation has a multiplier near zero but is
+    /// active all the same.
+    pub fn is_active(&self, row: usize) -> bool {
+        let r = self.eq_rows + row;
+        self.solver.solution.s[r] < 1e-7 * (1.0 + self.b[r].abs())
+    }
+}
+
 fn clarabel_settings(s: &QpSettings) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)

@@ -185,6 +185,9 @@ pub struct QpResolver {
     mass_factor: Mat<f64>,
     factor_mem: MemBuffer,
     cascade: EqualityCascade,
+    /// The constraints a QP level found active, as equality rows.
+    active_a: Mat<f64>,
+    active_b: Vec<f64>,
     clearance: Clearance,
     locked: Vec<bool>,
     lower: Vec<f64>,
@@ -298,7 +301,9 @@ impl QpResolver {
         Ok(Self {
             stacked: StackedJacobian::new(model, &frames),
             frames,
-            cascade: EqualityCascade::new(n, max_rows, settings.rcond),
+            cascade: EqualityCascade::new(n, max_rows.max(n + pairs), settings.rcond),
+            active_a: Mat::zeros(n + pairs, n),
+            active_b: vec![0.0; n + pairs],
             levels: built,
             clearance,
             settings,
@@ -404,20 +409,11 @@ impl QpResolver {
                 rank1 = info.rank;
             }
         }
-        let slack = |b: f64| 1e-10 * (1.0 + b.abs());
-        for j in 0..self.x.len() {
-            if self.x[j] < self.lower[j] - slack(self.lower[j]) || self.x[j] > self.upper[j] + slack(self.upper[j]) {
-                return None;
-            }
-            self.x[j] = self.x[j].clamp(self.lower[j], self.upper[j]);
-        }
-        for p in 0..self.clearance.len() {
-            if let Some(bound) = self.clearance.damper(p) {
-                let rate: f64 = (0..self.x.len()).map(|j| self.clearance.gradient[(p, j)] * self.x[j]).sum();
-                if -rate > bound + slack(bound) {
-                    return None;
-                }
-            }
+        let mut x = std::mem::take(&mut self.x);
+        let feasible = self.feasible(&mut x);
+        self.x = x;
+        if !feasible {
+            return None;
         }
         Some(rank1)
     }
@@ -487,8 +483,83 @@ impl QpResolver {
             }
             self.result.qd.copy_from_slice(&x);
             self.x = x;
+            if self.refine(k, n) {
+                for l in &mut self.report.levels[k + 1..] {
+                    l.outcome = LevelOutcome::Dense;
+                }
+                return None;
+            }
         }
         None
+    }
+
+    /// After level `k` was solved by clarabel: hold the constraints it found
+    /// active as equalities and solve every level densely in that face. When
+    /// the result satisfies every bound it is returned (the exact optimum of
+    /// levels ≤ k, and of the levels below unless they would release a
+    /// constraint or meet a new one, which the check catches).
+    fn refine(&mut self, k: usize, n: usize) -> bool {
+        let start = Instant::now();
+        let level = &self.levels[k];
+        let above: usize = self.levels[..k].iter().map(|l| l.rows).sum();
+        let mut m = 0;
+        self.active_a.fill(0.0);
+        for j in 0..n {
+            let (upper, lower) = (level.qp.is_active(j), level.qp.is_active(n + j));
+            if upper || lower {
+                self.active_a[(m, j)] = 1.0;
+                self.active_b[m] = if upper { self.upper[j] } else { self.lower[j] };
+                m += 1;
+            }
+        }
+        for p in 0..self.clearance.len() {
+            if let Some(bound) = self.clearance.damper(p) {
+                if level.qp.is_active(2 * n + 2 * above + p) {
+                    for c in 0..n {
+                        self.active_a[(m, c)] = -self.clearance.gradient[(p, c)];
+                    }
+                    self.active_b[m] = bound;
+                    m += 1;
+                }
+            }
+        }
+        let mut x = std::mem::take(&mut self.x);
+        self.cascade.reset(&mut x);
+        let mut ok = self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], &mut x).is_some();
+        for l in &self.levels {
+            ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, &mut x).is_some();
+        }
+        let feasible = ok && self.feasible(&mut x);
+        if feasible {
+            self.result.qd.copy_from_slice(&x);
+        }
+        self.x = x;
+        let micros = start.elapsed().as_secs_f64() * 1e6;
+        self.report.levels[k].micros += micros;
+        feasible
+    }
+
+    /// Does `x` satisfy the joint box and the dampers (to 1e-10)? Projects it
+    /// onto the box when it does.
+    fn feasible(&self, x: &mut [f64]) -> bool {
+        let slack = |b: f64| 1e-10 * (1.0 + b.abs());
+        let outside =
+            x.iter().zip(&self.lower).zip(&self.upper).any(|((&v, &lo), &hi)| v < lo - slack(lo) || v > hi + slack(hi));
+        if outside {
+            return false;
+        }
+        for p in 0..self.clearance.len() {
+            if let Some(bound) = self.clearance.damper(p) {
+                let rate: f64 = (0..x.len()).map(|j| self.clearance.gradient[(p, j)] * x[j]).sum();
+                if -rate > bound + slack(bound) {
+                    return false;
+                }
+            }
+        }
+        for ((xj, lo), hi) in x.iter_mut().zip(&self.lower).zip(&self.upper) {
+            *xj = xj.clamp(*lo, *hi);
+        }
+        true
     }
 }
 
