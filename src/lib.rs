@@ -7,6 +7,7 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod resolve;
+pub mod scenario;
 
 pub use error::Error;
 pub use kinematics::{forward_kinematics, KinData, StackedJacobian};
