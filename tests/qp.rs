@@ -335,3 +335,42 @@ fn clearance_keeps_a_branch_driven_at_an_obstacle_outside_the_safety_distance() 
     assert!(closest < settings.influence, "the damper was never engaged ({closest})");
     assert!(degraded > 0, "the obstacle should have stopped the tool");
 }
+
+#[test]
+fn a_frame_without_a_target_is_free_and_does_not_degrade_the_step() {
+    let (model, frames, q) = seed_robot_at_start();
+    let mut qp = QpResolver::new(&model, vec![tracking(&model, &frames)], QpSettings::default()).unwrap();
+    let mut rng = Lcg(21);
+    let both = twists(&mut rng, &frames, 0.01);
+    let state = State { q: q.clone(), qd: vec![0.0; model.nq()] };
+    qp.step(&model, &state, &both, 0.01);
+    // Only E2 now: E3's rows must not keep last step's twist.
+    let one = [both[0]];
+    let r = qp.step(&model, &state, &one, 0.01).clone();
+    let j = stacked_jacobian(&model, &q, &frames[..1]);
+    let err = (&j * DVector::from_column_slice(&r.qd) - DVector::from_column_slice(one[0].twist.as_slice())).amax();
+    assert!(err < 1e-8 && r.status == Status::Solved, "{} with error {err}", r.status);
+}
+
+#[test]
+fn weighted_mode_with_a_heavy_first_level_approaches_strict() {
+    use trident::Mode;
+    let (model, frames, q0) = seed_robot_at_start();
+    let levels = |w: f64| {
+        let mut l = vec![tracking(&model, &frames), LevelSpec::new(vec![Box::new(JointCentering { gain: 1.0 })])];
+        l[0].weight = w;
+        l
+    };
+    let targets = twists(&mut Lcg(4), &frames, 0.02);
+    let state = State { q: q0.clone(), qd: vec![0.0; model.nq()] };
+    let mut strict = QpResolver::new(&model, levels(1.0), QpSettings::default()).unwrap();
+    let a = strict.step(&model, &state, &targets, 0.01).qd.clone();
+    let weighted = |w: f64| {
+        let settings = QpSettings { mode: Mode::Weighted, ..QpSettings::default() };
+        let mut r = QpResolver::new(&model, levels(w), settings).unwrap();
+        let b = r.step(&model, &state, &targets, 0.01).qd.clone();
+        a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    };
+    let (near, far) = (weighted(1e6), weighted(1.0));
+    assert!(near < 1e-3 && near < far / 10.0, "weighted differs from strict by {near} (w = 1e6) and {far} (w = 1)");
+}

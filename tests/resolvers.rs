@@ -232,8 +232,14 @@ fn bad_inputs_give_a_status_and_zero_velocity() {
             assert!(r.qd.iter().all(|&x| x == 0.0));
         }
     }
-    let r = wrist.step(&model, &State::at_rest(q), &[ok], 0.01);
+    let r = wrist.step(&model, &State::at_rest(q.clone()), &[ok], 0.01);
     assert_eq!(r.status, Status::Failed(Failure::MissingPose { frame: frames[0] }));
+    // Wrong lengths and a frame targeted twice are statuses too, not panics.
+    let short = State { q: q.clone(), qd: vec![0.0; 3] };
+    let r = unified.step(&model, &short, &[ok], 0.01);
+    assert_eq!(r.status, Status::Failed(Failure::StateLength { q: 16, qd: 3, joints: 16 }));
+    let r = unified.step(&model, &State::at_rest(q), &[ok, ok], 0.01);
+    assert_eq!(r.status, Status::Failed(Failure::DuplicateTarget { frame: frames[0] }));
 }
 
 #[test]

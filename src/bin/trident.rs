@@ -374,6 +374,7 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
         .map(|(tasks, l)| {
             let solver = match l.outcome {
                 LevelOutcome::Dense => "dense".to_string(),
+                LevelOutcome::Refined => "dense, in the active face of the level above".to_string(),
                 LevelOutcome::Qp(s) => format!("clarabel {s:?}"),
                 LevelOutcome::Skipped => "skipped".to_string(),
             };
@@ -389,6 +390,7 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
     out.insert("levels".into(), json!(levels));
     out.insert("active".into(), json!(active));
     out.insert("used_qp".into(), json!(report.used_qp));
+    out.insert("failed_level".into(), json!(report.failed_level.map(|k| k + 1)));
     out.insert("min_clearance".into(), finite_or_null(report.min_clearance));
     out.insert("micros".into(), json!(report.micros));
 }

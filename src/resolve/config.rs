@@ -99,16 +99,26 @@ pub struct LevelEntry {
 pub enum TaskEntry {
     /// A frame name, or an objective's name.
     Name(String),
-    Frame {
-        frame: String,
-        position: Option<[bool; 3]>,
-        orientation: Option<[bool; 3]>,
-        gain: Option<f64>,
-    },
-    Objective {
-        objective: String,
-        gain: Option<f64>,
-    },
+    Frame(FrameEntry),
+    Objective(ObjectiveEntry),
+}
+
+/// `{ frame = "E2", position = [..], orientation = [..], gain = .. }`
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameEntry {
+    pub frame: String,
+    pub position: Option<[bool; 3]>,
+    pub orientation: Option<[bool; 3]>,
+    pub gain: Option<f64>,
+}
+
+/// `{ objective = "joint_centering", gain = .. }`
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectiveEntry {
+    pub objective: String,
+    pub gain: Option<f64>,
 }
 
 const OBJECTIVES: &str =
@@ -176,6 +186,9 @@ impl ResolverSpec {
         positive("level_tolerance", self.level_tolerance)?;
         positive("regularization", self.regularization)?;
         positive("tolerance", self.tolerance)?;
+        if self.max_iterations == Some(0) {
+            return Err(("resolver.max_iterations".into(), "must be at least 1".into(), None));
+        }
         let tracked: Vec<FrameId> = Vec::new();
         for (k, level) in self.level.iter().enumerate() {
             let span = Some(level.span());
@@ -185,8 +198,17 @@ impl ResolverSpec {
                 return Err((format!("resolver.level[{k}].tasks"), "a level needs at least one task".into(), span));
             }
             for (i, t) in level.tasks.iter().enumerate() {
-                task(model, t, 1.0, &tracked)
-                    .map_err(|e| (format!("resolver.level[{k}].tasks[{i}]"), e, span.clone()))?;
+                let field = format!("resolver.level[{k}].tasks[{i}]");
+                let gain = match t {
+                    TaskEntry::Frame(FrameEntry { gain, .. }) | TaskEntry::Objective(ObjectiveEntry { gain, .. }) => {
+                        *gain
+                    }
+                    TaskEntry::Name(_) => None,
+                };
+                if let Some(g) = gain.filter(|g| !(g.is_finite() && *g > 0.0)) {
+                    return Err((format!("{field}.gain"), format!("must be finite and positive, got {g}"), span));
+                }
+                task(model, t, 1.0, &tracked).map_err(|e| (field, e, span.clone()))?;
             }
         }
         Ok(())
@@ -222,8 +244,8 @@ impl ResolverSpec {
                 .iter()
                 .flat_map(|l| &l.get_ref().tasks)
                 .filter_map(|t| match t {
-                    TaskEntry::Name(name) | TaskEntry::Frame { frame: name, .. } => model.frame_id(name),
-                    TaskEntry::Objective { .. } => None,
+                    TaskEntry::Name(name) | TaskEntry::Frame(FrameEntry { frame: name, .. }) => model.frame_id(name),
+                    TaskEntry::Objective(_) => None,
                 })
                 .collect();
             let mut levels = Vec::new();
@@ -258,14 +280,14 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
                 )
             }),
         },
-        TaskEntry::Frame { frame, position, orientation, gain } => {
+        TaskEntry::Frame(FrameEntry { frame, position, orientation, gain }) => {
             let axes = match (position, orientation) {
                 (None, None) => FrameAxes::Full,
                 (p, o) => FrameAxes::Axes { position: p.unwrap_or([false; 3]), orientation: o.unwrap_or([false; 3]) },
             };
             frame_task(frame, axes, gain.unwrap_or(default_gain))
         }
-        TaskEntry::Objective { objective: name, gain } => objective(model, name, *gain, tracked)
+        TaskEntry::Objective(ObjectiveEntry { objective: name, gain }) => objective(model, name, *gain, tracked)
             .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}")),
     }
 }

@@ -57,6 +57,16 @@ pub struct Target {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Failure {
     NonPositiveDt(f64),
+    /// q or q̇ does not have one entry per joint.
+    StateLength {
+        q: usize,
+        qd: usize,
+        joints: usize,
+    },
+    /// Two targets for the same frame in one step.
+    DuplicateTarget {
+        frame: FrameId,
+    },
     NonFiniteState,
     NonFiniteTarget {
         frame: FrameId,
@@ -124,6 +134,10 @@ impl fmt::Display for Status {
             Status::Failed(why) => match why {
                 Failure::NonPositiveDt(dt) => write!(f, "failed: dt must be finite and positive, got {dt}"),
                 Failure::NonFiniteState => write!(f, "failed: the state has a non-finite value"),
+                Failure::StateLength { q, qd, joints } => {
+                    write!(f, "failed: q has {q} and q̇ {qd} entries; the model has {joints} joints")
+                }
+                Failure::DuplicateTarget { frame } => write!(f, "failed: frame #{frame} has two targets"),
                 Failure::NonFiniteTarget { frame } => write!(f, "failed: target of frame #{frame} is not finite"),
                 Failure::UnknownTarget { frame } => write!(f, "failed: frame #{frame} is not a task of this resolver"),
                 Failure::MissingPose { frame } => write!(f, "failed: frame #{frame} needs a target pose"),
@@ -172,16 +186,28 @@ pub trait Resolver {
 }
 
 /// Checks the inputs every resolver needs; `frames` are its task frames.
-pub(crate) fn check_inputs(state: &State, targets: &[Target], frames: &[FrameId], dt: f64) -> Result<(), Failure> {
+pub(crate) fn check_inputs(
+    model: &Model,
+    state: &State,
+    targets: &[Target],
+    frames: &[FrameId],
+    dt: f64,
+) -> Result<(), Failure> {
+    if state.q.len() != model.nq() || state.qd.len() != model.nq() {
+        return Err(Failure::StateLength { q: state.q.len(), qd: state.qd.len(), joints: model.nq() });
+    }
     if !(dt.is_finite() && dt > 0.0) {
         return Err(Failure::NonPositiveDt(dt));
     }
     if !state.q.iter().chain(&state.qd).all(|x| x.is_finite()) {
         return Err(Failure::NonFiniteState);
     }
-    for t in targets {
+    for (k, t) in targets.iter().enumerate() {
         if !frames.contains(&t.frame) {
             return Err(Failure::UnknownTarget { frame: t.frame });
+        }
+        if targets[..k].iter().any(|u| u.frame == t.frame) {
+            return Err(Failure::DuplicateTarget { frame: t.frame });
         }
         let pose_ok = t.pose.is_none_or(|g| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite()));
         if !pose_ok || !t.twist.iter().all(|x| x.is_finite()) {

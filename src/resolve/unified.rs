@@ -64,7 +64,7 @@ impl Resolver for Unified {
     }
 
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
-        if let Err(why) = check_inputs(state, targets, &self.frames, dt) {
+        if let Err(why) = check_inputs(model, state, targets, &self.frames, dt) {
             return self.result.fail(why);
         }
         forward_kinematics(model, &mut self.data, &state.q);

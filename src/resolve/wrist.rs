@@ -159,7 +159,7 @@ impl Resolver for WristPartitioned {
     }
 
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
-        if let Err(why) = check_inputs(state, targets, &self.frames, dt) {
+        if let Err(why) = check_inputs(model, state, targets, &self.frames, dt) {
             return self.result.fail(why);
         }
         if let Some(t) = targets.iter().find(|t| t.pose.is_none()) {

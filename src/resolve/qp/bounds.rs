@@ -8,7 +8,8 @@ use crate::model::Model;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct BoxConflicts {
     /// Joints whose acceleration bound could not be met together with their
-    /// position and velocity limits (those won).
+    /// position and velocity limits: those won, and the speed nearest the
+    /// acceleration bound was kept.
     pub acceleration: usize,
 }
 
@@ -61,9 +62,11 @@ pub(crate) fn joint_box(
                     lower[j] = alo.max(lo);
                     upper[j] = ahi.min(hi);
                 } else {
+                    // Position and velocity win; of what they allow, take the
+                    // speed nearest the acceleration bound.
                     conflicts.acceleration += 1;
-                    lower[j] = lo;
-                    upper[j] = hi;
+                    lower[j] = alo.clamp(lo, hi);
+                    upper[j] = ahi.clamp(lo, hi);
                 }
             }
             None => {

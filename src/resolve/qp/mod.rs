@@ -63,8 +63,8 @@ pub struct QpSettings {
     /// Width of the zone before a position limit in which a joint is slowed
     /// down (rad or m). Default 0.1.
     pub limit_zone: f64,
-    /// Level-1 tasks count as met when |A θ̇ − b|∞ ≤ tolerance · max(1, |b|∞).
-    /// Default 1e-8.
+    /// Level-1 tasks count as met when |A θ̇ − b|∞ ≤ (task_tolerance +
+    /// 2 level_tolerance) · max(1, |b|∞). Default 1e-8.
     pub task_tolerance: f64,
     /// Singular values below rcond · σ_max are dropped in the dense cascade.
     /// Default 1e-9.
@@ -111,6 +111,9 @@ impl LevelSpec {
 pub enum LevelOutcome {
     /// By the dense equality cascade (no bound was active).
     Dense,
+    /// By the dense cascade in the face of the constraints a QP level above
+    /// found active.
+    Refined,
     /// By clarabel.
     Qp(SolverStatus),
     /// Not solved: a level above failed, its solution was kept.
@@ -152,6 +155,8 @@ pub struct QpReport {
     pub conflicts: BoxConflicts,
     /// Was clarabel called?
     pub used_qp: bool,
+    /// The first level clarabel could not solve (its θ̇ is the level above's).
+    pub failed_level: Option<usize>,
     /// Time of the whole step, µs.
     pub micros: f64,
 }
@@ -383,6 +388,7 @@ impl QpResolver {
         };
         for level in &mut self.levels {
             level.a.fill(0.0);
+            level.b.fill(0.0); // a task with no target this step writes nothing
             for (k, task) in level.tasks.iter_mut().enumerate() {
                 let (start, rows) = (level.offsets[k], task.rows(model));
                 task.write(&ctx, level.a.as_mut().subrows_mut(start, rows), &mut level.b[start..start + rows]);
@@ -397,10 +403,9 @@ impl QpResolver {
         }
     }
 
-    /// The dense equality cascade; `Some(rank of level 1)` when its θ̇ lies
-    /// in the box (then clamped onto it), `None` when a bound is violated or
-    /// the SVD failed.
-    fn solve_dense(&mut self) -> Option<usize> {
+    /// The dense equality cascade: the rank of level 1 and whether θ̇ meets
+    /// every bound (then it is clamped onto the box); `None` if an SVD failed.
+    fn solve_dense(&mut self) -> Option<(usize, bool)> {
         self.cascade.reset(&mut self.x);
         let mut rank1 = 0;
         for (k, level) in self.levels.iter().enumerate() {
@@ -412,10 +417,7 @@ impl QpResolver {
         let mut x = std::mem::take(&mut self.x);
         let feasible = self.feasible(&mut x);
         self.x = x;
-        if !feasible {
-            return None;
-        }
-        Some(rank1)
+        Some((rank1, feasible))
     }
 
     /// The clarabel cascade. Returns the index of the first level that
@@ -474,9 +476,19 @@ impl QpResolver {
                 self.x = x;
                 return Some(k);
             }
-            // Solver tolerance can leave θ̇ a hair outside the box: project.
+            // Solver tolerance can leave θ̇ a hair outside the box: project,
+            // then make sure the dampers and the rows held for the levels
+            // above still hold (an AlmostSolved answer may be loose).
+            let mut shift = 0.0f64;
             for ((xj, lo), hi) in x.iter_mut().zip(&self.lower).zip(&self.upper) {
-                *xj = xj.clamp(*lo, *hi);
+                let clamped = xj.clamp(*lo, *hi);
+                shift = shift.max((clamped - *xj).abs());
+                *xj = clamped;
+            }
+            let held = above.iter().all(|h| holds(h, &x, tol, shift));
+            if !held || !dampers_hold(&self.clearance, &x) {
+                self.x = x;
+                return Some(k);
             }
             for r in 0..rows {
                 level.achieved[r] = (0..n).map(|c| level.a[(r, c)] * x[c]).sum();
@@ -485,7 +497,7 @@ impl QpResolver {
             self.x = x;
             if self.refine(k, n) {
                 for l in &mut self.report.levels[k + 1..] {
-                    l.outcome = LevelOutcome::Dense;
+                    l.outcome = LevelOutcome::Refined;
                 }
                 return None;
             }
@@ -494,10 +506,11 @@ impl QpResolver {
     }
 
     /// After level `k` was solved by clarabel: hold the constraints it found
-    /// active as equalities and solve every level densely in that face. When
-    /// the result satisfies every bound it is returned (the exact optimum of
-    /// levels ≤ k, and of the levels below unless they would release a
-    /// constraint or meet a new one, which the check catches).
+    /// active as equalities and solve every level densely in that face. The
+    /// result is returned when it satisfies every bound and keeps what the
+    /// levels ≤ k achieved: then it is their optimum (exactly, without the
+    /// solver's tolerance). The levels below are optimal within that face; a
+    /// lower level that would gain by leaving a held bound does not leave it.
     fn refine(&mut self, k: usize, n: usize) -> bool {
         let start = Instant::now();
         let level = &self.levels[k];
@@ -529,7 +542,16 @@ impl QpResolver {
         for l in &self.levels {
             ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, &mut x).is_some();
         }
-        let feasible = ok && self.feasible(&mut x);
+        // The dense solve must not give up any of what clarabel achieved.
+        let tol = self.settings.level_tolerance;
+        let feasible = ok && self.feasible(&mut x) && {
+            let kept = |l: &Level| {
+                let clarabel = l.achieved.iter().zip(&l.b).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                let scale = 1.0 + l.b.iter().map(|b| b * b).sum::<f64>().sqrt();
+                level_error(l, &x) <= clarabel + tol * scale
+            };
+            self.levels[..=k].iter().all(kept)
+        };
         if feasible {
             self.result.qd.copy_from_slice(&x);
         }
@@ -540,27 +562,61 @@ impl QpResolver {
     }
 
     /// Does `x` satisfy the joint box and the dampers (to 1e-10)? Projects it
-    /// onto the box when it does.
+    /// onto the box when it does. NaN satisfies nothing.
     fn feasible(&self, x: &mut [f64]) -> bool {
         let slack = |b: f64| 1e-10 * (1.0 + b.abs());
-        let outside =
-            x.iter().zip(&self.lower).zip(&self.upper).any(|((&v, &lo), &hi)| v < lo - slack(lo) || v > hi + slack(hi));
-        if outside {
+        let inside = x
+            .iter()
+            .zip(&self.lower)
+            .zip(&self.upper)
+            .all(|((&v, &lo), &hi)| v.is_finite() && v >= lo - slack(lo) && v <= hi + slack(hi));
+        if !inside || !dampers_hold(&self.clearance, x) {
             return false;
-        }
-        for p in 0..self.clearance.len() {
-            if let Some(bound) = self.clearance.damper(p) {
-                let rate: f64 = (0..x.len()).map(|j| self.clearance.gradient[(p, j)] * x[j]).sum();
-                if -rate > bound + slack(bound) {
-                    return false;
-                }
-            }
         }
         for ((xj, lo), hi) in x.iter_mut().zip(&self.lower).zip(&self.upper) {
             *xj = xj.clamp(*lo, *hi);
         }
         true
     }
+}
+
+/// Does every damper in influence hold at `x` (to 1e-10)?
+fn dampers_hold(clearance: &Clearance, x: &[f64]) -> bool {
+    (0..clearance.len()).all(|p| match clearance.damper(p) {
+        Some(bound) => {
+            let rate: f64 = (0..x.len()).map(|j| clearance.gradient[(p, j)] * x[j]).sum();
+            rate.is_finite() && -rate <= bound + 1e-10 * (1.0 + bound.abs())
+        }
+        None => true,
+    })
+}
+
+/// |A x − b| of a level's rows.
+fn level_error(level: &Level, x: &[f64]) -> f64 {
+    (0..level.rows)
+        .map(|r| {
+            let ax: f64 = (0..x.len()).map(|c| level.a[(r, c)] * x[c]).sum();
+            (ax - level.b[r]).powi(2)
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Are `level`'s rows at `x` within the hold band around what it achieved,
+/// allowing for `shift`, how far projecting onto the box moved any θ̇_j?
+/// A breach beyond that is a loose solve (e.g. `AlmostSolved`), not rounding.
+fn holds(level: &Level, x: &[f64], tol: f64, shift: f64) -> bool {
+    (0..level.rows).all(|r| {
+        let (mut ax, mut norm) = (0.0, 0.0);
+        for (c, xc) in x.iter().enumerate() {
+            ax += level.a[(r, c)] * xc;
+            norm += level.a[(r, c)].abs();
+        }
+        // Twice the band the QP imposed: the solver may sit on its edge, a
+        // feasibility tolerance beyond.
+        let held = level.achieved[r];
+        (ax - held).abs() <= 2.0 * tol * (1.0 + held.abs()) + 2.0 * norm * shift
+    })
 }
 
 impl Resolver for QpResolver {
@@ -575,7 +631,7 @@ impl Resolver for QpResolver {
         self.report.active.clear();
         self.report.active_clearance.clear();
         self.report.used_qp = false;
-        if let Err(why) = check_inputs(state, targets, &self.frames, dt) {
+        if let Err(why) = check_inputs(model, state, targets, &self.frames, dt) {
             return self.result.fail(why);
         }
         forward_kinematics(model, &mut self.kin, &state.q);
@@ -611,19 +667,20 @@ impl Resolver for QpResolver {
 
         let dense_start = Instant::now();
         let dense = self.solve_dense();
-        let rank1 = dense.unwrap_or(self.levels[0].rows);
+        let rank1 = dense.map_or(self.levels[0].rows, |(rank, _)| rank);
         let failed = match dense {
-            Some(_) => {
+            Some((_, true)) => {
                 self.result.qd.copy_from_slice(&self.x);
                 let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
                 self.report.levels.iter_mut().for_each(|l| l.micros = micros);
                 None
             }
-            None => {
+            _ => {
                 self.report.used_qp = true;
                 self.solve_qp(n)
             }
         };
+        self.report.failed_level = failed;
         if failed == Some(0) {
             return self.result.fail(Failure::Solver);
         }
@@ -665,7 +722,10 @@ impl Resolver for QpResolver {
         let scale = first.b.iter().fold(1.0f64, |m, b| m.max(b.abs()));
         let residual = self.report.levels[0].residual;
         self.result.residual = residual;
-        self.result.status = if residual <= self.settings.task_tolerance * scale {
+        // Lower levels may move level 1's rows within the hold band: that is
+        // still met.
+        let met = (self.settings.task_tolerance + 2.0 * self.settings.level_tolerance) * scale;
+        self.result.status = if residual <= met {
             Status::Solved
         } else {
             Status::Degraded { level: 0, rank: rank1, rows: first.rows, residual }
