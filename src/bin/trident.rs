@@ -367,19 +367,22 @@ fn step_json(m: &Model, out: &mut Map<String, Value>, resolver: &str, result: &S
 /// The QP's levels and active bounds.
 fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
     let report = qp.report();
+    let mut residuals = report.task_residuals.iter();
     let levels: Vec<Value> = qp
         .level_names()
         .into_iter()
         .zip(&report.levels)
         .map(|(tasks, l)| {
+            let per_task: Map<String, Value> =
+                tasks.iter().map(|t| (t.clone(), finite_or_null(*residuals.next().unwrap_or(&f64::NAN)))).collect();
             let solver = match l.outcome {
                 LevelOutcome::Dense => "dense".to_string(),
                 LevelOutcome::Refined => "dense, in the active face of the level above".to_string(),
                 LevelOutcome::Qp(s) => format!("clarabel {s:?}"),
                 LevelOutcome::Skipped => "skipped".to_string(),
             };
-            json!({"tasks": tasks, "residual": finite_or_null(l.residual), "iterations": l.iterations,
-                   "solver": solver, "micros": l.micros})
+            json!({"tasks": tasks, "residual": finite_or_null(l.residual), "task_residuals": per_task,
+                   "iterations": l.iterations, "solver": solver, "micros": l.micros})
         })
         .collect();
     let active: Vec<Value> = report

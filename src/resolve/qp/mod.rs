@@ -153,6 +153,9 @@ pub struct QpReport {
     /// The smallest distance between watched bodies this step (m; ∞ with none).
     pub min_clearance: f64,
     pub conflicts: BoxConflicts,
+    /// |A θ̇ − b|∞ of each task, levels in order and tasks in order within
+    /// them (names in [`QpResolver::level_names`]).
+    pub task_residuals: Vec<f64>,
     /// Was clarabel called?
     pub used_qp: bool,
     /// The first level clarabel could not solve (its θ̇ is the level above's).
@@ -296,10 +299,12 @@ impl QpResolver {
                 qp,
             });
         }
+        let tasks = built.iter().map(|l| l.tasks.len()).sum();
         let report = QpReport {
             levels: Vec::with_capacity(built.len()),
             active: Vec::with_capacity(2 * n),
             active_clearance: Vec::with_capacity(pairs),
+            task_residuals: Vec::with_capacity(tasks),
             min_clearance: f64::INFINITY,
             ..QpReport::default()
         };
@@ -694,11 +699,18 @@ impl Resolver for QpResolver {
         }
 
         // Residuals, the status and the bounds the answer sits on.
+        self.report.task_residuals.clear();
         for (k, level) in self.levels.iter().enumerate() {
             let mut worst = 0.0f64;
-            for r in 0..level.rows {
-                let ax: f64 = (0..n).map(|c| level.a[(r, c)] * self.result.qd[c]).sum();
-                worst = worst.max((ax - level.b[r]).abs());
+            for (t, &start) in level.offsets.iter().enumerate() {
+                let end = level.offsets.get(t + 1).copied().unwrap_or(level.rows);
+                let mut task_worst = 0.0f64;
+                for r in start..end {
+                    let ax: f64 = (0..n).map(|c| level.a[(r, c)] * self.result.qd[c]).sum();
+                    task_worst = task_worst.max((ax - level.b[r]).abs());
+                }
+                self.report.task_residuals.push(task_worst);
+                worst = worst.max(task_worst);
             }
             self.report.levels[k].residual = worst;
         }
