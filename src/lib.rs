@@ -2,6 +2,7 @@
 
 pub mod dynamics;
 pub mod error;
+pub mod experiment;
 pub mod geometry;
 pub mod kinematics;
 pub mod math;

@@ -626,3 +626,20 @@ fn obstacles_need_exactly_one_valid_shape() {
     let clearance = format!("{ONE_JOINT}\n[clearance]\ninfluence = 0.01\nsafety = 0.05\n");
     assert_refused(&clearance, line_of(&clearance, "[clearance]"), "clearance", &["safety < influence"]);
 }
+
+#[test]
+fn scenario_errors_name_the_frame_entry_and_field() {
+    let scenario = |frame: &str, segment: &str| {
+        format!("{TRINAL16}\n[scenario]\ndt = 0.01\n\n[[scenario.frame]]\nframe = \"{frame}\"\nsegments = [{segment}]\n")
+    };
+    let src = scenario("E9", "{ motion = \"hold\", duration = 1.0 }");
+    assert_refused(&src, line_of(&src, "frame = \"E9\""), "scenario.frame[0].frame", &["`E9`", "E2, W3"]);
+    let src = scenario("W2", "{ motion = \"hold\", duration = 1.0 }");
+    assert_refused(&src, line_of(&src, "frame = \"W2\""), "scenario.frame[0].frame", &["start pose", "start.pose.W2"]);
+    let src = scenario("E2", "{ motion = \"line\", duration = 1.0 }");
+    assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].by", &["needs `by`"]);
+    let src = scenario("E2", "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 0], angle = 1, duration = 1.0 }");
+    assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].axis", &["non-zero"]);
+    let src = format!("{TRINAL16}\n[scenario]\ndt = -0.01\n");
+    assert_refused(&src, line_of(&src, "dt = -0.01"), "scenario.dt", &["positive"]);
+}

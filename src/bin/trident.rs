@@ -57,6 +57,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Play the problem's [scenario] and write trajectory.csv and summary.json.
+    Run {
+        problem: PathBuf,
+        /// Output folder. Default: runs/<problem name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Mass matrix, bias and gravity torques at q, q̇.
     Dyn {
         problem: PathBuf,
@@ -149,6 +156,11 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
         Command::Ik { problem, targets, q, json } => {
             let p = load_problem(problem)?;
             ik(&p, &targets, q.as_deref(), json)
+        }
+        Command::Run { problem, out } => {
+            let p = load_problem(&problem)?;
+            let stem = problem.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
+            run_problem(&p, &out.unwrap_or_else(|| PathBuf::from("runs").join(stem)))
         }
         Command::Dyn { problem, q, qd, json } => {
             let p = load_problem(problem)?;
@@ -396,6 +408,76 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
     out.insert("failed_level".into(), json!(report.failed_level.map(|k| k + 1)));
     out.insert("min_clearance".into(), finite_or_null(report.min_clearance));
     out.insert("micros".into(), json!(report.micros));
+}
+
+/// Plays the scenario from the IK of the start poses and writes the run.
+fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
+    let m = &p.model;
+    let file = p.path.display();
+    let scenario = p.scenario.as_ref().ok_or_else(|| Bad(format!("{file}: the problem has no [scenario]")))?;
+    let poses: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
+    let start = solve_pose(m, &poses, &seed, &IkSettings::default());
+    if start.status != IkStatus::Converged {
+        let why = format!(
+            "{file}: the start poses are out of reach (IK {}, residual {:.3e})",
+            start.status.as_str(),
+            start.residual
+        );
+        return Err(Bad(why));
+    }
+    let spec = p.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Qp));
+    let frames: Vec<FrameId> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
+    let mut resolver = spec.build(m, &frames, &p.world).map_err(|e| Bad(format!("{file}: {e}")))?;
+    let log = trident::experiment::run_scenario(m, scenario, &p.world, resolver.as_mut(), &start.q);
+    let settings = json!({"problem": file.to_string(), "resolver": spec.kind.as_str(), "dt": scenario.dt,
+                          "duration": scenario.duration(), "q0": start.q});
+    let metrics = trident::experiment::write_run(out, m, &log, settings)
+        .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
+    println!(
+        "{} with the {} resolver: {} steps of {} s, written to {}",
+        m.name(),
+        log.resolver,
+        metrics.steps.total,
+        scenario.dt,
+        out.display()
+    );
+    println!(
+        "{:<6} {:>12} {:>12} {:>12} {:>12} {:>10}",
+        "frame", "max pos m", "rms pos m", "max rot rad", "rms rot rad", "min manip"
+    );
+    for (name, f) in &metrics.frames {
+        let g = |k: &str| f[k].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "{name:<6} {:>12.3e} {:>12.3e} {:>12.3e} {:>12.3e} {:>10.4}",
+            g("max_position_error"),
+            g("rms_position_error"),
+            g("max_orientation_error"),
+            g("rms_orientation_error"),
+            g("min_manipulability")
+        );
+    }
+    let v = &metrics.violations;
+    println!(
+        "limit violations: position {} (worst {:.2e}), velocity {} (worst {:.2e}), acceleration {} (worst {:.2e})",
+        v.position.count,
+        v.position.worst,
+        v.velocity.count,
+        v.velocity.worst,
+        v.acceleration.count,
+        v.acceleration.worst
+    );
+    println!(
+        "torque peak {:.3} rms {:.3}; min clearance {}; steps degraded {} failed {}; step time median {:.1} µs p99 {:.1} µs",
+        metrics.torque.peak,
+        metrics.torque.rms,
+        metrics.min_clearance.map_or("none".into(), |d| format!("{d:.4} m")),
+        metrics.steps.degraded,
+        metrics.steps.failed,
+        metrics.step_time_us.median,
+        metrics.step_time_us.p99
+    );
+    Ok(if metrics.steps.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 fn dynamics(m: &Model, q: &[f64], qd: &[f64], json: bool) -> Result<ExitCode, Bad> {

@@ -21,6 +21,7 @@ use crate::geometry::Shape;
 use crate::math::{so3, Se3, Twist};
 use crate::resolve::config::ResolverSpec;
 use crate::resolve::qp::{Body, ClearanceSettings, World};
+use crate::scenario::{Scenario, ScenarioSpec};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -43,6 +44,8 @@ pub struct Problem {
     pub resolver: Option<ResolverSpec>,
     /// Link capsules and obstacles, and the clearance dampers' settings.
     pub world: World,
+    /// The `[scenario]`: timed targets per frame from their start poses.
+    pub scenario: Option<Scenario>,
 }
 
 /// A named chain of joints, as written in the problem file.
@@ -69,6 +72,7 @@ struct ProblemSpec {
     #[serde(default)]
     obstacle: Vec<Spanned<ObstacleSpec>>,
     clearance: Option<Spanned<ClearanceSpec>>,
+    scenario: Option<Spanned<ScenarioSpec>>,
 }
 
 /// A fixed obstacle: one of `sphere`, `capsule` or `box`.
@@ -342,7 +346,15 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
         }
         world.settings = settings;
     }
-    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world })
+    let scenario = match spec.scenario {
+        Some(sc) => {
+            let (span, sc) = (sc.span(), sc.into_inner());
+            let built = sc.build(&model, &start.poses);
+            Some(built.map_err(|(field, message, at_entry)| at.error(&at_entry.unwrap_or(span), field, message))?)
+        }
+        None => None,
+    };
+    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario })
 }
 
 fn finite(v: &[f64]) -> bool {

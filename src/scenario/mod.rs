@@ -11,6 +11,8 @@
 
 mod primitives;
 mod scaling;
+pub mod spec;
 
 pub use primitives::{Motion, Segment, Trajectory};
 pub use scaling::TimeScaling;
+pub use spec::{Scenario, ScenarioSpec};

@@ -1,0 +1,127 @@
+//! The metrics of a run, as `summary.json` reports them (SI units, rad).
+
+use serde::Serialize;
+
+use super::RunLog;
+use crate::model::Model;
+use crate::resolve::Status;
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FrameMetrics {
+    pub max_position_error: f64,
+    pub rms_position_error: f64,
+    pub max_orientation_error: f64,
+    pub rms_orientation_error: f64,
+    pub min_manipulability: f64,
+}
+
+/// How often and how far a limit was exceeded (worst: by how much).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Violation {
+    pub count: usize,
+    pub worst: f64,
+}
+
+impl Violation {
+    fn add(&mut self, excess: f64) {
+        if excess > 1e-9 {
+            self.count += 1;
+            self.worst = self.worst.max(excess);
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Violations {
+    pub position: Violation,
+    pub velocity: Violation,
+    pub acceleration: Violation,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Torque {
+    pub peak: f64,
+    pub rms: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Steps {
+    pub total: usize,
+    pub degraded: usize,
+    pub failed: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepTime {
+    pub median: f64,
+    pub p99: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    pub frames: serde_json::Map<String, serde_json::Value>,
+    pub violations: Violations,
+    pub torque: Torque,
+    /// Smallest distance between watched bodies (null with none).
+    pub min_clearance: Option<f64>,
+    pub steps: Steps,
+    pub step_time_us: StepTime,
+}
+
+impl Metrics {
+    pub fn of(model: &Model, log: &RunLog) -> Self {
+        let rms = |v: &mut dyn Iterator<Item = f64>| {
+            let (sum, count) = v.fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));
+            if count == 0 {
+                0.0
+            } else {
+                (sum / count as f64).sqrt()
+            }
+        };
+        let max = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, f64::max);
+        let mut frames = serde_json::Map::new();
+        for (i, name) in log.frames.iter().enumerate() {
+            let m = FrameMetrics {
+                max_position_error: max(&mut log.steps.iter().map(|s| s.position_error[i])),
+                rms_position_error: rms(&mut log.steps.iter().map(|s| s.position_error[i])),
+                max_orientation_error: max(&mut log.steps.iter().map(|s| s.orientation_error[i])),
+                rms_orientation_error: rms(&mut log.steps.iter().map(|s| s.orientation_error[i])),
+                min_manipulability: log.steps.iter().map(|s| s.manipulability[i]).fold(f64::INFINITY, f64::min),
+            };
+            frames.insert(name.clone(), serde_json::to_value(m).expect("metrics serialise"));
+        }
+        let mut violations = Violations::default();
+        let mut prev: Option<&[f64]> = None;
+        for s in &log.steps {
+            for (j, joint) in model.joints().iter().enumerate() {
+                let l = &joint.limits;
+                // The position the step leads to, after integration.
+                let next = s.q[j] + s.qd[j] * log.dt;
+                violations.position.add((l.lower - next).max(next - l.upper));
+                violations.velocity.add(s.qd[j].abs() - l.velocity);
+                if let Some(a) = l.acceleration {
+                    let before = prev.map_or(0.0, |p| p[j]);
+                    violations.acceleration.add((s.qd[j] - before).abs() / log.dt - a);
+                }
+            }
+            prev = Some(&s.qd);
+        }
+        let torques = || log.steps.iter().flat_map(|s| s.torque.iter().copied());
+        let mut times: Vec<f64> = log.steps.iter().map(|s| s.step_us).collect();
+        times.sort_by(f64::total_cmp);
+        let pick = |q: f64| times.get(((times.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0.0);
+        let min_clearance = log.steps.iter().map(|s| s.min_clearance).fold(f64::INFINITY, f64::min);
+        Metrics {
+            frames,
+            violations,
+            torque: Torque { peak: torques().map(f64::abs).fold(0.0, f64::max), rms: rms(&mut torques()) },
+            min_clearance: min_clearance.is_finite().then_some(min_clearance),
+            steps: Steps {
+                total: log.steps.len(),
+                degraded: log.steps.iter().filter(|s| matches!(s.status, Status::Degraded { .. })).count(),
+                failed: log.steps.iter().filter(|s| matches!(s.status, Status::Failed(_))).count(),
+            },
+            step_time_us: StepTime { median: pick(0.5), p99: pick(0.99) },
+        }
+    }
+}

@@ -1,0 +1,13 @@
+//! Experiment runs from problem files: play a scenario with a resolver,
+//! record every step, and write the trajectory and its metrics.
+//!
+//! Not yet here (issue 4): plots, configuration snapshots, sweeps, shards
+//! and resuming; see the README.
+
+mod metrics;
+mod output;
+mod runner;
+
+pub use metrics::{FrameMetrics, Metrics, Violations};
+pub use output::write_run;
+pub use runner::{run_scenario, RunLog, StepRecord};

@@ -1,0 +1,73 @@
+//! Writing a run: `trajectory.csv` and `summary.json`, each atomically (a
+//! temporary file renamed into place), so an interrupted run never leaves a
+//! half-written file behind.
+
+use std::fmt::Write as _;
+use std::io;
+use std::path::Path;
+
+use super::{Metrics, RunLog};
+use crate::model::Model;
+
+/// Writes `content` to `path` by way of `path.tmp` and a rename.
+fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, content)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// Writes the run into `dir` (created if needed) and returns its metrics.
+pub fn write_run(dir: &Path, model: &Model, log: &RunLog, settings: serde_json::Value) -> io::Result<Metrics> {
+    std::fs::create_dir_all(dir)?;
+    let mut csv = String::from("t");
+    for j in model.joints() {
+        write!(csv, ",q_{}", j.name).ok();
+    }
+    for j in model.joints() {
+        write!(csv, ",qd_{}", j.name).ok();
+    }
+    for f in &log.frames {
+        write!(csv, ",position_error_{f},orientation_error_{f}").ok();
+    }
+    for j in model.joints() {
+        write!(csv, ",tau_{}", j.name).ok();
+    }
+    for f in &log.frames {
+        write!(csv, ",manipulability_{f}").ok();
+    }
+    csv.push_str(",min_clearance,status,step_us\n");
+    for s in &log.steps {
+        write!(csv, "{}", s.t).ok();
+        for x in s.q.iter().chain(&s.qd) {
+            write!(csv, ",{x}").ok();
+        }
+        for (p, o) in s.position_error.iter().zip(&s.orientation_error) {
+            write!(csv, ",{p},{o}").ok();
+        }
+        for x in s.torque.iter().chain(&s.manipulability) {
+            write!(csv, ",{x}").ok();
+        }
+        let clearance = if s.min_clearance.is_finite() { s.min_clearance.to_string() } else { String::new() };
+        writeln!(csv, ",{clearance},{},{:.1}", s.status.as_str(), s.step_us).ok();
+    }
+    write_atomically(&dir.join("trajectory.csv"), &csv)?;
+    let metrics = Metrics::of(model, log);
+    let summary = serde_json::json!({
+        "metrics": metrics,
+        "settings": settings,
+        "resolver": log.resolver,
+        "version": env!("CARGO_PKG_VERSION"),
+        "machine": machine(),
+    });
+    write_atomically(&dir.join("summary.json"), &serde_json::to_string_pretty(&summary).expect("JSON serialises"))?;
+    Ok(metrics)
+}
+
+/// The machine the run was on: cores and CPU model where the OS says.
+fn machine() -> serde_json::Value {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| {
+        s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+    });
+    serde_json::json!({"os": std::env::consts::OS, "arch": std::env::consts::ARCH, "cores": cores, "cpu": cpu})
+}

@@ -1,0 +1,108 @@
+//! Plays a scenario: targets from the trajectories, one resolver step per
+//! period, joint velocities integrated, everything recorded.
+
+use std::time::Instant;
+
+use crate::dynamics::{inverse_dynamics_into, DynData};
+use crate::kinematics::{forward_kinematics, manipulability, KinData};
+use crate::math::so3;
+use crate::model::Model;
+use crate::resolve::qp::{Clearance, World};
+use crate::resolve::{Resolver, State, Status, Target};
+use crate::scenario::Scenario;
+
+/// What one step did, at time `t` (the state before the step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepRecord {
+    pub t: f64,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// Per tracked frame: position (m) and orientation (rad) error.
+    pub position_error: Vec<f64>,
+    pub orientation_error: Vec<f64>,
+    /// Joint torques for the step's acceleration (q̈ = (q̇ − q̇_prev)/dt).
+    pub torque: Vec<f64>,
+    pub manipulability: Vec<f64>,
+    /// Smallest distance between watched bodies (∞ with none).
+    pub min_clearance: f64,
+    pub status: Status,
+    pub step_us: f64,
+}
+
+/// Every step of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunLog {
+    pub resolver: &'static str,
+    pub dt: f64,
+    /// Names of the tracked frames, in the order of the per-frame columns.
+    pub frames: Vec<String>,
+    pub steps: Vec<StepRecord>,
+}
+
+/// Runs `scenario` from configuration `q0` at rest.
+pub fn run_scenario(
+    model: &Model,
+    scenario: &Scenario,
+    world: &World,
+    resolver: &mut dyn Resolver,
+    q0: &[f64],
+) -> RunLog {
+    let n = model.nq();
+    let dt = scenario.dt;
+    let steps = (scenario.duration() / dt).round() as usize;
+    let mut kin = KinData::new(model);
+    let mut dynamics = DynData::new(model);
+    let mut clearance = Clearance::new(model, world.clone());
+    let mut state = State::at_rest(q0.to_vec());
+    let mut targets: Vec<Target> = scenario
+        .trajectories
+        .iter()
+        .map(|&(frame, _)| Target { frame, twist: Default::default(), pose: None })
+        .collect();
+    let mut log = RunLog {
+        resolver: resolver.name(),
+        dt,
+        frames: scenario.trajectories.iter().map(|&(f, _)| model.frame(f).name.clone()).collect(),
+        steps: Vec::with_capacity(steps + 1),
+    };
+    let mut torque = vec![0.0; n];
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        for (target, (_, traj)) in targets.iter_mut().zip(&scenario.trajectories) {
+            let (pose, twist, _) = traj.at(t);
+            target.pose = Some(pose);
+            target.twist = twist;
+        }
+        forward_kinematics(model, &mut kin, &state.q);
+        clearance.update(model, &kin);
+        let (mut position_error, mut orientation_error, mut manip) = (Vec::new(), Vec::new(), Vec::new());
+        for target in &targets {
+            let (g, gd) = (kin.frame_pose(target.frame), target.pose.unwrap_or_default());
+            position_error.push((gd.translation - g.translation).norm());
+            orientation_error.push(so3::log(&(gd.rotation * g.rotation.transpose())).norm());
+            manip.push(manipulability(model, &kin, target.frame));
+        }
+        let start = Instant::now();
+        let result = resolver.step(model, &state, &targets, dt);
+        let step_us = start.elapsed().as_secs_f64() * 1e6;
+        let qd = result.qd.clone();
+        let status = result.status;
+        let qdd: Vec<f64> = qd.iter().zip(&state.qd).map(|(a, b)| (a - b) / dt).collect();
+        inverse_dynamics_into(model, &mut dynamics, &state.q, &qd, &qdd, &mut torque);
+        log.steps.push(StepRecord {
+            t,
+            q: state.q.clone(),
+            qd: qd.clone(),
+            position_error,
+            orientation_error,
+            torque: torque.clone(),
+            manipulability: manip,
+            min_clearance: clearance.min_distance(),
+            status,
+            step_us,
+        });
+        state.q = state.q.iter().zip(&qd).map(|(q, v)| q + v * dt).collect();
+        state.qd = qd;
+    }
+    log
+}

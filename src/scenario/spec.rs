@@ -1,0 +1,143 @@
+//! The `[scenario]` table of a problem file: the control period and, per
+//! frame, a chain of segments starting at the frame's `[start]` pose.
+//!
+//! ```toml
+//! [scenario]
+//! dt = 0.01                       # control period, s
+//!
+//! [[scenario.frame]]
+//! frame = "E2"
+//! segments = [
+//!   { motion = "hold", duration = 1.0 },
+//!   { motion = "line", by = [0.0, 0.05, 0.0], duration = 2.0 },
+//!   { motion = "arc", point = [0.3, 0.76, 1.66], axis = [0, 0, 1], angle = 1.5708, duration = 8.0 },
+//!   { motion = "screw", point = [..], axis = [..], angle = 6.0, distance = 0.05, duration = 3.0 },
+//!   { motion = "to", pose = [[..4 rows..]], duration = 2.0, scaling = "trapezoidal" },
+//! ]
+//! ```
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+use super::{Motion, TimeScaling, Trajectory};
+use crate::math::Se3;
+use crate::model::spec::pose_from_rows;
+use crate::model::{FrameId, Model};
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    pub dt: f64,
+    #[serde(default)]
+    pub frame: Vec<toml::Spanned<FrameTrajectorySpec>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameTrajectorySpec {
+    pub frame: String,
+    pub segments: Vec<SegmentSpec>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentSpec {
+    pub motion: MotionKind,
+    pub duration: f64,
+    #[serde(default)]
+    pub scaling: TimeScaling,
+    pub by: Option<[f64; 3]>,
+    pub point: Option<[f64; 3]>,
+    pub axis: Option<[f64; 3]>,
+    pub angle: Option<f64>,
+    pub distance: Option<f64>,
+    pub pose: Option<[[f64; 4]; 4]>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionKind {
+    Hold,
+    Line,
+    Arc,
+    Screw,
+    To,
+}
+
+/// A scenario ready to run: the period and each frame's trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub dt: f64,
+    pub trajectories: Vec<(FrameId, Trajectory)>,
+}
+
+impl Scenario {
+    /// The time at which the last trajectory ends.
+    pub fn duration(&self) -> f64 {
+        self.trajectories.iter().map(|(_, t)| t.duration()).fold(0.0, f64::max)
+    }
+}
+
+/// A scenario error: the field, the message, and the frame entry it is in.
+pub type ScenarioError = (String, String, Option<std::ops::Range<usize>>);
+
+impl ScenarioSpec {
+    /// Builds the trajectories, each from its frame's start pose in `starts`.
+    pub fn build(&self, model: &Model, starts: &[(FrameId, Se3)]) -> Result<Scenario, ScenarioError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(("scenario.dt".into(), format!("must be finite and positive, got {}", self.dt), None));
+        }
+        let mut trajectories: Vec<(FrameId, Trajectory)> = Vec::new();
+        for (k, entry) in self.frame.iter().enumerate() {
+            let (span, entry) = (Some(entry.span()), entry.get_ref());
+            let err = |field: String, msg: String| (format!("scenario.frame[{k}].{field}"), msg, span.clone());
+            let frame = model.find_frame(&entry.frame).map_err(|e| err("frame".into(), e.to_string()))?;
+            if trajectories.iter().any(|(f, _)| *f == frame) {
+                return Err(err("frame".into(), format!("frame `{}` has two trajectories", entry.frame)));
+            }
+            let start = starts.iter().find(|(f, _)| *f == frame).map(|(_, g)| *g).ok_or_else(|| {
+                err(
+                    "frame".into(),
+                    format!("frame `{}` needs a start pose: add start.pose.{}", entry.frame, entry.frame),
+                )
+            })?;
+            let mut traj = Trajectory::new(start);
+            for (i, seg) in entry.segments.iter().enumerate() {
+                let field = |name: &str| format!("segments[{i}].{name}");
+                let need3 = |v: Option<[f64; 3]>, name: &str| {
+                    v.map(Vector3::from).ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
+                };
+                let need = |v: Option<f64>, name: &str| {
+                    v.ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
+                };
+                let motion = match seg.motion {
+                    MotionKind::Hold => Motion::Hold,
+                    MotionKind::Line => Motion::Line { by: need3(seg.by, "by")? },
+                    MotionKind::Arc => Motion::Arc {
+                        point: need3(seg.point, "point")?,
+                        axis: need3(seg.axis, "axis")?,
+                        angle: need(seg.angle, "angle")?,
+                    },
+                    MotionKind::Screw => Motion::Screw {
+                        point: need3(seg.point, "point")?,
+                        axis: need3(seg.axis, "axis")?,
+                        angle: need(seg.angle, "angle")?,
+                        distance: need(seg.distance, "distance")?,
+                    },
+                    MotionKind::To => {
+                        let rows = seg.pose.ok_or_else(|| err(field("pose"), "a To needs `pose`".into()))?;
+                        Motion::To { to: pose_from_rows(&rows).map_err(|m| err(field("pose"), m))? }
+                    }
+                };
+                if let Motion::Arc { axis, .. } | Motion::Screw { axis, .. } = motion {
+                    if !(axis.iter().all(|x| x.is_finite()) && axis.norm() > 1e-12) {
+                        return Err(err(field("axis"), "the axis must be finite and non-zero".into()));
+                    }
+                }
+                traj = traj.then(motion, seg.duration, seg.scaling).map_err(|m| err(field("duration"), m))?;
+            }
+            trajectories.push((frame, traj));
+        }
+        Ok(Scenario { dt: self.dt, trajectories })
+    }
+}

@@ -1,0 +1,107 @@
+//! `trident run`: a scenario played with a resolver, written as
+//! trajectory.csv and summary.json.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SCENARIO: &str = r#"
+[scenario]
+dt = 0.01
+
+[[scenario.frame]]
+frame = "E2"
+segments = [
+  { motion = "hold", duration = 0.3 },
+  { motion = "line", by = [0.05, 0.0, 0.0], duration = 1.5 },
+]
+
+[[scenario.frame]]
+frame = "E3"
+segments = [{ motion = "arc", point = [0.0, -1.06, 1.2], axis = [0.0, 0.0, 1.0], angle = 0.3, duration = 1.8 }]
+"#;
+
+/// The seed robot with the scenario above and `extra` appended, in a fresh
+/// temporary folder.
+fn problem(name: &str, extra: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("trident-experiment-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let robot = include_str!("../problems/trinal16.toml");
+    let file = dir.join("problem.toml");
+    std::fs::write(&file, format!("{robot}\n{SCENARIO}\n{extra}")).unwrap();
+    (file, dir.join("out"))
+}
+
+fn run(file: &Path, out: &Path) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_trident"))
+        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    (o.status.code().unwrap(), String::from_utf8(o.stdout).unwrap(), String::from_utf8(o.stderr).unwrap())
+}
+
+#[test]
+fn the_qp_run_tracks_both_frames_within_every_limit() {
+    let (file, out) = problem("qp", "");
+    let (code, stdout, stderr) = run(&file, &out);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let m = &summary["metrics"];
+    for frame in ["E2", "E3"] {
+        for key in ["max_position_error", "rms_position_error", "max_orientation_error", "rms_orientation_error"] {
+            let v = m["frames"][frame][key].as_f64().unwrap();
+            assert!(v < 1e-3, "{frame} {key} = {v}");
+        }
+        assert!(m["frames"][frame]["min_manipulability"].as_f64().unwrap() > 0.0);
+    }
+    for kind in ["position", "velocity", "acceleration"] {
+        assert_eq!(m["violations"][kind]["count"], 0, "{kind} violations: {}", m["violations"]);
+    }
+    assert_eq!(m["steps"]["total"], 181);
+    assert_eq!((m["steps"]["degraded"].as_u64(), m["steps"]["failed"].as_u64()), (Some(0), Some(0)));
+    assert!(m["torque"]["rms"].as_f64().unwrap() > 0.0 && m["min_clearance"].as_f64().unwrap() > 0.0);
+    assert!(m["step_time_us"]["median"].as_f64().unwrap() <= m["step_time_us"]["p99"].as_f64().unwrap());
+    assert_eq!(summary["resolver"], "qp");
+    // One CSV row per step, a header naming every column, nothing half-written.
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("t,q_j0,") && header.ends_with(",min_clearance,status,step_us"));
+    assert_eq!(csv.lines().count(), 182);
+    let columns = header.split(',').count();
+    assert!(csv.lines().all(|l| l.split(',').count() == columns));
+    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")));
+}
+
+#[test]
+fn the_unified_run_completes_and_reports_its_violations() {
+    let (file, out) = problem("unified", "[resolver]\nkind = \"unified\"\n");
+    let (code, stdout, stderr) = run(&file, &out);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["resolver"], "unified");
+    // The scenario starts at rest and is smooth, so even the limit-blind
+    // pseudo-inverse stays inside here; what it would break is counted.
+    for kind in ["position", "velocity", "acceleration"] {
+        assert!(summary["metrics"]["violations"][kind]["count"].as_u64().is_some(), "{kind}");
+    }
+    assert_eq!(summary["metrics"]["steps"]["total"], 181);
+}
+
+#[test]
+fn a_problem_without_a_scenario_or_with_a_bad_one_writes_nothing() {
+    let robot = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
+    let out = std::env::temp_dir().join(format!("trident-experiment-{}-none", std::process::id()));
+    let (code, _, stderr) = run(&PathBuf::from(robot), &out);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("no [scenario]"), "{stderr}");
+    assert!(!out.exists());
+    let (file, out) = problem("bad", "");
+    let text = std::fs::read_to_string(&file).unwrap().replace("duration = 1.5", "duration = 0.0");
+    std::fs::write(&file, text).unwrap();
+    let (code, _, stderr) = run(&file, &out);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("scenario.frame[0].segments[1].duration") && stderr.contains("positive"), "{stderr}");
+    assert!(!out.exists());
+}
