@@ -40,13 +40,16 @@ fn run(file: &Path, out: &Path) -> (i32, String, String) {
     (o.status.code().unwrap(), String::from_utf8(o.stdout).unwrap(), String::from_utf8(o.stderr).unwrap())
 }
 
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn the_qp_run_tracks_both_frames_within_every_limit() {
     let (file, out) = problem("qp", "");
     let (code, stdout, stderr) = run(&file, &out);
     assert_eq!(code, 0, "{stdout}{stderr}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&out);
     let m = &summary["metrics"];
     for frame in ["E2", "E3"] {
         for key in ["max_position_error", "rms_position_error", "max_orientation_error", "rms_orientation_error"] {
@@ -78,8 +81,7 @@ fn the_unified_run_completes_and_reports_its_violations() {
     let (file, out) = problem("unified", "[resolver]\nkind = \"unified\"\n");
     let (code, stdout, stderr) = run(&file, &out);
     assert_eq!(code, 0, "{stdout}{stderr}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&out);
     assert_eq!(summary["resolver"], "unified");
     // The scenario starts at rest and is smooth, so even the limit-blind
     // pseudo-inverse stays inside here; what it would break is counted.
@@ -104,4 +106,26 @@ fn a_problem_without_a_scenario_or_with_a_bad_one_writes_nothing() {
     assert_eq!(code, 2);
     assert!(stderr.contains("scenario.frame[0].segments[1].duration") && stderr.contains("positive"), "{stderr}");
     assert!(!out.exists());
+}
+
+#[test]
+fn the_papers_cabinet_task_with_the_qp_is_tracked_to_1e_4_within_every_limit() {
+    let out = std::env::temp_dir().join(format!("trident-experiment-{}-cabinet", std::process::id()));
+    let file = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet.toml"));
+    let (code, stdout, stderr) = run(&file, &out);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let summary = summary(&out);
+    let m = &summary["metrics"];
+    for frame in ["E2", "E3"] {
+        for key in ["max_position_error", "max_orientation_error"] {
+            let v = m["frames"][frame][key].as_f64().unwrap();
+            assert!(v < 1e-4, "{frame} {key} = {v}");
+        }
+    }
+    for kind in ["position", "velocity", "acceleration"] {
+        assert_eq!(m["violations"][kind]["count"], 0, "{kind}: {}", m["violations"]);
+    }
+    assert_eq!(m["steps"]["total"], 2001);
+    assert_eq!((m["steps"]["degraded"].as_u64(), m["steps"]["failed"].as_u64()), (Some(0), Some(0)));
+    assert!(m["min_clearance"].as_f64().unwrap() >= 0.03, "{}", m["min_clearance"]);
 }

@@ -270,7 +270,7 @@ fn missing_branch_name() {
 
 #[test]
 fn missing_robot() {
-    assert_refused("[start]\nseed = [0.0]\n", 1, "(document)", &["missing field `robot`"]);
+    assert_refused("[start]\nseed = [0.0]\n", 1, "robot", &["missing", "[robot]", "include"]);
 }
 
 // --- joints ----------------------------------------------------------------------------------------------------------
@@ -630,7 +630,9 @@ fn obstacles_need_exactly_one_valid_shape() {
 #[test]
 fn scenario_errors_name_the_frame_entry_and_field() {
     let scenario = |frame: &str, segment: &str| {
-        format!("{TRINAL16}\n[scenario]\ndt = 0.01\n\n[[scenario.frame]]\nframe = \"{frame}\"\nsegments = [{segment}]\n")
+        format!(
+            "{TRINAL16}\n[scenario]\ndt = 0.01\n\n[[scenario.frame]]\nframe = \"{frame}\"\nsegments = [{segment}]\n"
+        )
     };
     let src = scenario("E9", "{ motion = \"hold\", duration = 1.0 }");
     assert_refused(&src, line_of(&src, "frame = \"E9\""), "scenario.frame[0].frame", &["`E9`", "E2, W3"]);
@@ -642,4 +644,28 @@ fn scenario_errors_name_the_frame_entry_and_field() {
     assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].axis", &["non-zero"]);
     let src = format!("{TRINAL16}\n[scenario]\ndt = -0.01\n");
     assert_refused(&src, line_of(&src, "dt = -0.01"), "scenario.dt", &["positive"]);
+}
+
+#[test]
+fn an_included_robot_carries_its_start_and_this_file_adds_to_it() {
+    let dir = std::env::temp_dir().join(format!("trident-include-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("robot.toml"), TRINAL16).unwrap();
+    let src =
+        "include = \"robot.toml\"\n\n[[obstacle]]\nname = \"ball\"\nsphere = { center = [2, 0, 0], radius = 0.1 }\n";
+    let p = parse_problem(src, &dir.join("problem.toml")).unwrap();
+    assert_eq!(p.model.nq(), 16);
+    assert_eq!(p.start.poses.len(), 2, "the included start poses");
+    assert_eq!(p.world.bodies.len(), 17, "16 link capsules and the ball");
+    // Errors inside the included file name that file; a missing one names the include line.
+    std::fs::write(dir.join("bad.toml"), TRINAL16.replacen("velocity = 0.2", "velocity = -0.2", 1)).unwrap();
+    let err = parse_problem("include = \"bad.toml\"\n", &dir.join("problem.toml")).unwrap_err().to_string();
+    assert!(err.contains("bad.toml:") && err.contains("velocity"), "{err}");
+    let err = parse_problem("\ninclude = \"nowhere.toml\"\n", &dir.join("problem.toml")).unwrap_err().to_string();
+    assert!(err.contains("problem.toml:2:") && err.contains("cannot read"), "{err}");
+    let both = format!("include = \"robot.toml\"\n{ONE_JOINT}");
+    assert!(parse_problem(&both, &dir.join("p.toml")).unwrap_err().to_string().contains("not both"));
+    std::fs::write(dir.join("loop.toml"), "include = \"loop.toml\"\n").unwrap();
+    let err = parse_problem("include = \"loop.toml\"\n", &dir.join("p.toml")).unwrap_err().to_string();
+    assert!(err.contains("nested includes"), "{err}");
 }

@@ -66,7 +66,10 @@ pub struct Start {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ProblemSpec {
-    robot: Spanned<RobotSpec>,
+    /// Another problem file (relative to this one) whose robot, start,
+    /// resolver, obstacles and scenario this one starts from.
+    include: Option<Spanned<String>>,
+    robot: Option<Spanned<RobotSpec>>,
     start: Option<StartSpec>,
     resolver: Option<Spanned<ResolverSpec>>,
     #[serde(default)]
@@ -192,8 +195,18 @@ pub fn load_problem(path: impl AsRef<Path>) -> Result<Problem, ProblemError> {
     parse_problem(&src, path)
 }
 
-/// Parses and validates a problem file's text; `path` names it in errors.
+/// Parses and validates a problem file's text; `path` names it in errors
+/// and anchors relative includes.
 pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
+    parse_nested(src, path, 0)
+}
+
+/// How deep includes may nest.
+const MAX_INCLUDES: usize = 8;
+
+type RobotParts = (Model, Vec<Branch>, Vec<(String, Shape)>);
+
+fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, ProblemError> {
     let at = Locator { file: path.display().to_string(), src };
     let spec: ProblemSpec = {
         let de = toml::Deserializer::parse(src).map_err(|e| at.toml(e, String::new()))?;
@@ -203,75 +216,34 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
             at.toml(e.into_inner(), field)
         })?
     };
-    let robot_span = spec.robot.span();
-    let robot = spec.robot.into_inner();
-
-    // Where each joint and frame was written, in order, to place the builder's errors.
-    let mut joints: Vec<(&str, String, Range<usize>)> = Vec::new();
-    let mut frames: Vec<(&str, String, Range<usize>)> = Vec::new();
-    // Every joint's name, in file order, which is q order.
-    let all: Vec<&str> =
-        robot.branch.iter().flat_map(|b| &b.get_ref().joint).map(|j| j.get_ref().name.as_str()).collect();
-    let mut builder = ModelBuilder::new(robot.name.clone()).gravity(Vector3::from(robot.gravity));
-    let mut branches = Vec::new();
-    let mut link_shapes: Vec<(String, Shape)> = Vec::new();
-    for (b, branch) in robot.branch.iter().enumerate() {
-        let (branch_span, branch) = (branch.span(), branch.get_ref());
-        // Checked here rather than by the builder, to blame the branch's own
-        // `parent` key, and to check the parent of an empty branch too.
-        let listed = &all[..joints.len()];
-        if let Some(p) = branch.parent.as_deref().filter(|p| !listed.contains(p)) {
-            let message = if all.contains(&p) {
-                format!("branch `{}`: its parent `{p}` comes after it; list a parent before its children", branch.name)
-            } else {
-                format!("branch `{}`: unknown parent `{p}`; joints are {}", branch.name, all.join(", "))
-            };
-            return Err(at.error(&branch_span, format!("robot.branch[{b}].parent"), message));
-        }
-        let first = joints.len();
-        branches.push(Branch { name: branch.name.clone(), joints: (first..first + branch.joint.len()).collect() });
-        let mut previous = branch.parent.clone();
-        for (k, joint) in branch.joint.iter().enumerate() {
-            let key = format!("robot.branch[{b}].joint[{k}]");
-            let span = joint.span();
-            let j = joint.get_ref();
-            let def = joint_def(j, previous.clone())
-                .map_err(|(field, message)| at.error(&span, format!("{key}.{field}"), message))?;
-            if let Some(c) = j.capsule {
-                let shape = capsule(&c).map_err(|m| at.error(&span, format!("{key}.capsule"), m))?;
-                link_shapes.push((j.name.clone(), shape));
-            }
-            joints.push((&j.name, key, span));
-            previous = Some(j.name.clone());
-            builder = builder.joint(def);
-        }
+    if let (Some(include), Some(_)) = (&spec.include, &spec.robot) {
+        let msg = "give either a [robot] table or `include`, not both".to_string();
+        return Err(at.error(&include.span(), "include".into(), msg));
     }
-    for (k, frame) in robot.frame.iter().enumerate() {
-        let f = frame.get_ref();
-        let key = format!("robot.frame[{k}]");
-        let rotation = f.rotation.map(|r| Matrix3::from_fn(|i, j| r[i][j])).unwrap_or_else(Matrix3::identity);
-        builder = builder.frame(FrameDef {
-            name: f.name.clone(),
-            joint: f.joint.clone(),
-            pose0: Se3::new(rotation, Vector3::from(f.position)),
-        });
-        frames.push((&f.name, key, frame.span()));
-    }
-    let model = builder.build().map_err(|e| {
-        // A repeated name is the fault of its second definition; any other
-        // error of a repeated name is met first, at its first definition.
-        let nth = usize::from(matches!(e, ModelError::DuplicateJoint { .. } | ModelError::DuplicateFrame { .. }));
-        let place = match (e.joint(), e.frame()) {
-            (Some(name), _) => joints.iter().filter(|p| p.0 == name).nth(nth),
-            (_, Some(name)) => frames.iter().filter(|p| p.0 == name).nth(nth),
-            (None, None) => None,
-        };
-        // Errors of the whole model (gravity, no joints) belong to `[robot]`.
-        let (key, span) = place.map_or(("robot", &robot_span), |(_, key, span)| (key.as_str(), span));
-        at.error(span, format!("{key}.{}", e.field()), e.to_string())
-    })?;
+    let base = match &spec.include {
+        Some(include) if depth >= MAX_INCLUDES => {
+            let msg = format!("more than {MAX_INCLUDES} nested includes (a cycle?)");
+            return Err(at.error(&include.span(), "include".into(), msg));
+        }
+        Some(include) => {
+            let file = path.parent().unwrap_or(Path::new(".")).join(include.get_ref());
+            let src = std::fs::read_to_string(&file).map_err(|e| {
+                at.error(&include.span(), "include".into(), format!("cannot read {}: {e}", file.display()))
+            })?;
+            Some(parse_nested(&src, &file, depth + 1)?)
+        }
+        None => None,
+    };
+    let (model, branches, link_shapes) = match (spec.robot, &base) {
+        (Some(robot), _) => build_robot(&at, robot)?,
+        (None, Some(b)) => (b.model.clone(), b.branches.clone(), Vec::new()),
+        (None, None) => {
+            let msg = "missing: give a [robot] table or `include = \"robot.toml\"`".to_string();
+            return Err(at.error(&(0..0), "robot".into(), msg));
+        }
+    };
 
-    let mut start = Start::default();
+    let mut start = base.as_ref().map(|b| b.start.clone()).unwrap_or_default();
     if let Some(s) = spec.start {
         if let Some(seed) = s.seed {
             let span = seed.span();
@@ -291,6 +263,7 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
             let frame = model.find_frame(name).map_err(|e| at.error(&span, field.clone(), e.to_string()))?;
             let m = pose.get_ref();
             let g = pose_from_rows(m).map_err(|msg| at.error(&span, field.clone(), msg))?;
+            start.poses.retain(|(f, _)| *f != frame); // this file's pose replaces an included one
             start.poses.push((frame, g));
         }
     }
@@ -301,9 +274,9 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
                 .map_err(|(field, message, at_level)| at.error(&at_level.unwrap_or(span), field, message))?;
             Some(r)
         }
-        None => None,
+        None => base.as_ref().and_then(|b| b.resolver.clone()),
     };
-    let mut world = World::default();
+    let mut world = base.as_ref().map(|b| b.world.clone()).unwrap_or_default();
     for (name, shape) in link_shapes {
         world.bodies.push(Body { joint: model.joint_id(&name), name: format!("link {name}"), shape });
     }
@@ -352,7 +325,7 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
             let built = sc.build(&model, &start.poses);
             Some(built.map_err(|(field, message, at_entry)| at.error(&at_entry.unwrap_or(span), field, message))?)
         }
-        None => None,
+        None => base.and_then(|b| b.scenario),
     };
     Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario })
 }
@@ -478,4 +451,76 @@ impl Locator<'_> {
         let field = if field.is_empty() || field == "." { "(document)".into() } else { field };
         self.error(&span, field, e.message().trim().to_string())
     }
+}
+
+/// The model, branches and link capsules of a `[robot]` table.
+fn build_robot(at: &Locator<'_>, robot: Spanned<RobotSpec>) -> Result<RobotParts, ProblemError> {
+    let robot_span = robot.span();
+    let robot = robot.into_inner();
+
+    // Where each joint and frame was written, in order, to place the builder's errors.
+    let mut joints: Vec<(&str, String, Range<usize>)> = Vec::new();
+    let mut frames: Vec<(&str, String, Range<usize>)> = Vec::new();
+    // Every joint's name, in file order, which is q order.
+    let all: Vec<&str> =
+        robot.branch.iter().flat_map(|b| &b.get_ref().joint).map(|j| j.get_ref().name.as_str()).collect();
+    let mut builder = ModelBuilder::new(robot.name.clone()).gravity(Vector3::from(robot.gravity));
+    let mut branches = Vec::new();
+    let mut link_shapes: Vec<(String, Shape)> = Vec::new();
+    for (b, branch) in robot.branch.iter().enumerate() {
+        let (branch_span, branch) = (branch.span(), branch.get_ref());
+        // Checked here rather than by the builder, to blame the branch's own
+        // `parent` key, and to check the parent of an empty branch too.
+        let listed = &all[..joints.len()];
+        if let Some(p) = branch.parent.as_deref().filter(|p| !listed.contains(p)) {
+            let message = if all.contains(&p) {
+                format!("branch `{}`: its parent `{p}` comes after it; list a parent before its children", branch.name)
+            } else {
+                format!("branch `{}`: unknown parent `{p}`; joints are {}", branch.name, all.join(", "))
+            };
+            return Err(at.error(&branch_span, format!("robot.branch[{b}].parent"), message));
+        }
+        let first = joints.len();
+        branches.push(Branch { name: branch.name.clone(), joints: (first..first + branch.joint.len()).collect() });
+        let mut previous = branch.parent.clone();
+        for (k, joint) in branch.joint.iter().enumerate() {
+            let key = format!("robot.branch[{b}].joint[{k}]");
+            let span = joint.span();
+            let j = joint.get_ref();
+            let def = joint_def(j, previous.clone())
+                .map_err(|(field, message)| at.error(&span, format!("{key}.{field}"), message))?;
+            if let Some(c) = j.capsule {
+                let shape = capsule(&c).map_err(|m| at.error(&span, format!("{key}.capsule"), m))?;
+                link_shapes.push((j.name.clone(), shape));
+            }
+            joints.push((&j.name, key, span));
+            previous = Some(j.name.clone());
+            builder = builder.joint(def);
+        }
+    }
+    for (k, frame) in robot.frame.iter().enumerate() {
+        let f = frame.get_ref();
+        let key = format!("robot.frame[{k}]");
+        let rotation = f.rotation.map(|r| Matrix3::from_fn(|i, j| r[i][j])).unwrap_or_else(Matrix3::identity);
+        builder = builder.frame(FrameDef {
+            name: f.name.clone(),
+            joint: f.joint.clone(),
+            pose0: Se3::new(rotation, Vector3::from(f.position)),
+        });
+        frames.push((&f.name, key, frame.span()));
+    }
+    let model = builder.build().map_err(|e| {
+        // A repeated name is the fault of its second definition; any other
+        // error of a repeated name is met first, at its first definition.
+        let nth = usize::from(matches!(e, ModelError::DuplicateJoint { .. } | ModelError::DuplicateFrame { .. }));
+        let place = match (e.joint(), e.frame()) {
+            (Some(name), _) => joints.iter().filter(|p| p.0 == name).nth(nth),
+            (_, Some(name)) => frames.iter().filter(|p| p.0 == name).nth(nth),
+            (None, None) => None,
+        };
+        // Errors of the whole model (gravity, no joints) belong to `[robot]`.
+        let (key, span) = place.map_or(("robot", &robot_span), |(_, key, span)| (key.as_str(), span));
+        at.error(span, format!("{key}.{}", e.field()), e.to_string())
+    })?;
+    Ok((model, branches, link_shapes))
 }
