@@ -128,4 +128,18 @@ fn the_papers_cabinet_task_with_the_qp_is_tracked_to_1e_4_within_every_limit() {
     assert_eq!(m["steps"]["total"], 2001);
     assert_eq!((m["steps"]["degraded"].as_u64(), m["steps"]["failed"].as_u64()), (Some(0), Some(0)));
     assert!(m["min_clearance"].as_f64().unwrap() >= 0.03, "{}", m["min_clearance"]);
+    // The plots: one curve per joint or per frame quantity, labelled.
+    for (file, labels) in [
+        ("joints.svg", vec!["j0", "j15", "Joint positions within their limits"]),
+        ("tracking.svg", vec!["E2 position (m)", "E3 orientation (rad)"]),
+        ("manipulability.svg", vec!["E2", "E3"]),
+        ("torque.svg", vec!["j7"]),
+        ("clearance.svg", vec!["closest pair (m)"]),
+    ] {
+        let svg = std::fs::read_to_string(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(svg.starts_with("<svg") && !svg.contains("plot failed"), "{file}");
+        for l in labels {
+            assert!(svg.contains(l), "{file} lacks {l}");
+        }
+    }
 }

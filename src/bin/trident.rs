@@ -432,7 +432,7 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     let log = trident::experiment::run_scenario(m, scenario, &p.world, resolver.as_mut(), &start.q);
     let settings = json!({"problem": file.to_string(), "resolver": spec.kind.as_str(), "dt": scenario.dt,
                           "duration": scenario.duration(), "q0": start.q});
-    let metrics = trident::experiment::write_run(out, m, &log, settings)
+    let metrics = trident::experiment::write_run(out, m, &log, settings, p.world.settings.safety)
         .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
     println!(
         "{} with the {} resolver: {} steps of {} s, written to {}",

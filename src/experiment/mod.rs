@@ -1,11 +1,12 @@
 //! Experiment runs from problem files: play a scenario with a resolver,
 //! record every step, and write the trajectory and its metrics.
 //!
-//! Not yet here (issue 4): plots, configuration snapshots, sweeps, shards
-//! and resuming; see the README.
+//! Not yet here (issue 4): configuration snapshots, sweeps, shards and
+//! resuming; see the README.
 
 mod metrics;
 mod output;
+mod plots;
 mod runner;
 
 pub use metrics::{FrameMetrics, Metrics, Violations};

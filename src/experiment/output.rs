@@ -1,6 +1,6 @@
-//! Writing a run: `trajectory.csv` and `summary.json`, each atomically (a
-//! temporary file renamed into place), so an interrupted run never leaves a
-//! half-written file behind.
+//! Writing a run: `trajectory.csv`, SVG plots and `summary.json`, each
+//! atomically (a temporary file renamed into place), so an interrupted run
+//! never leaves a half-written file behind.
 
 use std::fmt::Write as _;
 use std::io;
@@ -16,8 +16,16 @@ fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// Writes the run into `dir` (created if needed) and returns its metrics.
-pub fn write_run(dir: &Path, model: &Model, log: &RunLog, settings: serde_json::Value) -> io::Result<Metrics> {
+/// Writes the run into `dir` (created if needed): the trajectory, the plots
+/// (`safety`: the clearance line to draw) and the summary, last, so a folder
+/// with `summary.json` is complete. Returns the metrics.
+pub fn write_run(
+    dir: &Path,
+    model: &Model,
+    log: &RunLog,
+    settings: serde_json::Value,
+    safety: f64,
+) -> io::Result<Metrics> {
     std::fs::create_dir_all(dir)?;
     let mut csv = String::from("t");
     for j in model.joints() {
@@ -51,6 +59,9 @@ pub fn write_run(dir: &Path, model: &Model, log: &RunLog, settings: serde_json::
         writeln!(csv, ",{clearance},{},{:.1}", s.status.as_str(), s.step_us).ok();
     }
     write_atomically(&dir.join("trajectory.csv"), &csv)?;
+    for (name, svg) in super::plots::plots(model, log, safety) {
+        write_atomically(&dir.join(name), &svg)?;
+    }
     let metrics = Metrics::of(model, log);
     let summary = serde_json::json!({
         "metrics": metrics,
