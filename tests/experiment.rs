@@ -135,9 +135,10 @@ fn the_papers_cabinet_task_with_the_qp_is_tracked_to_1e_4_within_every_limit() {
         ("manipulability.svg", vec!["E2", "E3"]),
         ("torque.svg", vec!["j7"]),
         ("clearance.svg", vec!["closest pair (m)"]),
+        ("snapshots.svg", vec!["t = 0.0 s, front (y–z)", "t = 20.0 s, top (x–y)"]),
     ] {
         let svg = std::fs::read_to_string(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
-        assert!(svg.starts_with("<svg") && !svg.contains("plot failed"), "{file}");
+        assert!(svg.starts_with("<svg") && !svg.contains("failed"), "{file}");
         for l in labels {
             assert!(svg.contains(l), "{file} lacks {l}");
         }

@@ -433,6 +433,12 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     let settings = json!({"problem": file.to_string(), "resolver": spec.kind.as_str(), "dt": scenario.dt,
                           "duration": scenario.duration(), "q0": start.q});
     let metrics = trident::experiment::write_run(out, m, &log, settings, p.world.settings.safety)
+        .and_then(|metrics| {
+            let svg = trident::experiment::snapshots(m, &log, &p.world, scenario);
+            std::fs::write(out.join("snapshots.svg.tmp"), svg)?;
+            std::fs::rename(out.join("snapshots.svg.tmp"), out.join("snapshots.svg"))?;
+            Ok(metrics)
+        })
         .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
     println!(
         "{} with the {} resolver: {} steps of {} s, written to {}",
