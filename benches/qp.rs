@@ -84,7 +84,7 @@ fn moving_state(
 fn qp(c: &mut Criterion) {
     let p = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
     let m = &p.model;
-    let poses: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let poses: Vec<PoseTarget> = p.start.pose_targets();
     let q0 = solve_pose(m, &poses, p.start.seed.as_ref().unwrap(), &IkSettings::default()).q;
     let frames: Vec<usize> = poses.iter().map(|t| t.frame).collect();
 

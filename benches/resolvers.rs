@@ -13,7 +13,7 @@ use trident::{
 fn resolvers(c: &mut Criterion) {
     let p = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
     let m = &p.model;
-    let poses: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let poses: Vec<PoseTarget> = p.start.pose_targets();
     let seed = p.start.seed.clone().unwrap();
     let q = solve_pose(m, &poses, &seed, &IkSettings::default()).q;
     let frames: Vec<_> = poses.iter().map(|t| t.frame).collect();

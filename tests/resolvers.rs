@@ -272,7 +272,7 @@ fn unified_with_more_task_rows_than_joints_degrades_to_least_squares() {
 #[test]
 fn position_ik_reaches_the_papers_initial_poses_within_limits() {
     let p = seed_problem();
-    let targets: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let targets: Vec<PoseTarget> = p.start.pose_targets();
     assert_eq!(targets.len(), 2);
     let sol = solve_pose(&p.model, &targets, p.start.seed.as_ref().unwrap(), &IkSettings::default());
     assert_eq!(sol.status, IkStatus::Converged);
@@ -292,7 +292,7 @@ fn position_ik_reaches_the_papers_initial_poses_within_limits() {
 #[test]
 fn position_ik_from_the_symmetric_zero_seed_still_converges() {
     let p = seed_problem();
-    let targets: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let targets: Vec<PoseTarget> = p.start.pose_targets();
     let sol = solve_pose(&p.model, &targets, &[0.0; 16], &IkSettings::default());
     assert_eq!(sol.status, IkStatus::Converged, "residual {}", sol.residual);
 }

@@ -249,7 +249,7 @@ fn ik(p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result
         if p.start.poses.is_empty() {
             return Err(Bad(format!("{}: no --target given and the problem has no [start] poses", p.path.display())));
         }
-        p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect()
+        p.start.pose_targets()
     } else {
         targets
             .iter()
@@ -415,7 +415,7 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     let m = &p.model;
     let file = p.path.display();
     let scenario = p.scenario.as_ref().ok_or_else(|| Bad(format!("{file}: the problem has no [scenario]")))?;
-    let poses: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let poses: Vec<PoseTarget> = p.start.pose_targets();
     let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
     let start = solve_pose(m, &poses, &seed, &IkSettings::default());
     if start.status != IkStatus::Converged {
@@ -432,13 +432,7 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     let log = trident::experiment::run_scenario(m, scenario, &p.world, resolver.as_mut(), &start.q);
     let settings = json!({"problem": file.to_string(), "resolver": spec.kind.as_str(), "dt": scenario.dt,
                           "duration": scenario.duration(), "q0": start.q});
-    let metrics = trident::experiment::write_run(out, m, &log, settings, p.world.settings.safety)
-        .and_then(|metrics| {
-            let svg = trident::experiment::snapshots(m, &log, &p.world, scenario);
-            std::fs::write(out.join("snapshots.svg.tmp"), svg)?;
-            std::fs::rename(out.join("snapshots.svg.tmp"), out.join("snapshots.svg"))?;
-            Ok(metrics)
-        })
+    let metrics = trident::experiment::write_run(out, m, &log, &p.world, scenario, settings)
         .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
     println!(
         "{} with the {} resolver: {} steps of {} s, written to {}",

@@ -8,6 +8,8 @@ use std::path::Path;
 
 use super::{Metrics, RunLog};
 use crate::model::Model;
+use crate::resolve::qp::World;
+use crate::scenario::Scenario;
 
 /// Writes `content` to `path` by way of `path.tmp` and a rename.
 fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
@@ -16,15 +18,16 @@ fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// Writes the run into `dir` (created if needed): the trajectory, the plots
-/// (`safety`: the clearance line to draw) and the summary, last, so a folder
-/// with `summary.json` is complete. Returns the metrics.
+/// Writes the run of `scenario` among `world`'s bodies into `dir` (created
+/// if needed): the trajectory, the plots, the snapshots and the summary, last,
+/// so a folder with `summary.json` is complete. Returns the metrics.
 pub fn write_run(
     dir: &Path,
     model: &Model,
     log: &RunLog,
+    world: &World,
+    scenario: &Scenario,
     settings: serde_json::Value,
-    safety: f64,
 ) -> io::Result<Metrics> {
     std::fs::create_dir_all(dir)?;
     let mut csv = String::from("t");
@@ -59,9 +62,10 @@ pub fn write_run(
         writeln!(csv, ",{clearance},{},{:.1}", s.status.as_str(), s.step_us).ok();
     }
     write_atomically(&dir.join("trajectory.csv"), &csv)?;
-    for (name, svg) in super::plots::plots(model, log, safety) {
+    for (name, svg) in super::plots::plots(model, log, world.settings.safety) {
         write_atomically(&dir.join(name), &svg)?;
     }
+    write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world, scenario))?;
     let metrics = Metrics::of(model, log);
     let summary = serde_json::json!({
         "metrics": metrics,

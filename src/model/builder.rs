@@ -88,11 +88,6 @@ pub enum ModelError {
 }
 
 impl ModelError {
-    /// The joint or frame the error is about, if any.
-    pub fn subject(&self) -> Option<&str> {
-        self.joint().or(self.frame())
-    }
-
     /// The joint the error is about, if it is about a joint.
     pub fn joint(&self) -> Option<&str> {
         use ModelError::*;

@@ -21,6 +21,7 @@ use crate::geometry::Shape;
 use crate::math::{so3, Se3, Twist};
 use crate::resolve::config::ResolverSpec;
 use crate::resolve::qp::{Body, ClearanceSettings, World};
+use crate::resolve::PoseTarget;
 use crate::scenario::{Scenario, ScenarioSpec};
 
 /// A problem file that could not be read, with its location.
@@ -61,6 +62,13 @@ pub struct Branch {
 pub struct Start {
     pub seed: Option<Vec<f64>>,
     pub poses: Vec<(FrameId, Se3)>,
+}
+
+impl Start {
+    /// The start poses as position-IK targets.
+    pub fn pose_targets(&self) -> Vec<PoseTarget> {
+        self.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect()
+    }
 }
 
 #[derive(Deserialize)]

@@ -7,6 +7,8 @@ use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
 use faer::reborrow::ReborrowMut;
 use faer::{Col, Mat, MatMut, Par};
 
+use super::Status;
+
 /// Settings of the pseudo-inverse.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PinvSettings {
@@ -121,9 +123,21 @@ impl PseudoInverse {
         Some(PinvInfo { rank, rows, sigma_min, sigma_max })
     }
 
-    /// Row `i` of the last matrix times `x`.
-    pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        (0..self.a.ncols()).map(|j| self.a[(i, j)] * x[j]).sum()
+    /// |A x − b|∞ for the last matrix.
+    pub fn residual(&self, b: &[f64], x: &[f64]) -> f64 {
+        let row = |i: usize| -> f64 { (0..self.a.ncols()).map(|j| self.a[(i, j)] * x[j]).sum() };
+        (0..b.len()).map(|i| (row(i) - b[i]).abs()).fold(0.0, f64::max)
+    }
+}
+
+/// Solved when the rows kept full rank and are met to `tolerance` ·
+/// max(1, |b|∞); degraded otherwise.
+pub(crate) fn pinv_status(info: &PinvInfo, residual: f64, b: &[f64], tolerance: f64) -> Status {
+    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    if info.rank == info.rows && residual <= tolerance * scale {
+        Status::Solved
+    } else {
+        Status::Degraded { level: 0, rank: info.rank, rows: info.rows, residual }
     }
 }
 

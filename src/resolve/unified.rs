@@ -3,8 +3,8 @@
 //! end effectors at once. With one target it is the single-arm form of
 //! Eqs. 2–3. It ignores joint limits: that is the baseline's point.
 
-use super::pinv::PseudoInverse;
-use super::{check_inputs, reference_twist, NullSpace, PinvSettings, Resolver, State, Status, StepResult, Target};
+use super::pinv::{pinv_status, PseudoInverse};
+use super::{check_inputs, reference_twist, NullSpace, PinvSettings, Resolver, State, StepResult, Target};
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::{FrameId, Model};
 
@@ -87,14 +87,9 @@ impl Resolver for Unified {
         if !self.result.qd.iter().all(|x| x.is_finite()) {
             return self.result.fail(super::Failure::Numerical);
         }
-        let residual = (0..rows).map(|i| (self.pinv.row_dot(i, &self.result.qd) - b[i]).abs()).fold(0.0, f64::max);
-        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        let residual = self.pinv.residual(b, &self.result.qd);
         self.result.residual = residual;
-        self.result.status = if info.rank == rows && residual <= self.settings.tolerance * scale {
-            Status::Solved
-        } else {
-            Status::Degraded { level: 0, rank: info.rank, rows, residual }
-        };
+        self.result.status = pinv_status(&info, residual, b, self.settings.tolerance);
         &self.result
     }
 }

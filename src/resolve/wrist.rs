@@ -10,9 +10,9 @@
 
 use nalgebra::Vector3;
 
-use super::pinv::PseudoInverse;
+use super::pinv::{pinv_status, PseudoInverse};
 use super::spherical::{SphericalWrist, WristError};
-use super::{check_inputs, Failure, NullSpace, PinvSettings, Resolver, State, Status, StepResult, Target};
+use super::{check_inputs, Failure, NullSpace, PinvSettings, Resolver, State, StepResult, Target};
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::Se3;
 use crate::model::{FrameId, JointId, JointKind, Model};
@@ -201,7 +201,7 @@ impl Resolver for WristPartitioned {
         let Some(info) = self.pinv.solve(b, &self.z, &mut self.result.qd, &self.settings.pinv) else {
             return self.result.fail(Failure::Numerical);
         };
-        let residual = (0..rows).map(|i| (self.pinv.row_dot(i, &self.result.qd) - b[i]).abs()).fold(0.0, f64::max);
+        let residual = self.pinv.residual(b, &self.result.qd);
 
         // Wrist angles: the orientation left to each wrist once the arm has
         // moved for dt, toward the target pose advanced by its twist.
@@ -230,13 +230,8 @@ impl Resolver for WristPartitioned {
         if !self.result.qd.iter().all(|x| x.is_finite()) {
             return self.result.fail(Failure::Numerical);
         }
-        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
         self.result.residual = residual;
-        self.result.status = if info.rank == rows && residual <= self.settings.tolerance * scale {
-            Status::Solved
-        } else {
-            Status::Degraded { level: 0, rank: info.rank, rows, residual }
-        };
+        self.result.status = pinv_status(&info, residual, b, self.settings.tolerance);
         &self.result
     }
 }

@@ -14,7 +14,7 @@ pub fn seed_problem() -> Problem {
 /// singularities).
 pub fn seed_robot_at_start() -> (Model, [FrameId; 2], Vec<f64>) {
     let p = seed_problem();
-    let targets: Vec<PoseTarget> = p.start.poses.iter().map(|&(frame, pose)| PoseTarget { frame, pose }).collect();
+    let targets: Vec<PoseTarget> = p.start.pose_targets();
     let sol = solve_pose(&p.model, &targets, p.start.seed.as_ref().unwrap(), &IkSettings::default());
     assert_eq!(sol.status, IkStatus::Converged);
     let e2 = p.model.frame_id("E2").unwrap();
