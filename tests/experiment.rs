@@ -69,7 +69,7 @@ fn the_qp_run_tracks_both_frames_within_every_limit() {
     // One CSV row per step, a header naming every column, nothing half-written.
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    assert!(header.starts_with("t,q_j0,") && header.ends_with(",min_clearance,status,step_us"));
+    assert!(header.starts_with("t,q_j0,") && header.ends_with(",min_clearance,status,detail,step_us"));
     assert_eq!(csv.lines().count(), 182);
     let columns = header.split(',').count();
     assert!(csv.lines().all(|l| l.split(',').count() == columns));

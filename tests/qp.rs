@@ -284,6 +284,9 @@ fn a_locked_joint_never_moves_and_the_task_is_still_tracked() {
         assert_eq!(q[7], q0[7]);
     }
     assert!(resolver.report().levels[0].residual < 1e-6, "{}", resolver.report().levels[0].residual);
+    // Free motion: the dense cascade of the joints that remain is exact, so
+    // the QP solver is never needed.
+    assert!(!resolver.report().used_qp);
 }
 
 #[test]

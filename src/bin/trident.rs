@@ -6,11 +6,13 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Matrix6xX;
 use serde_json::{json, Map, Value};
 
 use nalgebra::DMatrix;
 use trident::dynamics::{bias_into, gravity_into, mass_matrix_into, DynData};
+use trident::experiment::{prepare, Sweep, SweepOptions};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::spec::pose_from_rows;
 use trident::resolve::config::{ResolverKind, ResolverSpec};
@@ -57,13 +59,22 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Play the problem's [scenario] and write trajectory.csv and summary.json.
+    /// Play the problem's [scenario] and write trajectory.csv, plots and
+    /// summary.json; with a [sweep], every case not yet complete, then sweep.csv.
     Run {
         problem: PathBuf,
         /// Output folder. Default: runs/<problem name>.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Sweep: run only every N-th case, starting at the K-th (1 ≤ K ≤ N).
+        #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+        /// Sweep: cases run at once. Default: one per core.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        jobs: Option<u16>,
     },
+    /// Rebuild DIR/sweep.csv from the complete case folders in DIR.
+    Index { dir: PathBuf },
     /// Mass matrix, bias and gravity torques at q, q̇.
     Dyn {
         problem: PathBuf,
@@ -157,10 +168,20 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
             let p = load_problem(problem)?;
             ik(&p, &targets, q.as_deref(), json)
         }
-        Command::Run { problem, out } => {
+        Command::Run { problem, out, shard, jobs } => {
             let p = load_problem(&problem)?;
             let stem = problem.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
-            run_problem(&p, &out.unwrap_or_else(|| PathBuf::from("runs").join(stem)))
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
+            match Sweep::load(&problem)? {
+                Some(sweep) => run_sweep_cli(&sweep, &out, SweepOptions { shard, jobs: jobs.map(usize::from) }),
+                None if shard.is_some() => Err(Bad(format!("{}: --shard needs a [sweep]", problem.display()))),
+                None => run_problem(&p, &out),
+            }
+        }
+        Command::Index { dir } => {
+            let rows = trident::experiment::index(&dir).map_err(|e| Bad(format!("{}: {e}", dir.display())))?;
+            println!("{rows} complete cases indexed in {}", dir.join("sweep.csv").display());
+            Ok(ExitCode::SUCCESS)
         }
         Command::Dyn { problem, q, qd, json } => {
             let p = load_problem(problem)?;
@@ -413,26 +434,19 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
 /// Plays the scenario from the IK of the start poses and writes the run.
 fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     let m = &p.model;
-    let file = p.path.display();
-    let scenario = p.scenario.as_ref().ok_or_else(|| Bad(format!("{file}: the problem has no [scenario]")))?;
-    let poses: Vec<PoseTarget> = p.start.pose_targets();
-    let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
-    let start = solve_pose(m, &poses, &seed, &IkSettings::default());
-    if start.status != IkStatus::Converged {
-        let why = format!(
-            "{file}: the start poses are out of reach (IK {}, residual {:.3e})",
-            start.status.as_str(),
-            start.residual
-        );
-        return Err(Bad(why));
-    }
-    let spec = p.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Qp));
-    let frames: Vec<FrameId> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
-    let mut resolver = spec.build(m, &frames, &p.world).map_err(|e| Bad(format!("{file}: {e}")))?;
-    let log = trident::experiment::run_scenario(m, scenario, &p.world, resolver.as_mut(), &start.q);
-    let settings = json!({"problem": file.to_string(), "resolver": spec.kind.as_str(), "dt": scenario.dt,
-                          "duration": scenario.duration(), "q0": start.q});
-    let metrics = trident::experiment::write_run(out, m, &log, &p.world, scenario, settings)
+    let mut prepared = prepare(p, None)?;
+    let scenario = prepared.scenario;
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{bar:40} {percent:>3}% of the run, about {eta} to go").expect("valid template"),
+    );
+    let log = prepared.play(p, &mut |k, total| {
+        if k % 256 == 0 || k == total {
+            bar.set_length(total as u64);
+            bar.set_position(k as u64);
+        }
+    });
+    bar.finish_and_clear();
+    let metrics = trident::experiment::write_run(out, m, &log, &p.world, scenario, prepared.settings(p))
         .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
     println!(
         "{} with the {} resolver: {} steps of {} s, written to {}",
@@ -478,6 +492,38 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
         metrics.step_time_us.p99
     );
     Ok(if metrics.steps.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// Runs the sweep's cases not yet complete and says what it did.
+fn run_sweep_cli(sweep: &Sweep, out: &std::path::Path, options: SweepOptions) -> Result<ExitCode, Bad> {
+    let shard = options.shard.map_or(String::new(), |(k, n)| format!(" (shard {k}/{n})"));
+    println!("sweep of {} cases{shard} into {}", sweep.len(), out.display());
+    let done = trident::experiment::run_sweep(sweep, out, options)?;
+    println!(
+        "{} cases: {} run, {} already complete, {} could not be written; {} complete cases in {}",
+        done.cases,
+        done.ran,
+        done.skipped,
+        done.failed.len(),
+        done.indexed,
+        out.join("sweep.csv").display()
+    );
+    for (case, why) in &done.failed {
+        eprintln!("trident: case {case}: {why}");
+    }
+    Ok(if done.failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// `K/N` with 1 ≤ K ≤ N.
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{s}` is not K/N with 1 ≤ K ≤ N");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if (1..=n).contains(&k) {
+        Ok((k, n))
+    } else {
+        Err(bad())
+    }
 }
 
 fn dynamics(m: &Model, q: &[f64], qd: &[f64], json: bool) -> Result<ExitCode, Bad> {

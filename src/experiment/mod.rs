@@ -1,15 +1,18 @@
 //! Experiment runs from problem files: play a scenario with a resolver,
-//! record every step, and write the trajectory and its metrics.
-//!
-//! Not yet here (issue 4): sweeps, shards and resuming; see the README.
+//! record every step, and write the trajectory and its metrics; sweeps run
+//! a grid of such cases.
 
 mod metrics;
 mod output;
+mod play;
 mod plots;
 mod runner;
 mod snapshots;
+mod sweep;
 
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
-pub use runner::{run_scenario, RunLog, StepRecord};
+pub use play::{prepare, Prepared};
+pub use runner::{run_scenario, run_scenario_with, RunLog, StepRecord};
 pub use snapshots::snapshots;
+pub use sweep::{index, run_sweep, Case, Sweep, SweepOptions, SweepOutcome};

@@ -11,11 +11,17 @@ use crate::model::Model;
 use crate::resolve::qp::World;
 use crate::scenario::Scenario;
 
-/// Writes `content` to `path` by way of `path.tmp` and a rename.
-fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
-    let tmp = path.with_extension("tmp");
+/// Writes `content` to `path` by way of a temporary file beside it and a
+/// rename. The temporary name is unique to this process and moment, so
+/// shards on several machines sharing a folder never write the same one.
+pub(crate) fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let name = path.file_name().map_or("out".into(), |n| n.to_string_lossy());
+    let tmp = path.with_file_name(format!(".{name}.{}.{nanos}.tmp", std::process::id()));
     std::fs::write(&tmp, content)?;
-    std::fs::rename(&tmp, path)
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
 }
 
 /// Writes the run of `scenario` among `world`'s bodies into `dir` (created
@@ -46,7 +52,7 @@ pub fn write_run(
     for f in &log.frames {
         write!(csv, ",manipulability_{f}").ok();
     }
-    csv.push_str(",min_clearance,status,step_us\n");
+    csv.push_str(",min_clearance,status,detail,step_us\n");
     for s in &log.steps {
         write!(csv, "{}", s.t).ok();
         for x in s.q.iter().chain(&s.qd) {
@@ -59,7 +65,9 @@ pub fn write_run(
             write!(csv, ",{x}").ok();
         }
         let clearance = if s.min_clearance.is_finite() { s.min_clearance.to_string() } else { String::new() };
-        writeln!(csv, ",{clearance},{},{:.1}", s.status.as_str(), s.step_us).ok();
+        // The detail says why a step was degraded or failed; it may hold commas.
+        let detail = if s.status.is_solved() { String::new() } else { format!("\"{}\"", s.status) };
+        writeln!(csv, ",{clearance},{},{detail},{:.1}", s.status.as_str(), s.step_us).ok();
     }
     write_atomically(&dir.join("trajectory.csv"), &csv)?;
     for (name, svg) in super::plots::plots(model, log, world.settings.safety) {

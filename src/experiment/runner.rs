@@ -47,6 +47,19 @@ pub fn run_scenario(
     resolver: &mut dyn Resolver,
     q0: &[f64],
 ) -> RunLog {
+    run_scenario_with(model, scenario, world, resolver, q0, &mut |_, _| {})
+}
+
+/// [`run_scenario`], calling `on_step(k, total)` after step k of `total`
+/// (for a progress bar).
+pub fn run_scenario_with(
+    model: &Model,
+    scenario: &Scenario,
+    world: &World,
+    resolver: &mut dyn Resolver,
+    q0: &[f64],
+    on_step: &mut dyn FnMut(usize, usize),
+) -> RunLog {
     let n = model.nq();
     let dt = scenario.dt;
     let steps = (scenario.duration() / dt).round() as usize;
@@ -103,6 +116,7 @@ pub fn run_scenario(
         });
         state.q = state.q.iter().zip(&qd).map(|(q, v)| q + v * dt).collect();
         state.qd = qd;
+        on_step(k + 1, steps + 1);
     }
     log
 }

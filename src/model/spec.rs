@@ -84,6 +84,9 @@ struct ProblemSpec {
     obstacle: Vec<Spanned<ObstacleSpec>>,
     clearance: Option<Spanned<ClearanceSpec>>,
     scenario: Option<Spanned<ScenarioSpec>>,
+    /// Read by `experiment::Sweep`; a problem itself is one case.
+    #[allow(dead_code)]
+    sweep: Option<toml::Value>,
 }
 
 /// A fixed obstacle: one of `sphere`, `capsule` or `box`.
@@ -417,6 +420,13 @@ fn joint_def(j: &JointSpec, chained_parent: Option<String>) -> Result<JointDef, 
 struct Locator<'a> {
     file: String,
     src: &'a str,
+}
+
+/// An error at byte `offset` of `src`, the text of `file`.
+pub(crate) fn error_at(file: &Path, src: &str, offset: usize, field: String, message: String) -> ProblemError {
+    let at = Locator { file: file.display().to_string(), src };
+    let (line, column) = at.line_col(offset);
+    ProblemError::Invalid { file: at.file, line, column, field, message }
 }
 
 impl Locator<'_> {

@@ -15,6 +15,7 @@
 //!                        # manipulability, clearance, joint_centering,
 //!                        # min_velocity, min_acceleration
 //! ```
+//! `locked = ["J5"]` holds joints still (QP only), as after an actuator fault.
 //! A task may also be a table: `{ frame = "E2", position = [true, true, true],
 //! orientation = [false, false, false], gain = 5.0 }` to track selected axes,
 //! or `{ objective = "joint_centering", gain = 2.0 }`.
@@ -74,6 +75,9 @@ pub struct ResolverSpec {
     pub max_iterations: Option<u32>,
     pub tolerance: Option<f64>,
     pub iterative_refinement: Option<bool>,
+    /// QP: joints held still, as after an actuator fault.
+    #[serde(default)]
+    pub locked: Vec<String>,
     #[serde(default)]
     pub level: Vec<toml::Spanned<LevelEntry>>,
 }
@@ -140,6 +144,7 @@ impl ResolverSpec {
             max_iterations: None,
             tolerance: None,
             iterative_refinement: None,
+            locked: Vec::new(),
             level: Vec::new(),
         }
     }
@@ -188,6 +193,16 @@ impl ResolverSpec {
         positive("tolerance", self.tolerance)?;
         if self.max_iterations == Some(0) {
             return Err(("resolver.max_iterations".into(), "must be at least 1".into(), None));
+        }
+        for (k, name) in self.locked.iter().enumerate() {
+            let field = format!("resolver.locked[{k}]");
+            if self.kind != ResolverKind::Qp {
+                return Err((field, "only the QP resolver (kind = \"qp\") can lock joints".into(), None));
+            }
+            if model.joint_id(name).is_none() {
+                let known: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
+                return Err((field, format!("no joint `{name}`; joints are {}", known.join(", ")), None));
+            }
         }
         let tracked: Vec<FrameId> = Vec::new();
         for (k, level) in self.level.iter().enumerate() {
@@ -261,7 +276,11 @@ impl ResolverSpec {
             }
             levels
         };
-        QpResolver::with_world(model, levels, settings, world.clone())
+        let mut qp = QpResolver::with_world(model, levels, settings, world.clone())?;
+        for name in &self.locked {
+            qp.lock(model.joint_id(name).ok_or_else(|| format!("resolver.locked: no joint `{name}`"))?);
+        }
+        Ok(qp)
     }
 }
 

@@ -398,6 +398,12 @@ impl QpResolver {
                 let (start, rows) = (level.offsets[k], task.rows(model));
                 task.write(&ctx, level.a.as_mut().subrows_mut(start, rows), &mut level.b[start..start + rows]);
             }
+            // A locked joint's column would make the dense cascade move it and
+            // then fall back to clarabel; without it the cascade solves the
+            // problem of the joints that remain.
+            for (c, _) in self.locked.iter().enumerate().filter(|(_, &l)| l) {
+                level.a.col_mut(c).fill(0.0);
+            }
             for r in 0..level.rows {
                 let w = level.row_weight[r].sqrt();
                 level.scaled_b[r] = w * level.b[r];

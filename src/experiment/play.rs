@@ -1,0 +1,55 @@
+//! From a problem to a run: the start configuration by position IK of the
+//! start poses, the configured resolver, and the scenario played with it.
+
+use serde_json::{json, Value};
+
+use super::runner::{run_scenario_with, RunLog};
+use crate::model::spec::Problem;
+use crate::model::FrameId;
+use crate::resolve::config::{ResolverKind, ResolverSpec};
+use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver};
+use crate::scenario::Scenario;
+
+/// A problem ready to play: everything that can fail has been checked.
+pub struct Prepared<'a> {
+    pub scenario: &'a Scenario,
+    pub spec: ResolverSpec,
+    pub resolver: Box<dyn Resolver>,
+    /// The start configuration, reaching the start poses.
+    pub q0: Vec<f64>,
+}
+
+/// Checks that `problem` can run with `spec` (its own `[resolver]` when
+/// `None`, else the QP tracking its scenario's frames): it has a scenario,
+/// its start poses are in reach and the resolver builds. The error names the
+/// file.
+pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<Prepared<'a>, String> {
+    let (m, file) = (&problem.model, problem.path.display());
+    let scenario = problem.scenario.as_ref().ok_or_else(|| format!("{file}: the problem has no [scenario]"))?;
+    let seed = problem.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
+    let start = solve_pose(m, &problem.start.pose_targets(), &seed, &IkSettings::default());
+    if start.status != IkStatus::Converged {
+        let (status, residual) = (start.status.as_str(), start.residual);
+        return Err(format!("{file}: the start poses are out of reach (IK {status}, residual {residual:.3e})"));
+    }
+    let spec = match spec {
+        Some(s) => s.clone(),
+        None => problem.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Qp)),
+    };
+    let frames: Vec<FrameId> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
+    let resolver = spec.build(m, &frames, &problem.world).map_err(|e| format!("{file}: {e}"))?;
+    Ok(Prepared { scenario, spec, resolver, q0: start.q })
+}
+
+impl Prepared<'_> {
+    /// Plays the scenario; `on_step(k, total)` is called after each step.
+    pub fn play(&mut self, problem: &Problem, on_step: &mut dyn FnMut(usize, usize)) -> RunLog {
+        run_scenario_with(&problem.model, self.scenario, &problem.world, self.resolver.as_mut(), &self.q0, on_step)
+    }
+
+    /// The settings a run records in its `summary.json`.
+    pub fn settings(&self, problem: &Problem) -> Value {
+        json!({"problem": problem.path.display().to_string(), "resolver": self.spec.kind.as_str(),
+               "dt": self.scenario.dt, "duration": self.scenario.duration(), "q0": self.q0})
+    }
+}

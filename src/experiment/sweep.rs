@@ -1,0 +1,385 @@
+//! Sweeps: a grid over a problem file's own keys, one case folder per point,
+//! run in parallel, resumable and shardable, with `sweep.csv` indexing every
+//! complete case.
+//!
+//! ```toml
+//! [sweep]                                  # keys are dotted paths, quoted
+//! "scenario.dt" = [0.01, 0.005]
+//! "resolver.gain" = [10.0, 50.0]
+//! "resolver.locked" = [[], ["J5"], ["J12"]]
+//! "resolver.level[1].tasks" = [["torque"], ["manipulability"]]
+//! ```
+//! A case is the file with those keys set, as if written there (`name[k]`
+//! enters the k-th entry of a list). The table a key starts in must be
+//! written in this file, not only in one it includes.
+//! Cases are numbered with the last key varying fastest. A case folder is
+//! complete when its `summary.json` exists, because that file is written last.
+
+use std::collections::BTreeMap;
+use std::io;
+use std::path::{Path, PathBuf};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Deserialize;
+use serde_json::{json, Map, Value as Json};
+use toml::{Spanned, Value};
+
+use super::output::{write_atomically, write_run};
+use super::play::prepare;
+use crate::model::spec::{error_at, parse_problem, Problem, ProblemError};
+
+/// Grids larger than this are almost surely a mistake in the file.
+const MAX_CASES: usize = 100_000;
+
+/// The sweep a problem file declares.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    path: PathBuf,
+    src: String,
+    /// The file without its `[sweep]` table.
+    base: toml::Table,
+    keys: Vec<SweepKey>,
+}
+
+#[derive(Clone, Debug)]
+struct SweepKey {
+    path: String,
+    values: Vec<Value>,
+    /// Where the key is written, for errors.
+    offset: usize,
+}
+
+/// One point of the grid: its number and the value of every key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    pub index: usize,
+    pub params: Vec<(String, Value)>,
+}
+
+impl Case {
+    /// The parameters as JSON, as `summary.json` records them.
+    pub fn params_json(&self) -> Json {
+        Json::Object(self.params.iter().map(|(k, v)| (k.clone(), to_json(v))).collect())
+    }
+}
+
+#[derive(Deserialize)]
+struct SweepOnly {
+    sweep: Option<Spanned<BTreeMap<String, Spanned<Value>>>>,
+}
+
+impl Sweep {
+    /// The sweep of the problem file at `path`, or `None` if it has none.
+    pub fn load(path: &Path) -> Result<Option<Sweep>, ProblemError> {
+        let src = std::fs::read_to_string(path)
+            .map_err(|source| ProblemError::Io { file: path.display().to_string(), source })?;
+        Self::parse(&src, path)
+    }
+
+    /// The sweep in `src`, the text of `path`. The file must be a valid
+    /// problem on its own, and every case must be one too.
+    pub fn parse(src: &str, path: &Path) -> Result<Option<Sweep>, ProblemError> {
+        parse_problem(src, path)?;
+        let fail = |offset: usize, field: String, message: String| error_at(path, src, offset, field, message);
+        let only: SweepOnly = toml::from_str(src).map_err(|e| fail(0, "sweep".into(), e.message().to_string()))?;
+        let Some(table) = only.sweep else { return Ok(None) };
+        let table_offset = table.span().start;
+        let mut keys = Vec::new();
+        for (path, values) in table.into_inner() {
+            let offset = values.span().start;
+            let field = format!("sweep.\"{path}\"");
+            let values = match values.into_inner() {
+                Value::Array(v) if !v.is_empty() => v,
+                Value::Table(_) => {
+                    let msg = format!("write the key as one quoted path: \"{path}.…\" = [values]");
+                    return Err(fail(offset, field, msg));
+                }
+                _ => return Err(fail(offset, field, "needs a non-empty list of values".into())),
+            };
+            if path == "sweep" || path.starts_with("sweep.") {
+                return Err(fail(offset, field, "a sweep cannot sweep itself".into()));
+            }
+            keys.push(SweepKey { path, values, offset });
+        }
+        if keys.is_empty() {
+            return Err(fail(table_offset, "sweep".into(), "the table has no keys".into()));
+        }
+        keys.sort_by_key(|k| k.offset); // file order
+        let count = keys.iter().try_fold(1usize, |n, k| n.checked_mul(k.values.len()));
+        if count.is_none_or(|n| n > MAX_CASES) {
+            return Err(fail(table_offset, "sweep".into(), format!("the grid has more than {MAX_CASES} cases")));
+        }
+        let mut base: toml::Table = toml::from_str(src).map_err(|e| fail(0, "(document)".into(), e.to_string()))?;
+        base.remove("sweep");
+        // A table created by a sweep key would replace an included one
+        // wholesale, dropping its other keys: ask for the table here instead.
+        for k in &keys {
+            let top = k.path.split(['.', '[']).next().unwrap_or_default();
+            if !base.contains_key(top) {
+                let msg = format!("this file has no `{top}`; write the [{top}] table here to sweep its keys");
+                return Err(fail(k.offset, format!("sweep.\"{}\"", k.path), msg));
+            }
+        }
+        let sweep = Sweep { path: path.to_path_buf(), src: src.to_string(), base, keys };
+        for index in 0..sweep.len() {
+            sweep.problem(&sweep.case(index))?;
+        }
+        Ok(Some(sweep))
+    }
+
+    /// The number of cases.
+    pub fn len(&self) -> usize {
+        self.keys.iter().map(|k| k.values.len()).product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Case `index` (< `len()`), the last key varying fastest.
+    pub fn case(&self, index: usize) -> Case {
+        let mut rest = index;
+        let mut params: Vec<(String, Value)> = self
+            .keys
+            .iter()
+            .rev()
+            .map(|k| {
+                let v = k.values[rest % k.values.len()].clone();
+                rest /= k.values.len();
+                (k.path.clone(), v)
+            })
+            .collect();
+        params.reverse();
+        Case { index, params }
+    }
+
+    /// The problem of one case. An error points at the sweep key that made
+    /// the case invalid.
+    pub fn problem(&self, case: &Case) -> Result<Problem, ProblemError> {
+        let mut root = Value::Table(self.base.clone());
+        for (k, (path, value)) in self.keys.iter().zip(&case.params) {
+            set(&mut root, path, value.clone()).map_err(|m| self.blame(k, value, m))?;
+        }
+        let text = toml::to_string(&root).expect("a TOML table serialises");
+        parse_problem(&text, &self.path).map_err(|e| match e {
+            ProblemError::Invalid { field, message, .. } => {
+                // Blame the key that sets the field, else the first key.
+                let key = self.keys.iter().zip(&case.params).find(|(k, _)| field.starts_with(k.path.as_str()));
+                let (k, value) = key.unwrap_or((&self.keys[0], &case.params[0]));
+                self.blame(k, &value.1, format!("{field}: {message}"))
+            }
+            io => io,
+        })
+    }
+
+    fn blame(&self, key: &SweepKey, value: &Value, message: String) -> ProblemError {
+        let field = format!("sweep.\"{}\" = {}", key.path, to_json(value));
+        error_at(&self.path, &self.src, key.offset, field, message)
+    }
+
+    /// The folder of case `index` under `out`.
+    pub fn case_dir(&self, out: &Path, index: usize) -> PathBuf {
+        let width = (self.len().max(2) - 1).to_string().len().max(3);
+        out.join(format!("case-{index:0width$}"))
+    }
+}
+
+/// Sets the key at a dotted `path` (`a.b[2].c`) in `root`.
+fn set(root: &mut Value, path: &str, value: Value) -> Result<(), String> {
+    let mut here = root;
+    let mut walked = String::new();
+    for part in path.split('.') {
+        let (name, indices) = split_indices(part).ok_or_else(|| format!("`{part}` is not `name` or `name[k]`"))?;
+        let table = here.as_table_mut().ok_or_else(|| format!("`{walked}` is not a table"))?;
+        if !walked.is_empty() {
+            walked.push('.');
+        }
+        walked.push_str(name);
+        here = table.entry(name.to_string()).or_insert_with(|| Value::Table(toml::Table::new()));
+        for k in indices {
+            let list = here.as_array_mut().ok_or_else(|| format!("`{walked}` is not a list"))?;
+            let len = list.len();
+            here = list.get_mut(k).ok_or_else(|| format!("`{walked}` has {len} entries, so no [{k}]"))?;
+            walked.push_str(&format!("[{k}]"));
+        }
+    }
+    *here = value;
+    Ok(())
+}
+
+/// `name[1][2]` → ("name", [1, 2]).
+fn split_indices(part: &str) -> Option<(&str, Vec<usize>)> {
+    let (name, mut rest) = part.find('[').map_or((part, ""), |i| (&part[..i], &part[i..]));
+    if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-') {
+        return None;
+    }
+    let mut indices = Vec::new();
+    while let Some(inner) = rest.strip_prefix('[') {
+        let close = inner.find(']')?;
+        indices.push(inner[..close].parse().ok()?);
+        rest = &inner[close + 1..];
+    }
+    rest.is_empty().then_some((name, indices))
+}
+
+fn to_json(v: &Value) -> Json {
+    serde_json::to_value(v).unwrap_or(Json::Null)
+}
+
+/// How to run a sweep.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SweepOptions {
+    /// Run only the cases `index % n == k - 1` of shard `(k, n)`, 1 ≤ k ≤ n.
+    pub shard: Option<(usize, usize)>,
+    /// Worker threads; all cores when `None`.
+    pub jobs: Option<usize>,
+}
+
+/// What a sweep did.
+#[derive(Debug, Default)]
+pub struct SweepOutcome {
+    /// Cases of this shard.
+    pub cases: usize,
+    pub ran: usize,
+    /// Complete from an earlier run.
+    pub skipped: usize,
+    /// Cases that ran but could not be written, with why.
+    pub failed: Vec<(usize, String)>,
+    /// Complete cases now in `sweep.csv`, from every shard.
+    pub indexed: usize,
+}
+
+/// Runs the cases of `sweep` (of one shard) not yet complete in `out`, in
+/// parallel, then rebuilds `out/sweep.csv`. Every case is checked before any
+/// runs, so a sweep that cannot start writes nothing.
+pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<SweepOutcome, String> {
+    let (k, n) = options.shard.unwrap_or((1, 1));
+    if !(1..=n).contains(&k) {
+        return Err(format!("shard {k}/{n}: K must be between 1 and N"));
+    }
+    let cases: Vec<Case> = (0..sweep.len()).filter(|i| i % n == k - 1).map(|i| sweep.case(i)).collect();
+    let mut todo = Vec::new();
+    for case in &cases {
+        let problem = sweep.problem(case).map_err(|e| e.to_string())?;
+        prepare(&problem, None).map_err(|e| format!("case {} ({}): {e}", case.index, case.params_json()))?;
+        let dir = sweep.case_dir(out, case.index);
+        match recorded_params(&dir) {
+            Some(p) if p == case.params_json() => continue, // complete
+            Some(p) => {
+                let msg = format!("{} holds another sweep's case ({p}); give another --out", dir.display());
+                return Err(msg);
+            }
+            None => todo.push((case, problem)),
+        }
+    }
+    let mut outcome = SweepOutcome { cases: cases.len(), skipped: cases.len() - todo.len(), ..Default::default() };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(options.jobs.unwrap_or(0)).build().map_err(|e| e.to_string())?;
+    let bar = ProgressBar::new(todo.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {elapsed} elapsed, about {eta} to go")
+            .expect("the template is valid"),
+    );
+    let results: Vec<(usize, io::Result<()>)> = pool.install(|| {
+        todo.par_iter()
+            .map(|(case, problem)| {
+                let result = run_case(sweep, out, case, problem);
+                bar.inc(1);
+                (case.index, result)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    for (index, result) in results {
+        match result {
+            Ok(()) => outcome.ran += 1,
+            Err(e) => outcome.failed.push((index, e.to_string())),
+        }
+    }
+    outcome.indexed = index(out).map_err(|e| format!("{}: cannot write sweep.csv: {e}", out.display()))?;
+    Ok(outcome)
+}
+
+fn run_case(sweep: &Sweep, out: &Path, case: &Case, problem: &Problem) -> io::Result<()> {
+    let mut prepared = prepare(problem, None).map_err(io::Error::other)?;
+    let log = prepared.play(problem, &mut |_, _| {});
+    let mut settings = prepared.settings(problem);
+    settings["sweep"] = json!({"case": case.index, "params": case.params_json()});
+    write_run(&sweep.case_dir(out, case.index), &problem.model, &log, &problem.world, prepared.scenario, settings)?;
+    Ok(())
+}
+
+/// The parameters a complete case folder records, or `None` if it is not
+/// complete.
+fn recorded_params(dir: &Path) -> Option<Json> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let summary: Json = serde_json::from_str(&text).ok()?;
+    Some(summary["settings"]["sweep"]["params"].clone())
+}
+
+/// Rebuilds `dir/sweep.csv` from the complete case folders in `dir`: a row
+/// per case (by number) with its parameters and every metric. Returns the
+/// number of rows.
+pub fn index(dir: &Path) -> io::Result<usize> {
+    let mut rows: Vec<(u64, Map<String, Json>)> = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let Ok(text) = std::fs::read_to_string(path.join("summary.json")) else { continue };
+        let Ok(summary) = serde_json::from_str::<Json>(&text) else { continue };
+        let Some(case) = summary["settings"]["sweep"]["case"].as_u64() else { continue };
+        let mut row = Map::new();
+        row.insert("case".into(), json!(case));
+        row.insert("folder".into(), json!(path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default()));
+        if let Some(params) = summary["settings"]["sweep"]["params"].as_object() {
+            row.extend(params.clone());
+        }
+        flatten("", &summary["metrics"], &mut row);
+        rows.push((case, row));
+    }
+    rows.sort_by_key(|(case, _)| *case);
+    let mut columns: Vec<String> = Vec::new();
+    for (_, row) in &rows {
+        for key in row.keys() {
+            if !columns.contains(key) {
+                columns.push(key.clone());
+            }
+        }
+    }
+    let mut csv = columns.iter().map(|c| cell(&json!(c))).collect::<Vec<_>>().join(",");
+    csv.push('\n');
+    for (_, row) in &rows {
+        let cells: Vec<String> = columns.iter().map(|c| row.get(c).map_or(String::new(), cell)).collect();
+        csv.push_str(&cells.join(","));
+        csv.push('\n');
+    }
+    write_atomically(&dir.join("sweep.csv"), &csv)?;
+    Ok(rows.len())
+}
+
+/// `{"a": {"b": 1}}` → column `a.b` = 1.
+fn flatten(prefix: &str, value: &Json, row: &mut Map<String, Json>) {
+    match value {
+        Json::Object(map) => {
+            for (k, v) in map {
+                flatten(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, v, row);
+            }
+        }
+        v => {
+            row.insert(prefix.to_string(), v.clone());
+        }
+    }
+}
+
+/// A CSV cell: strings bare, lists and tables as compact JSON, quoted when
+/// they hold a comma, a quote or a line break.
+fn cell(v: &Json) -> String {
+    let text = match v {
+        Json::String(s) => s.clone(),
+        Json::Null => String::new(),
+        v => v.to_string(),
+    };
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text
+    }
+}
