@@ -243,7 +243,10 @@ fn the_command_line_runs_a_shard_and_rebuilds_the_index() {
     let out = out.to_str().unwrap();
     let (code, stdout, stderr) = trident(&["run", problem, "--out", out, "--shard", "2/2", "--jobs", "1"]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("sweep of 4 cases (shard 2/2)") && stdout.contains("2 run, 0 already complete"), "{stdout}");
+    assert!(
+        stdout.contains("sweep of 4 cases (shard 2/2)") && stdout.contains("2 run, 0 already complete"),
+        "{stdout}"
+    );
     std::fs::remove_file(Path::new(out).join("sweep.csv")).unwrap();
     let (code, stdout, _) = trident(&["index", out]);
     assert_eq!((code, stdout.trim()), (0, format!("2 complete cases indexed in {out}/sweep.csv").as_str()));
@@ -256,6 +259,9 @@ fn the_command_line_runs_a_shard_and_rebuilds_the_index() {
     ] {
         let (code, _, stderr) = trident(&args);
         assert_eq!(code, 2, "{args:?}");
-        assert!(stderr.starts_with("trident: error:") && stderr.contains(words) && stderr.lines().count() == 1, "{stderr}");
+        assert!(
+            stderr.starts_with("trident: error:") && stderr.contains(words) && stderr.lines().count() == 1,
+            "{stderr}"
+        );
     }
 }

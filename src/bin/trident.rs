@@ -12,7 +12,7 @@ use serde_json::{json, Map, Value};
 
 use nalgebra::DMatrix;
 use trident::dynamics::{bias_into, gravity_into, mass_matrix_into, DynData};
-use trident::experiment::{prepare, Sweep, SweepOptions};
+use trident::experiment::{default_variants, prepare, Sweep, SweepOptions};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::spec::pose_from_rows;
 use trident::resolve::config::{ResolverKind, ResolverSpec};
@@ -75,6 +75,16 @@ enum Command {
     },
     /// Rebuild DIR/sweep.csv from the complete case folders in DIR.
     Index { dir: PathBuf },
+    /// Play the problem's [scenario] once per [[compare]] variant (default:
+    /// the paper's two methods and the QP with each goal ranked first) and
+    /// print one table; writes compare.md, compare.csv, overlaid plots and
+    /// each variant's run.
+    Compare {
+        problem: PathBuf,
+        /// Output folder. Default: runs/<problem name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Mass matrix, bias and gravity torques at q, q̇.
     Dyn {
         problem: PathBuf,
@@ -170,13 +180,27 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
         }
         Command::Run { problem, out, shard, jobs } => {
             let p = load_problem(&problem)?;
-            let stem = problem.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
-            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(stem));
+            let out = out.unwrap_or_else(|| default_out(&problem));
             match Sweep::load(&problem)? {
                 Some(sweep) => run_sweep_cli(&sweep, &out, SweepOptions { shard, jobs: jobs.map(usize::from) }),
                 None if shard.is_some() => Err(Bad(format!("{}: --shard needs a [sweep]", problem.display()))),
                 None => run_problem(&p, &out),
             }
+        }
+        Command::Compare { problem, out } => {
+            let p = load_problem(&problem)?;
+            let out = out.unwrap_or_else(|| default_out(&problem));
+            let variants = if p.compare.is_empty() { default_variants(&p) } else { p.compare.clone() };
+            let runs = trident::experiment::compare(&p, &variants, &out)?;
+            println!(
+                "{} on {}: {} variants, written to {}\n",
+                p.model.name(),
+                problem.display(),
+                runs.len(),
+                out.display()
+            );
+            print!("{}", trident::experiment::markdown(&runs));
+            Ok(ExitCode::SUCCESS)
         }
         Command::Index { dir } => {
             let rows = trident::experiment::index(&dir).map_err(|e| Bad(format!("{}: {e}", dir.display())))?;
@@ -512,6 +536,11 @@ fn run_sweep_cli(sweep: &Sweep, out: &std::path::Path, options: SweepOptions) ->
         eprintln!("trident: case {case}: {why}");
     }
     Ok(if done.failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// `runs/<problem file name>`.
+fn default_out(problem: &std::path::Path) -> PathBuf {
+    PathBuf::from("runs").join(problem.file_stem().unwrap_or("run".as_ref()))
 }
 
 /// `K/N` with 1 ≤ K ≤ N.

@@ -2,6 +2,7 @@
 //! record every step, and write the trajectory and its metrics; sweeps run
 //! a grid of such cases.
 
+mod compare;
 mod metrics;
 mod output;
 mod play;
@@ -9,7 +10,9 @@ mod plots;
 mod runner;
 mod snapshots;
 mod sweep;
+mod table;
 
+pub use compare::{compare, default_variants, markdown, Variant, VariantRun};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
 pub use play::{prepare, Prepared};

@@ -7,7 +7,7 @@ use super::RunLog;
 use crate::model::Model;
 
 /// One curve: its label and its points (t, value).
-type Series = (String, Vec<(f64, f64)>);
+pub(crate) type Series = (String, Vec<(f64, f64)>);
 
 /// The plots of a run, as (file name, SVG text).
 pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, String)> {
@@ -61,7 +61,7 @@ pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, Str
 /// A line chart of `series` against time, with dashed horizontal lines at
 /// `marks`. A drawing error (none is expected for finite data) becomes an
 /// SVG comment rather than a failed run.
-fn chart(title: &str, y_desc: &str, series: &[Series], marks: &[f64]) -> String {
+pub(crate) fn chart(title: &str, y_desc: &str, series: &[Series], marks: &[f64]) -> String {
     let mut svg = String::new();
     if let Err(e) = draw(&mut svg, title, y_desc, series, marks) {
         return format!("<svg xmlns=\"http://www.w3.org/2000/svg\"><!-- plot failed: {e} --></svg>");

@@ -27,6 +27,7 @@ use toml::{Spanned, Value};
 
 use super::output::{write_atomically, write_run};
 use super::play::prepare;
+use super::table;
 use crate::model::spec::{error_at, parse_problem, Problem, ProblemError};
 
 /// Grids larger than this are almost surely a mistake in the file.
@@ -274,7 +275,8 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
         }
     }
     let mut outcome = SweepOutcome { cases: cases.len(), skipped: cases.len() - todo.len(), ..Default::default() };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(options.jobs.unwrap_or(0)).build().map_err(|e| e.to_string())?;
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(options.jobs.unwrap_or(0)).build().map_err(|e| e.to_string())?;
     let bar = ProgressBar::new(todo.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {elapsed} elapsed, about {eta} to go")
             .expect("the template is valid"),
@@ -332,54 +334,12 @@ pub fn index(dir: &Path) -> io::Result<usize> {
         if let Some(params) = summary["settings"]["sweep"]["params"].as_object() {
             row.extend(params.clone());
         }
-        flatten("", &summary["metrics"], &mut row);
+        table::flatten("", &summary["metrics"], &mut row);
         rows.push((case, row));
     }
     rows.sort_by_key(|(case, _)| *case);
-    let mut columns: Vec<String> = Vec::new();
-    for (_, row) in &rows {
-        for key in row.keys() {
-            if !columns.contains(key) {
-                columns.push(key.clone());
-            }
-        }
-    }
-    let mut csv = columns.iter().map(|c| cell(&json!(c))).collect::<Vec<_>>().join(",");
-    csv.push('\n');
-    for (_, row) in &rows {
-        let cells: Vec<String> = columns.iter().map(|c| row.get(c).map_or(String::new(), cell)).collect();
-        csv.push_str(&cells.join(","));
-        csv.push('\n');
-    }
+    let rows: Vec<Map<String, Json>> = rows.into_iter().map(|(_, row)| row).collect();
+    let csv = table::csv(&rows);
     write_atomically(&dir.join("sweep.csv"), &csv)?;
     Ok(rows.len())
-}
-
-/// `{"a": {"b": 1}}` → column `a.b` = 1.
-fn flatten(prefix: &str, value: &Json, row: &mut Map<String, Json>) {
-    match value {
-        Json::Object(map) => {
-            for (k, v) in map {
-                flatten(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, v, row);
-            }
-        }
-        v => {
-            row.insert(prefix.to_string(), v.clone());
-        }
-    }
-}
-
-/// A CSV cell: strings bare, lists and tables as compact JSON, quoted when
-/// they hold a comma, a quote or a line break.
-fn cell(v: &Json) -> String {
-    let text = match v {
-        Json::String(s) => s.clone(),
-        Json::Null => String::new(),
-        v => v.to_string(),
-    };
-    if text.contains([',', '"', '\n']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text
-    }
 }

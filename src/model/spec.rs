@@ -17,6 +17,7 @@ use thiserror::Error;
 use toml::Spanned;
 
 use super::{FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
+use crate::experiment::Variant;
 use crate::geometry::Shape;
 use crate::math::{so3, Se3, Twist};
 use crate::resolve::config::ResolverSpec;
@@ -47,6 +48,8 @@ pub struct Problem {
     pub world: World,
     /// The `[scenario]`: timed targets per frame from their start poses.
     pub scenario: Option<Scenario>,
+    /// The `[[compare]]` variants (empty: `trident compare` uses its defaults).
+    pub compare: Vec<Variant>,
 }
 
 /// A named chain of joints, as written in the problem file.
@@ -84,9 +87,19 @@ struct ProblemSpec {
     obstacle: Vec<Spanned<ObstacleSpec>>,
     clearance: Option<Spanned<ClearanceSpec>>,
     scenario: Option<Spanned<ScenarioSpec>>,
+    /// Resolver variants for `trident compare`.
+    #[serde(default)]
+    compare: Vec<Spanned<VariantSpec>>,
     /// Read by `experiment::Sweep`; a problem itself is one case.
     #[allow(dead_code)]
     sweep: Option<toml::Value>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VariantSpec {
+    name: String,
+    resolver: ResolverSpec,
 }
 
 /// A fixed obstacle: one of `sphere`, `capsule` or `box`.
@@ -336,9 +349,24 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
             let built = sc.build(&model, &start.poses);
             Some(built.map_err(|(field, message, at_entry)| at.error(&at_entry.unwrap_or(span), field, message))?)
         }
-        None => base.and_then(|b| b.scenario),
+        None => base.as_ref().and_then(|b| b.scenario.clone()),
     };
-    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario })
+    let mut compare = Vec::new();
+    for (k, v) in spec.compare.into_iter().enumerate() {
+        let (span, v) = (v.span(), v.into_inner());
+        let field = |f: &str| format!("compare[{k}].{f}");
+        if compare.iter().any(|c: &Variant| c.name == v.name) {
+            return Err(at.error(&span, field("name"), format!("a second variant named `{}`", v.name)));
+        }
+        v.resolver
+            .check(&model)
+            .map_err(|(f, message, at_level)| at.error(&at_level.unwrap_or(span), field(&f), message))?;
+        compare.push(Variant { name: v.name, resolver: v.resolver });
+    }
+    if compare.is_empty() {
+        compare = base.as_ref().map(|b| b.compare.clone()).unwrap_or_default();
+    }
+    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario, compare })
 }
 
 fn finite(v: &[f64]) -> bool {

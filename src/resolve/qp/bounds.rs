@@ -15,10 +15,11 @@ pub struct BoxConflicts {
 
 /// Writes lower[j] ≤ θ̇_j ≤ upper[j].
 ///
-/// Toward a limit at distance d the speed is at most
-/// min(v_max, v_max·d/zone, d/dt, braking speed √(2 a d)), so joints slow
-/// down inside the zone, reach the limit at zero speed, and never pass it
-/// after integration. A joint already past a limit is driven back at up to
+/// Toward a limit at distance d the speed is at most min(v_max, d/dt, the
+/// braking speed √(2 a d)) for a joint with an acceleration bound a, and
+/// min(v_max, d/dt, v_max·d/zone) for one without, so joints reach the limit
+/// at zero speed, never pass it after integration, and brake no harder than
+/// they may. A joint already past a limit is driven back at up to
 /// v_max.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn joint_box(
@@ -44,12 +45,15 @@ pub(crate) fn joint_box(
                 return (d / dt).max(-l.velocity); // negative: must move away
             }
             let mut s = l.velocity.min(d / dt);
-            if zone > 0.0 {
-                s = s.min(l.velocity * d / zone);
-            }
-            if let Some(a) = accel {
-                let half = 0.5 * a * dt;
-                s = s.min((2.0 * a * d + half * half).sqrt() - half);
+            match accel {
+                // Braking at a, in whole steps: the joint reaches the limit at
+                // rest. The zone's linear slow-down would brake harder than a.
+                Some(a) => {
+                    let half = 0.5 * a * dt;
+                    s = s.min((2.0 * a * d + half * half).sqrt() - half);
+                }
+                None if zone > 0.0 => s = s.min(l.velocity * d / zone),
+                None => {}
             }
             s
         };
