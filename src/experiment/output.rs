@@ -66,6 +66,7 @@ pub fn write_run(
         write_atomically(&dir.join(name), &svg)?;
     }
     write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world, scenario))?;
+    write_atomically(&dir.join("animation.html"), &super::animation(model, log, world, scenario))?;
     let metrics = Metrics::of(model, log);
     let summary = serde_json::json!({
         "metrics": metrics,

@@ -1,0 +1,245 @@
+//! `animation.html`: one self-contained page that plays a run in 3-D — the
+//! links, each end effector's target and path, the obstacles, a time slider
+//! and the metrics at the current time.
+//!
+//! The geometry is computed here (world-frame link shapes per frame, target
+//! poses from the scenario) and embedded as one JSON blob; the page
+//! (`animation.html` next to this file) only projects and draws it on a 2-D
+//! canvas, so it needs neither WebGL nor anything fetched at view time.
+//!
+//! The blob (`<script type="application/json" id="run">`), lengths in m, angles in rad:
+//! - `robot`, `resolver`, `dt` (control period), `steps` (steps in the run),
+//!   `safety` (the clearance d_s);
+//! - `t`: the time of each frame;
+//! - `links`: per link body `name`, `kind` (`capsule`, `sphere`: two points
+//!   with `radius`; `box`: eight corners, corner i at the signs of bits 0–2 of
+//!   i), `group` (the index of the one end effector the link serves, −1 for
+//!   the shared trunk) and `frames`: per frame, the points flattened;
+//! - `obstacles`: `name`, `kind` and `points` as for links, and `radius`;
+//! - `effectors`: per tracked frame `name`, per frame `target` (position and
+//!   the rotation's columns, 12 numbers), `actual` (position),
+//!   `position_error`, `orientation_error`, `manipulability`;
+//! - `min_clearance` and `status` per frame, the status being the worst of
+//!   the steps since the previous frame, so decimation hides no failure.
+//!
+//! Non-finite numbers are written as `null`; the page skips what they touch.
+
+use nalgebra::Vector3;
+use serde_json::{json, Value};
+
+use super::RunLog;
+use crate::geometry::Shape;
+use crate::kinematics::{forward_kinematics, KinData};
+use crate::model::Model;
+use crate::resolve::qp::World;
+use crate::resolve::Status;
+use crate::scenario::Scenario;
+
+/// At most this many frames per second of run time and this many frames in
+/// all (plus the last step), so the page stays small; the page interpolates
+/// between frames.
+const MAX_RATE: f64 = 25.0;
+const MAX_FRAMES: usize = 1000;
+
+/// The page, with `__RUN_DATA__` where the JSON goes.
+const TEMPLATE: &str = include_str!("animation.html");
+
+/// `animation.html` for the run `log` of `scenario` among `world`'s bodies.
+pub fn animation(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> String {
+    let json = serde_json::to_string(&data(model, log, world, scenario)).expect("JSON serialises");
+    // Inside <script>, only `</` could end the element early; `<\/` is the same JSON string.
+    TEMPLATE.replacen("__RUN_DATA__", &json.replace("</", "<\\/"), 1)
+}
+
+/// The indices of the steps drawn as frames: evenly spaced, and the last.
+fn frame_steps(log: &RunLog) -> Vec<usize> {
+    let n = log.steps.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    // The 1e-9 keeps a rounding error (1/(25 dt) = 17.000000000000004 for dt = 1/425 s) from adding a step.
+    let by_rate = if log.dt.is_finite() && log.dt > 0.0 { (1.0 / (MAX_RATE * log.dt) - 1e-9).ceil() } else { 1.0 };
+    let stride = (by_rate.max(1.0) as usize).max((n - 1).div_ceil(MAX_FRAMES)).max(1);
+    let mut out: Vec<usize> = (0..n).step_by(stride).collect();
+    if out.last() != Some(&(n - 1)) {
+        out.push(n - 1);
+    }
+    out
+}
+
+/// `x` to `digits` decimals; `None` (JSON null) when not finite.
+fn round(x: f64, digits: i32) -> Option<f64> {
+    let scale = 10f64.powi(digits);
+    x.is_finite().then(|| (x * scale).round() / scale)
+}
+
+/// `x` to three significant digits, for errors spanning many decades.
+fn significant(x: f64) -> Option<f64> {
+    x.is_finite().then(|| format!("{x:.2e}").parse().expect("a formatted float parses"))
+}
+
+/// Positions to the millimetre, flattened.
+fn points(ps: &[Vector3<f64>]) -> Vec<Option<f64>> {
+    ps.iter().flat_map(|p| p.iter().map(|&x| round(x, 3))).collect()
+}
+
+/// A shape's kind, its points (see the module comment) and its radius.
+fn shape_points(shape: &Shape) -> (&'static str, Vec<Vector3<f64>>, f64) {
+    match *shape {
+        Shape::Capsule { a, b, radius } => ("capsule", vec![a, b], radius),
+        Shape::Sphere { center, radius } => ("sphere", vec![center, center], radius),
+        Shape::Box { pose, half_extents: h } => {
+            let corner = |i: usize| {
+                let s = |bit: usize| if i >> bit & 1 == 1 { 1.0 } else { -1.0 };
+                pose.transform_point(&Vector3::new(s(0) * h.x, s(1) * h.y, s(2) * h.z))
+            };
+            ("box", (0..8).map(corner).collect(), 0.0)
+        }
+    }
+}
+
+/// How bad a status is, to keep the worst of several steps.
+fn severity(s: &Status) -> u8 {
+    match s {
+        Status::Solved => 0,
+        Status::Degraded { .. } => 1,
+        Status::Failed(_) => 2,
+    }
+}
+
+fn data(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> Value {
+    let frames = frame_steps(log);
+    let links: Vec<_> = world.bodies.iter().filter_map(|b| b.joint.map(|j| (b, j))).collect();
+    let effectors: Vec<_> = scenario.trajectories.iter().map(|(f, _)| *f).collect();
+    let mut kin = KinData::new(model);
+    let mut link_frames = vec![Vec::with_capacity(frames.len()); links.len()];
+    let mut targets = vec![Vec::with_capacity(frames.len()); effectors.len()];
+    let mut actual = vec![Vec::with_capacity(frames.len()); effectors.len()];
+    let (mut status, mut clearance) = (Vec::new(), Vec::new());
+    let mut previous = None;
+    for &k in &frames {
+        let step = &log.steps[k];
+        forward_kinematics(model, &mut kin, &step.q);
+        for ((body, joint), out) in links.iter().zip(&mut link_frames) {
+            out.push(points(&shape_points(&body.shape.transformed(kin.joint_prefix(*joint))).1));
+        }
+        for (e, &frame) in effectors.iter().enumerate() {
+            let g = scenario.trajectories[e].1.at(step.t).0;
+            let r = g.rotation;
+            targets[e].push(points(&[
+                g.translation,
+                r.column(0).into_owned(),
+                r.column(1).into_owned(),
+                r.column(2).into_owned(),
+            ]));
+            actual[e].push(points(&[kin.frame_pose(frame).translation]));
+        }
+        let since = previous.map_or(k, |p: usize| p + 1);
+        let worst = log.steps[since..=k].iter().map(|s| &s.status).max_by_key(|s| severity(s)).expect("k ≥ since");
+        status.push(worst.to_string());
+        clearance.push(round(step.min_clearance, 4));
+        previous = Some(k);
+    }
+    let per_effector = |e: usize, field: fn(&super::StepRecord) -> &Vec<f64>| -> Vec<Option<f64>> {
+        frames.iter().map(|&k| field(&log.steps[k]).get(e).copied().and_then(significant)).collect()
+    };
+    let effectors: Vec<Value> = effectors
+        .iter()
+        .enumerate()
+        .map(|(e, &frame)| {
+            json!({
+                "name": model.frame(frame).name,
+                "target": targets[e],
+                "actual": actual[e],
+                "position_error": per_effector(e, |s| &s.position_error),
+                "orientation_error": per_effector(e, |s| &s.orientation_error),
+                "manipulability": per_effector(e, |s| &s.manipulability),
+            })
+        })
+        .collect();
+    // A link belongs to the one end effector it moves; a link that moves
+    // several (or none) is the trunk.
+    let group = |joint| {
+        let served: Vec<usize> = (0..scenario.trajectories.len())
+            .filter(|&e| model.supports(scenario.trajectories[e].0).contains(&joint))
+            .collect();
+        if served.len() == 1 {
+            served[0] as i64
+        } else {
+            -1
+        }
+    };
+    let links: Vec<Value> = links
+        .iter()
+        .zip(link_frames)
+        .map(|((body, joint), frames)| {
+            let (kind, _, radius) = shape_points(&body.shape);
+            json!({"name": body.name, "kind": kind, "radius": round(radius, 4), "group": group(*joint), "frames": frames})
+        })
+        .collect();
+    let obstacles: Vec<Value> = world
+        .bodies
+        .iter()
+        .filter(|b| b.joint.is_none())
+        .map(|b| {
+            let (kind, ps, radius) = shape_points(&b.shape);
+            json!({"name": b.name, "kind": kind, "radius": round(radius, 4), "points": points(&ps)})
+        })
+        .collect();
+    json!({
+        "robot": model.name(),
+        "resolver": log.resolver,
+        "dt": round(log.dt, 9),
+        "steps": log.steps.len(),
+        "safety": round(world.settings.safety, 4),
+        "t": frames.iter().map(|&k| round(log.steps[k].t, 6)).collect::<Vec<_>>(),
+        "links": links,
+        "obstacles": obstacles,
+        "effectors": effectors,
+        "min_clearance": clearance,
+        "status": status,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log(steps: usize, dt: f64) -> RunLog {
+        let step = super::super::StepRecord {
+            t: 0.0,
+            q: vec![],
+            qd: vec![],
+            position_error: vec![],
+            orientation_error: vec![],
+            torque: vec![],
+            manipulability: vec![],
+            min_clearance: f64::INFINITY,
+            status: Status::Solved,
+            step_us: 0.0,
+        };
+        RunLog { resolver: "test", dt, frames: vec![], steps: vec![step; steps] }
+    }
+
+    #[test]
+    fn frames_are_at_most_25_hz_and_1000_and_end_at_the_last_step() {
+        // 100 Hz for 20 s: every fourth step, the last included.
+        let f = frame_steps(&log(2001, 0.01));
+        assert_eq!((f.len(), f[1], *f.last().unwrap()), (501, 4, 2000));
+        assert_eq!(frame_steps(&log(19, 1.0 / 425.0)), vec![0, 17, 18]);
+        // 1 kHz for 100 s: the frame count bounds it.
+        let f = frame_steps(&log(100_001, 0.001));
+        assert!(f.len() <= MAX_FRAMES + 1 && *f.last().unwrap() == 100_000, "{}", f.len());
+        // Slower than 50 Hz, and a last step off the stride.
+        assert_eq!(frame_steps(&log(4, 0.1)), vec![0, 1, 2, 3]);
+        assert_eq!(frame_steps(&log(6, 0.01)), vec![0, 4, 5]);
+        assert!(frame_steps(&log(0, 0.01)).is_empty());
+        assert_eq!(frame_steps(&log(3, f64::NAN)), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn non_finite_numbers_become_null_and_others_are_rounded() {
+        assert_eq!((round(f64::NAN, 3), round(f64::INFINITY, 3), round(1.23456, 3)), (None, None, Some(1.235)));
+        assert_eq!((significant(1.23456e-5), significant(f64::NEG_INFINITY)), (Some(1.23e-5), None));
+    }
+}
