@@ -51,14 +51,14 @@ pub fn animation(model: &Model, log: &RunLog, world: &World, scenario: &Scenario
     TEMPLATE.replacen("__RUN_DATA__", &json.replace("</", "<\\/"), 1)
 }
 
-/// The indices of the steps drawn as frames: evenly spaced, and the last.
-fn frame_steps(log: &RunLog) -> Vec<usize> {
-    let n = log.steps.len();
+/// The indices of the steps (`n` of them, `dt` apart) drawn as frames: evenly
+/// spaced, and the last.
+fn frame_steps(n: usize, dt: f64) -> Vec<usize> {
     if n == 0 {
         return Vec::new();
     }
     // The 1e-9 keeps a rounding error (1/(25 dt) = 17.000000000000004 for dt = 1/425 s) from adding a step.
-    let by_rate = if log.dt.is_finite() && log.dt > 0.0 { (1.0 / (MAX_RATE * log.dt) - 1e-9).ceil() } else { 1.0 };
+    let by_rate = if dt.is_finite() && dt > 0.0 { (1.0 / (MAX_RATE * dt) - 1e-9).ceil() } else { 1.0 };
     let stride = (by_rate.max(1.0) as usize).max((n - 1).div_ceil(MAX_FRAMES)).max(1);
     let mut out: Vec<usize> = (0..n).step_by(stride).collect();
     if out.last() != Some(&(n - 1)) {
@@ -108,7 +108,7 @@ fn severity(s: &Status) -> u8 {
 }
 
 fn data(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> Value {
-    let frames = frame_steps(log);
+    let frames = frame_steps(log.steps.len(), log.dt);
     let links: Vec<_> = world.bodies.iter().filter_map(|b| b.joint.map(|j| (b, j))).collect();
     let effectors: Vec<_> = scenario.trajectories.iter().map(|(f, _)| *f).collect();
     let mut kin = KinData::new(model);
@@ -205,36 +205,20 @@ fn data(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> Valu
 mod tests {
     use super::*;
 
-    fn log(steps: usize, dt: f64) -> RunLog {
-        let step = super::super::StepRecord {
-            t: 0.0,
-            q: vec![],
-            qd: vec![],
-            position_error: vec![],
-            orientation_error: vec![],
-            torque: vec![],
-            manipulability: vec![],
-            min_clearance: f64::INFINITY,
-            status: Status::Solved,
-            step_us: 0.0,
-        };
-        RunLog { resolver: "test", dt, frames: vec![], steps: vec![step; steps] }
-    }
-
     #[test]
     fn frames_are_at_most_25_hz_and_1000_and_end_at_the_last_step() {
         // 100 Hz for 20 s: every fourth step, the last included.
-        let f = frame_steps(&log(2001, 0.01));
+        let f = frame_steps(2001, 0.01);
         assert_eq!((f.len(), f[1], *f.last().unwrap()), (501, 4, 2000));
-        assert_eq!(frame_steps(&log(19, 1.0 / 425.0)), vec![0, 17, 18]);
+        assert_eq!(frame_steps(19, 1.0 / 425.0), vec![0, 17, 18]);
         // 1 kHz for 100 s: the frame count bounds it.
-        let f = frame_steps(&log(100_001, 0.001));
+        let f = frame_steps(100_001, 0.001);
         assert!(f.len() <= MAX_FRAMES + 1 && *f.last().unwrap() == 100_000, "{}", f.len());
-        // Slower than 50 Hz, and a last step off the stride.
-        assert_eq!(frame_steps(&log(4, 0.1)), vec![0, 1, 2, 3]);
-        assert_eq!(frame_steps(&log(6, 0.01)), vec![0, 4, 5]);
-        assert!(frame_steps(&log(0, 0.01)).is_empty());
-        assert_eq!(frame_steps(&log(3, f64::NAN)), vec![0, 1, 2]);
+        // Slower than 25 Hz, and a last step off the stride.
+        assert_eq!(frame_steps(4, 0.1), vec![0, 1, 2, 3]);
+        assert_eq!(frame_steps(6, 0.01), vec![0, 4, 5]);
+        assert!(frame_steps(0, 0.01).is_empty());
+        assert_eq!(frame_steps(3, f64::NAN), vec![0, 1, 2]);
     }
 
     #[test]

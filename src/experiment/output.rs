@@ -19,8 +19,9 @@ fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
 }
 
 /// Writes the run of `scenario` among `world`'s bodies into `dir` (created
-/// if needed): the trajectory, the plots, the snapshots and the summary, last,
-/// so a folder with `summary.json` is complete. Returns the metrics.
+/// if needed): the trajectory, the plots, the snapshots, the animation and
+/// the summary, last, so a folder with `summary.json` is complete. Returns
+/// the metrics.
 pub fn write_run(
     dir: &Path,
     model: &Model,
