@@ -2,6 +2,7 @@
 //! record every step, and write the trajectory and its metrics; sweeps run
 //! a grid of such cases.
 
+mod animation;
 mod compare;
 mod metrics;
 mod output;
@@ -12,6 +13,7 @@ mod snapshots;
 mod sweep;
 mod table;
 
+pub use animation::animation;
 pub use compare::{compare, default_variants, markdown, Variant, VariantRun};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;

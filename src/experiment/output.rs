@@ -25,8 +25,9 @@ pub(crate) fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
 }
 
 /// Writes the run of `scenario` among `world`'s bodies into `dir` (created
-/// if needed): the trajectory, the plots, the snapshots and the summary, last,
-/// so a folder with `summary.json` is complete. Returns the metrics.
+/// if needed): the trajectory, the plots, the snapshots, the animation and
+/// the summary, last, so a folder with `summary.json` is complete. Returns
+/// the metrics.
 pub fn write_run(
     dir: &Path,
     model: &Model,
@@ -74,6 +75,7 @@ pub fn write_run(
         write_atomically(&dir.join(name), &svg)?;
     }
     write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world, scenario))?;
+    write_atomically(&dir.join("animation.html"), &super::animation(model, log, world, scenario))?;
     let metrics = Metrics::of(model, log);
     let summary = serde_json::json!({
         "metrics": metrics,
