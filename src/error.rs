@@ -3,6 +3,7 @@
 use thiserror::Error;
 
 use crate::model::spec::ProblemError;
+use crate::model::urdf::UrdfError;
 use crate::model::ModelError;
 
 #[derive(Debug, Error)]
@@ -11,4 +12,6 @@ pub enum Error {
     Model(#[from] ModelError),
     #[error(transparent)]
     Problem(#[from] ProblemError),
+    #[error(transparent)]
+    Urdf(#[from] UrdfError),
 }

@@ -8,6 +8,7 @@
 
 mod builder;
 pub mod spec;
+pub mod urdf;
 
 pub use builder::{FrameDef, JointDef, ModelBuilder, ModelError, Screw};
 
@@ -84,8 +85,8 @@ pub struct Frame {
     pub pose0: Se3,
 }
 
-/// An immutable robot model. Make one with [`ModelBuilder`] or from a problem
-/// file with [`spec::load_problem`].
+/// An immutable robot model. Make one with [`ModelBuilder`], from a problem
+/// file with [`spec::load_problem`] or from a URDF with [`urdf::load_urdf`].
 #[derive(Clone, Debug)]
 pub struct Model {
     pub(crate) name: String,

@@ -1,0 +1,576 @@
+//! URDF import: any tree-structured URDF robot as a trident [`Model`].
+//!
+//! urdf-rs reads the XML; this module turns its links and joints into the
+//! model's space-frame twists, frames and inertias at the zero
+//! configuration, where the root link's frame is the space frame.
+//!
+//! - **Joints.** Revolute and continuous joints become revolute twists (a
+//!   continuous joint has no position limits), prismatic joints prismatic
+//!   twists, each through the origin of its child link, along its `<axis>`
+//!   (normalised). `<limit>` gives the position limits, the velocity limit
+//!   (required: trident bounds every joint's speed) and, from URDF 1.2, the
+//!   acceleration limit; effort, `<dynamics>`, `<calibration>` and
+//!   `<safety_controller>` are not used.
+//! - **Fixed joints are merged.** A link fixed to another moves with the
+//!   nearest moving joint above it (or with the base); its inertia is added to
+//!   that joint's body and it stays a frame under its own name. The inertia
+//!   of the root link and of links fixed to it is not used: the base is fixed.
+//! - **Frames.** Every link is a frame, on the joint that moves it, unless
+//!   [`UrdfOptions::frames`] lists the links to keep.
+//! - **Joint order.** By default depth first from the root link, a link's
+//!   child joints taken in the order the file writes them; or the order of
+//!   [`UrdfOptions::joint_order`], which must list each parent before its
+//!   children.
+//! - **Mimic joints** stay independent joints (pinocchio's default);
+//!   [`UrdfRobot::mimics`] says which joint each would follow. Coupling them
+//!   is not supported.
+//! - `<gazebo>`, `<transmission>`, `<sensor>` and unknown elements are
+//!   ignored; mesh file names are kept in [`UrdfLink::meshes`], not loaded.
+//! - **Refused**, naming the element and its line: floating, planar and
+//!   spherical joints, a link with two parents, a joint whose parent or child
+//!   link is missing, a zero or non-finite axis or origin, a missing velocity
+//!   limit, more than one root link, a cycle, a repeated name, malformed XML.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+use thiserror::Error;
+use urdf_rs::{Geometry, JointType};
+
+use super::spec::Branch;
+use super::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
+use crate::math::{so3, Se3};
+
+/// How a URDF becomes a model. The default: every link a frame, depth-first
+/// joint order, no gravity.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UrdfOptions {
+    /// The moving joints in q order, each once, every parent before its
+    /// children. `None`: depth first from the root link.
+    pub joint_order: Option<Vec<String>>,
+    /// The links to keep as frames, in this order. `None`: every link, depth
+    /// first from the root.
+    pub frames: Option<Vec<String>>,
+    /// Gravity in the root link's frame (m/s²). URDF does not say; zero, as
+    /// for every trident model, unless given.
+    pub gravity: Vector3<f64>,
+}
+
+/// A URDF robot as a model, with what the model itself does not keep.
+#[derive(Clone, Debug)]
+pub struct UrdfRobot {
+    pub model: Model,
+    /// Every link, depth first from the root.
+    pub links: Vec<UrdfLink>,
+    /// Chains of joints between branch points, each named after the link at
+    /// its end.
+    pub branches: Vec<Branch>,
+    /// The mimic joints, kept independent.
+    pub mimics: Vec<Mimic>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfLink {
+    pub name: String,
+    /// The joint that moves the link; `None` for the base.
+    pub joint: Option<JointId>,
+    /// Pose in the space frame at the zero configuration.
+    pub pose0: Se3,
+    /// No joint hangs from the link.
+    pub leaf: bool,
+    /// File names of its visual and collision meshes, as written; not loaded.
+    pub meshes: Vec<String>,
+}
+
+/// A joint the URDF declares as following `leader`: q = multiplier · q_leader + offset.
+/// trident keeps it an independent joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mimic {
+    pub joint: JointId,
+    pub leader: JointId,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+/// A URDF that could not be imported.
+#[derive(Debug, Error)]
+pub enum UrdfError {
+    #[error("{file}: cannot read: {source}")]
+    Io { file: String, source: std::io::Error },
+    /// The URDF is at fault; the message names the element, `line` (and, for
+    /// malformed XML, `column`) places it when known.
+    #[error("{file}{}: {message}", place(.line, .column))]
+    Invalid { file: String, line: Option<usize>, column: Option<usize>, message: String },
+    /// An import option (`joint_order`, `frames`, `gravity`) does not fit.
+    #[error("{file}: {option}: {message}")]
+    Option { file: String, option: &'static str, message: String },
+}
+
+fn place(line: &Option<usize>, column: &Option<usize>) -> String {
+    match (line, column) {
+        (Some(l), Some(c)) => format!(":{l}:{c}"),
+        (Some(l), None) => format!(":{l}"),
+        _ => String::new(),
+    }
+}
+
+/// Reads and imports a URDF file.
+pub fn load_urdf(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
+    let path = path.as_ref();
+    let file = path.display().to_string();
+    let src = std::fs::read_to_string(path).map_err(|source| UrdfError::Io { file, source })?;
+    parse_urdf(&src, path, options)
+}
+
+/// Imports a URDF's text; `path` names it in errors.
+pub fn parse_urdf(src: &str, path: &Path, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
+    let at = Source { file: path.display().to_string(), src };
+    let robot = urdf_rs::read_from_string(src).map_err(|e| at.xml(&e.to_string()))?;
+    let tree = Tree::new(&at, &robot)?;
+    tree.import(&at, options)
+}
+
+/// The URDF's text, to place errors by line.
+struct Source<'a> {
+    file: String,
+    src: &'a str,
+}
+
+impl Source<'_> {
+    /// An error about `<tag name="name">`, at its line when it can be found.
+    fn error(&self, tag: &str, name: &str, message: String) -> UrdfError {
+        let line = element_line(self.src, tag, name);
+        UrdfError::Invalid { file: self.file.clone(), line, column: None, message }
+    }
+
+    fn whole(&self, message: String) -> UrdfError {
+        UrdfError::Invalid { file: self.file.clone(), line: None, column: None, message }
+    }
+
+    fn option(&self, option: &'static str, message: String) -> UrdfError {
+        UrdfError::Option { file: self.file.clone(), option, message }
+    }
+
+    /// urdf-rs's error, with the line and column its XML parser reports
+    /// ("Parse error; Line: 3, Column: 7, Reason: ...") lifted to the front.
+    fn xml(&self, text: &str) -> UrdfError {
+        let number = |key: &str| -> Option<usize> {
+            let rest = &text[text.find(key)? + key.len()..];
+            rest.trim_start().split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
+        };
+        let (line, column) = (number("Line:"), number("Column:"));
+        let reason = text.find("Reason:").map_or(text, |i| text[i + "Reason:".len()..].trim());
+        // serde's wording for a field urdf-rs's types require.
+        let reason = reason.strip_prefix("custom: ").unwrap_or(reason);
+        let message = format!("malformed URDF: {reason}");
+        UrdfError::Invalid { file: self.file.clone(), line, column: line.and(column), message }
+    }
+}
+
+/// The line of the first `<tag ... name="name" ...>` in `src`. A joint must
+/// also have a `type`, which tells it from a `<transmission>`'s `<joint>`.
+fn element_line(src: &str, tag: &str, name: &str) -> Option<usize> {
+    let open = format!("<{tag}");
+    let mut from = 0;
+    while let Some(i) = src[from..].find(&open).map(|i| i + from) {
+        from = i + open.len();
+        let rest = &src[from..];
+        if !rest.starts_with(char::is_whitespace) {
+            continue;
+        }
+        let head = &rest[..rest.find('>').unwrap_or(rest.len())];
+        let named = attribute(head, "name") == Some(name);
+        if named && (tag != "joint" || attribute(head, "type").is_some()) {
+            return Some(src[..i].matches('\n').count() + 1);
+        }
+    }
+    None
+}
+
+/// The value of `key="..."` (or `'...'`) in an element's opening tag.
+fn attribute<'a>(head: &'a str, key: &str) -> Option<&'a str> {
+    let mut from = 0;
+    while let Some(i) = head[from..].find(key).map(|i| i + from) {
+        from = i + key.len();
+        let preceded = head[..i].ends_with(char::is_whitespace);
+        let rest = head[from..].trim_start();
+        if let (true, Some(rest)) = (preceded, rest.strip_prefix('=')) {
+            let rest = rest.trim_start();
+            let quote = rest.chars().next()?;
+            if quote == '"' || quote == '\'' {
+                return rest[1..].split(quote).next();
+            }
+        }
+    }
+    None
+}
+
+/// The link tree of a URDF, checked: one root, one parent per link, every
+/// joint between known links, no cycle.
+struct Tree<'a> {
+    robot: &'a urdf_rs::Robot,
+    /// Per link: the joint it hangs from (index into `robot.joints`).
+    parent: Vec<Option<usize>>,
+    /// Per link: the joints that hang from it, in file order.
+    children: Vec<Vec<usize>>,
+    /// Per joint: its parent and child link.
+    ends: Vec<(usize, usize)>,
+    /// The links depth first from the root.
+    order: Vec<usize>,
+}
+
+impl<'a> Tree<'a> {
+    fn new(at: &Source<'_>, robot: &'a urdf_rs::Robot) -> Result<Self, UrdfError> {
+        let mut index: HashMap<&str, usize> = HashMap::new();
+        for (i, link) in robot.links.iter().enumerate() {
+            if index.insert(&link.name, i).is_some() {
+                return Err(at.error("link", &link.name, format!("link `{}`: the name is used twice", link.name)));
+            }
+        }
+        let known = || robot.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", ");
+        let mut parent: Vec<Option<usize>> = vec![None; robot.links.len()];
+        let mut children = vec![Vec::new(); robot.links.len()];
+        let mut ends = Vec::with_capacity(robot.joints.len());
+        for (j, joint) in robot.joints.iter().enumerate() {
+            let fail = |message: String| at.error("joint", &joint.name, format!("joint `{}`: {message}", joint.name));
+            if robot.joints[..j].iter().any(|k| k.name == joint.name) {
+                return Err(fail("the name is used twice".into()));
+            }
+            let unsupported = match joint.joint_type {
+                JointType::Floating => Some("floating"),
+                JointType::Planar => Some("planar"),
+                JointType::Spherical => Some("spherical"),
+                JointType::Revolute | JointType::Continuous | JointType::Prismatic | JointType::Fixed => None,
+            };
+            if let Some(kind) = unsupported {
+                let why = "trident models a fixed base and revolute, continuous, prismatic or fixed joints";
+                return Err(fail(format!("{kind} joints are not supported ({why})")));
+            }
+            let link = |role: &str, name: &str| {
+                index
+                    .get(name)
+                    .copied()
+                    .ok_or_else(|| fail(format!("unknown {role} link `{name}`; links are {}", known())))
+            };
+            let (p, c) = (link("parent", &joint.parent.link)?, link("child", &joint.child.link)?);
+            if let Some(other) = parent[c] {
+                let other = &robot.joints[other].name;
+                let name = &robot.links[c].name;
+                return Err(fail(format!("link `{name}` has two parents, `{other}` and this one; a robot is a tree")));
+            }
+            parent[c] = Some(j);
+            children[p].push(j);
+            ends.push((p, c));
+        }
+        let roots: Vec<usize> = (0..robot.links.len()).filter(|&l| parent[l].is_none()).collect();
+        let root = match roots[..] {
+            [root] => root,
+            [] if robot.links.is_empty() => return Err(at.whole("the robot has no links".into())),
+            [] => {
+                return Err(at.whole("no root link: every link hangs from a joint, so the joints form a cycle".into()))
+            }
+            [first, second, ..] => {
+                let (a, b) = (&robot.links[first].name, &robot.links[second].name);
+                let message =
+                    format!("link `{b}` has no parent joint, and neither has `{a}`; a robot has one root link");
+                return Err(at.error("link", b, message));
+            }
+        };
+        // Depth first, children in file order: a stack popped from the end
+        // takes them reversed.
+        let mut order = Vec::with_capacity(robot.links.len());
+        let mut stack = vec![root];
+        while let Some(l) = stack.pop() {
+            order.push(l);
+            stack.extend(children[l].iter().rev().map(|&j| ends[j].1));
+        }
+        if let Some(lost) = (0..robot.links.len()).find(|l| !order.contains(l)) {
+            let (name, root) = (&robot.links[lost].name, &robot.links[root].name);
+            let message = format!("link `{name}` is not connected to the root link `{root}`; its joints form a cycle");
+            return Err(at.error("link", name, message));
+        }
+        Ok(Self { robot, parent, children, ends, order })
+    }
+
+    fn import(&self, at: &Source<'_>, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
+        let robot = self.robot;
+        let n_links = robot.links.len();
+        // Per link: pose at zero and the moving joint (index into robot.joints) that carries it.
+        let mut pose = vec![Se3::identity(); n_links];
+        let mut owner: Vec<Option<usize>> = vec![None; n_links];
+        let mut moving = Vec::new();
+        for &l in &self.order[1..] {
+            let j = self.parent[l].expect("every link but the root has a parent");
+            let joint = &robot.joints[j];
+            let (p, _) = self.ends[j];
+            let origin = origin_pose(&joint.origin).ok_or_else(|| {
+                at.error("joint", &joint.name, format!("joint `{}`: the origin has a non-finite value", joint.name))
+            })?;
+            pose[l] = pose[p] * origin;
+            owner[l] = if joint.joint_type == JointType::Fixed {
+                owner[p]
+            } else {
+                moving.push(j);
+                Some(j)
+            };
+        }
+
+        let order = match &options.joint_order {
+            None => moving.clone(),
+            Some(names) => self.requested_order(at, &moving, &owner, names)?,
+        };
+        let name_of = |j: usize| robot.joints[j].name.clone();
+        let position = |j: usize| order.iter().position(|&k| k == j).expect("every moving joint is ordered");
+
+        // Each moving joint's body: its child link and every link fixed to it.
+        let mut bodies: HashMap<usize, Vec<Inertia>> = HashMap::new();
+        for &l in &self.order {
+            if let Some(j) = owner[l] {
+                bodies.entry(j).or_default().push(link_inertia(at, &robot.links[l], &pose[l])?);
+            }
+        }
+
+        if !options.gravity.iter().all(|g| g.is_finite()) {
+            return Err(at.option("gravity", format!("{:?} has a non-finite value", options.gravity)));
+        }
+        let mut builder = ModelBuilder::new(robot.name.clone()).gravity(options.gravity);
+        for &j in &order {
+            let joint = &robot.joints[j];
+            let c = self.ends[j].1;
+            builder = builder.joint(JointDef {
+                name: joint.name.clone(),
+                kind: if joint.joint_type == JointType::Prismatic { JointKind::Prismatic } else { JointKind::Revolute },
+                parent: owner[self.ends[j].0].map(name_of),
+                screw: screw(at, joint, &pose[c])?,
+                limits: limits(at, joint)?,
+                inertia: combined(&bodies[&j]),
+            });
+        }
+        let frames: Vec<usize> = match &options.frames {
+            None => self.order.clone(),
+            Some(names) => self.requested_frames(at, names)?,
+        };
+        for &l in &frames {
+            let name = robot.links[l].name.clone();
+            builder = builder.frame(FrameDef { name, joint: owner[l].map(name_of), pose0: pose[l] });
+        }
+        let model = builder.build().map_err(|e| match (&e, e.joint()) {
+            (ModelError::Empty, _) => at.whole("the robot has no revolute, continuous or prismatic joint".into()),
+            (_, Some(joint)) => at.error("joint", joint, e.to_string()),
+            _ => at.whole(e.to_string()),
+        })?;
+
+        let mut mimics = Vec::new();
+        for &j in &order {
+            let Some(m) = &robot.joints[j].mimic else { continue };
+            let Some(leader) = order.iter().find(|&&k| robot.joints[k].name == m.joint) else {
+                let name = &robot.joints[j].name;
+                let message = format!(
+                    "joint `{name}`: mimics `{}`, which is not a revolute, continuous or prismatic joint",
+                    m.joint
+                );
+                return Err(at.error("joint", name, message));
+            };
+            mimics.push(Mimic {
+                joint: position(j),
+                leader: position(*leader),
+                multiplier: m.multiplier.unwrap_or(1.0),
+                offset: m.offset.unwrap_or(0.0),
+            });
+        }
+        let links = self
+            .order
+            .iter()
+            .map(|&l| UrdfLink {
+                name: robot.links[l].name.clone(),
+                joint: owner[l].map(position),
+                pose0: pose[l],
+                leaf: self.children[l].is_empty(),
+                meshes: meshes(&robot.links[l]),
+            })
+            .collect();
+        let ends: Vec<String> = order.iter().map(|&j| robot.links[self.ends[j].1].name.clone()).collect();
+        let branches = branches(&model, &ends);
+        Ok(UrdfRobot { model, links, branches, mimics })
+    }
+
+    /// The moving joints in the order `names` gives, checked.
+    fn requested_order(
+        &self,
+        at: &Source<'_>,
+        moving: &[usize],
+        owner: &[Option<usize>],
+        names: &[String],
+    ) -> Result<Vec<usize>, UrdfError> {
+        let joints = &self.robot.joints;
+        let fail = |message: String| at.option("joint_order", message);
+        let listed = || moving.iter().map(|&j| joints[j].name.as_str()).collect::<Vec<_>>().join(", ");
+        let mut order: Vec<usize> = Vec::with_capacity(names.len());
+        for name in names {
+            let Some(j) = joints.iter().position(|k| &k.name == name) else {
+                return Err(fail(format!("unknown joint `{name}`; the moving joints are {}", listed())));
+            };
+            if !moving.contains(&j) {
+                return Err(fail(format!("`{name}` is a fixed joint; list only the moving joints: {}", listed())));
+            }
+            if order.contains(&j) {
+                return Err(fail(format!("`{name}` is listed twice")));
+            }
+            order.push(j);
+        }
+        let missing: Vec<&str> =
+            moving.iter().filter(|j| !order.contains(j)).map(|&j| joints[j].name.as_str()).collect();
+        if !missing.is_empty() {
+            return Err(fail(format!("misses {}; list every moving joint once", quoted(&missing))));
+        }
+        for (k, &j) in order.iter().enumerate() {
+            if let Some(p) = owner[self.ends[j].0].filter(|p| !order[..k].contains(p)) {
+                let (name, parent) = (&joints[j].name, &joints[p].name);
+                return Err(fail(format!(
+                    "`{name}` comes before `{parent}`, which carries it; trident needs every parent before its children"
+                )));
+            }
+        }
+        Ok(order)
+    }
+
+    /// The links named in `names`, checked.
+    fn requested_frames(&self, at: &Source<'_>, names: &[String]) -> Result<Vec<usize>, UrdfError> {
+        let links = &self.robot.links;
+        let mut out: Vec<usize> = Vec::with_capacity(names.len());
+        for name in names {
+            let Some(l) = links.iter().position(|l| &l.name == name) else {
+                let known = self.order.iter().map(|&l| links[l].name.as_str()).collect::<Vec<_>>().join(", ");
+                return Err(at.option("frames", format!("unknown link `{name}`; links are {known}")));
+            };
+            if out.contains(&l) {
+                return Err(at.option("frames", format!("`{name}` is listed twice")));
+            }
+            out.push(l);
+        }
+        Ok(out)
+    }
+}
+
+fn quoted(names: &[&str]) -> String {
+    names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+}
+
+/// The transform of an `<origin xyz rpy>`: R = Rz(yaw) Ry(pitch) Rx(roll).
+fn origin_pose(origin: &urdf_rs::Pose) -> Option<Se3> {
+    let (xyz, rpy) = (Vector3::from(origin.xyz.0), Vector3::from(origin.rpy.0));
+    if !xyz.iter().chain(rpy.iter()).all(|x| x.is_finite()) {
+        return None;
+    }
+    Some(Se3::new(rotation_rpy(&rpy), xyz))
+}
+
+fn rotation_rpy(rpy: &Vector3<f64>) -> Matrix3<f64> {
+    so3::exp(&(Vector3::z() * rpy.z)) * so3::exp(&(Vector3::y() * rpy.y)) * so3::exp(&(Vector3::x() * rpy.x))
+}
+
+/// The joint's axis, given in its child link's frame, in the space frame.
+fn screw(at: &Source<'_>, joint: &urdf_rs::Joint, child: &Se3) -> Result<Screw, UrdfError> {
+    let fail = |what: &str| at.error("joint", &joint.name, format!("joint `{}`: {what}", joint.name));
+    let axis = Vector3::from(joint.axis.xyz.0);
+    if !axis.iter().all(|x| x.is_finite()) {
+        return Err(fail("the axis has a non-finite value"));
+    }
+    if axis.norm() < 1e-12 {
+        return Err(fail("zero axis"));
+    }
+    Ok(Screw::Axis { axis: child.rotation * axis.normalize(), point: child.translation })
+}
+
+fn limits(at: &Source<'_>, joint: &urdf_rs::Joint) -> Result<Limits, UrdfError> {
+    let l = &joint.limit;
+    if !(l.velocity.is_finite() && l.velocity > 0.0) {
+        let message = format!(
+            "joint `{}`: needs a velocity limit, <limit velocity=\"...\">, finite and positive (got {}; \
+             a missing one reads as 0 before URDF 1.2, as inf from 1.2); trident bounds every joint's speed",
+            joint.name, l.velocity
+        );
+        return Err(at.error("joint", &joint.name, message));
+    }
+    let (lower, upper) =
+        if joint.joint_type == JointType::Continuous { (f64::NEG_INFINITY, f64::INFINITY) } else { (l.lower, l.upper) };
+    // URDF 1.2 reads a missing acceleration limit as infinite: none.
+    let acceleration = l.acceleration.is_finite().then_some(l.acceleration);
+    Ok(Limits { lower, upper, velocity: l.velocity, acceleration })
+}
+
+/// A link's `<inertial>` in the space frame at the zero configuration.
+fn link_inertia(at: &Source<'_>, link: &urdf_rs::Link, pose: &Se3) -> Result<Inertia, UrdfError> {
+    let fail = |what: String| at.error("link", &link.name, format!("link `{}`: {what}", link.name));
+    let i = &link.inertial;
+    let mass = i.mass.value;
+    if !(mass.is_finite() && mass >= 0.0) {
+        return Err(fail(format!("the mass must be finite and non-negative, got {mass}")));
+    }
+    let t = &i.inertia;
+    let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+    let origin = origin_pose(&i.origin).ok_or_else(|| fail("the inertial origin has a non-finite value".into()))?;
+    if !tensor.iter().all(|x| x.is_finite()) {
+        return Err(fail("the inertia tensor has a non-finite value".into()));
+    }
+    let frame = *pose * origin;
+    let r = frame.rotation;
+    let rotational = r * tensor * r.transpose();
+    Ok(Inertia { mass, com: frame.translation, rotational: (rotational + rotational.transpose()) * 0.5 })
+}
+
+/// One rigid body from several: total mass, joint centre of mass, and the
+/// rotational inertia about it (parallel-axis theorem).
+fn combined(parts: &[Inertia]) -> Inertia {
+    let mass: f64 = parts.iter().map(|p| p.mass).sum();
+    let com = if mass > 0.0 {
+        parts.iter().map(|p| p.com * p.mass).sum::<Vector3<f64>>() / mass
+    } else {
+        parts.first().map_or_else(Vector3::zeros, |p| p.com)
+    };
+    let rotational = parts
+        .iter()
+        .map(|p| {
+            let d = p.com - com;
+            p.rotational + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass
+        })
+        .sum();
+    Inertia { mass, com, rotational }
+}
+
+fn meshes(link: &urdf_rs::Link) -> Vec<String> {
+    let visual = link.visual.iter().map(|v| &v.geometry);
+    let collision = link.collision.iter().map(|c| &c.geometry);
+    visual
+        .chain(collision)
+        .filter_map(|g| match g {
+            Geometry::Mesh { filename, .. } => Some(filename.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The tree cut into chains: a joint continues its parent's chain when it is
+/// the parent's only child. `ends[j]` names joint j's child link.
+fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
+    let mut children = vec![0usize; model.nq()];
+    for joint in model.joints() {
+        if let Some(p) = joint.parent {
+            children[p] += 1;
+        }
+    }
+    let mut chains: Vec<Vec<JointId>> = Vec::new();
+    for (j, joint) in model.joints().iter().enumerate() {
+        let chain =
+            joint.parent.filter(|&p| children[p] == 1).and_then(|p| chains.iter_mut().find(|c| c.last() == Some(&p)));
+        match chain {
+            Some(chain) => chain.push(j),
+            None => chains.push(vec![j]),
+        }
+    }
+    chains
+        .into_iter()
+        .map(|joints| Branch { name: ends[*joints.last().expect("chains are not empty")].clone(), joints })
+        .collect()
+}
