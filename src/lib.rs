@@ -13,7 +13,7 @@ pub mod scenario;
 pub use error::Error;
 pub use kinematics::{forward_kinematics, KinData, StackedJacobian};
 pub use math::{Se3, Twist};
-pub use model::spec::{load_problem, parse_problem, Problem, ProblemError};
+pub use model::spec::{load_problem, load_urdf_problem, parse_problem, Problem, ProblemError};
 pub use model::urdf::{load_urdf, parse_urdf, UrdfError, UrdfOptions, UrdfRobot};
 pub use model::{
     FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,

@@ -16,6 +16,7 @@ use serde::Deserialize;
 use thiserror::Error;
 use toml::Spanned;
 
+use super::urdf::{load_urdf, UrdfError, UrdfOptions, UrdfRobot};
 use super::{FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 use crate::geometry::Shape;
 use crate::math::{so3, Se3, Twist};
@@ -31,6 +32,8 @@ pub enum ProblemError {
     Io { file: String, source: std::io::Error },
     #[error("{file}:{line}:{column}: {field}: {message}")]
     Invalid { file: String, line: usize, column: usize, field: String, message: String },
+    #[error(transparent)]
+    Urdf(#[from] UrdfError),
 }
 
 /// A loaded problem: the model and the start of the task.
@@ -47,6 +50,10 @@ pub struct Problem {
     pub world: World,
     /// The `[scenario]`: timed targets per frame from their start poses.
     pub scenario: Option<Scenario>,
+    /// The frames a report shows when none is named: every frame of a robot
+    /// written in the file; of a URDF robot, the links no joint hangs from
+    /// (or every link its `frames` lists).
+    pub tips: Vec<FrameId>,
 }
 
 /// A named chain of joints, as written in the problem file.
@@ -132,15 +139,24 @@ struct ClearanceSpec {
     speed: Option<f64>,
 }
 
+/// A robot written out (`name`, `branch`, `frame`) or read from a URDF
+/// (`urdf`, with optional `frames` and `joint_order`).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RobotSpec {
-    name: String,
+    name: Option<String>,
     #[serde(default)]
     gravity: [f64; 3],
+    #[serde(default)]
     branch: Vec<Spanned<BranchSpec>>,
     #[serde(default)]
     frame: Vec<Spanned<FrameSpec>>,
+    /// A URDF file, relative to this one.
+    urdf: Option<String>,
+    /// The URDF's links to keep as frames; default every link.
+    frames: Option<Vec<String>>,
+    /// The URDF's moving joints in q order; default depth first.
+    joint_order: Option<Vec<String>>,
 }
 
 /// A branch may be empty (`joint = []`): it mounts nothing, but its `parent`,
@@ -195,12 +211,41 @@ struct StartSpec {
     pose: BTreeMap<String, Spanned<[[f64; 4]; 4]>>,
 }
 
-/// Reads and validates a problem file.
+/// Reads and validates a problem file, or imports a URDF (a file named
+/// `*.urdf`) with the default [`UrdfOptions`].
 pub fn load_problem(path: impl AsRef<Path>) -> Result<Problem, ProblemError> {
     let path = path.as_ref();
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf")) {
+        return load_urdf_problem(path, &UrdfOptions::default());
+    }
     let file = path.display().to_string();
     let src = std::fs::read_to_string(path).map_err(|source| ProblemError::Io { file: file.clone(), source })?;
     parse_problem(&src, path)
+}
+
+/// A URDF as a problem: its robot, no start, resolver, obstacles or scenario.
+pub fn load_urdf_problem(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Problem, ProblemError> {
+    let path = path.as_ref();
+    let robot = load_urdf(path, options)?;
+    let tips = urdf_tips(&robot, options);
+    Ok(Problem {
+        path: path.to_path_buf(),
+        model: robot.model,
+        branches: robot.branches,
+        start: Start::default(),
+        resolver: None,
+        world: World::default(),
+        scenario: None,
+        tips,
+    })
+}
+
+/// Every frame when `frames` chose them, else the leaf links.
+fn urdf_tips(robot: &UrdfRobot, options: &UrdfOptions) -> Vec<FrameId> {
+    match options.frames {
+        Some(_) => (0..robot.model.frames().len()).collect(),
+        None => robot.links.iter().filter(|l| l.leaf).filter_map(|l| robot.model.frame_id(&l.name)).collect(),
+    }
 }
 
 /// Parses and validates a problem file's text; `path` names it in errors
@@ -212,7 +257,7 @@ pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
 /// How deep includes may nest.
 const MAX_INCLUDES: usize = 8;
 
-type RobotParts = (Model, Vec<Branch>, Vec<(String, Shape)>);
+type RobotParts = (Model, Vec<Branch>, Vec<(String, Shape)>, Vec<FrameId>);
 
 fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, ProblemError> {
     let at = Locator { file: path.display().to_string(), src };
@@ -242,9 +287,9 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
         }
         None => None,
     };
-    let (model, branches, link_shapes) = match (spec.robot, &base) {
-        (Some(robot), _) => build_robot(&at, robot)?,
-        (None, Some(b)) => (b.model.clone(), b.branches.clone(), Vec::new()),
+    let (model, branches, link_shapes, tips) = match (spec.robot, &base) {
+        (Some(robot), _) => build_robot(&at, path, robot)?,
+        (None, Some(b)) => (b.model.clone(), b.branches.clone(), Vec::new(), b.tips.clone()),
         (None, None) => {
             let msg = "missing: give a [robot] table or `include = \"robot.toml\"`".to_string();
             return Err(at.error(&(0..0), "robot".into(), msg));
@@ -335,7 +380,7 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
         }
         None => base.and_then(|b| b.scenario),
     };
-    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario })
+    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario, tips })
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -461,10 +506,22 @@ impl Locator<'_> {
     }
 }
 
-/// The model, branches and link capsules of a `[robot]` table.
-fn build_robot(at: &Locator<'_>, robot: Spanned<RobotSpec>) -> Result<RobotParts, ProblemError> {
+/// The model, branches, link capsules and tips of a `[robot]` table.
+fn build_robot(at: &Locator<'_>, path: &Path, robot: Spanned<RobotSpec>) -> Result<RobotParts, ProblemError> {
     let robot_span = robot.span();
     let robot = robot.into_inner();
+    if robot.urdf.is_some() {
+        return urdf_robot(at, path, &robot_span, robot);
+    }
+    for (key, given) in [("frames", robot.frames.is_some()), ("joint_order", robot.joint_order.is_some())] {
+        if given {
+            let msg = format!("`{key}` applies to a URDF robot; give `urdf` too, or write the robot out");
+            return Err(at.error(&robot_span, format!("robot.{key}"), msg));
+        }
+    }
+    let Some(name) = robot.name.clone() else {
+        return Err(at.error(&robot_span, "robot".into(), "missing field `name` (or `urdf`)".into()));
+    };
 
     // Where each joint and frame was written, in order, to place the builder's errors.
     let mut joints: Vec<(&str, String, Range<usize>)> = Vec::new();
@@ -472,7 +529,7 @@ fn build_robot(at: &Locator<'_>, robot: Spanned<RobotSpec>) -> Result<RobotParts
     // Every joint's name, in file order, which is q order.
     let all: Vec<&str> =
         robot.branch.iter().flat_map(|b| &b.get_ref().joint).map(|j| j.get_ref().name.as_str()).collect();
-    let mut builder = ModelBuilder::new(robot.name.clone()).gravity(Vector3::from(robot.gravity));
+    let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity));
     let mut branches = Vec::new();
     let mut link_shapes: Vec<(String, Shape)> = Vec::new();
     for (b, branch) in robot.branch.iter().enumerate() {
@@ -530,5 +587,31 @@ fn build_robot(at: &Locator<'_>, robot: Spanned<RobotSpec>) -> Result<RobotParts
         let (key, span) = place.map_or(("robot", &robot_span), |(_, key, span)| (key.as_str(), span));
         at.error(span, format!("{key}.{}", e.field()), e.to_string())
     })?;
-    Ok((model, branches, link_shapes))
+    let tips = (0..model.frames().len()).collect();
+    Ok((model, branches, link_shapes, tips))
+}
+
+/// The robot of a `[robot]` table that names a URDF.
+fn urdf_robot(
+    at: &Locator<'_>,
+    path: &Path,
+    span: &Range<usize>,
+    robot: RobotSpec,
+) -> Result<RobotParts, ProblemError> {
+    let urdf = robot.urdf.expect("called for a URDF robot");
+    let written =
+        [("name", robot.name.is_some()), ("branch", !robot.branch.is_empty()), ("frame", !robot.frame.is_empty())];
+    if let Some((key, _)) = written.iter().find(|(_, given)| *given) {
+        let msg = format!("a [robot] with `urdf` takes its name, joints and frames from the URDF; remove `{key}`");
+        return Err(at.error(span, format!("robot.{key}"), msg));
+    }
+    let file = path.parent().unwrap_or(Path::new(".")).join(urdf);
+    let options =
+        UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity: Vector3::from(robot.gravity) };
+    let imported = load_urdf(&file, &options).map_err(|e| match e {
+        UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),
+        other => at.error(span, "robot.urdf".into(), other.to_string()),
+    })?;
+    let tips = urdf_tips(&imported, &options);
+    Ok((imported.model, imported.branches, Vec::new(), tips))
 }
