@@ -32,15 +32,25 @@ enum Command {
     /// List the joints (in q order) and frames of a problem's robot.
     Joints {
         problem: PathBuf,
+        /// A URDF's moving joints in q order, comma-separated (default: depth first).
+        #[arg(long, value_name = "J1,J2,...")]
+        joint_order: Option<String>,
         #[arg(long)]
         json: bool,
     },
-    /// Poses and spatial Jacobians of every frame at q.
+    /// Poses and spatial Jacobians of frames at q.
     Fk {
         problem: PathBuf,
         /// Joint positions, comma-separated, in joint order.
         #[arg(long, allow_hyphen_values = true)]
         q: String,
+        /// A frame (for a URDF, any link) to print; repeatable. Default: every
+        /// frame of a problem file, the leaf links of a URDF.
+        #[arg(long = "frame")]
+        frames: Vec<String>,
+        /// A URDF's moving joints in q order, comma-separated (default: depth first).
+        #[arg(long, value_name = "J1,J2,...")]
+        joint_order: Option<String>,
         #[arg(long)]
         json: bool,
     },
@@ -54,6 +64,9 @@ enum Command {
         /// Seed configuration. Default: the problem's start.seed, else zero.
         #[arg(long, allow_hyphen_values = true)]
         q: Option<String>,
+        /// A URDF's moving joints in q order, comma-separated (default: depth first).
+        #[arg(long, value_name = "J1,J2,...")]
+        joint_order: Option<String>,
         #[arg(long)]
         json: bool,
     },
@@ -72,6 +85,9 @@ enum Command {
         /// Joint velocities; default zero.
         #[arg(long, allow_hyphen_values = true)]
         qd: Option<String>,
+        /// A URDF's moving joints in q order, comma-separated (default: depth first).
+        #[arg(long, value_name = "J1,J2,...")]
+        joint_order: Option<String>,
         #[arg(long)]
         json: bool,
     },
@@ -97,6 +113,9 @@ enum Command {
         /// Control period (s).
         #[arg(long, default_value = "0.01", allow_hyphen_values = true)]
         dt: String,
+        /// A URDF's moving joints in q order, comma-separated (default: depth first).
+        #[arg(long, value_name = "J1,J2,...")]
+        joint_order: Option<String>,
         #[arg(long)]
         json: bool,
     },
@@ -147,14 +166,18 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<ExitCode, Bad> {
     match command {
-        Command::Joints { problem, json } => joints(&load_problem(problem)?, json),
-        Command::Fk { problem, q, json } => {
-            let p = load_problem(problem)?;
+        Command::Joints { problem, joint_order, json } => joints(&load(&problem, joint_order)?, json),
+        Command::Fk { problem, q, frames, joint_order, json } => {
+            let p = load(&problem, joint_order)?;
             let q = parse_numbers("--q", &q, Some(p.model.nq()))?;
-            fk(&p.model, &q, json)
+            let frames = match frames.len() {
+                0 => p.tips.clone(),
+                _ => frames.iter().map(|f| p.model.find_frame(f)).collect::<Result<_, _>>()?,
+            };
+            fk(&p.model, &q, &frames, json)
         }
-        Command::Ik { problem, targets, q, json } => {
-            let p = load_problem(problem)?;
+        Command::Ik { problem, targets, q, joint_order, json } => {
+            let p = load(&problem, joint_order)?;
             ik(&p, &targets, q.as_deref(), json)
         }
         Command::Run { problem, out } => {
@@ -162,8 +185,8 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
             let stem = problem.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
             run_problem(&p, &out.unwrap_or_else(|| PathBuf::from("runs").join(stem)))
         }
-        Command::Dyn { problem, q, qd, json } => {
-            let p = load_problem(problem)?;
+        Command::Dyn { problem, q, qd, joint_order, json } => {
+            let p = load(&problem, joint_order)?;
             let q = parse_numbers("--q", &q, Some(p.model.nq()))?;
             let qd = match qd {
                 Some(s) => parse_numbers("--qd", &s, Some(p.model.nq()))?,
@@ -171,12 +194,22 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
             };
             dynamics(&p.model, &q, &qd, json)
         }
-        Command::Step { problem, q, qd, twists, targets, resolver, dt, json } => {
-            let p = load_problem(problem)?;
+        Command::Step { problem, q, qd, twists, targets, resolver, dt, joint_order, json } => {
+            let p = load(&problem, joint_order)?;
             let input = StepInput { q: &q, qd: qd.as_deref(), twists: &twists, poses: &targets, dt: &dt };
             step(&p, input, resolver, json)
         }
     }
+}
+
+/// A problem file, or a URDF in the order `--joint-order` gives.
+fn load(path: &std::path::Path, joint_order: Option<String>) -> Result<Problem, Bad> {
+    let Some(order) = joint_order else { return Ok(load_problem(path)?) };
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf")) {
+        return Err(Bad("--joint-order applies to a .urdf file; a problem file gives `joint_order` in [robot]".into()));
+    }
+    let joint_order = Some(order.split(',').map(|s| s.trim().to_string()).collect());
+    Ok(trident::load_urdf_problem(path, &trident::UrdfOptions { joint_order, ..Default::default() })?)
 }
 
 fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
@@ -213,7 +246,7 @@ fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn fk(m: &Model, q: &[f64], json: bool) -> Result<ExitCode, Bad> {
+fn fk(m: &Model, q: &[f64], shown: &[FrameId], json: bool) -> Result<ExitCode, Bad> {
     let mut data = KinData::new(m);
     forward_kinematics(m, &mut data, q);
     let finite = |g: &Se3| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite());
@@ -222,7 +255,8 @@ fn fk(m: &Model, q: &[f64], json: bool) -> Result<ExitCode, Bad> {
     }
     let mut jac = Matrix6xX::zeros(m.nq());
     let mut frames = Map::new();
-    for (f, frame) in m.frames().iter().enumerate() {
+    for &f in shown {
+        let frame = m.frame(f);
         spatial_jacobian_into(m, &data, f, &mut jac);
         let pose = data.frame_pose(f).to_matrix();
         if json {
