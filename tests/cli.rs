@@ -399,7 +399,7 @@ fn usage_errors_exit_2_without_stdout() {
     let cases: [&[&str]; 4] = [
         &["step", PROBLEM, "--q", SEED, "--twist", "E2=0,0,0,0,0,0", "--resolver", "spherical"],
         &["fk", PROBLEM],
-        &["fk", PROBLEM, "--q", SEED, "--frame", "E2"],
+        &["fk", PROBLEM, "--q", SEED, "--tool", "E2"],
         &["teleport", PROBLEM],
     ];
     for args in cases {
