@@ -161,10 +161,7 @@ fn urdf_fk(robot: &urdf_rs::Robot, q: &HashMap<String, f64>) -> HashMap<String, 
     while poses.len() < robot.links.len() {
         for joint in &robot.joints {
             let Some(parent) = poses.get(&joint.parent.link).copied() else { continue };
-            let [x, y, z] = joint.origin.xyz.0;
-            let [roll, pitch, yaw] = joint.origin.rpy.0;
-            let origin = Translation3::new(x, y, z).to_homogeneous()
-                * Rotation3::from_euler_angles(roll, pitch, yaw).to_homogeneous();
+            let origin = origin_matrix(&joint.origin);
             let axis = Unit::new_normalize(Vector3::from(joint.axis.xyz.0));
             let angle = q.get(&joint.name).copied().unwrap_or(0.0);
             let motion = match joint.joint_type {
@@ -178,6 +175,13 @@ fn urdf_fk(robot: &urdf_rs::Robot, q: &HashMap<String, f64>) -> HashMap<String, 
         }
     }
     poses
+}
+
+/// translation · Rz(yaw) Ry(pitch) Rx(roll) of an `<origin>`.
+fn origin_matrix(origin: &urdf_rs::Pose) -> Matrix4<f64> {
+    let [x, y, z] = origin.xyz.0;
+    let [roll, pitch, yaw] = origin.rpy.0;
+    Translation3::new(x, y, z).to_homogeneous() * Rotation3::from_euler_angles(roll, pitch, yaw).to_homogeneous()
 }
 
 fn by_name(model: &Model, q: &[f64]) -> HashMap<String, f64> {
@@ -768,6 +772,65 @@ fn the_dual_arm_jacobians_are_derivatives_of_the_urdf_poses() {
             assert_relative_eq!(jac.column(k).into_owned(), fd, epsilon = 1e-8);
         }
     }
+}
+
+/// Each link's kinetic energy from the URDF as written (mass, centre and
+/// tensor in its inertial frame; velocities by central differences of the
+/// independent forward kinematics), summed over the links, equals ½ q̇ᵀ M q̇;
+/// gravity torques are the gradient of Σ −m gᵀ c. Link by link, nothing
+/// merged, no trident code on the right-hand side.
+#[test]
+fn the_dual_arm_dynamics_follow_the_urdf_links_one_by_one() {
+    let options = UrdfOptions { gravity: EARTH, ..UrdfOptions::default() };
+    let m = trident::load_urdf(fixture("dual_arm.urdf"), &options).unwrap().model;
+    let urdf = urdf_rs::read_file(fixture("dual_arm.urdf")).unwrap();
+    let eps = 1e-6;
+    // Per link: its inertial frame's pose at q.
+    let inertial = |q: &[f64]| -> Vec<Matrix4<f64>> {
+        let links = urdf_fk(&urdf, &by_name(&m, q));
+        urdf.links.iter().map(|l| links[&l.name] * origin_matrix(&l.inertial.origin)).collect()
+    };
+    let kinetic = |q: &[f64], qd: &[f64]| -> f64 {
+        let (before, at, after) = (inertial(&along(q, qd, -eps)), inertial(q), inertial(&along(q, qd, eps)));
+        let mut energy = 0.0;
+        for (k, link) in urdf.links.iter().enumerate() {
+            let rate = (after[k] - before[k]) / (2.0 * eps);
+            let r = at[k].fixed_view::<3, 3>(0, 0);
+            let w_hat = r.transpose() * rate.fixed_view::<3, 3>(0, 0); // body angular velocity
+            let w = Vector3::new(w_hat[(2, 1)], w_hat[(0, 2)], w_hat[(1, 0)]);
+            let v = rate.fixed_view::<3, 1>(0, 3).into_owned();
+            let t = &link.inertial.inertia;
+            let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+            energy += 0.5 * link.inertial.mass.value * v.norm_squared() + 0.5 * w.dot(&(tensor * w));
+        }
+        energy
+    };
+    let potential = |q: &[f64]| -> f64 {
+        let at = inertial(q);
+        urdf.links.iter().zip(&at).map(|(l, g)| -l.inertial.mass.value * EARTH.dot(&g.fixed_view::<3, 1>(0, 3))).sum()
+    };
+    let mut rng = Lcg(5);
+    for _ in 0..5 {
+        let q = configuration(&m, &mut rng);
+        let mass = mass_matrix(&m, &q);
+        for _ in 0..4 {
+            let qd = DVector::from_iterator(m.nq(), (0..m.nq()).map(|_| rng.next()));
+            let expected = kinetic(&q, qd.as_slice());
+            assert_relative_eq!(0.5 * qd.dot(&(&mass * &qd)), expected, epsilon = 1e-8 * (1.0 + expected));
+        }
+        let g = gravity_torques(&m, &q);
+        for k in 0..m.nq() {
+            let mut e = vec![0.0; m.nq()];
+            e[k] = 1.0;
+            let fd = (potential(&along(&q, &e, eps)) - potential(&along(&q, &e, -eps))) / (2.0 * eps);
+            assert_relative_eq!(g[k], fd, epsilon = 1e-7 * (1.0 + g.amax()));
+        }
+    }
+}
+
+/// q + t·d, entry by entry.
+fn along(q: &[f64], d: &[f64], t: f64) -> Vec<f64> {
+    q.iter().zip(d).map(|(q, d)| q + t * d).collect()
 }
 
 #[test]
