@@ -1,0 +1,153 @@
+#!/usr/bin/env python3
+"""An independent oracle for trident's URDF import: pinocchio.
+
+For each URDF, at random configurations within the limits, compares
+trident's `fk --json` (every link's pose and spatial Jacobian) and
+`dyn --json` (mass matrix, bias C(q, q̇) q̇ + g(q), gravity torques under
+Earth gravity) with pinocchio's forward kinematics, world-frame Jacobians,
+CRBA, RNEA and generalized gravity. Joints are matched by name; a continuous
+joint is one angle in trident and (cos, sin) in pinocchio. Mimic joints are
+independent in both (pinocchio's default).
+
+Not part of CI. Set up once and run from the repository root:
+
+    python3 -m venv /tmp/pinvenv && /tmp/pinvenv/bin/pip install pin numpy
+    cargo build --release
+    /tmp/pinvenv/bin/python tests/oracle/pinocchio_check.py
+
+TRIDENT names the binary (default target/release/trident); URDF paths given
+as arguments replace the default pair (the dual-arm fixture, the seed robot).
+Exits 1 when a difference exceeds 1e-9 (relative to 1 + the magnitude).
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+import pinocchio as pin
+
+TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
+DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf"]
+CONFIGURATIONS = 10
+TOLERANCE = 1e-9
+EARTH = [0.0, 0.0, -9.81]
+
+
+def trident(*args):
+    out = subprocess.run([TRIDENT, *args, "--json"], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def numbers(v):
+    return ",".join(repr(float(x)) for x in v)
+
+
+class Robot:
+    """A URDF in both libraries, with the map between their coordinates."""
+
+    def __init__(self, path):
+        self.path = os.path.abspath(path)
+        self.model = pin.buildModelFromUrdf(self.path)
+        self.data = self.model.createData()
+        listing = trident("joints", self.path)
+        self.joints = listing["joints"]
+        self.links = listing["frames"]
+        self.n = len(self.joints)
+        assert self.n == self.model.nv, f"{self.n} joints in trident, nv = {self.model.nv} in pinocchio"
+        # Per trident joint: pinocchio's q index, v index and nq (2 for a continuous joint).
+        self.index = []
+        for j in self.joints:
+            jid = self.model.getJointId(j["name"])
+            assert jid < self.model.njoints, f"pinocchio has no joint {j['name']}"
+            jm = self.model.joints[jid]
+            self.index.append((jm.idx_q, jm.idx_v, jm.nq))
+        self.perm = [iv for (_, iv, _) in self.index]  # trident joint k is pinocchio column perm[k]
+
+    def random_q(self, rng):
+        q = []
+        for j in self.joints:
+            lo = -np.pi if j["lower"] is None else max(j["lower"], -np.pi)
+            hi = np.pi if j["upper"] is None else min(j["upper"], np.pi)
+            q.append(rng.uniform(lo, hi))
+        return np.array(q)
+
+    def pin_q(self, q):
+        out = np.zeros(self.model.nq)
+        for theta, (iq, _, nq) in zip(q, self.index):
+            if nq == 2:
+                out[iq], out[iq + 1] = np.cos(theta), np.sin(theta)
+            else:
+                out[iq] = theta
+        return out
+
+    def to_trident(self, m):
+        """A pinocchio matrix (v order) in trident's joint order."""
+        return m[np.ix_(self.perm, self.perm)] if m.ndim == 2 else m[self.perm]
+
+
+def relative(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.max(np.abs(a - b) / (1.0 + np.abs(b)))) if a.size else 0.0
+
+
+def check(path, rng):
+    robot = Robot(path)
+    model, data = robot.model, robot.data
+    worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0}
+    # The same URDF under Earth gravity, through a problem file naming it.
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+        f.write(f'[robot]\nurdf = "{robot.path}"\ngravity = {EARTH}\n')
+        on_earth = f.name
+    try:
+        for _ in range(CONFIGURATIONS):
+            q = robot.random_q(rng)
+            qd = rng.uniform(-1.0, 1.0, robot.n)
+            qp = robot.pin_q(q)
+            vp = np.zeros(model.nv)
+            vp[robot.perm] = qd
+
+            frames_args = [a for link in robot.links for a in ("--frame", link)]
+            fk = trident("fk", robot.path, "--q", numbers(q), *frames_args)["frames"]
+            pin.computeJointJacobians(model, data, qp)
+            pin.framesForwardKinematics(model, data, qp)
+            for link in robot.links:
+                fid = model.getFrameId(link, pin.FrameType.BODY)
+                pose = data.oMf[fid].homogeneous
+                worst["pose"] = max(worst["pose"], relative(fk[link]["pose"], pose))
+                jac = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.WORLD)
+                worst["jacobian"] = max(worst["jacobian"], relative(fk[link]["jacobian"], jac[:, robot.perm]))
+
+            dyn = trident("dyn", on_earth, "--q", numbers(q), "--qd", numbers(qd))
+            model.gravity.linear = np.array(EARTH)
+            mass = pin.crba(model, data, qp)
+            mass = np.triu(mass) + np.triu(mass, 1).T
+            bias = pin.rnea(model, data, qp, vp, np.zeros(model.nv))
+            gravity = pin.computeGeneralizedGravity(model, data, qp)
+            worst["mass_matrix"] = max(worst["mass_matrix"], relative(dyn["mass_matrix"], robot.to_trident(mass)))
+            worst["bias"] = max(worst["bias"], relative(dyn["bias"], robot.to_trident(bias)))
+            worst["gravity"] = max(worst["gravity"], relative(dyn["gravity"], robot.to_trident(gravity)))
+    finally:
+        os.unlink(on_earth)
+    print(f"{path}: {robot.n} joints, {len(robot.links)} links, {CONFIGURATIONS} configurations")
+    for key, value in worst.items():
+        print(f"  {key:<12} max |trident - pinocchio| / (1 + |pinocchio|) = {value:.2e}")
+    return max(worst.values())
+
+
+def main():
+    paths = sys.argv[1:] or DEFAULT_URDFS
+    rng = np.random.default_rng(20240606)
+    print(f"pinocchio {pin.__version__}, trident {TRIDENT}")
+    worst = max(check(p, rng) for p in paths)
+    if worst > TOLERANCE:
+        print(f"FAILED: a difference of {worst:.2e} exceeds {TOLERANCE:.0e}")
+        return 1
+    print(f"all within {TOLERANCE:.0e}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
