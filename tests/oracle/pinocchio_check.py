@@ -9,7 +9,7 @@ CRBA, RNEA and generalized gravity. Joints are matched by name; a continuous
 joint is one angle in trident and (cos, sin) in pinocchio. Mimic joints are
 independent in both (pinocchio's default).
 
-Not part of CI. Set up once and run from the repository root:
+`.ci/run` runs it after the main job. By hand, from the repository root:
 
     python3 -m venv /tmp/pinvenv && /tmp/pinvenv/bin/pip install pin numpy
     cargo build --release
