@@ -38,6 +38,9 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
     };
     let frames: Vec<FrameId> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
     let resolver = spec.build(m, &frames, &problem.world).map_err(|e| format!("{file}: {e}"))?;
+    if !scenario.faults.is_empty() && spec.kind != ResolverKind::Qp {
+        return Err(format!("{file}: the scenario's faults lock joints, which only the QP resolver can"));
+    }
     Ok(Prepared { scenario, spec, resolver, q0: start.q })
 }
 

@@ -79,8 +79,13 @@ pub fn run_scenario_with(
         steps: Vec::with_capacity(steps + 1),
     };
     let mut torque = vec![0.0; n];
+    let mut faults = scenario.faults.iter().peekable();
     for k in 0..=steps {
         let t = k as f64 * dt;
+        // `prepare` has checked that a scenario with faults has a QP.
+        while let Some(f) = faults.next_if(|f| f.at <= t + 0.5 * dt) {
+            resolver.lock_joint(f.joint);
+        }
         for (target, (_, traj)) in targets.iter_mut().zip(&scenario.trajectories) {
             let (pose, twist, _) = traj.at(t);
             target.pose = Some(pose);

@@ -26,7 +26,7 @@ pub use wrist::{WristPartitioned, WristSettings};
 use std::fmt;
 
 use crate::math::{Se3, Twist};
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 
 /// The robot's state at the start of a step.
 #[derive(Clone, Debug, PartialEq)]
@@ -183,6 +183,12 @@ pub trait Resolver {
     /// Joint velocities that realise `targets` (a subset of the resolver's
     /// frames) from `state` over a period `dt` (s).
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult;
+
+    /// Holds joint `j` still from the next step on, as after an actuator
+    /// fault; false if this resolver cannot (only the QP can).
+    fn lock_joint(&mut self, _j: JointId) -> bool {
+        false
+    }
 }
 
 /// Checks the inputs every resolver needs; `frames` are its task frames.

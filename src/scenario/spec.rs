@@ -14,6 +14,10 @@
 //!   { motion = "screw", point = [..], axis = [..], angle = 6.0, distance = 0.05, duration = 3.0 },
 //!   { motion = "to", pose = [[..4 rows..]], duration = 2.0, scaling = "trapezoidal" },
 //! ]
+//!
+//! [[scenario.fault]]              # QP only: j9 brakes and holds from 8 s on
+//! joint = "j9"
+//! at = 8.0
 //! ```
 
 use nalgebra::Vector3;
@@ -22,7 +26,7 @@ use serde::Deserialize;
 use super::{Motion, TimeScaling, Trajectory};
 use crate::math::Se3;
 use crate::model::spec::pose_from_rows;
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -30,6 +34,23 @@ pub struct ScenarioSpec {
     pub dt: f64,
     #[serde(default)]
     pub frame: Vec<toml::Spanned<FrameTrajectorySpec>>,
+    /// Actuator faults: `{ joint = "j9", at = 8.0 }` locks j9 from 8 s on.
+    #[serde(default)]
+    pub fault: Vec<toml::Spanned<FaultSpec>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    pub joint: String,
+    pub at: f64,
+}
+
+/// A joint locked from time `at` (s) on: its actuator has failed and brakes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fault {
+    pub joint: JointId,
+    pub at: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -69,6 +90,8 @@ pub enum MotionKind {
 pub struct Scenario {
     pub dt: f64,
     pub trajectories: Vec<(FrameId, Trajectory)>,
+    /// In time order.
+    pub faults: Vec<Fault>,
 }
 
 impl Scenario {
@@ -138,6 +161,21 @@ impl ScenarioSpec {
             }
             trajectories.push((frame, traj));
         }
-        Ok(Scenario { dt: self.dt, trajectories })
+        let mut faults = Vec::new();
+        for (k, fault) in self.fault.iter().enumerate() {
+            let (span, f) = (Some(fault.span()), fault.get_ref());
+            let joint = model.joint_id(&f.joint).ok_or_else(|| {
+                let known: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
+                let msg = format!("no joint `{}`; joints are {}", f.joint, known.join(", "));
+                (format!("scenario.fault[{k}].joint"), msg, span.clone())
+            })?;
+            if !(f.at.is_finite() && f.at >= 0.0) {
+                let msg = format!("must be a finite time ≥ 0 s, got {}", f.at);
+                return Err((format!("scenario.fault[{k}].at"), msg, span));
+            }
+            faults.push(Fault { joint, at: f.at });
+        }
+        faults.sort_by(|a, b| a.at.total_cmp(&b.at));
+        Ok(Scenario { dt: self.dt, trajectories, faults })
     }
 }

@@ -635,6 +635,11 @@ impl Resolver for QpResolver {
         "qp"
     }
 
+    fn lock_joint(&mut self, j: JointId) -> bool {
+        self.lock(j);
+        true
+    }
+
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
         let start = Instant::now();
         let n = model.nq();
