@@ -5,7 +5,7 @@ mod common;
 use common::{seed_robot_at_start, Lcg};
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 use trident::kinematics::spatial_jacobian_into;
-use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, Task};
+use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, RelativeTask, Task};
 use trident::{
     forward_kinematics, KinData, LevelSpec, Model, QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist,
     Unified, UnifiedSettings,
@@ -376,4 +376,42 @@ fn weighted_mode_with_a_heavy_first_level_approaches_strict() {
     };
     let (near, far) = (weighted(1e6), weighted(1.0));
     assert!(near < 1e-3 && near < far / 10.0, "weighted differs from strict by {near} (w = 1e6) and {far} (w = 1)");
+}
+
+#[test]
+fn a_step_does_not_depend_on_the_steps_before_it() {
+    // Regression: the cascade's SVD buffer once leaked the last step's
+    // null-space basis into this one, so lower levels moved higher ones.
+    // E3 held in E2's frame first: its rows have zero columns (the shared
+    // trunk), the shape that showed it.
+    let (model, frames, q0) = seed_robot_at_start();
+    let levels = || {
+        vec![
+            LevelSpec::new(vec![Box::new(RelativeTask::new(&model, frames[1], frames[0], 10.0))]),
+            LevelSpec::new(vec![Box::new(FrameTask::new(&model, frames[0], FrameAxes::Full, 10.0))]),
+            LevelSpec::new(vec![Box::new(MinVelocity)]),
+        ]
+    };
+    let mut warm = QpResolver::new(&model, levels(), QpSettings::default()).unwrap();
+    // A run: E2 moves, E3 is carried; each step against a fresh resolver.
+    let mut kin = KinData::new(&model);
+    forward_kinematics(&model, &mut kin, &q0);
+    let (g2, g3) = (*kin.frame_pose(frames[0]), *kin.frame_pose(frames[1]));
+    let twist = Twist::new(0.0, 0.02, 0.01, 0.0, 0.0, 0.05);
+    let mut state = State::at_rest(q0.clone());
+    for step in 0..60 {
+        let t = step as f64 * 0.01;
+        let motion = Se3::exp(&(twist * t));
+        let targets: Vec<Target> = [(frames[0], g2), (frames[1], g3)]
+            .iter()
+            .map(|&(frame, g)| Target { frame, twist, pose: Some(motion * g) })
+            .collect();
+        let qd = warm.step(&model, &state, &targets, 0.01).qd.clone();
+        let mut fresh = QpResolver::new(&model, levels(), QpSettings::default()).unwrap();
+        let expected = fresh.step(&model, &state, &targets, 0.01).qd.clone();
+        let gap = qd.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(gap < 1e-12, "step {step}: warm and fresh steps differ by {gap:.3e}");
+        state.q = state.q.iter().zip(&qd).map(|(q, v)| q + v * 0.01).collect();
+        state.qd = qd;
+    }
 }

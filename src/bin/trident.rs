@@ -529,6 +529,11 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
             g("min_manipulability")
         );
     }
+    for (name, g) in &metrics.grasps {
+        let (p, o) = (g["max_position_error"].as_f64(), g["max_orientation_error"].as_f64());
+        let (p, o) = (p.unwrap_or(f64::NAN), o.unwrap_or(f64::NAN));
+        println!("grasp {name}: held to {p:.3e} m and {o:.3e} rad at worst");
+    }
     let v = &metrics.violations;
     println!(
         "limit violations: position {} (worst {:.2e}), velocity {} (worst {:.2e}), acceleration {} (worst {:.2e})",

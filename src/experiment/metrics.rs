@@ -60,6 +60,10 @@ pub struct StepTime {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
     pub frames: serde_json::Map<String, serde_json::Value>,
+    /// Per grasp (`E3 in E2`): the largest position and orientation error
+    /// of the carried frame in its carrier's frame; absent without grasps.
+    #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
+    pub grasps: serde_json::Map<String, serde_json::Value>,
     pub violations: Violations,
     pub torque: Torque,
     /// Smallest distance between watched bodies (null with none).
@@ -90,6 +94,15 @@ impl Metrics {
             };
             frames.insert(name.clone(), serde_json::to_value(m).expect("metrics serialise"));
         }
+        let mut grasps = serde_json::Map::new();
+        for (i, name) in log.grasps.iter().enumerate() {
+            let worst = |v: &dyn Fn(&super::StepRecord) -> f64| log.steps.iter().map(v).fold(0.0f64, f64::max);
+            let g = serde_json::json!({
+                "max_position_error": worst(&|s| s.grasp_position_error[i]),
+                "max_orientation_error": worst(&|s| s.grasp_orientation_error[i]),
+            });
+            grasps.insert(name.clone(), g);
+        }
         let mut violations = Violations::default();
         let mut prev: Option<&[f64]> = None;
         for s in &log.steps {
@@ -113,6 +126,7 @@ impl Metrics {
         let min_clearance = log.steps.iter().map(|s| s.min_clearance).fold(f64::INFINITY, f64::min);
         Metrics {
             frames,
+            grasps,
             violations,
             torque: Torque { peak: torques().map(f64::abs).fold(0.0, f64::max), rms: rms(&mut torques()) },
             min_clearance: min_clearance.is_finite().then_some(min_clearance),

@@ -53,6 +53,10 @@ pub fn write_run(
     for f in &log.frames {
         write!(csv, ",manipulability_{f}").ok();
     }
+    for g in &log.grasps {
+        let g = g.replace(' ', "_");
+        write!(csv, ",grasp_position_error_{g},grasp_orientation_error_{g}").ok();
+    }
     csv.push_str(",min_clearance,status,detail,step_us\n");
     for s in &log.steps {
         write!(csv, "{}", s.t).ok();
@@ -64,6 +68,9 @@ pub fn write_run(
         }
         for x in s.torque.iter().chain(&s.manipulability) {
             write!(csv, ",{x}").ok();
+        }
+        for (p, o) in s.grasp_position_error.iter().zip(&s.grasp_orientation_error) {
+            write!(csv, ",{p},{o}").ok();
         }
         let clearance = if s.min_clearance.is_finite() { s.min_clearance.to_string() } else { String::new() };
         // The detail says why a step was degraded or failed; it may hold commas.

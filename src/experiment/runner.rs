@@ -23,6 +23,10 @@ pub struct StepRecord {
     /// Joint torques for the step's acceleration (q̈ = (q̇ − q̇_prev)/dt).
     pub torque: Vec<f64>,
     pub manipulability: Vec<f64>,
+    /// Per grasp of the scenario: how far the carried frame's pose in its
+    /// carrier's frame is from the grasp, position (m) and orientation (rad).
+    pub grasp_position_error: Vec<f64>,
+    pub grasp_orientation_error: Vec<f64>,
     /// Smallest distance between watched bodies (∞ with none).
     pub min_clearance: f64,
     pub status: Status,
@@ -36,6 +40,8 @@ pub struct RunLog {
     pub dt: f64,
     /// Names of the tracked frames, in the order of the per-frame columns.
     pub frames: Vec<String>,
+    /// Names of the grasps (`E3 in E2`), in the order of their columns.
+    pub grasps: Vec<String>,
     pub steps: Vec<StepRecord>,
 }
 
@@ -76,6 +82,11 @@ pub fn run_scenario_with(
         resolver: resolver.name(),
         dt,
         frames: scenario.trajectories.iter().map(|&(f, _)| model.frame(f).name.clone()).collect(),
+        grasps: scenario
+            .grasps
+            .iter()
+            .map(|g| format!("{} in {}", model.frame(g.frame).name, model.frame(g.carrier).name))
+            .collect(),
         steps: Vec::with_capacity(steps + 1),
     };
     let mut torque = vec![0.0; n];
@@ -100,6 +111,12 @@ pub fn run_scenario_with(
             orientation_error.push(so3::log(&(gd.rotation * g.rotation.transpose())).norm());
             manip.push(manipulability(model, &kin, target.frame));
         }
+        let (mut grasp_position_error, mut grasp_orientation_error) = (Vec::new(), Vec::new());
+        for g in &scenario.grasps {
+            let held = kin.frame_pose(g.carrier).inverse() * *kin.frame_pose(g.frame);
+            grasp_position_error.push((held.translation - g.relative.translation).norm());
+            grasp_orientation_error.push(so3::log(&(g.relative.rotation * held.rotation.transpose())).norm());
+        }
         let start = Instant::now();
         let result = resolver.step(model, &state, &targets, dt);
         let step_us = start.elapsed().as_secs_f64() * 1e6;
@@ -115,6 +132,8 @@ pub fn run_scenario_with(
             orientation_error,
             torque: torque.clone(),
             manipulability: manip,
+            grasp_position_error,
+            grasp_orientation_error,
             min_clearance: clearance.min_distance(),
             status,
             step_us,

@@ -18,13 +18,14 @@
 //! `locked = ["J5"]` holds joints still (QP only), as after an actuator fault.
 //! A task may also be a table: `{ frame = "E2", position = [true, true, true],
 //! orientation = [false, false, false], gain = 5.0 }` to track selected axes,
-//! or `{ objective = "joint_centering", gain = 2.0 }`.
+//! or `{ objective = "joint_centering", gain = 2.0 }`, or `{ relative = "E3",
+//! to = "E2" }` to track E3's pose in E2's frame (a grasp on a carried object).
 
 use serde::Deserialize;
 
 use super::qp::{
     ClearanceObjective, FrameAxes, FrameTask, JointCentering, LevelSpec, Manipulability, MinAcceleration,
-    MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, Task, World,
+    MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, RelativeTask, Task, World,
 };
 use super::{NullSpace, PinvSettings, Resolver, Unified, UnifiedSettings, WristPartitioned, WristSettings};
 use crate::model::{FrameId, Model};
@@ -105,6 +106,16 @@ pub enum TaskEntry {
     Name(String),
     Frame(FrameEntry),
     Objective(ObjectiveEntry),
+    Relative(RelativeEntry),
+}
+
+/// `{ relative = "E3", to = "E2", gain = .. }`: E3's pose in E2's frame.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RelativeEntry {
+    pub relative: String,
+    pub to: String,
+    pub gain: Option<f64>,
 }
 
 /// `{ frame = "E2", position = [..], orientation = [..], gain = .. }`
@@ -215,9 +226,9 @@ impl ResolverSpec {
             for (i, t) in level.tasks.iter().enumerate() {
                 let field = format!("resolver.level[{k}].tasks[{i}]");
                 let gain = match t {
-                    TaskEntry::Frame(FrameEntry { gain, .. }) | TaskEntry::Objective(ObjectiveEntry { gain, .. }) => {
-                        *gain
-                    }
+                    TaskEntry::Frame(FrameEntry { gain, .. })
+                    | TaskEntry::Objective(ObjectiveEntry { gain, .. })
+                    | TaskEntry::Relative(RelativeEntry { gain, .. }) => *gain,
                     TaskEntry::Name(_) => None,
                 };
                 if let Some(g) = gain.filter(|g| !(g.is_finite() && *g > 0.0)) {
@@ -259,7 +270,9 @@ impl ResolverSpec {
                 .iter()
                 .flat_map(|l| &l.get_ref().tasks)
                 .filter_map(|t| match t {
-                    TaskEntry::Name(name) | TaskEntry::Frame(FrameEntry { frame: name, .. }) => model.frame_id(name),
+                    TaskEntry::Name(name)
+                    | TaskEntry::Frame(FrameEntry { frame: name, .. })
+                    | TaskEntry::Relative(RelativeEntry { relative: name, .. }) => model.frame_id(name),
                     TaskEntry::Objective(_) => None,
                 })
                 .collect();
@@ -308,6 +321,14 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
         }
         TaskEntry::Objective(ObjectiveEntry { objective: name, gain }) => objective(model, name, *gain, tracked)
             .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}")),
+        TaskEntry::Relative(RelativeEntry { relative, to, gain }) => {
+            let frame = model.find_frame(relative).map_err(|e| e.to_string())?;
+            let reference = model.find_frame(to).map_err(|e| e.to_string())?;
+            if frame == reference {
+                return Err(format!("`{relative}` relative to itself"));
+            }
+            Ok(Box::new(RelativeTask::new(model, frame, reference, gain.unwrap_or(default_gain))))
+        }
     }
 }
 

@@ -15,4 +15,4 @@ pub mod spec;
 
 pub use primitives::{Motion, Segment, Trajectory};
 pub use scaling::TimeScaling;
-pub use spec::{Fault, Scenario, ScenarioSpec};
+pub use spec::{Fault, Grasp, Scenario, ScenarioSpec};

@@ -15,6 +15,10 @@
 //!   { motion = "to", pose = [[..4 rows..]], duration = 2.0, scaling = "trapezoidal" },
 //! ]
 //!
+//! [[scenario.frame]]              # E3 holds what E2 holds: E2's segments,
+//! frame = "E3"                    # keeping their start poses' relative pose
+//! carried_by = "E2"
+//!
 //! [[scenario.fault]]              # QP only: j9 brakes and holds from 8 s on
 //! joint = "j9"
 //! at = 8.0
@@ -57,7 +61,11 @@ pub struct Fault {
 #[serde(deny_unknown_fields)]
 pub struct FrameTrajectorySpec {
     pub frame: String,
+    #[serde(default)]
     pub segments: Vec<SegmentSpec>,
+    /// Instead of segments: the frame holds what `carried_by`'s frame holds,
+    /// rigidly, keeping the relative pose of their start poses (a grasp).
+    pub carried_by: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -92,6 +100,16 @@ pub struct Scenario {
     pub trajectories: Vec<(FrameId, Trajectory)>,
     /// In time order.
     pub faults: Vec<Fault>,
+    pub grasps: Vec<Grasp>,
+}
+
+/// A frame carried rigidly by another: its pose in the carrier's frame stays
+/// `relative` (from their start poses).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grasp {
+    pub frame: FrameId,
+    pub carrier: FrameId,
+    pub relative: Se3,
 }
 
 impl Scenario {
@@ -111,6 +129,7 @@ impl ScenarioSpec {
             return Err(("scenario.dt".into(), format!("must be finite and positive, got {}", self.dt), None));
         }
         let mut trajectories: Vec<(FrameId, Trajectory)> = Vec::new();
+        let mut grasps = Vec::new();
         for (k, entry) in self.frame.iter().enumerate() {
             let (span, entry) = (Some(entry.span()), entry.get_ref());
             let err = |field: String, msg: String| (format!("scenario.frame[{k}].{field}"), msg, span.clone());
@@ -124,8 +143,32 @@ impl ScenarioSpec {
                     format!("frame `{}` needs a start pose: add start.pose.{}", entry.frame, entry.frame),
                 )
             })?;
+            // A carried frame follows its carrier's segments from its own
+            // start; the spatial screws are the same, the `to` poses moved by
+            // the grasp.
+            let (segments, grasp) = match &entry.carried_by {
+                None if entry.segments.is_empty() => {
+                    return Err(err("segments".into(), "give `segments` or `carried_by`".into()));
+                }
+                None => (&entry.segments, None),
+                Some(_) if !entry.segments.is_empty() => {
+                    return Err(err("carried_by".into(), "give either `segments` or `carried_by`, not both".into()));
+                }
+                Some(name) => {
+                    let by = self.frame.iter().map(|f| f.get_ref()).find(|f| &f.frame == name);
+                    let by = by.filter(|f| f.carried_by.is_none()).ok_or_else(|| {
+                        err("carried_by".into(), format!("`{name}` is not a frame of this scenario with segments"))
+                    })?;
+                    let carrier = model.find_frame(name).map_err(|e| err("carried_by".into(), e.to_string()))?;
+                    let carrier_start = starts.iter().find(|(f, _)| *f == carrier).map(|(_, g)| *g);
+                    let carrier_start = carrier_start
+                        .ok_or_else(|| err("carried_by".into(), format!("`{name}` needs a start pose")))?;
+                    let relative = carrier_start.inverse() * start;
+                    (&by.segments, Some(Grasp { frame, carrier, relative }))
+                }
+            };
             let mut traj = Trajectory::new(start);
-            for (i, seg) in entry.segments.iter().enumerate() {
+            for (i, seg) in segments.iter().enumerate() {
                 let field = |name: &str| format!("segments[{i}].{name}");
                 let need3 = |v: Option<[f64; 3]>, name: &str| {
                     v.map(Vector3::from).ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
@@ -149,7 +192,8 @@ impl ScenarioSpec {
                     },
                     MotionKind::To => {
                         let rows = seg.pose.ok_or_else(|| err(field("pose"), "a To needs `pose`".into()))?;
-                        Motion::To { to: pose_from_rows(&rows).map_err(|m| err(field("pose"), m))? }
+                        let to = pose_from_rows(&rows).map_err(|m| err(field("pose"), m))?;
+                        Motion::To { to: grasp.map_or(to, |g| to * g.relative) }
                     }
                 };
                 if let Motion::Arc { axis, .. } | Motion::Screw { axis, .. } = motion {
@@ -160,6 +204,7 @@ impl ScenarioSpec {
                 traj = traj.then(motion, seg.duration, seg.scaling).map_err(|m| err(field("duration"), m))?;
             }
             trajectories.push((frame, traj));
+            grasps.extend(grasp);
         }
         let mut faults = Vec::new();
         for (k, fault) in self.fault.iter().enumerate() {
@@ -176,6 +221,6 @@ impl ScenarioSpec {
             faults.push(Fault { joint, at: f.at });
         }
         faults.sort_by(|a, b| a.at.total_cmp(&b.at));
-        Ok(Scenario { dt: self.dt, trajectories, faults })
+        Ok(Scenario { dt: self.dt, trajectories, faults, grasps })
     }
 }

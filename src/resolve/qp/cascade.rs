@@ -109,6 +109,10 @@ impl EqualityCascade {
         let mut u = self.u.as_mut().submatrix_mut(0, 0, m, k);
         let mut v = self.v.as_mut().submatrix_mut(0, 0, r, r);
         let mut s = self.s.as_mut().column_vector_mut().subrows_mut(0, k);
+        // faer completes the null-space columns of a wide matrix's full V
+        // from what the buffer holds: stale columns from the last step give
+        // a basis that is not orthogonal to this level's rows.
+        v.fill(0.0);
         let stack = MemStack::new(&mut self.mem);
         svd(
             az.as_ref(),

@@ -24,7 +24,7 @@ pub use bounds::BoxConflicts;
 pub use clearance::{Body, Clearance, ClearanceSettings, World};
 pub use tasks::{
     ClearanceObjective, FrameAxes, FrameTask, JointCentering, Manipulability, MinAcceleration, MinKineticEnergy,
-    MinTorque, MinVelocity, Needs, PostureTask, Task, TaskContext,
+    MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, Task, TaskContext,
 };
 
 use std::time::Instant;

@@ -149,6 +149,77 @@ impl Task for FrameTask {
     }
 }
 
+/// Track the pose of one frame in another's, g_rel = g_ref⁻¹ g, as when two
+/// hands hold one rigid object: the rows are
+/// Ad(g_ref⁻¹)(J − J_ref) θ̇ = V_rel,d + K log(g_rel,d g_rel⁻¹), in the
+/// reference frame. The target relative pose and twist come from both
+/// frames' targets when both have one (a carried object's grasp), else the
+/// task holds the relative pose of its first step.
+pub struct RelativeTask {
+    name: String,
+    frame: FrameId,
+    reference: FrameId,
+    gain: f64,
+    held: Option<crate::math::Se3>,
+}
+
+impl RelativeTask {
+    pub fn new(model: &Model, frame: FrameId, reference: FrameId, gain: f64) -> Self {
+        let name = format!("{} in {}", model.frame(frame).name, model.frame(reference).name);
+        Self { name, frame, reference, gain, held: None }
+    }
+
+    /// The relative pose g_ref⁻¹ g at `kin`.
+    pub fn relative_pose(&self, kin: &KinData) -> crate::math::Se3 {
+        kin.frame_pose(self.reference).inverse() * *kin.frame_pose(self.frame)
+    }
+}
+
+impl Task for RelativeTask {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn rows(&self, _model: &Model) -> usize {
+        6
+    }
+    fn pattern(&self, model: &Model, _row: usize, joint: usize) -> bool {
+        // The joints both frames share move them alike: their columns cancel.
+        model.supports(self.frame).contains(&joint) != model.supports(self.reference).contains(&joint)
+    }
+    fn frame(&self) -> Option<FrameId> {
+        Some(self.frame)
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        let inv = ctx.kin.frame_pose(self.reference).inverse();
+        let rel = inv * *ctx.kin.frame_pose(self.frame);
+        let (on, on_ref) = (ctx.model.supports(self.frame), ctx.model.supports(self.reference));
+        for j in 0..ctx.model.nq() {
+            let sign = match (on.contains(&j), on_ref.contains(&j)) {
+                (true, false) => 1.0,
+                (false, true) => -1.0,
+                _ => continue,
+            };
+            let col = inv.act_twist(ctx.kin.joint_twist(j)) * sign;
+            for r in 0..6 {
+                a[(r, j)] = col[r];
+            }
+        }
+        let find = |f: FrameId| ctx.targets.iter().find(|t| t.frame == f);
+        let wanted = match (find(self.frame), find(self.reference)) {
+            (Some(&Target { pose: Some(g), twist, .. }), Some(&Target { pose: Some(g_ref), twist: twist_ref, .. })) => {
+                let inv_ref = g_ref.inverse();
+                Target { frame: self.frame, twist: inv_ref.act_twist(&(twist - twist_ref)), pose: Some(inv_ref * g) }
+            }
+            _ => {
+                let held = *self.held.get_or_insert(rel);
+                Target { frame: self.frame, twist: Default::default(), pose: Some(held) }
+            }
+        };
+        let v = reference_twist(&wanted, &rel, self.gain);
+        b.copy_from_slice(v.as_slice());
+    }
+}
+
 /// θ̇ ≈ K (q_ref − q): hold or reach a posture.
 pub struct PostureTask {
     pub q_ref: Vec<f64>,
