@@ -42,6 +42,16 @@ pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, Str
     });
     let mut errors = per_frame(&|s, i| s.position_error[i], "position (m)");
     errors.extend(per_frame(&|s, i| s.orientation_error[i], "orientation (rad)"));
+    for (i, g) in log.grasps.iter().enumerate() {
+        errors.push((
+            format!("grasp {g} position (m)"),
+            log.steps.iter().map(|s| (s.t, s.grasp_position_error[i])).collect(),
+        ));
+        errors.push((
+            format!("grasp {g} orientation (rad)"),
+            log.steps.iter().map(|s| (s.t, s.grasp_orientation_error[i])).collect(),
+        ));
+    }
     let clearance: Vec<Series> = vec![(
         "closest pair (m)".into(),
         log.steps.iter().filter(|s| s.min_clearance.is_finite()).map(|s| (s.t, s.min_clearance)).collect(),
