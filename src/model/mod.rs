@@ -8,6 +8,7 @@
 
 mod builder;
 pub mod spec;
+pub mod synthetic;
 
 pub use builder::{FrameDef, JointDef, ModelBuilder, ModelError, Screw};
 

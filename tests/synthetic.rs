@@ -1,0 +1,157 @@
+//! The synthetic trees of the scaling bench: the shape rule, valid and
+//! deterministic models, frames at the branch tips, full-rank tasks.
+
+use nalgebra::{DMatrix, Matrix6xX};
+use trident::dynamics::{mass_matrix_into, DynData};
+use trident::kinematics::spatial_jacobian_into;
+use trident::model::synthetic::{tree, TreeShape};
+use trident::{forward_kinematics, JointKind, KinData, Model};
+
+mod common;
+use common::Lcg;
+
+/// The seed of the scaling bench's trees.
+const TREE_SEED: u64 = 1;
+const JOINTS: [usize; 4] = [16, 32, 64, 128];
+const EFFECTORS: [usize; 4] = [2, 4, 8, 16];
+
+fn shape(trunk: usize, branches: usize, joints_per_branch: usize) -> TreeShape {
+    TreeShape { trunk, branches, joints_per_branch }
+}
+
+/// Every shape of the scaling table that can be built.
+fn buildable() -> Vec<TreeShape> {
+    JOINTS.iter().flat_map(|&n| EFFECTORS.iter().filter_map(move |&k| TreeShape::for_size(n, k))).collect()
+}
+
+fn random_q(model: &Model, rng: &mut Lcg) -> Vec<f64> {
+    (0..model.nq()).map(|_| rng.next()).collect()
+}
+
+#[test]
+fn the_shape_rule_puts_four_joints_or_more_in_the_trunk_and_six_or_more_in_each_branch() {
+    assert_eq!(TreeShape::for_size(16, 2), Some(shape(4, 2, 6)));
+    assert_eq!(TreeShape::for_size(32, 4), Some(shape(4, 4, 7)));
+    assert_eq!(TreeShape::for_size(64, 8), Some(shape(8, 8, 7)));
+    assert_eq!(TreeShape::for_size(128, 16), Some(shape(16, 16, 7)));
+    for (n, k) in [(16, 4), (16, 8), (16, 16), (32, 8), (32, 16), (64, 16)] {
+        assert_eq!(TreeShape::for_size(n, k), None, "{n} joints, {k} effectors");
+    }
+    assert_eq!(TreeShape::for_size(16, 0), None);
+    assert_eq!(TreeShape::for_size(3, 1), None);
+    let shapes = buildable();
+    assert_eq!(shapes.len(), 10);
+    for s in shapes {
+        assert!(s.trunk >= 4 && s.joints_per_branch >= 6, "{s:?}");
+        assert!(JOINTS.contains(&s.joints()), "{s:?}");
+    }
+}
+
+#[test]
+fn a_tree_has_unit_twists_a_prismatic_track_and_branches_on_the_trunk_end() {
+    let s = shape(5, 3, 7);
+    let m = tree(s, 7);
+    assert_eq!(m.nq(), s.joints());
+    for (i, j) in m.joints().iter().enumerate() {
+        let (v, w) = (j.twist.fixed_rows::<3>(0), j.twist.fixed_rows::<3>(3));
+        match j.kind {
+            JointKind::Prismatic => {
+                assert_eq!(i, 0, "only the first trunk joint slides");
+                assert!((v.norm() - 1.0).abs() < 1e-12 && w.norm() == 0.0, "{}", j.name);
+            }
+            JointKind::Revolute => {
+                assert!((w.norm() - 1.0).abs() < 1e-12 && w.dot(&v).abs() < 1e-12, "{}", j.name);
+            }
+        }
+        let expected_parent = match i {
+            0 => None,
+            i if i < s.trunk => Some(i - 1),
+            i if (i - s.trunk) % s.joints_per_branch == 0 => Some(s.trunk - 1),
+            i => Some(i - 1),
+        };
+        assert_eq!(j.parent, expected_parent, "{}", j.name);
+        assert!(j.inertia.mass > 0.0);
+        let moments = j.inertia.rotational.symmetric_eigenvalues();
+        assert!(moments.iter().all(|&e| e > 0.0), "{}: {moments:?}", j.name);
+    }
+    assert_eq!(m.joint(1).limits.upper, 2.8);
+    assert_eq!(m.joint(1).limits.acceleration, Some(2.0));
+}
+
+#[test]
+fn each_branch_ends_in_its_end_effector() {
+    let s = shape(4, 4, 6);
+    let m = tree(s, 3);
+    assert_eq!(m.frame_names(), ["E1", "E2", "E3", "E4"]);
+    for (b, frame) in m.frames().iter().enumerate() {
+        let last = s.trunk + (b + 1) * s.joints_per_branch - 1;
+        assert_eq!(frame.joint, Some(last), "{}", frame.name);
+        assert!(m.joints().iter().all(|j| j.parent != Some(last)), "{} is on a leaf", frame.name);
+        assert_eq!(m.supports(b).len(), s.trunk + s.joints_per_branch);
+        // The last link is a rod from its joint's axis to the tip: the far
+        // end of the rod through the tip and the centre of mass is on the axis.
+        let joint = m.joint(last);
+        let on_axis = joint.inertia.com * 2.0 - frame.pose0.translation;
+        let (v, w) = (joint.twist.fixed_rows::<3>(0), joint.twist.fixed_rows::<3>(3));
+        assert!((v + w.cross(&on_axis)).norm() < 1e-12, "{}", frame.name);
+        let length = (frame.pose0.translation - on_axis).norm();
+        assert!((0.1..=0.3).contains(&length), "{}: last link {length} m", frame.name);
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_tree_and_another_seed_another() {
+    let s = shape(4, 2, 6);
+    let twists = |m: &Model| m.joints().iter().map(|j| j.twist).collect::<Vec<_>>();
+    assert_eq!(twists(&tree(s, 11)), twists(&tree(s, 11)));
+    assert_ne!(twists(&tree(s, 11)), twists(&tree(s, 12)));
+}
+
+#[test]
+fn forward_kinematics_at_zero_gives_each_frames_zero_pose() {
+    for s in buildable() {
+        let m = tree(s, TREE_SEED);
+        let mut data = KinData::new(&m);
+        forward_kinematics(&m, &mut data, &vec![0.0; m.nq()]);
+        for (f, frame) in m.frames().iter().enumerate() {
+            let g = data.frame_pose(f);
+            assert!((g.rotation - frame.pose0.rotation).amax() < 1e-12, "{s:?} {}", frame.name);
+            assert!((g.translation - frame.pose0.translation).amax() < 1e-12, "{s:?} {}", frame.name);
+        }
+    }
+}
+
+#[test]
+fn every_end_effector_has_a_full_rank_jacobian_and_all_of_them_together_too() {
+    let mut rng = Lcg(5);
+    for s in buildable() {
+        let m = tree(s, TREE_SEED);
+        let q = random_q(&m, &mut rng);
+        let mut data = KinData::new(&m);
+        forward_kinematics(&m, &mut data, &q);
+        let k = m.frames().len();
+        let mut stacked = DMatrix::zeros(6 * k, m.nq());
+        let mut jac = Matrix6xX::zeros(m.nq());
+        for f in 0..k {
+            spatial_jacobian_into(&m, &data, f, &mut jac);
+            let sv = jac.clone().svd(false, false).singular_values;
+            assert!(sv.min() > 1e-3 * sv.max(), "{s:?} E{}: singular values {sv:?}", f + 1);
+            stacked.view_mut((6 * f, 0), (6, m.nq())).copy_from(&jac);
+        }
+        let sv = stacked.svd(false, false).singular_values;
+        assert!(sv.min() > 1e-4 * sv.max(), "{s:?}, all effectors: σ_min/σ_max = {}", sv.min() / sv.max());
+    }
+}
+
+#[test]
+fn the_mass_matrix_is_positive_definite() {
+    let mut rng = Lcg(9);
+    for s in [shape(4, 2, 6), shape(16, 16, 7)] {
+        let m = tree(s, TREE_SEED);
+        let mut data = DynData::new(&m);
+        let mut mass = DMatrix::zeros(m.nq(), m.nq());
+        mass_matrix_into(&m, &mut data, &random_q(&m, &mut rng), &mut mass);
+        assert!((&mass - mass.transpose()).amax() < 1e-9 * mass.amax());
+        assert!(mass.cholesky().is_some(), "{s:?}");
+    }
+}
