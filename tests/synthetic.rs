@@ -1,7 +1,9 @@
 //! The synthetic trees of the scaling bench: the shape rule, valid and
-//! deterministic models, frames at the branch tips, full-rank tasks.
+//! deterministic models, frames at the branch tips, full-rank tasks, and a
+//! free-motion loop that the dense cascade alone solves.
 
 use nalgebra::{DMatrix, Matrix6xX};
+use trident::bench::{fit_exponent, scaling_motion, scaling_qp, time_steps, trajectory, TREE_SEED};
 use trident::dynamics::{mass_matrix_into, DynData};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::synthetic::{tree, TreeShape};
@@ -10,8 +12,6 @@ use trident::{forward_kinematics, JointKind, KinData, Model};
 mod common;
 use common::Lcg;
 
-/// The seed of the scaling bench's trees.
-const TREE_SEED: u64 = 1;
 const JOINTS: [usize; 4] = [16, 32, 64, 128];
 const EFFECTORS: [usize; 4] = [2, 4, 8, 16];
 
@@ -154,4 +154,31 @@ fn the_mass_matrix_is_positive_definite() {
         assert!((&mass - mass.transpose()).amax() < 1e-9 * mass.amax());
         assert!(mass.cholesky().is_some(), "{s:?}");
     }
+}
+
+/// The scaling bench times free motion: every step solved by the dense
+/// cascade, without clarabel (here on the smallest tree and the two with
+/// the shortest branches, the worst conditioned).
+#[test]
+fn the_scaling_loop_tracks_every_end_effector_in_free_motion() {
+    for s in [shape(4, 2, 6), shape(8, 8, 7), shape(16, 16, 7)] {
+        let m = tree(s, TREE_SEED);
+        let mut qp = scaling_qp(&m);
+        let q0 = vec![0.0; m.nq()];
+        // Out to the turn-around, through the peak speed.
+        let steps = trajectory(&m, &mut qp, &q0, &scaling_motion(&m), 200);
+        let t = time_steps(&m, &mut qp, |r| r.report().used_qp, &steps, 0);
+        assert_eq!((t.failed, t.degraded, t.qp_steps), (0, 0, 0), "{s:?}");
+        assert!(t.median > 0.0 && t.median <= t.p99 && t.p99 <= t.max);
+    }
+}
+
+#[test]
+fn the_exponent_fit_recovers_a_power_law() {
+    let law = |c: f64, e: f64| JOINTS.iter().map(|&n| (n as f64, c * (n as f64).powf(e))).collect::<Vec<_>>();
+    assert!((fit_exponent(&[law(3.0, 1.5)]).unwrap() - 1.5).abs() < 1e-12);
+    // One slope, an intercept per group.
+    let e = fit_exponent(&[law(3.0, 0.8), law(50.0, 0.8), vec![(64.0, 7.0)]]).unwrap();
+    assert!((e - 0.8).abs() < 1e-12, "{e}");
+    assert_eq!(fit_exponent(&[vec![(16.0, 1.0)], vec![(32.0, 2.0)]]), None);
 }
