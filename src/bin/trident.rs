@@ -121,6 +121,29 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Time the QP step on synthetic trees (a trunk and a branch per end
+    /// effector) of each size: median and p99 per step, and the fitted
+    /// exponent of the time in the number of joints. With --workloads, every
+    /// resolver on the seed robot instead, free and with limits binding.
+    BenchScaling {
+        /// Joint counts, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "16,32,64,128")]
+        joints: Vec<usize>,
+        /// End-effector counts, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "2,4,8,16")]
+        effectors: Vec<usize>,
+        /// Steps timed per case, after the warm-up.
+        #[arg(long, default_value_t = 2000)]
+        steps: usize,
+        /// Steps run before timing starts.
+        #[arg(long, default_value_t = 200)]
+        warmup: usize,
+        /// Time the seed robot's workloads instead of the synthetic trees.
+        #[arg(long)]
+        workloads: bool,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -220,6 +243,16 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
             let p = load_problem(problem)?;
             let input = StepInput { q: &q, qd: qd.as_deref(), twists: &twists, poses: &targets, dt: &dt };
             step(&p, input, resolver, json)
+        }
+        Command::BenchScaling { joints, effectors, steps, warmup, workloads, json } => {
+            if steps == 0 {
+                return Err(Bad("--steps must be at least 1".into()));
+            }
+            if workloads {
+                bench_workloads(steps, warmup, json)
+            } else {
+                bench_scaling(&joints, &effectors, steps, warmup, json)
+            }
         }
     }
 }
@@ -644,4 +677,105 @@ fn join(v: &[f64]) -> String {
 
 fn print_json(v: &Value) {
     println!("{}", serde_json::to_string_pretty(v).expect("JSON values always serialise"));
+}
+
+/// The scaling table: the QP step on a synthetic tree per size.
+fn bench_scaling(
+    joints: &[usize],
+    effectors: &[usize],
+    steps: usize,
+    warmup: usize,
+    json: bool,
+) -> Result<ExitCode, Bad> {
+    use trident::bench;
+    use trident::model::synthetic;
+    let rows = bench::scaling(joints, effectors, warmup, steps);
+    let (each, all) = bench::scaling_exponents(&rows);
+    let failed = rows.iter().filter_map(|r| r.times).any(|t| t.failed > 0);
+    if json {
+        let rows: Vec<Value> = rows
+            .iter()
+            .map(|r| {
+                let shape = r.shape.map(
+                    |s| json!({"trunk": s.trunk, "branches": s.branches, "joints_per_branch": s.joints_per_branch}),
+                );
+                json!({"joints": r.joints, "effectors": r.effectors, "shape": shape, "step_us": r.times})
+            })
+            .collect();
+        let each: Map<String, Value> = each.iter().map(|(k, e)| (k.to_string(), json!(e))).collect();
+        print_json(&json!({"steps": steps, "warmup": warmup, "rows": rows,
+                           "exponent": {"per_effector_count": each, "pooled": all}}));
+    } else {
+        println!(
+            "QP step on synthetic trees: level 1 tracks each end effector's pose (6 rows each), free motion; \
+             {steps} steps of {} s after {warmup} of warm-up",
+            bench::DT
+        );
+        println!("{:>6} {:>9}  {:<12} {}", "joints", "effectors", "trunk+k×m", TIMES_HEADER);
+        for r in &rows {
+            match (r.shape, r.times) {
+                (Some(s), Some(t)) => {
+                    let shape = format!("{}+{}×{}", s.trunk, s.branches, s.joints_per_branch);
+                    println!("{:>6} {:>9}  {shape:<12} {}", r.joints, r.effectors, times_row(&t));
+                }
+                _ => println!(
+                    "{:>6} {:>9}  skipped: fewer than {} joints per branch with a trunk of {}",
+                    r.joints,
+                    r.effectors,
+                    synthetic::MIN_BRANCH,
+                    synthetic::MIN_TRUNK
+                ),
+            }
+        }
+        println!("exponent of the median step time in the number of joints (least squares, log-log):");
+        for (k, e) in &each {
+            println!("  {k:>2} end effectors: {e:.2}");
+        }
+        match all {
+            Some(e) => println!("  all counts (one slope, an intercept per count): {e:.2}"),
+            None => println!("  none: it needs two sizes with the same end-effector count"),
+        }
+    }
+    Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// Every resolver on the seed robot, at the states of its regime's reference loop.
+fn bench_workloads(steps: usize, warmup: usize, json: bool) -> Result<ExitCode, Bad> {
+    use trident::bench::{self, StepTimes, Workload};
+    let seed = bench::SeedBench::new();
+    let mut timed: Vec<(Workload, StepTimes)> = Vec::new();
+    for regime in bench::Regime::ALL {
+        let loop_steps = seed.trajectory(regime, warmup + steps);
+        for w in Workload::all().into_iter().filter(|w| w.regime == regime) {
+            timed.push((w, seed.time(w, &loop_steps, warmup)));
+        }
+    }
+    let median = |w: Workload| timed.iter().find(|(v, _)| *v == w).map(|(_, t)| t.median);
+    let dls = Workload { method: bench::Method::DenseDls, regime: bench::Regime::Free };
+    let ratio = median(Workload::full(bench::Regime::Free)).zip(median(dls)).map(|(qp, dls)| qp / dls);
+    let failed = timed.iter().any(|(_, t)| t.failed > 0);
+    if json {
+        let rows: Vec<Value> = timed.iter().map(|(w, t)| json!({"workload": w.name(), "step_us": t})).collect();
+        print_json(&json!({"steps": steps, "warmup": warmup, "workloads": rows, "full_free_over_dense_dls": ratio}));
+    } else {
+        println!(
+            "every resolver on the seed robot at the states of each regime's reference loop \
+             (free: Eq. 7; binding: the QP tracking only); {steps} steps of {} s after {warmup} of warm-up",
+            bench::DT
+        );
+        println!("{:<46} {}", "workload", TIMES_HEADER);
+        for (w, t) in &timed {
+            println!("{:<46} {}", w.name(), times_row(t));
+        }
+        if let Some(r) = ratio {
+            println!("full QP workload (both tasks, 3 strict levels, limits, 4 obstacles), free: median {r:.1}× the dense DLS step's");
+        }
+    }
+    Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+const TIMES_HEADER: &str = " median µs     p99 µs     max µs  clarabel  degraded  failed";
+
+fn times_row(t: &trident::bench::StepTimes) -> String {
+    format!("{:>10.1} {:>10.1} {:>10.1} {:>9} {:>9} {:>7}", t.median, t.p99, t.max, t.qp_steps, t.degraded, t.failed)
 }
