@@ -7,10 +7,12 @@
 //! exponentials along the path from the base.
 
 mod builder;
+pub mod reroot;
 pub mod spec;
 pub mod urdf;
 
 pub use builder::{FrameDef, JointDef, ModelBuilder, ModelError, Screw};
+pub use reroot::{reroot, reroot_with_base, Rerooted};
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};

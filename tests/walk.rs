@@ -1,0 +1,151 @@
+//! Walking by base switching: re-rooting keeps every frame where it is, maps
+//! q and q̇ joint by joint, and `problems/walk.toml` walks within its limits.
+
+mod common;
+
+use common::Lcg;
+use nalgebra::Matrix6xX;
+use trident::kinematics::spatial_jacobian_into;
+use trident::model::{reroot, reroot_with_base};
+use trident::{forward_kinematics, load_problem, KinData, Model, Se3};
+
+fn robot() -> Model {
+    load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal15.toml")).expect("robot loads").model
+}
+
+fn random_q(model: &Model, rng: &mut Lcg) -> Vec<f64> {
+    model.joints().iter().map(|j| 0.9 * j.limits.upper.min(3.0) * rng.next()).collect()
+}
+
+fn poses(model: &Model, q: &[f64]) -> Vec<Se3> {
+    let mut kin = KinData::new(model);
+    forward_kinematics(model, &mut kin, q);
+    (0..model.frames().len()).map(|f| *kin.frame_pose(f)).collect()
+}
+
+fn max_diff(a: &Se3, b: &Se3) -> f64 {
+    (a.to_matrix() - b.to_matrix()).amax()
+}
+
+fn in_new(r: &trident::model::Rerooted, q: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; q.len()];
+    r.to_new(q, &mut out);
+    out
+}
+
+#[test]
+fn rerooting_keeps_every_frame_in_place_at_random_configurations() {
+    let model = robot();
+    let mut rng = Lcg(7);
+    for case in 0..50 {
+        let q = random_q(&model, &mut rng);
+        for at in 0..model.frames().len() {
+            let r = reroot(&model, &q, at).unwrap();
+            let qn = in_new(&r, &q);
+            for (f, (a, b)) in poses(&model, &q).iter().zip(poses(&r.model, &qn)).enumerate() {
+                let d = max_diff(a, &b);
+                assert!(d < 1e-12, "case {case}, rerooted at {at}: frame {f} moved by {d:e}");
+            }
+            // Every joint's world axis is the same line, reversed on the path.
+            let (mut ko, mut kn) = (KinData::new(&model), KinData::new(&r.model));
+            forward_kinematics(&model, &mut ko, &q);
+            forward_kinematics(&r.model, &mut kn, &qn);
+            for (jn, &jo) in r.old_of_new.iter().enumerate() {
+                let sign = if r.reversed[jn] { -1.0 } else { 1.0 };
+                let d = (kn.joint_twist(jn) - ko.joint_twist(jo) * sign).amax();
+                assert!(d < 1e-12, "case {case}: joint {} twist differs by {d:e}", model.joint(jo).name);
+            }
+        }
+    }
+}
+
+/// Near the switch configuration the new model moves the robot as the old one
+/// would with the new base link held: every frame's pose relative to the new
+/// base's link is the same in both models, and that link stays put.
+#[test]
+fn rerooted_model_matches_the_old_one_relative_to_the_new_base() {
+    let model = robot();
+    let e2 = model.frame_id("E2").unwrap();
+    let mut rng = Lcg(11);
+    for _ in 0..30 {
+        let q = random_q(&model, &mut rng);
+        let r = reroot(&model, &q, e2).unwrap();
+        let q2: Vec<f64> = q.iter().map(|x| x + 0.3 * rng.next()).collect();
+        let (old, new) = (poses(&model, &q2), poses(&r.model, &in_new(&r, &q2)));
+        let held = poses(&model, &q)[e2];
+        assert!(max_diff(&new[e2], &held) < 1e-12, "the new base's frame moved");
+        for f in 0..old.len() {
+            let d = max_diff(&(old[e2].inverse() * old[f]), &(new[e2].inverse() * new[f]));
+            assert!(d < 1e-12, "frame {f}: relative pose differs by {d:e}");
+        }
+    }
+}
+
+/// At the switch, frame f's spatial Jacobian in the new model is its old one
+/// less the old Jacobian of the new base's frame (the velocity relative to the
+/// gripping end), column for column through the permutation.
+#[test]
+fn spatial_jacobians_map_through_the_permutation() {
+    let model = robot();
+    let e2 = model.frame_id("E2").unwrap();
+    let n = model.nq();
+    let mut rng = Lcg(13);
+    for _ in 0..20 {
+        let q = random_q(&model, &mut rng);
+        let r = reroot(&model, &q, e2).unwrap();
+        let qn = in_new(&r, &q);
+        let (mut ko, mut kn) = (KinData::new(&model), KinData::new(&r.model));
+        forward_kinematics(&model, &mut ko, &q);
+        forward_kinematics(&r.model, &mut kn, &qn);
+        let (mut jb, mut jo, mut jn) = (Matrix6xX::zeros(n), Matrix6xX::zeros(n), Matrix6xX::zeros(n));
+        spatial_jacobian_into(&model, &ko, e2, &mut jb);
+        for f in 0..model.frames().len() {
+            spatial_jacobian_into(&model, &ko, f, &mut jo);
+            spatial_jacobian_into(&r.model, &kn, f, &mut jn);
+            for (c, &o) in r.old_of_new.iter().enumerate() {
+                let d = (jn.column(c) - (jo.column(o) - jb.column(o))).amax();
+                assert!(d < 1e-12, "frame {f}, joint {}: column differs by {d:e}", model.joint(o).name);
+            }
+        }
+    }
+}
+
+#[test]
+fn q_and_qd_round_trip_and_switching_back_restores_the_model() {
+    let model = robot();
+    let (e1, e3) = (model.frame_id("E1").unwrap(), model.frame_id("E3").unwrap());
+    let mut rng = Lcg(17);
+    let q = random_q(&model, &mut rng);
+    let r = reroot(&model, &q, e3).unwrap();
+    let qn = in_new(&r, &q);
+    let mut back = vec![0.0; q.len()];
+    r.to_old(&qn, &mut back);
+    assert_eq!(back, q);
+    let names: Vec<&str> = r.model.joints().iter().map(|j| j.name.as_str()).collect();
+    let mut sorted = names.clone();
+    sorted.sort();
+    let mut expected: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
+    expected.sort();
+    assert_eq!(sorted, expected, "every joint keeps its name");
+    assert_eq!(names[0], "j15", "the new base's joint comes first");
+    for (k, j) in r.model.joints().iter().enumerate() {
+        assert!(j.parent.is_none_or(|p| p < k), "parent after child at {}", j.name);
+    }
+    // Back to E1, handing back E3's link: the original model again.
+    let r2 = reroot_with_base(&r.model, &r.base_inertia, &qn, e1).unwrap();
+    for (k, j) in r2.model.joints().iter().enumerate() {
+        let o = model.joint_id(&j.name).unwrap();
+        assert_eq!(r.old_of_new[r2.old_of_new[k]], o);
+        assert!((j.twist - model.joint(o).twist).amax() < 1e-12, "{}: twist", j.name);
+        assert_eq!(j.parent.map(|p| &r2.model.joint(p).name), model.joint(o).parent.map(|p| &model.joint(p).name));
+        assert_eq!(j.limits, model.joint(o).limits);
+        let (a, b) = (&j.inertia, &model.joint(o).inertia);
+        let same = (a.mass - b.mass).abs() < 1e-12
+            && (a.com - b.com).amax() < 1e-12
+            && (a.rotational - b.rotational).amax() < 1e-12;
+        assert!(same, "{}: inertia", j.name);
+    }
+    for (f, frame) in r2.model.frames().iter().enumerate() {
+        assert!(max_diff(&frame.pose0, &model.frame(f).pose0) < 1e-12);
+    }
+}
