@@ -3,10 +3,11 @@
 
 use serde_json::{json, Value};
 
-use super::runner::{run_scenario_with, RunLog};
+use super::runner::{run_scenario_switching, run_scenario_with, RunLog};
 use crate::model::spec::Problem;
 use crate::model::FrameId;
-use crate::resolve::config::{ResolverKind, ResolverSpec};
+use crate::model::Model;
+use crate::resolve::config::{FrameEntry, ResolverKind, ResolverSpec, TaskEntry};
 use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver};
 use crate::scenario::Scenario;
 
@@ -37,7 +38,19 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
         None => problem.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Qp)),
     };
     let frames: Vec<FrameId> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
-    let resolver = spec.build(m, &frames, &problem.world).map_err(|e| format!("{file}: {e}"))?;
+    let resolver = if scenario.switches.is_empty() {
+        spec.build(m, &frames, &problem.world)
+    } else {
+        // Each phase's resolver is built at its switch; check now that they build.
+        for sw in &scenario.switches {
+            let tracked: Vec<FrameId> = sw.frames.iter().map(|&(f, _)| f).collect();
+            phase_spec(&spec, m, &tracked)
+                .build(m, &tracked, &problem.world)
+                .map_err(|e| format!("{file}: the phase from {} s: {e}", sw.at))?;
+        }
+        phase_spec(&spec, m, &frames).build(m, &frames, &problem.world)
+    }
+    .map_err(|e| format!("{file}: {e}"))?;
     if !scenario.faults.is_empty() && spec.kind != ResolverKind::Qp {
         return Err(format!("{file}: the scenario's faults lock joints, which only the QP resolver can"));
     }
@@ -46,8 +59,27 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
 
 impl Prepared<'_> {
     /// Plays the scenario; `on_step(k, total)` is called after each step.
+    ///
+    /// A scenario with base switches gets a resolver per phase, from the same
+    /// spec with the tasks of frames not tracked in the phase left out; the
+    /// run stops at a switch that fails, with the steps up to it (the error is
+    /// printed).
     pub fn play(&mut self, problem: &Problem, on_step: &mut dyn FnMut(usize, usize)) -> RunLog {
-        run_scenario_with(&problem.model, self.scenario, &problem.world, self.resolver.as_mut(), &self.q0, on_step)
+        if self.scenario.switches.is_empty() {
+            return run_scenario_with(
+                &problem.model,
+                self.scenario,
+                &problem.world,
+                self.resolver.as_mut(),
+                &self.q0,
+                on_step,
+            );
+        }
+        let spec = self.spec.clone();
+        let mut build = |m: &Model, frames: &[FrameId], world: &_| phase_spec(&spec, m, frames).build(m, frames, world);
+        let (model, world) = (&problem.model, &problem.world);
+        run_scenario_switching(model, self.scenario, world, self.resolver.as_mut(), &mut build, &self.q0, on_step)
+            .unwrap_or_else(|e| panic!("{}: {e}", problem.path.display()))
     }
 
     /// The settings a run records in its `summary.json`.
@@ -55,4 +87,23 @@ impl Prepared<'_> {
         json!({"problem": problem.path.display().to_string(), "resolver": self.spec.kind.as_str(),
                "dt": self.scenario.dt, "duration": self.scenario.duration(), "q0": self.q0})
     }
+}
+
+/// `spec` for a phase that tracks `frames` only: a task of another frame (one
+/// that is the base now, or idle) is left out, and so is a level left empty.
+/// Unchanged when the scenario never switches its base and tracks every frame
+/// the spec names.
+fn phase_spec(spec: &ResolverSpec, model: &Model, frames: &[FrameId]) -> ResolverSpec {
+    let mut out = spec.clone();
+    let keep = |t: &TaskEntry| match t {
+        TaskEntry::Name(name) | TaskEntry::Frame(FrameEntry { frame: name, .. }) => {
+            model.frame_id(name).is_none_or(|f| frames.contains(&f))
+        }
+        TaskEntry::Objective(_) => true,
+    };
+    for level in &mut out.level {
+        level.get_mut().tasks.retain(keep);
+    }
+    out.level.retain(|l| !l.get_ref().tasks.is_empty());
+    out
 }

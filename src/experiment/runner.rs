@@ -5,11 +5,11 @@ use std::time::Instant;
 
 use crate::dynamics::{inverse_dynamics_into, DynData};
 use crate::kinematics::{forward_kinematics, manipulability, KinData};
-use crate::math::so3;
-use crate::model::Model;
+use crate::math::{so3, Se3};
+use crate::model::{reroot_with_base, FrameId, Inertia, Model};
 use crate::resolve::qp::{Clearance, World};
 use crate::resolve::{Resolver, State, Status, Target};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Trajectory};
 
 /// What one step did, at time `t` (the state before the step).
 #[derive(Clone, Debug, PartialEq)]
@@ -50,8 +50,18 @@ pub fn run_scenario(
     run_scenario_with(model, scenario, world, resolver, q0, &mut |_, _| {})
 }
 
+/// Builds the resolver of a phase of a scenario with base switches: for the
+/// re-rooted model, the frames tracked in the phase and the world's bodies
+/// on that model.
+pub type ResolverFactory<'a> = dyn FnMut(&Model, &[FrameId], &World) -> Result<Box<dyn Resolver>, String> + 'a;
+
 /// [`run_scenario`], calling `on_step(k, total)` after step k of `total`
 /// (for a progress bar).
+///
+/// # Panics
+/// If the scenario switches its base (use [`run_scenario_switching`], which
+/// can rebuild the resolver for each phase).
+#[track_caller]
 pub fn run_scenario_with(
     model: &Model,
     scenario: &Scenario,
@@ -60,60 +70,171 @@ pub fn run_scenario_with(
     q0: &[f64],
     on_step: &mut dyn FnMut(usize, usize),
 ) -> RunLog {
+    assert!(scenario.switches.is_empty(), "a scenario with base switches needs run_scenario_switching");
+    run_phases(model, scenario, world, resolver, None, q0, on_step).expect("without switches nothing can fail")
+}
+
+/// Runs a scenario with base switches. At each switch the model is re-rooted
+/// at the configuration reached ([`reroot`]), q and q̇ carried over unchanged
+/// joint by joint (so q̇_prev still bounds the acceleration), and `build`
+/// makes the next phase's resolver; `resolver` plays the first phase. The log
+/// keeps `model`'s joint order, and its frames are every frame tracked in
+/// some phase: while a frame is not tracked its error is measured from its
+/// pose at the phase's start (zero for the base) and its manipulability is
+/// NaN. Fails if a switch cannot be made or a resolver cannot be built.
+pub fn run_scenario_switching(
+    model: &Model,
+    scenario: &Scenario,
+    world: &World,
+    resolver: &mut dyn Resolver,
+    build: &mut ResolverFactory<'_>,
+    q0: &[f64],
+    on_step: &mut dyn FnMut(usize, usize),
+) -> Result<RunLog, String> {
+    run_phases(model, scenario, world, resolver, Some(build), q0, on_step)
+}
+
+fn run_phases(
+    model: &Model,
+    scenario: &Scenario,
+    world: &World,
+    resolver: &mut dyn Resolver,
+    mut build: Option<&mut ResolverFactory<'_>>,
+    q0: &[f64],
+    on_step: &mut dyn FnMut(usize, usize),
+) -> Result<RunLog, String> {
     let n = model.nq();
     let dt = scenario.dt;
     let steps = (scenario.duration() / dt).round() as usize;
+    // The current phase: its model (None: `model`), world, resolver and
+    // trajectories from `phase_start`; `orig_of_cur` maps its joints to `model`'s.
+    let mut rerooted: Option<Model> = None;
+    let mut phase_world: World;
+    let mut phase_resolver: Option<Box<dyn Resolver>> = None;
+    let mut trajectories = scenario.trajectories.clone();
+    let mut phase_start = 0.0;
+    let mut orig_of_cur: Vec<usize> = (0..n).collect();
+    // The scenario's base (the station mount) has no modelled mass.
+    let mut base_inertia = Inertia::zero();
+    // Per joint of `model`: the current joint moving its link, and the pose of
+    // the current zero configuration relative to `model`'s.
+    let mut link_mover: Vec<Option<usize>> = (0..n).map(Some).collect();
+    let mut zero_pose = Se3::identity();
     let mut kin = KinData::new(model);
     let mut dynamics = DynData::new(model);
     let mut clearance = Clearance::new(model, world.clone());
     let mut state = State::at_rest(q0.to_vec());
-    let mut targets: Vec<Target> = scenario
-        .trajectories
-        .iter()
-        .map(|&(frame, _)| Target { frame, twist: Default::default(), pose: None })
-        .collect();
+    let mut targets: Vec<Target> = trajectories_targets(&trajectories);
+    let mut frames: Vec<FrameId> = trajectories.iter().map(|&(f, _)| f).collect();
+    for sw in &scenario.switches {
+        for &(f, _) in &sw.frames {
+            if !frames.contains(&f) {
+                frames.push(f);
+            }
+        }
+    }
+    forward_kinematics(model, &mut kin, q0);
+    let mut held: Vec<Se3> = frames.iter().map(|&f| *kin.frame_pose(f)).collect();
     let mut log = RunLog {
         resolver: resolver.name(),
         dt,
-        frames: scenario.trajectories.iter().map(|&(f, _)| model.frame(f).name.clone()).collect(),
+        frames: frames.iter().map(|&f| model.frame(f).name.clone()).collect(),
         steps: Vec::with_capacity(steps + 1),
     };
     let mut torque = vec![0.0; n];
     let mut faults = scenario.faults.iter().peekable();
+    let mut locked: Vec<usize> = Vec::new();
+    let mut switches = scenario.switches.iter().peekable();
+    let mut buffer = vec![0.0; n];
     for k in 0..=steps {
         let t = k as f64 * dt;
+        if let Some(sw) = switches.next_if(|s| s.at <= t + 0.5 * dt) {
+            let m = rerooted.as_ref().unwrap_or(model);
+            let r = reroot_with_base(m, &base_inertia, &state.q, sw.base)
+                .map_err(|e| format!("switch at {} s: {e}", sw.at))?;
+            base_inertia = r.base_inertia;
+            r.to_new(&state.q, &mut buffer);
+            state.q.copy_from_slice(&buffer);
+            r.to_new(&state.qd, &mut buffer);
+            state.qd.copy_from_slice(&buffer);
+            orig_of_cur = r.old_of_new.iter().map(|&o| orig_of_cur[o]).collect();
+            // From the scenario's world, so a link's shapes come back when it
+            // stops being the base: each body to the joint now moving its link.
+            link_mover = link_mover.iter().map(|&l| r.mover(l)).collect();
+            zero_pose = r.base_pose * zero_pose;
+            phase_world = world.clone();
+            phase_world.bodies.retain(|b| b.joint.is_none_or(|j| link_mover[j].is_some()));
+            for body in &mut phase_world.bodies {
+                if let Some(j) = body.joint {
+                    body.joint = link_mover[j];
+                    body.shape = body.shape.transformed(&zero_pose);
+                }
+            }
+            let m = r.model;
+            kin = KinData::new(&m);
+            dynamics = DynData::new(&m);
+            clearance = Clearance::new(&m, phase_world.clone());
+            forward_kinematics(&m, &mut kin, &state.q);
+            trajectories =
+                sw.trajectories(|f| *kin.frame_pose(f)).map_err(|e| format!("switch at {} s: {e}", sw.at))?;
+            targets = trajectories_targets(&trajectories);
+            phase_start = t;
+            held = frames.iter().map(|&f| *kin.frame_pose(f)).collect();
+            let tracked: Vec<FrameId> = trajectories.iter().map(|&(f, _)| f).collect();
+            let build = build.as_mut().ok_or("a scenario with base switches needs a resolver for each phase")?;
+            let mut next = build(&m, &tracked, &phase_world).map_err(|e| format!("switch at {} s: {e}", sw.at))?;
+            for &j in &locked {
+                next.lock_joint(cur_of(&orig_of_cur, j));
+            }
+            phase_resolver = Some(next);
+            rerooted = Some(m);
+        }
+        let m = rerooted.as_ref().unwrap_or(model);
+        let resolver: &mut dyn Resolver = match &mut phase_resolver {
+            Some(r) => r.as_mut(),
+            None => &mut *resolver,
+        };
         // `prepare` has checked that a scenario with faults has a QP.
         while let Some(f) = faults.next_if(|f| f.at <= t + 0.5 * dt) {
-            resolver.lock_joint(f.joint);
+            locked.push(f.joint);
+            resolver.lock_joint(cur_of(&orig_of_cur, f.joint));
         }
-        for (target, (_, traj)) in targets.iter_mut().zip(&scenario.trajectories) {
-            let (pose, twist, _) = traj.at(t);
+        for (target, (_, traj)) in targets.iter_mut().zip(&trajectories) {
+            let (pose, twist, _) = traj.at(t - phase_start);
             target.pose = Some(pose);
             target.twist = twist;
         }
-        forward_kinematics(model, &mut kin, &state.q);
-        clearance.update(model, &kin);
+        forward_kinematics(m, &mut kin, &state.q);
+        clearance.update(m, &kin);
         let (mut position_error, mut orientation_error, mut manip) = (Vec::new(), Vec::new(), Vec::new());
-        for target in &targets {
-            let (g, gd) = (kin.frame_pose(target.frame), target.pose.unwrap_or_default());
+        for (&frame, held) in frames.iter().zip(&held) {
+            let target = targets.iter().find(|t| t.frame == frame);
+            let (g, gd) = (kin.frame_pose(frame), target.map_or(*held, |t| t.pose.unwrap_or_default()));
             position_error.push((gd.translation - g.translation).norm());
             orientation_error.push(so3::log(&(gd.rotation * g.rotation.transpose())).norm());
-            manip.push(manipulability(model, &kin, target.frame));
+            manip.push(target.map_or(f64::NAN, |_| manipulability(m, &kin, frame)));
         }
         let start = Instant::now();
-        let result = resolver.step(model, &state, &targets, dt);
+        let result = resolver.step(m, &state, &targets, dt);
         let step_us = start.elapsed().as_secs_f64() * 1e6;
         let qd = result.qd.clone();
         let status = result.status;
         let qdd: Vec<f64> = qd.iter().zip(&state.qd).map(|(a, b)| (a - b) / dt).collect();
-        inverse_dynamics_into(model, &mut dynamics, &state.q, &qd, &qdd, &mut torque);
+        inverse_dynamics_into(m, &mut dynamics, &state.q, &qd, &qdd, &mut torque);
+        let in_model_order = |v: &[f64]| {
+            let mut out = vec![0.0; n];
+            for (x, &o) in v.iter().zip(&orig_of_cur) {
+                out[o] = *x;
+            }
+            out
+        };
         log.steps.push(StepRecord {
             t,
-            q: state.q.clone(),
-            qd: qd.clone(),
+            q: in_model_order(&state.q),
+            qd: in_model_order(&qd),
             position_error,
             orientation_error,
-            torque: torque.clone(),
+            torque: in_model_order(&torque),
             manipulability: manip,
             min_clearance: clearance.min_distance(),
             status,
@@ -123,5 +244,14 @@ pub fn run_scenario_with(
         state.qd = qd;
         on_step(k + 1, steps + 1);
     }
-    log
+    Ok(log)
+}
+
+fn trajectories_targets(trajectories: &[(FrameId, Trajectory)]) -> Vec<Target> {
+    trajectories.iter().map(|&(frame, _)| Target { frame, twist: Default::default(), pose: None }).collect()
+}
+
+/// The current index of joint `orig` of the scenario's model.
+fn cur_of(orig_of_cur: &[usize], orig: usize) -> usize {
+    orig_of_cur.iter().position(|&o| o == orig).expect("a permutation")
 }

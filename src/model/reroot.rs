@@ -37,6 +37,7 @@ pub struct Rerooted {
     /// Per joint of the input model: the joint of the new model that moves the
     /// same link (`None` for the link that became the base).
     mover_of_old: Vec<Option<JointId>>,
+    old_base_mover: Option<JointId>,
 }
 
 impl Rerooted {
@@ -58,12 +59,25 @@ impl Rerooted {
         }
     }
 
+    /// The joint of the new model that moves the link the input model's joint
+    /// `link` moves (`None`: the input model's base link); `None` for the new
+    /// base link.
+    pub fn mover(&self, link: Option<JointId>) -> Option<JointId> {
+        match link {
+            Some(j) => self.mover_of_old[j],
+            None => self.old_base_mover,
+        }
+    }
+
     /// The bodies of `world` (given for the input model) for the new model:
     /// link shapes move to the joint that now carries their link, at the new
-    /// zero configuration; obstacles stay. A shape on the new base link
-    /// becomes fixed in the world.
+    /// zero configuration; obstacles stay. Shapes on the new base link are left
+    /// out, as the input model has none on its base: they touch the links next
+    /// to them by design. (Across several switches, map the first world with
+    /// the composed movers so such shapes come back when their link moves.)
     pub fn world(&self, world: &World) -> World {
         let mut out = world.clone();
+        out.bodies.retain(|b| b.joint.is_none_or(|j| self.mover_of_old[j].is_some()));
         for body in &mut out.bodies {
             if let Some(j) = body.joint {
                 body.joint = self.mover_of_old[j];
@@ -171,8 +185,9 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
             path
         })
         .collect();
+    let old_base_mover = mover(None).map(|m| new_of_old[m]);
     let reversed = order.iter().map(|&o| on_path(o)).collect();
     let base_inertia = carry(new_base.map_or(base, |a| &model.joint(a).inertia));
     let model = Model { name: model.name.clone(), joints, frames, supports, gravity: model.gravity };
-    Ok(Rerooted { model, old_of_new: order, reversed, base_pose: t, base_inertia, mover_of_old })
+    Ok(Rerooted { model, old_of_new: order, reversed, base_pose: t, base_inertia, mover_of_old, old_base_mover })
 }

@@ -9,10 +9,12 @@
 //! starts where the previous one ended, so poses are continuous, and with
 //! quintic scaling so are twists and twist rates.
 
+mod phases;
 mod primitives;
 mod scaling;
 pub mod spec;
 
+pub use phases::Switch;
 pub use primitives::{Motion, Segment, Trajectory};
 pub use scaling::TimeScaling;
 pub use spec::{Fault, Scenario, ScenarioSpec};

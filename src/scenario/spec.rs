@@ -18,12 +18,20 @@
 //! [[scenario.fault]]              # QP only: j9 brakes and holds from 8 s on
 //! joint = "j9"
 //! at = 8.0
+//!
+//! [[scenario.switch]]             # walking: at 5 s E2 has gripped a handhold
+//! at = 5.0
+//! base = "E2"                     # E2's link becomes the base
+//! [[scenario.switch.frame]]       # the frames tracked from then on, each from
+//! frame = "E1"                    # its pose at the switch (no start pose)
+//! segments = [ { motion = "line", by = [0, 0, 0.1], duration = 2.0 } ]
 //! ```
+//! A frame tracked before a switch and not listed in it is no longer tracked.
 
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use super::{Motion, TimeScaling, Trajectory};
+use super::{Motion, Switch, TimeScaling, Trajectory};
 use crate::math::Se3;
 use crate::model::spec::pose_from_rows;
 use crate::model::{FrameId, JointId, Model};
@@ -37,6 +45,18 @@ pub struct ScenarioSpec {
     /// Actuator faults: `{ joint = "j9", at = 8.0 }` locks j9 from 8 s on.
     #[serde(default)]
     pub fault: Vec<toml::Spanned<FaultSpec>>,
+    /// Base switches, in time order: `{ at = 5.0, base = "E2", frame = [..] }`.
+    #[serde(default)]
+    pub switch: Vec<toml::Spanned<SwitchSpec>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchSpec {
+    pub at: f64,
+    pub base: String,
+    #[serde(default)]
+    pub frame: Vec<FrameTrajectorySpec>,
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -92,12 +112,15 @@ pub struct Scenario {
     pub trajectories: Vec<(FrameId, Trajectory)>,
     /// In time order.
     pub faults: Vec<Fault>,
+    /// Base switches, in time order (empty: the base never changes).
+    pub switches: Vec<Switch>,
 }
 
 impl Scenario {
     /// The time at which the last trajectory ends.
     pub fn duration(&self) -> f64 {
-        self.trajectories.iter().map(|(_, t)| t.duration()).fold(0.0, f64::max)
+        let phases = self.switches.iter().map(Switch::end_time);
+        self.trajectories.iter().map(|(_, t)| t.duration()).chain(phases).fold(0.0, f64::max)
     }
 }
 
@@ -124,41 +147,7 @@ impl ScenarioSpec {
                     format!("frame `{}` needs a start pose: add start.pose.{}", entry.frame, entry.frame),
                 )
             })?;
-            let mut traj = Trajectory::new(start);
-            for (i, seg) in entry.segments.iter().enumerate() {
-                let field = |name: &str| format!("segments[{i}].{name}");
-                let need3 = |v: Option<[f64; 3]>, name: &str| {
-                    v.map(Vector3::from).ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
-                };
-                let need = |v: Option<f64>, name: &str| {
-                    v.ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
-                };
-                let motion = match seg.motion {
-                    MotionKind::Hold => Motion::Hold,
-                    MotionKind::Line => Motion::Line { by: need3(seg.by, "by")? },
-                    MotionKind::Arc => Motion::Arc {
-                        point: need3(seg.point, "point")?,
-                        axis: need3(seg.axis, "axis")?,
-                        angle: need(seg.angle, "angle")?,
-                    },
-                    MotionKind::Screw => Motion::Screw {
-                        point: need3(seg.point, "point")?,
-                        axis: need3(seg.axis, "axis")?,
-                        angle: need(seg.angle, "angle")?,
-                        distance: need(seg.distance, "distance")?,
-                    },
-                    MotionKind::To => {
-                        let rows = seg.pose.ok_or_else(|| err(field("pose"), "a To needs `pose`".into()))?;
-                        Motion::To { to: pose_from_rows(&rows).map_err(|m| err(field("pose"), m))? }
-                    }
-                };
-                if let Motion::Arc { axis, .. } | Motion::Screw { axis, .. } = motion {
-                    if !(axis.iter().all(|x| x.is_finite()) && axis.norm() > 1e-12) {
-                        return Err(err(field("axis"), "the axis must be finite and non-zero".into()));
-                    }
-                }
-                traj = traj.then(motion, seg.duration, seg.scaling).map_err(|m| err(field("duration"), m))?;
-            }
+            let traj = chain(Trajectory::new(start), &segments(entry, &err)?, &err)?;
             trajectories.push((frame, traj));
         }
         let mut faults = Vec::new();
@@ -176,6 +165,90 @@ impl ScenarioSpec {
             faults.push(Fault { joint, at: f.at });
         }
         faults.sort_by(|a, b| a.at.total_cmp(&b.at));
-        Ok(Scenario { dt: self.dt, trajectories, faults })
+        let mut switches: Vec<Switch> = Vec::new();
+        for (k, switch) in self.switch.iter().enumerate() {
+            let (span, sw) = (Some(switch.span()), switch.get_ref());
+            let err = |field: String, msg: String| (format!("scenario.switch[{k}].{field}"), msg, span.clone());
+            let after = switches.last().map_or(0.0, |s| s.at);
+            if !(sw.at.is_finite() && sw.at > after) {
+                return Err(err("at".into(), format!("must be a finite time after {after} s, got {}", sw.at)));
+            }
+            let base = model.find_frame(&sw.base).map_err(|e| err("base".into(), e.to_string()))?;
+            let mut frames = Vec::new();
+            for (i, entry) in sw.frame.iter().enumerate() {
+                let err = |field: String, msg: String| err(format!("frame[{i}].{field}"), msg);
+                let frame = model.find_frame(&entry.frame).map_err(|e| err("frame".into(), e.to_string()))?;
+                if frame == base {
+                    return Err(err("frame".into(), format!("`{}` is the base from this switch on", entry.frame)));
+                }
+                if frames.iter().any(|(f, _)| *f == frame) {
+                    return Err(err("frame".into(), format!("frame `{}` has two trajectories", entry.frame)));
+                }
+                let segs = segments(entry, &err)?;
+                // The start pose is only known at the switch; any pose checks the segments.
+                chain(Trajectory::new(Se3::identity()), &segs, &err)?;
+                frames.push((frame, segs));
+            }
+            switches.push(Switch { at: sw.at, base, frames });
+        }
+        Ok(Scenario { dt: self.dt, trajectories, faults, switches })
     }
+}
+
+/// `traj` followed by `segments`, an error naming the segment at fault.
+fn chain(
+    traj: Trajectory,
+    segments: &[(Motion, f64, TimeScaling)],
+    err: &dyn Fn(String, String) -> ScenarioError,
+) -> Result<Trajectory, ScenarioError> {
+    segments.iter().enumerate().try_fold(traj, |traj, (i, &(motion, d, s))| {
+        traj.then(motion, d, s).map_err(|m| err(format!("segments[{i}].duration"), m))
+    })
+}
+
+/// The motions of a frame's segments, checked.
+fn segments(
+    entry: &FrameTrajectorySpec,
+    err: &dyn Fn(String, String) -> ScenarioError,
+) -> Result<Vec<(Motion, f64, TimeScaling)>, ScenarioError> {
+    let mut out = Vec::with_capacity(entry.segments.len());
+    for (i, seg) in entry.segments.iter().enumerate() {
+        let field = |name: &str| format!("segments[{i}].{name}");
+        let need3 = |v: Option<[f64; 3]>, name: &str| {
+            v.map(Vector3::from).ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
+        };
+        let need = |v: Option<f64>, name: &str| {
+            v.ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
+        };
+        let motion = match seg.motion {
+            MotionKind::Hold => Motion::Hold,
+            MotionKind::Line => Motion::Line { by: need3(seg.by, "by")? },
+            MotionKind::Arc => Motion::Arc {
+                point: need3(seg.point, "point")?,
+                axis: need3(seg.axis, "axis")?,
+                angle: need(seg.angle, "angle")?,
+            },
+            MotionKind::Screw => Motion::Screw {
+                point: need3(seg.point, "point")?,
+                axis: need3(seg.axis, "axis")?,
+                angle: need(seg.angle, "angle")?,
+                distance: need(seg.distance, "distance")?,
+            },
+            MotionKind::To => {
+                let rows = seg.pose.ok_or_else(|| err(field("pose"), "a To needs `pose`".into()))?;
+                Motion::To { to: pose_from_rows(&rows).map_err(|m| err(field("pose"), m))? }
+            }
+        };
+        if let Motion::Arc { axis, .. } | Motion::Screw { axis, .. } = motion {
+            if !(axis.iter().all(|x| x.is_finite()) && axis.norm() > 1e-12) {
+                return Err(err(field("axis"), "the axis must be finite and non-zero".into()));
+            }
+        }
+        if !(seg.duration.is_finite() && seg.duration > 0.0) {
+            let msg = format!("a segment's duration must be finite and positive, got {}", seg.duration);
+            return Err(err(field("duration"), msg));
+        }
+        out.push((motion, seg.duration, seg.scaling));
+    }
+    Ok(out)
 }
