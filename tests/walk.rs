@@ -5,6 +5,7 @@ mod common;
 
 use common::Lcg;
 use nalgebra::Matrix6xX;
+use trident::experiment::{prepare, Metrics};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::{reroot, reroot_with_base};
 use trident::{forward_kinematics, load_problem, KinData, Model, Se3};
@@ -148,4 +149,47 @@ fn q_and_qd_round_trip_and_switching_back_restores_the_model() {
     for (f, frame) in r2.model.frames().iter().enumerate() {
         assert!(max_diff(&frame.pose0, &model.frame(f).pose0) < 1e-12);
     }
+}
+
+#[test]
+fn walk_toml_walks_two_switches_within_every_limit() {
+    let problem = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/walk.toml")).expect("walk loads");
+    let scenario = problem.scenario.as_ref().unwrap();
+    assert!(scenario.switches.len() >= 2, "at least two base switches");
+    let mut prepared = prepare(&problem, None).unwrap();
+    let log = prepared.play(&problem, &mut |_, _| {});
+    let metrics = Metrics::of(&problem.model, &log);
+    let v = metrics.violations;
+    assert_eq!((v.position.count, v.velocity.count, v.acceleration.count), (0, 0, 0), "{v:?}");
+    assert_eq!(metrics.steps.failed, 0);
+    for step in &log.steps {
+        for (f, e) in log.frames.iter().zip(&step.position_error) {
+            assert!(*e < 1e-3, "{f} off its target by {e} m at {} s", step.t);
+        }
+    }
+    // Across each switch no joint velocity jumps by more than its bound allows.
+    let m = &problem.model;
+    for sw in &scenario.switches {
+        let k = (sw.at / log.dt).round() as usize;
+        for i in [k - 1, k, k + 1] {
+            let (before, after) = (&log.steps[i - 1].qd, &log.steps[i].qd);
+            for (j, joint) in m.joints().iter().enumerate() {
+                let a = (after[j] - before[j]).abs() / log.dt;
+                let bound = joint.limits.acceleration.unwrap();
+                assert!(a <= bound + 1e-9, "{} accelerates at {a} > {bound} at {} s", joint.name, log.steps[i].t);
+            }
+        }
+    }
+    // The walk got somewhere: E1, which started at the origin, now grips H2
+    // and E2 H3, 1.2 m further along -x (their relative pose needs no base).
+    let last = log.steps.last().unwrap();
+    let (e1, e2) = (m.frame_id("E1").unwrap(), m.frame_id("E2").unwrap());
+    let mut kin = KinData::new(m);
+    forward_kinematics(m, &mut kin, &last.q);
+    let rel = kin.frame_pose(e1).inverse() * *kin.frame_pose(e2);
+    // E1 is turned half a turn about z at H2, so H3 is at +1.2 m in its x.
+    assert!((rel.translation - nalgebra::Vector3::new(1.2, 0.0, 0.0)).norm() < 1e-3, "{:?}", rel.translation);
+    let idx = |f: &str| log.frames.iter().position(|n| n == f).unwrap();
+    let at_h2 = log.steps.iter().find(|s| s.t >= 22.9).unwrap();
+    assert!(at_h2.position_error[idx("E1")] < 1e-3);
 }
