@@ -4,6 +4,9 @@ use super::{Motion, TimeScaling, Trajectory};
 use crate::math::Se3;
 use crate::model::FrameId;
 
+/// One segment as written: the motion, its duration (s) and its scaling.
+pub type SegmentSpec = (Motion, f64, TimeScaling);
+
 /// At time `at` (s) the link of frame `base` becomes the base (it has just
 /// gripped a handhold) and the old base link is let go; from then on the
 /// frames in `frames` are tracked, each along its segments from its pose at
@@ -13,7 +16,7 @@ pub struct Switch {
     pub at: f64,
     pub base: FrameId,
     /// Per tracked frame: its segments (motion, duration in s, scaling).
-    pub frames: Vec<(FrameId, Vec<(Motion, f64, TimeScaling)>)>,
+    pub frames: Vec<(FrameId, Vec<SegmentSpec>)>,
 }
 
 impl Switch {
