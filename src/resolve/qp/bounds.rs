@@ -13,7 +13,8 @@ pub struct BoxConflicts {
     pub acceleration: usize,
 }
 
-/// Writes lower[j] ≤ θ̇_j ≤ upper[j].
+/// Writes lower[j] ≤ θ̇_j ≤ upper[j]; without `accelerate`, the
+/// acceleration bounds are left out (the braking toward a limit stays).
 ///
 /// Toward a limit at distance d the speed is at most min(v_max, d/dt, the
 /// braking speed √(2 a d)) for a joint with an acceleration bound a, and
@@ -29,6 +30,7 @@ pub(crate) fn joint_box(
     dt: f64,
     locked: &[bool],
     zone: f64,
+    accelerate: bool,
     lower: &mut [f64],
     upper: &mut [f64],
 ) -> BoxConflicts {
@@ -59,7 +61,7 @@ pub(crate) fn joint_box(
         };
         let (d_lo, d_hi) = (q[j] - l.lower, l.upper - q[j]);
         let (lo, hi) = (-toward(d_lo, l.acceleration), toward(d_hi, l.acceleration));
-        match l.acceleration {
+        match l.acceleration.filter(|_| accelerate) {
             Some(a) => {
                 let (alo, ahi) = (qd_prev[j] - a * dt, qd_prev[j] + a * dt);
                 if alo.max(lo) <= ahi.min(hi) {

@@ -22,6 +22,8 @@ pub(crate) struct EqualityCascade {
     v: Mat<f64>,
     s: Diag<f64>,
     r: Vec<f64>,
+    /// V Σ⁺ Uᵀ r, the step in the free directions.
+    y: Vec<f64>,
     rank: usize,
     rcond: f64,
     mem: MemBuffer,
@@ -61,6 +63,7 @@ impl EqualityCascade {
             v: Mat::zeros(n, n),
             s: Diag::zeros(k),
             r: vec![0.0; max_rows],
+            y: vec![0.0; n],
             rank: n,
             rcond,
             mem: MemBuffer::new(req),
@@ -127,17 +130,18 @@ impl EqualityCascade {
         let sigma_max = (0..k).map(|i| s[i]).fold(0.0, f64::max);
         let cut = self.rcond * sigma_max;
         let rank = (0..k).filter(|&i| s[i] > cut && s[i] > 0.0).count();
-        // x += Z V Σ⁺ Uᵀ r over the kept singular values.
+        // x += Z (V Σ⁺ Uᵀ r) over the kept singular values: y first, so the
+        // cost is r² + n·r, not rank·n·r.
+        let y = &mut self.y[..r];
+        y.fill(0.0);
         for i in 0..rank {
-            let mut c = 0.0;
-            for row in 0..m {
-                c += u[(row, i)] * self.r[row];
+            let c = (0..m).map(|row| u[(row, i)] * self.r[row]).sum::<f64>() / s[i];
+            for (l, yl) in y.iter_mut().enumerate() {
+                *yl += v[(l, i)] * c;
             }
-            c /= s[i];
-            for (j, xj) in x.iter_mut().enumerate() {
-                let zv: f64 = (0..r).map(|l| self.z[(j, l)] * v[(l, i)]).sum();
-                *xj += zv * c;
-            }
+        }
+        for (j, xj) in x.iter_mut().enumerate() {
+            *xj += (0..r).map(|l| self.z[(j, l)] * y[l]).sum::<f64>();
         }
         // Z ← Z V₀: the directions this level leaves free.
         let left = r - rank;

@@ -630,6 +630,39 @@ fn holds(level: &Level, x: &[f64], tol: f64, shift: f64) -> bool {
     })
 }
 
+impl QpResolver {
+    /// Every level, densely when that meets every bound, else with clarabel:
+    /// the first level that failed, if any, and the rank of level 1.
+    fn solve_levels(&mut self, n: usize) -> (Option<usize>, usize) {
+        self.report.levels.clear();
+        self.report.used_qp = false;
+        for _ in 0..self.levels.len() {
+            self.report.levels.push(LevelReport {
+                residual: 0.0,
+                iterations: 0,
+                outcome: LevelOutcome::Dense,
+                micros: 0.0,
+            });
+        }
+        let dense_start = Instant::now();
+        let dense = self.solve_dense();
+        let rank1 = dense.map_or(self.levels[0].rows, |(rank, _)| rank);
+        let failed = match dense {
+            Some((_, true)) => {
+                self.result.qd.copy_from_slice(&self.x);
+                let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
+                self.report.levels.iter_mut().for_each(|l| l.micros = micros);
+                None
+            }
+            _ => {
+                self.report.used_qp = true;
+                self.solve_qp(n)
+            }
+        };
+        (failed, rank1)
+    }
+}
+
 impl Resolver for QpResolver {
     fn name(&self) -> &'static str {
         "qp"
@@ -661,41 +694,22 @@ impl Resolver for QpResolver {
         if self.needs.mass_factor && !factor_in_place(&self.mass, &mut self.mass_factor, &mut self.factor_mem) {
             return self.result.fail(Failure::Numerical);
         }
-        self.report.conflicts = bounds::joint_box(
-            model,
-            &state.q,
-            &state.qd,
-            dt,
-            &self.locked,
-            self.settings.limit_zone,
-            &mut self.lower,
-            &mut self.upper,
-        );
-        self.write_tasks(model, state, targets, dt);
-        for _ in 0..self.levels.len() {
-            self.report.levels.push(LevelReport {
-                residual: 0.0,
-                iterations: 0,
-                outcome: LevelOutcome::Dense,
-                micros: 0.0,
-            });
-        }
-
-        let dense_start = Instant::now();
-        let dense = self.solve_dense();
-        let rank1 = dense.map_or(self.levels[0].rows, |(rank, _)| rank);
-        let failed = match dense {
-            Some((_, true)) => {
-                self.result.qd.copy_from_slice(&self.x);
-                let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
-                self.report.levels.iter_mut().for_each(|l| l.micros = micros);
-                None
-            }
-            _ => {
-                self.report.used_qp = true;
-                self.solve_qp(n)
-            }
+        let joint_box = |qp: &mut Self, accelerate: bool| {
+            let (lower, upper) = (&mut qp.lower, &mut qp.upper);
+            let zone = qp.settings.limit_zone;
+            bounds::joint_box(model, &state.q, &state.qd, dt, &qp.locked, zone, accelerate, lower, upper)
         };
+        self.report.conflicts = joint_box(self, true);
+        self.write_tasks(model, state, targets, dt);
+        let (mut failed, mut rank1) = self.solve_levels(n);
+        if failed == Some(0) && model.joints().iter().any(|j| j.limits.acceleration.is_some()) {
+            // The hard constraints conflict: a damper or a limit asks for
+            // more braking than the acceleration bounds allow. Let those give
+            // way, as the box lets them give way to position and velocity.
+            self.report.conflicts = joint_box(self, false);
+            self.report.conflicts.acceleration = n;
+            (failed, rank1) = self.solve_levels(n);
+        }
         self.report.failed_level = failed;
         if failed == Some(0) {
             return self.result.fail(Failure::Solver);
