@@ -70,6 +70,8 @@ fn compare_runs_every_variant_and_writes_the_table() {
     }
     let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
     assert_eq!(md.lines().count(), 2 + 7, "header, rule and a row per variant");
+    let cells = |line: &str| line.matches('|').count();
+    assert!(md.lines().all(|l| cells(l) == cells(md.lines().next().unwrap())), "every row has the header's cells");
     assert!(md.lines().nth(3).unwrap().starts_with("| wrist (Eqs. 8-15) |"));
     let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();

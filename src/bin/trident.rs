@@ -587,7 +587,10 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
         metrics.step_time_us.median,
         metrics.step_time_us.p99
     );
-    Ok(if metrics.steps.failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    if let Some(why) = &log.stopped {
+        eprintln!("trident: the run stopped early: {why}");
+    }
+    Ok(if metrics.steps.failed > 0 || log.stopped.is_some() { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 /// Runs the sweep's cases not yet complete and says what it did.

@@ -135,7 +135,7 @@ pub fn markdown(runs: &[VariantRun]) -> String {
         write!(md, " {f} max / rms pos (m) | {f} max / rms rot (rad) | {f} min manip |").ok();
     }
     md.push_str(" violations pos / vel / acc | peak / rms torque | min clearance (m) | degraded / failed | step median / p99 (µs) |\n|---|");
-    md.push_str(&"---|".repeat(3 * frames.len() + 6));
+    md.push_str(&"---|".repeat(3 * frames.len() + 5));
     md.push('\n');
     for r in runs {
         let m = &r.metrics;

@@ -88,6 +88,7 @@ pub fn write_run(
         "metrics": metrics,
         "settings": settings,
         "resolver": log.resolver,
+        "stopped": log.stopped,
         "version": env!("CARGO_PKG_VERSION"),
         "machine": machine(),
     });

@@ -62,8 +62,8 @@ impl Prepared<'_> {
     ///
     /// A scenario with base switches gets a resolver per phase, from the same
     /// spec with the tasks of frames not tracked in the phase left out; the
-    /// run stops at a switch that fails, with the steps up to it (the error is
-    /// printed).
+    /// run stops at a switch that fails, with the steps up to it and why in
+    /// `RunLog::stopped`.
     pub fn play(&mut self, problem: &Problem, on_step: &mut dyn FnMut(usize, usize)) -> RunLog {
         if self.scenario.switches.is_empty() {
             return run_scenario_with(
@@ -79,7 +79,6 @@ impl Prepared<'_> {
         let mut build = |m: &Model, frames: &[FrameId], world: &_| phase_spec(&spec, m, frames).build(m, frames, world);
         let (model, world) = (&problem.model, &problem.world);
         run_scenario_switching(model, self.scenario, world, self.resolver.as_mut(), &mut build, &self.q0, on_step)
-            .unwrap_or_else(|e| panic!("{}: {e}", problem.path.display()))
     }
 
     /// The settings a run records in its `summary.json`.

@@ -42,6 +42,9 @@ pub struct RunLog {
     pub frames: Vec<String>,
     /// Names of the grasps (`E3 in E2`), in the order of their columns.
     pub grasps: Vec<String>,
+    /// Why the run stopped before the scenario's end (a base switch that
+    /// could not be made), if it did.
+    pub stopped: Option<String>,
     pub steps: Vec<StepRecord>,
 }
 
@@ -76,8 +79,9 @@ pub fn run_scenario_with(
     q0: &[f64],
     on_step: &mut dyn FnMut(usize, usize),
 ) -> RunLog {
-    assert!(scenario.switches.is_empty(), "a scenario with base switches needs run_scenario_switching");
-    run_phases(model, scenario, world, resolver, None, q0, on_step).expect("without switches nothing can fail")
+    // With base switches it stops at the first (`RunLog::stopped` says so):
+    // those need `run_scenario_switching` and a resolver per phase.
+    run_phases(model, scenario, world, resolver, None, q0, on_step)
 }
 
 /// Runs a scenario with base switches. At each switch the model is re-rooted
@@ -96,7 +100,7 @@ pub fn run_scenario_switching(
     build: &mut ResolverFactory<'_>,
     q0: &[f64],
     on_step: &mut dyn FnMut(usize, usize),
-) -> Result<RunLog, String> {
+) -> RunLog {
     run_phases(model, scenario, world, resolver, Some(build), q0, on_step)
 }
 
@@ -108,7 +112,7 @@ fn run_phases(
     mut build: Option<&mut ResolverFactory<'_>>,
     q0: &[f64],
     on_step: &mut dyn FnMut(usize, usize),
-) -> Result<RunLog, String> {
+) -> RunLog {
     let n = model.nq();
     let dt = scenario.dt;
     let steps = (scenario.duration() / dt).round() as usize;
@@ -151,6 +155,7 @@ fn run_phases(
             .map(|g| format!("{} in {}", model.frame(g.frame).name, model.frame(g.carrier).name))
             .collect(),
         steps: Vec::with_capacity(steps + 1),
+        stopped: None,
     };
     let mut torque = vec![0.0; n];
     let mut faults = scenario.faults.iter().peekable();
@@ -161,8 +166,13 @@ fn run_phases(
         let t = k as f64 * dt;
         if let Some(sw) = switches.next_if(|s| s.at <= t + 0.5 * dt) {
             let m = rerooted.as_ref().unwrap_or(model);
-            let r = reroot_with_base(m, &base_inertia, &state.q, sw.base)
-                .map_err(|e| format!("switch at {} s: {e}", sw.at))?;
+            let r = match reroot_with_base(m, &base_inertia, &state.q, sw.base) {
+                Ok(r) => r,
+                Err(e) => {
+                    log.stopped = Some(format!("switch at {} s: {e}", sw.at));
+                    break;
+                }
+            };
             base_inertia = r.base_inertia;
             r.to_new(&state.q, &mut buffer);
             state.q.copy_from_slice(&buffer);
@@ -186,14 +196,28 @@ fn run_phases(
             dynamics = DynData::new(&m);
             clearance = Clearance::new(&m, phase_world.clone());
             forward_kinematics(&m, &mut kin, &state.q);
-            trajectories =
-                sw.trajectories(|f| *kin.frame_pose(f)).map_err(|e| format!("switch at {} s: {e}", sw.at))?;
+            trajectories = match sw.trajectories(|f| *kin.frame_pose(f)) {
+                Ok(t) => t,
+                Err(e) => {
+                    log.stopped = Some(format!("switch at {} s: {e}", sw.at));
+                    break;
+                }
+            };
             targets = trajectories_targets(&trajectories);
             phase_start = t;
             held = frames.iter().map(|&f| *kin.frame_pose(f)).collect();
             let tracked: Vec<FrameId> = trajectories.iter().map(|&(f, _)| f).collect();
-            let build = build.as_mut().ok_or("a scenario with base switches needs a resolver for each phase")?;
-            let mut next = build(&m, &tracked, &phase_world).map_err(|e| format!("switch at {} s: {e}", sw.at))?;
+            let built = match build.as_mut() {
+                Some(build) => build(&m, &tracked, &phase_world),
+                None => Err("a scenario with base switches needs a resolver for each phase".into()),
+            };
+            let mut next = match built {
+                Ok(next) => next,
+                Err(e) => {
+                    log.stopped = Some(format!("switch at {} s: {e}", sw.at));
+                    break;
+                }
+            };
             for &j in &locked {
                 next.lock_joint(cur_of(&orig_of_cur, j));
             }
@@ -263,7 +287,7 @@ fn run_phases(
         state.qd = qd;
         on_step(k + 1, steps + 1);
     }
-    Ok(log)
+    log
 }
 
 fn trajectories_targets(trajectories: &[(FrameId, Trajectory)]) -> Vec<Target> {
