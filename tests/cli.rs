@@ -3,8 +3,11 @@
 //! nothing on stdout. Exit status 1 means a step failed or the IK did not converge,
 //! with the result still printed.
 
+mod common;
+
+use common::trident;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use serde_json::Value;
 
@@ -25,22 +28,6 @@ const E3_START: [[f64; 4]; 4] = [
     [0.0, 0.866_025_403_784_438_6, 0.5, 1.49],
     [0.0, 0.0, 0.0, 1.0],
 ];
-
-struct Output {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn trident(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_trident")).args(args).output().expect("trident runs");
-    Output {
-        // None means killed by a signal, e.g. an abort: never acceptable.
-        code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    }
-}
 
 /// Runs `args` with `--json`, expecting exit status `code` and a JSON document on stdout.
 #[track_caller]

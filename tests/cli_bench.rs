@@ -1,24 +1,11 @@
 //! `trident bench-scaling`: a tiny run of the scaling table and of the seed
 //! robot's workloads, their shapes in text and JSON, and bad input.
 
-use std::process::Command;
+mod common;
+
+use common::trident;
 
 use serde_json::Value;
-
-struct Output {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn trident(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_trident")).args(args).output().expect("trident runs");
-    Output {
-        code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    }
-}
 
 #[track_caller]
 fn json(args: &[&str]) -> Value {

@@ -10,7 +10,6 @@ mod common;
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_PI_2, FRAC_PI_4, PI};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use approx::assert_relative_eq;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Matrix6xX, Rotation3, Translation3, Unit, Vector3};
@@ -23,7 +22,7 @@ use trident::{
     Twist, UrdfError, UrdfOptions, UrdfRobot,
 };
 
-use common::Lcg;
+use common::{trident, Lcg};
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/urdf");
 const SEED_TOML: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
@@ -1185,21 +1184,6 @@ fn elements_trident_does_not_model_are_ignored() {
 }
 
 // ---------------------------------------------------------------- the command line
-
-struct Output {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn trident(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_trident")).args(args).output().expect("trident runs");
-    Output {
-        code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    }
-}
 
 #[track_caller]
 fn cli_json(args: &[&str]) -> Value {

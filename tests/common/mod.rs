@@ -31,3 +31,21 @@ impl Lcg {
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
+
+/// What a run of the `trident` binary printed, and its exit status.
+pub struct Output {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+/// Runs the `trident` binary with `args`.
+pub fn trident(args: &[&str]) -> Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trident")).args(args).output().expect("trident runs");
+    Output {
+        // None means killed by a signal, e.g. an abort: never acceptable.
+        code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),
+        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
+        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
+    }
+}
