@@ -2,11 +2,10 @@
 //! counting global allocator proves it.
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod counting;
 
 use common::seed_robot_at_start;
+use counting::allocations;
 use nalgebra::{Matrix3xX, Matrix6xX};
 use trident::kinematics::{
     body_jacobian_into, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into,
@@ -16,53 +15,13 @@ use trident::{
     WristPartitioned, WristSettings,
 };
 
-struct Counting;
-
-thread_local! {
-    /// Per thread: the test harness allocates on its own threads while a
-    /// test runs, and must not count.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by `f` on this thread (the step is single-threaded).
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
-}
-
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 #[test]
 fn the_counter_sees_an_allocation() {
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))) >= 1);
 }
 
 #[test]
 fn kinematics_does_not_allocate() {
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (model, frames, q) = seed_robot_at_start();
     let mut data = KinData::new(&model);
     let mut j6 = Matrix6xX::zeros(model.nq());
@@ -86,7 +45,6 @@ fn kinematics_does_not_allocate() {
 
 #[test]
 fn resolver_steps_do_not_allocate() {
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (model, frames, q) = seed_robot_at_start();
     let mut data = KinData::new(&model);
     forward_kinematics(&model, &mut data, &q);
@@ -118,7 +76,6 @@ fn resolver_steps_do_not_allocate() {
 fn qp_steps_do_not_allocate() {
     use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, LevelOutcome, MinTorque, MinVelocity, Task};
     use trident::{LevelSpec, QpResolver, QpSettings};
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (model, frames, q) = seed_robot_at_start();
     let tracking: Vec<Box<dyn Task>> =
         frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect();

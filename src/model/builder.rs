@@ -262,19 +262,7 @@ impl ModelBuilder {
             frames.push(Frame { name: def.name.clone(), joint, pose0: def.pose0 });
         }
 
-        let supports = frames
-            .iter()
-            .map(|f| {
-                let mut path = Vec::new();
-                let mut j = f.joint;
-                while let Some(i) = j {
-                    path.push(i);
-                    j = joints[i].parent;
-                }
-                path.reverse();
-                path
-            })
-            .collect();
+        let supports = super::supports_of(&joints, &frames);
         Ok(Model { name: self.name, joints, frames, supports, gravity: self.gravity })
     }
 }

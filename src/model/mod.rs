@@ -101,6 +101,24 @@ pub struct Model {
     pub(crate) gravity: Vector3<f64>,
 }
 
+/// Per frame: the joints from the base to the frame, ascending (parents come
+/// before children, so walking up and reversing sorts them).
+pub(crate) fn supports_of(joints: &[Joint], frames: &[Frame]) -> Vec<Vec<JointId>> {
+    frames
+        .iter()
+        .map(|f| {
+            let mut path = Vec::new();
+            let mut j = f.joint;
+            while let Some(i) = j {
+                path.push(i);
+                j = joints[i].parent;
+            }
+            path.reverse();
+            path
+        })
+        .collect()
+}
+
 impl Model {
     pub fn name(&self) -> &str {
         &self.name

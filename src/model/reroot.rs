@@ -172,19 +172,7 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
         .iter()
         .map(|f| Frame { name: f.name.clone(), joint: mover(f.joint).map(|m| new_of_old[m]), pose0: t * f.pose0 })
         .collect();
-    let supports = frames
-        .iter()
-        .map(|f| {
-            let mut path = Vec::new();
-            let mut j = f.joint;
-            while let Some(i) = j {
-                path.push(i);
-                j = joints[i].parent;
-            }
-            path.reverse();
-            path
-        })
-        .collect();
+    let supports = super::supports_of(&joints, &frames);
     let old_base_mover = mover(None).map(|m| new_of_old[m]);
     let reversed = order.iter().map(|&o| on_path(o)).collect();
     let base_inertia = carry(new_base.map_or(base, |a| &model.joint(a).inertia));

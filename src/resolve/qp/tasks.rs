@@ -160,18 +160,24 @@ pub struct RelativeTask {
     frame: FrameId,
     reference: FrameId,
     gain: f64,
+    /// Per joint: +1 if it moves only `frame`, −1 only `reference`, 0 both
+    /// or neither (the shared trunk moves them alike: its columns cancel).
+    signs: Vec<f64>,
     held: Option<crate::math::Se3>,
 }
 
 impl RelativeTask {
     pub fn new(model: &Model, frame: FrameId, reference: FrameId, gain: f64) -> Self {
         let name = format!("{} in {}", model.frame(frame).name, model.frame(reference).name);
-        Self { name, frame, reference, gain, held: None }
-    }
-
-    /// The relative pose g_ref⁻¹ g at `kin`.
-    pub fn relative_pose(&self, kin: &KinData) -> crate::math::Se3 {
-        kin.frame_pose(self.reference).inverse() * *kin.frame_pose(self.frame)
+        let (on, on_ref) = (model.supports(frame), model.supports(reference));
+        let signs = (0..model.nq())
+            .map(|j| match (on.contains(&j), on_ref.contains(&j)) {
+                (true, false) => 1.0,
+                (false, true) => -1.0,
+                _ => 0.0,
+            })
+            .collect();
+        Self { name, frame, reference, gain, signs, held: None }
     }
 }
 
@@ -182,9 +188,8 @@ impl Task for RelativeTask {
     fn rows(&self, _model: &Model) -> usize {
         6
     }
-    fn pattern(&self, model: &Model, _row: usize, joint: usize) -> bool {
-        // The joints both frames share move them alike: their columns cancel.
-        model.supports(self.frame).contains(&joint) != model.supports(self.reference).contains(&joint)
+    fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
+        self.signs[joint] != 0.0
     }
     fn frame(&self) -> Option<FrameId> {
         Some(self.frame)
@@ -192,13 +197,7 @@ impl Task for RelativeTask {
     fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
         let inv = ctx.kin.frame_pose(self.reference).inverse();
         let rel = inv * *ctx.kin.frame_pose(self.frame);
-        let (on, on_ref) = (ctx.model.supports(self.frame), ctx.model.supports(self.reference));
-        for j in 0..ctx.model.nq() {
-            let sign = match (on.contains(&j), on_ref.contains(&j)) {
-                (true, false) => 1.0,
-                (false, true) => -1.0,
-                _ => continue,
-            };
+        for (j, &sign) in self.signs.iter().enumerate().filter(|(_, &s)| s != 0.0) {
             let col = inv.act_twist(ctx.kin.joint_twist(j)) * sign;
             for r in 0..6 {
                 a[(r, j)] = col[r];
