@@ -20,7 +20,8 @@ pub struct StepRecord {
     /// Per tracked frame: position (m) and orientation (rad) error.
     pub position_error: Vec<f64>,
     pub orientation_error: Vec<f64>,
-    /// Joint torques for the step's acceleration (q̈ = (q̇ − q̇_prev)/dt).
+    /// Joint torques for the step's acceleration (q̈ = (q̇ − q̇_prev)/dt) at
+    /// the state before the step (semi-implicit Euler, as `q` integrates).
     pub torque: Vec<f64>,
     pub manipulability: Vec<f64>,
     /// Per grasp of the scenario: how far the carried frame's pose in its
@@ -261,7 +262,8 @@ fn run_phases(
         let qd = result.qd.clone();
         let status = result.status;
         let qdd: Vec<f64> = qd.iter().zip(&state.qd).map(|(a, b)| (a - b) / dt).collect();
-        inverse_dynamics_into(m, &mut dynamics, &state.q, &qd, &qdd, &mut torque);
+        // Forces at the state before the step, as the integration applies them.
+        inverse_dynamics_into(m, &mut dynamics, &state.q, &state.qd, &qdd, &mut torque);
         let in_model_order = |v: &[f64]| {
             let mut out = vec![0.0; n];
             for (x, &o) in v.iter().zip(&orig_of_cur) {
