@@ -113,4 +113,22 @@ fn qp_steps_do_not_allocate() {
             assert_eq!(n, 0, "the dense path allocated");
         }
     }
+    // A free joint adds its dynamics rows (M and h every step), and nothing
+    // that allocates.
+    plain.release(&model, 4, 0.1).unwrap();
+    for (speed, uses_qp) in [(1e-5, false), (1.0, true)] {
+        let targets: Vec<Target> =
+            frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(speed), pose: None }).collect();
+        let state = State::at_rest(q.clone());
+        plain.step(&model, &state, &targets, 0.01);
+        assert_eq!(plain.report().used_qp, uses_qp, "speed {speed}");
+        let mut solves = 0;
+        let n = allocations(|| {
+            for _ in 0..5 {
+                plain.step(&model, &state, &targets, 0.01);
+                solves += plain.report().levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Qp(_))).count();
+            }
+        });
+        assert!(n <= 3 * solves, "with a free joint the QP step allocated {n} times in {solves} clarabel solves");
+    }
 }

@@ -415,3 +415,51 @@ fn a_step_does_not_depend_on_the_steps_before_it() {
         state.qd = qd;
     }
 }
+
+#[test]
+fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
+    use trident::dynamics::{bias_into, mass_matrix_into, DynData};
+    let (model, frames, q) = seed_robot_at_start();
+    let n = model.nq();
+    let mut qp = with_levels(&model, &frames, vec![Box::new(MinVelocity)]);
+    let free = [4, 12]; // a trunk joint and one of branch 3's
+    for j in free {
+        qp.release(&model, j, 0.2).unwrap();
+    }
+    let mut rng = Lcg(11);
+    let dt = 0.01;
+    let (mut dynamics, mut mass, mut bias) = (DynData::new(&model), DMatrix::zeros(n, n), vec![0.0; n]);
+    for trial in 0..6 {
+        // Slow targets from rest (the dense path), then moving with targets
+        // far beyond the limits (clarabel's).
+        let slow = trial < 2;
+        let targets = twists(&mut rng, &frames, if slow { 1e-5 } else { 1.0 });
+        let speed = if slow { 0.0 } else { 0.3 };
+        let qd: Vec<f64> = (0..n).map(|k| speed * model.joint(k).limits.velocity * rng.next()).collect();
+        let state = State { q: q.clone(), qd: qd.clone() };
+        let r = qp.step(&model, &state, &targets, dt).clone();
+        assert!(!matches!(r.status, Status::Failed(_)), "{}", r.status);
+        assert_eq!(qp.report().used_qp, !slow, "trial {trial}");
+        mass_matrix_into(&model, &mut dynamics, &q, &mut mass);
+        bias_into(&model, &mut dynamics, &q, &qd, &mut bias);
+        for j in free {
+            // τ_j = M_j· q̈ + h_j = −d θ̇_j
+            let tau: f64 = (0..n).map(|c| mass[(j, c)] * (r.qd[c] - qd[c]) / dt).sum::<f64>() + bias[j];
+            let scale: f64 = (0..n).map(|c| (mass[(j, c)] * (r.qd[c] - qd[c]) / dt).abs()).sum::<f64>();
+            assert!((tau + 0.2 * r.qd[j]).abs() <= 1e-5 * (1.0 + scale), "trial {trial}, joint {j}: τ = {tau}");
+        }
+        // The driven joints keep every bound.
+        for k in (0..n).filter(|k| !free.contains(k)) {
+            let l = &model.joint(k).limits;
+            assert!(r.qd[k].abs() <= l.velocity + 1e-9, "velocity bound of joint {k}");
+            if let Some(a) = l.acceleration {
+                assert!((r.qd[k] - qd[k]).abs() <= a * dt + 1e-9, "acceleration bound of joint {k}");
+            }
+        }
+    }
+    // Locked again, a joint holds still and its row is gone.
+    qp.lock(4);
+    let r = qp.step(&model, &State::at_rest(q.clone()), &twists(&mut rng, &frames, 0.01), dt);
+    assert_eq!(r.qd[4], 0.0);
+    assert!(!qp.is_free(4) && qp.is_free(12));
+}

@@ -12,7 +12,7 @@ use serde_json::{json, Map, Value};
 
 use nalgebra::DMatrix;
 use trident::dynamics::{bias_into, gravity_into, mass_matrix_into, DynData};
-use trident::experiment::{default_variants, prepare, Sweep, SweepOptions};
+use trident::experiment::{default_variants, prepare, Sweep, SweepOptions, Violations};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::spec::pose_from_rows;
 use trident::resolve::config::{ResolverKind, ResolverSpec};
@@ -567,16 +567,17 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
         let (p, o) = (p.unwrap_or(f64::NAN), o.unwrap_or(f64::NAN));
         println!("grasp {name}: held to {p:.3e} m and {o:.3e} rad at worst");
     }
-    let v = &metrics.violations;
-    println!(
-        "limit violations: position {} (worst {:.2e}), velocity {} (worst {:.2e}), acceleration {} (worst {:.2e})",
-        v.position.count,
-        v.position.worst,
-        v.velocity.count,
-        v.velocity.worst,
-        v.acceleration.count,
-        v.acceleration.worst
-    );
+    let line = |v: &Violations| {
+        let (p, s, a) = (&v.position, &v.velocity, &v.acceleration);
+        format!(
+            "position {} (worst {:.2e}), velocity {} (worst {:.2e}), acceleration {} (worst {:.2e})",
+            p.count, p.worst, s.count, s.worst, a.count, a.worst
+        )
+    };
+    println!("limit violations: {}", line(&metrics.violations));
+    if let Some(free) = &metrics.free_joints {
+        println!("free joints past their limits (no actuator holds them): {}", line(free));
+    }
     println!(
         "torque peak {:.3} rms {:.3}; min clearance {}; steps degraded {} failed {}; step time median {:.1} µs p99 {:.1} µs",
         metrics.torque.peak,

@@ -64,7 +64,12 @@ pub struct Metrics {
     /// of the carried frame in its carrier's frame; absent without grasps.
     #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
     pub grasps: serde_json::Map<String, serde_json::Value>,
+    /// Of the joints while driven (or locked).
     pub violations: Violations,
+    /// How far joints let swing freely by a fault went past their limits
+    /// (no actuator holds them; a hard stop would); absent without such.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub free_joints: Option<Violations>,
     pub torque: Torque,
     /// Smallest distance between watched bodies (null with none).
     pub min_clearance: Option<f64>,
@@ -103,10 +108,11 @@ impl Metrics {
             });
             grasps.insert(name.clone(), g);
         }
-        let mut violations = Violations::default();
+        let (mut violations, mut free_joints) = (Violations::default(), Violations::default());
         let mut prev: Option<&[f64]> = None;
         for s in &log.steps {
             for (j, joint) in model.joints().iter().enumerate() {
+                let violations = if log.is_free(j, s.t) { &mut free_joints } else { &mut violations };
                 let l = &joint.limits;
                 // The position the step leads to, after integration.
                 let next = s.q[j] + s.qd[j] * log.dt;
@@ -128,6 +134,7 @@ impl Metrics {
             frames,
             grasps,
             violations,
+            free_joints: (!log.free.is_empty()).then_some(free_joints),
             torque: Torque { peak: torques().map(f64::abs).fold(0.0, f64::max), rms: rms(&mut torques()) },
             min_clearance: min_clearance.is_finite().then_some(min_clearance),
             steps: Steps {

@@ -18,6 +18,8 @@ pub use compare::{compare, default_variants, markdown, Variant, VariantRun};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
 pub use play::{prepare, Prepared};
-pub use runner::{run_scenario, run_scenario_switching, run_scenario_with, ResolverFactory, RunLog, StepRecord};
+pub use runner::{
+    run_scenario, run_scenario_switching, run_scenario_with, FreeSpan, ResolverFactory, RunLog, StepRecord,
+};
 pub use snapshots::snapshots;
 pub use sweep::{index, run_sweep, Case, Sweep, SweepOptions, SweepOutcome};

@@ -52,7 +52,7 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
     }
     .map_err(|e| format!("{file}: {e}"))?;
     if !scenario.faults.is_empty() && spec.kind != ResolverKind::Qp {
-        return Err(format!("{file}: the scenario's faults lock joints, which only the QP resolver can"));
+        return Err(format!("{file}: the scenario's faults lock or free joints, which only the QP resolver can"));
     }
     Ok(Prepared { scenario, spec, resolver, q0: start.q })
 }

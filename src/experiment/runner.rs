@@ -9,7 +9,7 @@ use crate::math::{so3, Se3};
 use crate::model::{reroot_with_base, FrameId, Inertia, Model};
 use crate::resolve::qp::{Clearance, World};
 use crate::resolve::{Resolver, State, Status, Target};
-use crate::scenario::{Scenario, Trajectory};
+use crate::scenario::{Fault, FaultMode, Scenario, Trajectory};
 
 /// What one step did, at time `t` (the state before the step).
 #[derive(Clone, Debug, PartialEq)]
@@ -46,7 +46,26 @@ pub struct RunLog {
     /// Why the run stopped before the scenario's end (a base switch that
     /// could not be made), if it did.
     pub stopped: Option<String>,
+    /// The joints let swing freely by a fault: no actuator holds their
+    /// limits then.
+    pub free: Vec<FreeSpan>,
     pub steps: Vec<StepRecord>,
+}
+
+/// Joint `joint` (the model's order) swung freely from `from` until `until`
+/// (s; ∞: to the end).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeSpan {
+    pub joint: usize,
+    pub from: f64,
+    pub until: f64,
+}
+
+impl RunLog {
+    /// Was joint `joint` swinging freely at time `t`?
+    pub fn is_free(&self, joint: usize, t: f64) -> bool {
+        self.free.iter().any(|s| s.joint == joint && s.from <= t && t < s.until)
+    }
 }
 
 /// Runs `scenario` from configuration `q0` at rest.
@@ -157,10 +176,12 @@ fn run_phases(
             .collect(),
         steps: Vec::with_capacity(steps + 1),
         stopped: None,
+        free: Vec::new(),
     };
     let mut torque = vec![0.0; n];
     let mut faults = scenario.faults.iter().peekable();
-    let mut locked: Vec<usize> = Vec::new();
+    // The faults so far, to be applied again to each new phase's resolver.
+    let mut failed: Vec<Fault> = Vec::new();
     let mut switches = scenario.switches.iter().peekable();
     let mut buffer = vec![0.0; n];
     for k in 0..=steps {
@@ -219,8 +240,10 @@ fn run_phases(
                     break;
                 }
             };
-            for &j in &locked {
-                next.lock_joint(cur_of(&orig_of_cur, j));
+            let applied = failed.iter().try_for_each(|f| apply(next.as_mut(), &m, f, cur_of(&orig_of_cur, f.joint)));
+            if let Err(e) = applied {
+                log.stopped = Some(format!("switch at {} s: {e}", sw.at));
+                break;
             }
             phase_resolver = Some(next);
             rerooted = Some(m);
@@ -231,9 +254,22 @@ fn run_phases(
             None => &mut *resolver,
         };
         // `prepare` has checked that a scenario with faults has a QP.
+        let mut fault_failed = None;
         while let Some(f) = faults.next_if(|f| f.at <= t + 0.5 * dt) {
-            locked.push(f.joint);
-            resolver.lock_joint(cur_of(&orig_of_cur, f.joint));
+            failed.push(*f);
+            for span in log.free.iter_mut().filter(|s| s.joint == f.joint && s.until == f64::INFINITY) {
+                span.until = t;
+            }
+            if let FaultMode::Free { .. } = f.mode {
+                log.free.push(FreeSpan { joint: f.joint, from: t, until: f64::INFINITY });
+            }
+            if let Err(e) = apply(resolver, m, f, cur_of(&orig_of_cur, f.joint)) {
+                fault_failed = Some(format!("fault at {} s: {e}", f.at));
+            }
+        }
+        if fault_failed.is_some() {
+            log.stopped = fault_failed;
+            break;
         }
         for (target, (_, traj)) in targets.iter_mut().zip(&trajectories) {
             let (pose, twist, _) = traj.at(t - phase_start);
@@ -294,6 +330,15 @@ fn run_phases(
 
 fn trajectories_targets(trajectories: &[(FrameId, Trajectory)]) -> Vec<Target> {
     trajectories.iter().map(|&(frame, _)| Target { frame, twist: Default::default(), pose: None }).collect()
+}
+
+/// Applies `fault` to `resolver`, for the joint that is `joint` in `model`.
+fn apply(resolver: &mut dyn Resolver, model: &Model, fault: &Fault, joint: usize) -> Result<(), String> {
+    match fault.mode {
+        FaultMode::Lock if resolver.lock_joint(joint) => Ok(()),
+        FaultMode::Lock => Err(format!("the {} resolver cannot lock a joint", resolver.name())),
+        FaultMode::Free { damping } => resolver.release_joint(model, joint, damping),
+    }
 }
 
 /// The current index of joint `orig` of the scenario's model.

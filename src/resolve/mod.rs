@@ -189,6 +189,13 @@ pub trait Resolver {
     fn lock_joint(&mut self, _j: JointId) -> bool {
         false
     }
+
+    /// Lets joint `j` swing freely from the next step on, with viscous
+    /// `damping`, as after an actuator fault that leaves it limp; an error if
+    /// this resolver cannot (only the QP can).
+    fn release_joint(&mut self, _model: &Model, _j: JointId, _damping: f64) -> Result<(), String> {
+        Err(format!("the {} resolver cannot let a joint swing freely; the QP resolver can", self.name()))
+    }
 }
 
 /// Checks the inputs every resolver needs; `frames` are its task frames.

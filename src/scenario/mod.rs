@@ -17,4 +17,4 @@ pub mod spec;
 pub use phases::Switch;
 pub use primitives::{Motion, Segment, Trajectory};
 pub use scaling::TimeScaling;
-pub use spec::{Fault, Grasp, Scenario, ScenarioSpec};
+pub use spec::{Fault, FaultMode, Grasp, Scenario, ScenarioSpec};

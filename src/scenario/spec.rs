@@ -23,6 +23,12 @@
 //! joint = "j9"
 //! at = 8.0
 //!
+//! [[scenario.fault]]              # j4 goes limp at 10 s: it swings freely,
+//! joint = "j4"                    # with viscous damping (default 0)
+//! at = 10.0
+//! mode = "free"
+//! damping = 0.5
+//!
 //! [[scenario.switch]]             # walking: at 5 s E2 has gripped a handhold
 //! at = 5.0
 //! base = "E2"                     # E2's link becomes the base
@@ -46,7 +52,8 @@ pub struct ScenarioSpec {
     pub dt: f64,
     #[serde(default)]
     pub frame: Vec<toml::Spanned<FrameTrajectorySpec>>,
-    /// Actuator faults: `{ joint = "j9", at = 8.0 }` locks j9 from 8 s on.
+    /// Actuator faults: `{ joint = "j9", at = 8.0 }` locks j9 from 8 s on;
+    /// with `mode = "free"` it swings freely instead.
     #[serde(default)]
     pub fault: Vec<toml::Spanned<FaultSpec>>,
     /// Base switches, in time order: `{ at = 5.0, base = "E2", frame = [..] }`.
@@ -68,13 +75,35 @@ pub struct SwitchSpec {
 pub struct FaultSpec {
     pub joint: String,
     pub at: f64,
+    #[serde(default)]
+    pub mode: FaultModeSpec,
+    /// Viscous damping of a free joint, N·m·s/rad (N·s/m if prismatic).
+    pub damping: Option<f64>,
 }
 
-/// A joint locked from time `at` (s) on: its actuator has failed and brakes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaultModeSpec {
+    #[default]
+    Lock,
+    Free,
+}
+
+/// A joint's actuator failing at time `at` (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fault {
     pub joint: JointId,
     pub at: f64,
+    pub mode: FaultMode,
+}
+
+/// What a failed actuator does to its joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FaultMode {
+    /// It brakes and holds the joint still.
+    Lock,
+    /// It goes limp: no torque but viscous `damping` acts on the joint.
+    Free { damping: f64 },
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -214,7 +243,22 @@ impl ScenarioSpec {
                 let msg = format!("must be a finite time ≥ 0 s, got {}", f.at);
                 return Err((format!("scenario.fault[{k}].at"), msg, span));
             }
-            faults.push(Fault { joint, at: f.at });
+            let mode = match (f.mode, f.damping) {
+                (FaultModeSpec::Lock, None) => FaultMode::Lock,
+                (FaultModeSpec::Lock, Some(_)) => {
+                    let msg = "damping is for a joint that swings freely: add mode = \"free\"".to_string();
+                    return Err((format!("scenario.fault[{k}].damping"), msg, span));
+                }
+                (FaultModeSpec::Free, damping) => {
+                    let damping = damping.unwrap_or(0.0);
+                    if !(damping.is_finite() && damping >= 0.0) {
+                        let msg = format!("must be finite and ≥ 0, got {damping}");
+                        return Err((format!("scenario.fault[{k}].damping"), msg, span));
+                    }
+                    FaultMode::Free { damping }
+                }
+            };
+            faults.push(Fault { joint, at: f.at, mode });
         }
         faults.sort_by(|a, b| a.at.total_cmp(&b.at));
         let mut switches: Vec<Switch> = Vec::new();

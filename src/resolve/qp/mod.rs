@@ -9,6 +9,9 @@
 //! constraints (the joint box of [`bounds`]) hold at every level; task rows
 //! carry slack variables, so level 1 is never infeasible.
 //!
+//! A joint let go by a fault ([`QpResolver::release`]) adds its zero-torque
+//! row, a hard equality held at every level (see `free`).
+//!
 //! First the equality-only cascade is solved densely in closed form; when its
 //! θ̇ already satisfies every bound it is the exact optimum of the
 //! constrained hierarchy and clarabel is not called. Otherwise each level is
@@ -17,6 +20,7 @@
 mod bounds;
 mod cascade;
 pub mod clearance;
+mod free;
 mod level;
 mod tasks;
 
@@ -40,6 +44,7 @@ use crate::dynamics::{bias_into, mass_matrix_into, DynData};
 use crate::kinematics::{forward_kinematics, KinData, StackedJacobian};
 use crate::model::{FrameId, JointId, Model};
 use cascade::EqualityCascade;
+use free::FreeJoints;
 use level::LevelQp;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,11 +203,72 @@ pub struct QpResolver {
     active_b: Vec<f64>,
     clearance: Clearance,
     locked: Vec<bool>,
+    free: FreeJoints,
     lower: Vec<f64>,
     upper: Vec<f64>,
     x: Vec<f64>,
     result: StepResult,
     report: QpReport,
+}
+
+/// A level's task rows: its tasks, the first row of each and the rows'
+/// weights.
+struct TaskRows<'a> {
+    tasks: &'a [Box<dyn Task>],
+    offsets: &'a [usize],
+    row_weight: &'a [f64],
+}
+
+impl TaskRows<'_> {
+    fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool {
+        let k = self.offsets.iter().rposition(|&o| o <= row).unwrap_or(0);
+        self.tasks[k].pattern(model, row - self.offsets[k], joint)
+    }
+}
+
+impl Level {
+    fn task_rows(&self) -> TaskRows<'_> {
+        TaskRows { tasks: &self.tasks, offsets: &self.offsets, row_weight: &self.row_weight }
+    }
+}
+
+/// A level's clarabel QP below the levels `above`. Its rows, in order: its
+/// task rows, the joint box (2 n), each row of the levels above held both
+/// ways, a damper per clearance pair and each free joint's dynamics row held
+/// both ways.
+fn level_qp(
+    model: &Model,
+    own: &TaskRows<'_>,
+    above: &[Level],
+    clearance: &Clearance,
+    free: &FreeJoints,
+    settings: &QpSettings,
+) -> Result<LevelQp, String> {
+    let n = model.nq();
+    let rows = own.row_weight.len();
+    let higher: Vec<(usize, usize)> =
+        above.iter().enumerate().flat_map(|(i, l)| (0..l.rows).map(move |r| (i, r))).collect();
+    let pattern = |r: usize, c: usize| -> bool {
+        if r < rows {
+            return own.pattern(model, r, c);
+        }
+        let r = r - rows;
+        if r < 2 * n {
+            return r % n == c;
+        }
+        let r = r - 2 * n;
+        if r < 2 * higher.len() {
+            let (i, hr) = higher[r / 2];
+            return above[i].task_rows().pattern(model, hr, c);
+        }
+        let r = r - 2 * higher.len();
+        if r < clearance.len() {
+            return clearance.pattern(model, r, c);
+        }
+        free.pattern(model, (r - clearance.len()) / 2, c)
+    };
+    let inequalities = 2 * n + 2 * higher.len() + clearance.len() + 2 * free.rows();
+    LevelQp::new(n, rows, inequalities, own.row_weight, pattern, settings)
 }
 
 impl QpResolver {
@@ -248,8 +314,8 @@ impl QpResolver {
             needs.mass_factor |= t.needs().mass_factor;
         }
 
+        let free = FreeJoints::new(n);
         let mut built: Vec<Level> = Vec::with_capacity(grouped.len());
-        let mut above = 0; // rows of the levels above
         let mut max_rows = 0;
         for group in grouped {
             let mut offsets = Vec::new();
@@ -262,30 +328,8 @@ impl QpResolver {
             }
             let rows = row_weight.len();
             max_rows = max_rows.max(rows);
-            // Row pattern of every task row, for this level and the ones below.
-            let task_pattern = |tasks: &[Box<dyn Task>], offsets: &[usize], r: usize, c: usize| {
-                let k = offsets.iter().rposition(|&o| o <= r).unwrap_or(0);
-                tasks[k].pattern(model, r - offsets[k], c)
-            };
-            let higher: Vec<(usize, usize)> =
-                built.iter().enumerate().flat_map(|(i, l)| (0..l.rows).map(move |r| (i, r))).collect();
-            let pattern = |r: usize, c: usize| -> bool {
-                if r < rows {
-                    return task_pattern(&tasks, &offsets, r, c);
-                }
-                let r = r - rows;
-                if r < 2 * n {
-                    return r % n == c;
-                }
-                let r = r - 2 * n;
-                if r < 2 * higher.len() {
-                    let (i, hr) = higher[r / 2];
-                    return task_pattern(&built[i].tasks, &built[i].offsets, hr, c);
-                }
-                clearance.pattern(model, r - 2 * higher.len(), c)
-            };
-            let qp = LevelQp::new(n, rows, 2 * n + 2 * above + pairs, &row_weight, pattern, &settings)?;
-            above += rows;
+            let own = TaskRows { tasks: &tasks, offsets: &offsets, row_weight: &row_weight };
+            let qp = level_qp(model, &own, &built, &clearance, &free, &settings)?;
             built.push(Level {
                 tasks,
                 offsets,
@@ -325,6 +369,7 @@ impl QpResolver {
             mass_factor: Mat::zeros(n, n),
             factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())),
             locked: vec![false; n],
+            free,
             lower: vec![0.0; n],
             upper: vec![0.0; n],
             x: vec![0.0; n],
@@ -336,11 +381,37 @@ impl QpResolver {
     /// Locks joint `j` (an actuator failure): from the next step θ̇_j = 0 and
     /// the remaining redundancy serves the tasks.
     pub fn lock(&mut self, j: JointId) {
+        self.free.hold(j);
         self.locked[j] = true;
     }
 
     pub fn unlock(&mut self, j: JointId) {
         self.locked[j] = false;
+    }
+
+    /// Frees joint `j` (an actuator failure that leaves it limp): from the
+    /// next step no torque but viscous `damping` ≥ 0 (N·m·s/rad, N·s/m for a
+    /// prismatic joint) acts on it, the dynamics decide how it moves, and the
+    /// other joints serve the tasks knowing that. Rebuilds the levels' QPs
+    /// the first time a joint is freed: set-up, not a step.
+    pub fn release(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), String> {
+        if !(damping.is_finite() && damping >= 0.0) {
+            return Err(format!("joint `{}`: damping must be finite and ≥ 0, got {damping}", model.joint(j).name));
+        }
+        self.locked[j] = false;
+        if self.free.free(j, damping) {
+            for k in 0..self.levels.len() {
+                let (above, rest) = self.levels.split_at_mut(k);
+                let own = rest[0].task_rows();
+                rest[0].qp = level_qp(model, &own, above, &self.clearance, &self.free, &self.settings)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Is joint `j` swinging freely?
+    pub fn is_free(&self, j: JointId) -> bool {
+        self.free.is_free(j)
     }
 
     pub fn locked(&self) -> &[bool] {
@@ -418,6 +489,9 @@ impl QpResolver {
     /// every bound (then it is clamped onto the box); `None` if an SVD failed.
     fn solve_dense(&mut self) -> Option<(usize, bool)> {
         self.cascade.reset(&mut self.x);
+        if self.free.rows() > 0 {
+            self.cascade.push(self.free.a.as_ref(), &self.free.b, &mut self.x)?;
+        }
         let mut rank1 = 0;
         for (k, level) in self.levels.iter().enumerate() {
             let info = self.cascade.push(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x)?;
@@ -476,6 +550,17 @@ impl QpResolver {
                 qp.b[row] = damper.map_or(clearance::LOOSE, |d| d - 1e-9);
                 row += 1;
             }
+            for r in 0..self.free.rows() {
+                let b = self.free.b[r];
+                let slack = tol * (1.0 + b.abs());
+                for c in 0..n {
+                    *qp.at(row, c) = self.free.a[(r, c)];
+                    *qp.at(row + 1, c) = -self.free.a[(r, c)];
+                }
+                qp.b[row] = b + slack;
+                qp.b[row + 1] = -(b - slack);
+                row += 2;
+            }
             let mut x = std::mem::take(&mut self.x);
             let solve = qp.solve(&mut x);
             let ok = matches!(solve.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
@@ -496,7 +581,7 @@ impl QpResolver {
                 shift = shift.max((clamped - *xj).abs());
                 *xj = clamped;
             }
-            let held = above.iter().all(|h| holds(h, &x, tol, shift));
+            let held = above.iter().all(|h| holds(h, &x, tol, shift)) && self.free.hold_at(&x, tol, shift);
             if !held || !dampers_hold(&self.clearance, &x) {
                 self.x = x;
                 return Some(k);
@@ -549,7 +634,8 @@ impl QpResolver {
         }
         let mut x = std::mem::take(&mut self.x);
         self.cascade.reset(&mut x);
-        let mut ok = self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], &mut x).is_some();
+        let mut ok = self.free.rows() == 0 || self.cascade.push(self.free.a.as_ref(), &self.free.b, &mut x).is_some();
+        ok = ok && self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], &mut x).is_some();
         for l in &self.levels {
             ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, &mut x).is_some();
         }
@@ -673,6 +759,10 @@ impl Resolver for QpResolver {
         true
     }
 
+    fn release_joint(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), String> {
+        self.release(model, j, damping)
+    }
+
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
         let start = Instant::now();
         let n = model.nq();
@@ -687,7 +777,7 @@ impl Resolver for QpResolver {
         self.stacked.update(&self.kin);
         self.clearance.update(model, &self.kin);
         self.report.min_clearance = self.clearance.min_distance();
-        if self.needs.dynamics {
+        if self.needs.dynamics || self.free.any() {
             mass_matrix_into(model, &mut self.dynamics, &state.q, &mut self.mass);
             bias_into(model, &mut self.dynamics, &state.q, &state.qd, &mut self.bias);
         }
@@ -697,8 +787,12 @@ impl Resolver for QpResolver {
         let joint_box = |qp: &mut Self, accelerate: bool| {
             let (lower, upper) = (&mut qp.lower, &mut qp.upper);
             let zone = qp.settings.limit_zone;
-            bounds::joint_box(model, &state.q, &state.qd, dt, &qp.locked, zone, accelerate, lower, upper)
+            let conflicts =
+                bounds::joint_box(model, &state.q, &state.qd, dt, &qp.locked, zone, accelerate, lower, upper);
+            qp.free.widen(model, lower, upper);
+            conflicts
         };
+        self.free.write(&self.mass, &self.bias, &state.qd, dt, &self.locked);
         self.report.conflicts = joint_box(self, true);
         self.write_tasks(model, state, targets, dt);
         let (mut failed, mut rank1) = self.solve_levels(n);
