@@ -22,6 +22,7 @@ use crate::model::{JointId, Model};
 /// in-place updates need finite bounds.
 const WIDE: f64 = 100.0;
 
+#[derive(Clone)]
 pub(crate) struct FreeJoints {
     /// Per joint: its damping (N·m·s/rad or N·s/m) while it swings freely.
     damping: Vec<Option<f64>>,

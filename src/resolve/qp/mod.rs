@@ -398,14 +398,19 @@ impl QpResolver {
         if !(damping.is_finite() && damping >= 0.0) {
             return Err(format!("joint `{}`: damping must be finite and ≥ 0, got {damping}", model.joint(j).name));
         }
-        self.locked[j] = false;
-        if self.free.free(j, damping) {
-            for k in 0..self.levels.len() {
-                let (above, rest) = self.levels.split_at_mut(k);
-                let own = rest[0].task_rows();
-                rest[0].qp = level_qp(model, &own, above, &self.clearance, &self.free, &self.settings)?;
+        let mut free = self.free.clone();
+        if free.free(j, damping) {
+            // Every level's QP with the new row, or none if one fails.
+            let (levels, clearance, settings) = (&self.levels, &self.clearance, &self.settings);
+            let qps = (0..levels.len())
+                .map(|k| level_qp(model, &levels[k].task_rows(), &levels[..k], clearance, &free, settings))
+                .collect::<Result<Vec<_>, _>>()?;
+            for (level, qp) in self.levels.iter_mut().zip(qps) {
+                level.qp = qp;
             }
         }
+        self.free = free;
+        self.locked[j] = false;
         Ok(())
     }
 
