@@ -3,12 +3,16 @@
 
 mod common;
 
+use std::sync::OnceLock;
+
 use common::Lcg;
-use nalgebra::Matrix6xX;
-use trident::experiment::{prepare, Metrics};
+use nalgebra::{Matrix6xX, Vector3};
+use trident::experiment::{prepare, run_scenario, Metrics, RunLog};
 use trident::kinematics::spatial_jacobian_into;
+use trident::math::so3;
 use trident::model::{reroot, reroot_with_base};
-use trident::{forward_kinematics, load_problem, KinData, Model, Se3};
+use trident::{forward_kinematics, load_problem, solve_pose, IkSettings, KinData, Model, Problem, Se3};
+use trident::{Unified, UnifiedSettings};
 
 fn robot() -> Model {
     load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal15.toml")).expect("robot loads").model
@@ -151,14 +155,23 @@ fn q_and_qd_round_trip_and_switching_back_restores_the_model() {
     }
 }
 
+/// `problems/walk.toml` and its run, played once for every test here.
+fn walk() -> &'static (Problem, RunLog) {
+    static WALK: OnceLock<(Problem, RunLog)> = OnceLock::new();
+    WALK.get_or_init(|| {
+        let problem = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/walk.toml")).expect("walk loads");
+        let log = prepare(&problem, None).unwrap().play(&problem, &mut |_, _| {});
+        assert!(log.stopped.is_none(), "{:?}", log.stopped);
+        (problem, log)
+    })
+}
+
 #[test]
 fn walk_toml_walks_two_switches_within_every_limit() {
-    let problem = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/walk.toml")).expect("walk loads");
+    let (problem, log) = walk();
     let scenario = problem.scenario.as_ref().unwrap();
     assert!(scenario.switches.len() >= 2, "at least two base switches");
-    let mut prepared = prepare(&problem, None).unwrap();
-    let log = prepared.play(&problem, &mut |_, _| {});
-    let metrics = Metrics::of(&problem.model, &log);
+    let metrics = Metrics::of(&problem.model, log);
     let v = metrics.violations;
     assert_eq!((v.position.count, v.velocity.count, v.acceleration.count), (0, 0, 0), "{v:?}");
     assert_eq!(metrics.steps.failed, 0);
@@ -192,4 +205,101 @@ fn walk_toml_walks_two_switches_within_every_limit() {
     let idx = |f: &str| log.frames.iter().position(|n| n == f).unwrap();
     let at_h2 = log.steps.iter().find(|s| s.t >= 22.9).unwrap();
     assert!(at_h2.position_error[idx("E1")] < 1e-3);
+}
+
+/// The handholds of `walk.toml`: H0 at the origin, then 1.2 m apart along -x.
+fn handhold(k: usize) -> Vector3<f64> {
+    Vector3::new(-1.2 * k as f64, 0.0, 0.0)
+}
+
+/// Per step of the walk: every frame's world pose by the log, the model's
+/// forward kinematics at the step's q moved to the step's base.
+fn world_poses(model: &Model, log: &RunLog) -> Vec<Vec<Se3>> {
+    let mut kin = KinData::new(model);
+    log.steps
+        .iter()
+        .map(|s| {
+            forward_kinematics(model, &mut kin, &s.q);
+            (0..model.frames().len()).map(|f| s.base * *kin.frame_pose(f)).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn the_logged_base_puts_each_tracked_frame_where_the_runner_measured_it() {
+    let (problem, log) = walk();
+    let m = &problem.model;
+    let poses = world_poses(m, log);
+    let ids: Vec<usize> = log.frames.iter().map(|f| m.frame_id(f).unwrap()).collect();
+    let mut checked = 0;
+    for (step, poses) in log.steps.iter().zip(&poses) {
+        for (i, &f) in ids.iter().enumerate() {
+            let Some(gd) = step.target[i] else { continue };
+            let g = poses[f];
+            let position = (gd.translation - g.translation).norm();
+            let orientation = so3::log(&(gd.rotation * g.rotation.transpose())).norm();
+            let d = (position - step.position_error[i]).abs().max((orientation - step.orientation_error[i]).abs());
+            assert!(d < 1e-9, "{} at {} s: the log's pose is {d:e} off the measured one", log.frames[i], step.t);
+            checked += 1;
+        }
+    }
+    // One frame is tracked at a time: E2, then E1, then E2 again.
+    assert_eq!(checked, log.steps.len());
+    let tracked = |t: f64| {
+        let step = log.steps.iter().find(|s| s.t >= t).unwrap();
+        log.frames.iter().zip(&step.target).filter(|(_, g)| g.is_some()).map(|(f, _)| f.as_str()).collect::<Vec<_>>()
+    };
+    assert_eq!((tracked(2.0), tracked(10.0), tracked(30.0)), (vec!["E2"], vec!["E1"], vec!["E2"]));
+}
+
+#[test]
+fn the_gripping_end_stays_at_its_handhold_through_its_phase_and_nothing_jumps() {
+    let (problem, log) = walk();
+    let (m, scenario) = (&problem.model, problem.scenario.as_ref().unwrap());
+    let poses = world_poses(m, log);
+    let e1 = m.frame_id("E1").unwrap();
+    // Each phase: from when, which frame is the base and at which handhold.
+    let mut phases = vec![(0.0, e1, handhold(0))];
+    for (k, sw) in scenario.switches.iter().enumerate() {
+        phases.push((sw.at, sw.base, handhold(k + 1)));
+    }
+    for (p, &(from, base, hold)) in phases.iter().enumerate() {
+        let until = phases.get(p + 1).map_or(f64::INFINITY, |next| next.0);
+        let within: Vec<usize> = (0..log.steps.len()).filter(|&k| (from..until).contains(&log.steps[k].t)).collect();
+        let first = poses[within[0]][base];
+        // The switch comes when the end has come down onto its handhold.
+        assert!((first.translation - hold).norm() < 1e-3, "phase {p}: the base is at {:?}", first.translation);
+        for &k in &within {
+            let d = (poses[k][base].to_matrix() - first.to_matrix()).amax();
+            assert!(d < 1e-9, "phase {p}: {} moved by {d:e} at {} s", m.frame(base).name, log.steps[k].t);
+        }
+    }
+    // Across the switches too, every frame (E3, not tracked, as well) moves
+    // less than 1 cm a step (6 mm at most here), never by a jump.
+    for (k, pair) in poses.windows(2).enumerate() {
+        for (f, (before, after)) in pair[0].iter().zip(&pair[1]).enumerate() {
+            let d = (after.translation - before.translation).norm();
+            assert!(d < 0.01, "{} jumps by {d} m at {} s", m.frame(f).name, log.steps[k + 1].t);
+        }
+    }
+    // The walk ends with E2 on H3.
+    let e2 = m.frame_id("E2").unwrap();
+    let end = poses.last().unwrap()[e2].translation;
+    assert!((end - handhold(3)).norm() < 1e-3, "E2 ends at {end:?}");
+}
+
+#[test]
+fn without_switches_the_base_stays_at_the_origin_and_targets_are_the_trajectories() {
+    let p = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet.toml")).unwrap();
+    let scenario = p.scenario.as_ref().unwrap();
+    let start = solve_pose(&p.model, &p.start.pose_targets(), p.start.seed.as_ref().unwrap(), &IkSettings::default());
+    let frames: Vec<_> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
+    let mut resolver = Unified::new(&p.model, &frames, UnifiedSettings::default());
+    let log = run_scenario(&p.model, scenario, &p.world, &mut resolver, &start.q);
+    assert_eq!(log.steps.len(), 2001);
+    for step in &log.steps {
+        assert_eq!(step.base, Se3::identity(), "at {} s", step.t);
+        let expected: Vec<Option<Se3>> = scenario.trajectories.iter().map(|(_, tr)| Some(tr.at(step.t).0)).collect();
+        assert_eq!(step.target, expected, "at {} s", step.t);
+    }
 }

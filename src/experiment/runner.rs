@@ -29,6 +29,14 @@ pub struct StepRecord {
     pub grasp_orientation_error: Vec<f64>,
     /// Smallest distance between watched bodies (∞ with none).
     pub min_clearance: f64,
+    /// The world pose of the model's base (the scenario's first base link):
+    /// identity until a switch moves it. Any link's world pose is `base` times
+    /// its pose by the model's forward kinematics at `q`, as re-rooting keeps
+    /// every relative pose.
+    pub base: Se3,
+    /// Per frame of [`RunLog::frames`]: its desired pose at this step, `None`
+    /// while the phase does not track it (the base, or idle).
+    pub target: Vec<Option<Se3>>,
     pub status: Status,
     pub step_us: f64,
 }
@@ -88,7 +96,8 @@ pub fn run_scenario_with(
 /// at the configuration reached ([`reroot`]), q and q̇ carried over unchanged
 /// joint by joint (so q̇_prev still bounds the acceleration), and `build`
 /// makes the next phase's resolver; `resolver` plays the first phase. The log
-/// keeps `model`'s joint order, and its frames are every frame tracked in
+/// keeps `model`'s joint order, each step says where `model`'s base link is
+/// then ([`StepRecord::base`]), and its frames are every frame tracked in
 /// some phase: while a frame is not tracked its error is measured from its
 /// pose at the phase's start (zero for the base) and its manipulability is
 /// NaN. Fails if a switch cannot be made or a resolver cannot be built.
@@ -130,6 +139,8 @@ fn run_phases(
     // the current zero configuration relative to `model`'s.
     let mut link_mover: Vec<Option<usize>> = (0..n).map(Some).collect();
     let mut zero_pose = Se3::identity();
+    // The current joint moving `model`'s base link (None while it is the base).
+    let mut base_mover: Option<usize> = None;
     let mut kin = KinData::new(model);
     let mut dynamics = DynData::new(model);
     let mut clearance = Clearance::new(model, world.clone());
@@ -182,6 +193,7 @@ fn run_phases(
             // From the scenario's world, so a link's shapes come back when it
             // stops being the base: each body to the joint now moving its link.
             link_mover = link_mover.iter().map(|&l| r.mover(l)).collect();
+            base_mover = r.mover(base_mover);
             zero_pose = r.base_pose * zero_pose;
             phase_world = world.clone();
             phase_world.bodies.retain(|b| b.joint.is_none_or(|j| link_mover[j].is_some()));
@@ -242,13 +254,18 @@ fn run_phases(
         forward_kinematics(m, &mut kin, &state.q);
         clearance.update(m, &kin);
         let (mut position_error, mut orientation_error, mut manip) = (Vec::new(), Vec::new(), Vec::new());
+        let mut desired = Vec::with_capacity(frames.len());
         for (&frame, held) in frames.iter().zip(&held) {
             let target = targets.iter().find(|t| t.frame == frame);
             let (g, gd) = (kin.frame_pose(frame), target.map_or(*held, |t| t.pose.unwrap_or_default()));
             position_error.push((gd.translation - g.translation).norm());
             orientation_error.push(so3::log(&(gd.rotation * g.rotation.transpose())).norm());
             manip.push(target.map_or(f64::NAN, |_| manipulability(m, &kin, frame)));
+            desired.push(target.and_then(|t| t.pose));
         }
+        // At the current zero configuration `model`'s base link is at
+        // `zero_pose`; its current mover carries it from there.
+        let base = base_mover.map_or(zero_pose, |j| *kin.joint_prefix(j) * zero_pose);
         let (mut grasp_position_error, mut grasp_orientation_error) = (Vec::new(), Vec::new());
         for g in &scenario.grasps {
             let held = kin.frame_pose(g.carrier).inverse() * *kin.frame_pose(g.frame);
@@ -280,6 +297,8 @@ fn run_phases(
             grasp_position_error,
             grasp_orientation_error,
             min_clearance: clearance.min_distance(),
+            base,
+            target: desired,
             status,
             step_us,
         });
