@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use serde_json::Value;
-use trident::experiment::{animation, run_scenario, RunLog};
+use trident::experiment::{animation, prepare, run_scenario, RunLog};
 use trident::geometry::Shape;
 use trident::resolve::qp::Body;
 use trident::{load_problem, solve_pose, IkSettings, IkStatus, Problem, Unified, UnifiedSettings};
@@ -40,8 +40,16 @@ fn cabinet_run() -> (Problem, RunLog) {
     (p, log)
 }
 
+/// `problems/walk.toml`: after its first switch no longer on its first base,
+/// and each frame without a target while it is the base.
+fn walk_run() -> (Problem, RunLog) {
+    let p = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/walk.toml")).unwrap();
+    let log = prepare(&p, None).unwrap().play(&p, &mut |_, _| {});
+    (p, log)
+}
+
 fn page(p: &Problem, log: &RunLog) -> String {
-    animation(&p.model, log, &p.world, p.scenario.as_ref().unwrap())
+    animation(&p.model, log, &p.world)
 }
 
 /// The JSON blob of a page.
@@ -212,8 +220,11 @@ fn the_page_loads_and_draws_its_first_frame_in_a_headless_browser() {
     std::fs::create_dir_all(&dir).unwrap();
     let (p, log) = cabinet_run();
     let (q, broken) = broken_run();
-    // The broken run's first frame has no links to draw; the page must still come up.
-    for (name, html, links) in [("run", page(&p, &log), "16"), ("broken", page(&q, &broken), "0")] {
+    let (w, walk) = walk_run();
+    // The broken run's first frame has no links to draw, and the walk's frames
+    // have targets only some of the time; each page must still come up.
+    let pages = [("run", page(&p, &log), "16"), ("broken", page(&q, &broken), "0"), ("walk", page(&w, &walk), "15")];
+    for (name, html, links) in pages {
         let file = dir.join(format!("{name}.html"));
         std::fs::write(&file, html).unwrap();
         let body = body_after_load(&browser, &file, &dir.join(name));

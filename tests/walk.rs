@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 
 use common::Lcg;
 use nalgebra::{Matrix6xX, Vector3};
-use trident::experiment::{prepare, run_scenario, Metrics, RunLog};
+use serde_json::Value;
+use trident::experiment::{animation, prepare, run_scenario, Metrics, RunLog};
 use trident::kinematics::spatial_jacobian_into;
 use trident::math::so3;
 use trident::model::{reroot, reroot_with_base};
@@ -302,4 +303,41 @@ fn without_switches_the_base_stays_at_the_origin_and_targets_are_the_trajectorie
         let expected: Vec<Option<Se3>> = scenario.trajectories.iter().map(|(_, tr)| Some(tr.at(step.t).0)).collect();
         assert_eq!(step.target, expected, "at {} s", step.t);
     }
+}
+
+/// The JSON blob of an animation page.
+fn animation_data(html: &str) -> Value {
+    let open = "<script type=\"application/json\" id=\"run\">";
+    let start = html.find(open).expect("the page has its data") + open.len();
+    let end = start + html[start..].find("</script>").unwrap();
+    serde_json::from_str(&html[start..end]).expect("the data is JSON")
+}
+
+fn point(v: &Value, k: usize) -> Option<Vector3<f64>> {
+    let x = |i: usize| v.as_array()?.get(3 * k + i)?.as_f64();
+    Some(Vector3::new(x(0)?, x(1)?, x(2)?))
+}
+
+#[test]
+fn the_animation_draws_the_walk_in_the_world_with_a_target_only_where_tracked() {
+    let (problem, log) = walk();
+    let d = animation_data(&animation(&problem.model, log, &problem.world));
+    let t: Vec<f64> = d["t"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let effector = |name: &str| d["effectors"].as_array().unwrap().iter().find(|e| e["name"] == name).unwrap();
+    let link = |name: &str| d["links"].as_array().unwrap().iter().find(|l| l["name"] == name).unwrap();
+    let (e1, e2) = (effector("E1"), effector("E2"));
+    // E2's tool capsule ends at E2; E1, the file's base, is where j1's capsule starts.
+    let (e2_tool, e1_tool) =
+        (|k: usize| point(&link("link j10")["frames"][k], 1), |k| point(&link("link j1")["frames"][k], 0));
+    let near = |p: Option<Vector3<f64>>, q: Vector3<f64>| p.is_some_and(|p| (p - q).norm() < 2e-3);
+    // Mid-swing (14 s): E2 grips H1 and has no target; E1, swinging, has one.
+    let k = t.iter().position(|&x| x >= 14.0).unwrap();
+    assert!(near(point(&e2["actual"][k], 0), handhold(1)) && near(e2_tool(k), handhold(1)), "{}", e2["actual"][k]);
+    assert!(e2["target"][k].is_null() && !e1["target"][k].is_null());
+    assert!(!near(e1_tool(k), handhold(0)), "E1 has left H0");
+    // At the end: E1 grips H2 (no target), E2 is down on H3 (holding its target).
+    let k = t.len() - 1;
+    assert!(near(point(&e1["actual"][k], 0), handhold(2)) && near(e1_tool(k), handhold(2)), "{}", e1["actual"][k]);
+    assert!(near(point(&e2["actual"][k], 0), handhold(3)) && near(e2_tool(k), handhold(3)), "{}", e2["actual"][k]);
+    assert!(e1["target"][k].is_null() && near(point(&e2["target"][k], 0), handhold(3)));
 }

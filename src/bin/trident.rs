@@ -537,7 +537,7 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
         }
     });
     bar.finish_and_clear();
-    let metrics = trident::experiment::write_run(out, m, &log, &p.world, scenario, prepared.settings(p))
+    let metrics = trident::experiment::write_run(out, m, &log, &p.world, prepared.settings(p))
         .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
     println!(
         "{} with the {} resolver: {} steps of {} s, written to {}",

@@ -2,10 +2,12 @@
 //! links, each end effector's target and path, the obstacles, a time slider
 //! and the metrics at the current time.
 //!
-//! The geometry is computed here (world-frame link shapes per frame, target
-//! poses from the scenario) and embedded as one JSON blob; the page
-//! (`animation.html` next to this file) only projects and draws it on a 2-D
-//! canvas, so it needs neither WebGL nor anything fetched at view time.
+//! The geometry is computed here (world-frame link shapes per frame: the
+//! model's forward kinematics moved to the step's base pose, which a base
+//! switch moves; target poses from the log) and embedded as one JSON blob;
+//! the page (`animation.html` next to this file) only projects and draws it
+//! on a 2-D canvas, so it needs neither WebGL nor anything fetched at view
+//! time.
 //!
 //! The blob (`<script type="application/json" id="run">`), lengths in m, angles in rad:
 //! - `robot`, `resolver`, `dt` (control period), `steps` (steps in the run),
@@ -16,8 +18,10 @@
 //!   i), `group` (the index of the one end effector the link serves, −1 for
 //!   the shared trunk) and `frames`: per frame, the points flattened;
 //! - `obstacles`: `name`, `kind` and `points` as for links, and `radius`;
-//! - `effectors`: per tracked frame `name`, per frame `target` (position and
-//!   the rotation's columns, 12 numbers), `actual` (position),
+//! - `effectors`: per frame of the log (each tracked at some time) `name`,
+//!   per frame `target` (position and the rotation's columns, 12 numbers;
+//!   `null` while the frame is not tracked, as a walk's base), `actual`
+//!   (position),
 //!   `position_error`, `orientation_error`, `manipulability`;
 //! - `min_clearance` and `status` per frame, the status being the worst of
 //!   the steps since the previous frame, so decimation hides no failure.
@@ -30,10 +34,9 @@ use serde_json::{json, Value};
 use super::RunLog;
 use crate::geometry::Shape;
 use crate::kinematics::{forward_kinematics, KinData};
-use crate::model::Model;
+use crate::model::{FrameId, Model};
 use crate::resolve::qp::World;
 use crate::resolve::Status;
-use crate::scenario::Scenario;
 
 /// At most this many frames per second of run time and this many frames in
 /// all (plus the last step), so the page stays small; the page interpolates
@@ -44,9 +47,9 @@ const MAX_FRAMES: usize = 1000;
 /// The page, with `__RUN_DATA__` where the JSON goes.
 const TEMPLATE: &str = include_str!("animation.html");
 
-/// `animation.html` for the run `log` of `scenario` among `world`'s bodies.
-pub fn animation(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> String {
-    let json = serde_json::to_string(&data(model, log, world, scenario)).expect("JSON serialises");
+/// `animation.html` for the run `log` of `model` among `world`'s bodies.
+pub fn animation(model: &Model, log: &RunLog, world: &World) -> String {
+    let json = serde_json::to_string(&data(model, log, world)).expect("JSON serialises");
     // Inside <script>, only `</` could end the element early; `<\/` is the same JSON string.
     TEMPLATE.replacen("__RUN_DATA__", &json.replace("</", "<\\/"), 1)
 }
@@ -107,32 +110,29 @@ fn severity(s: &Status) -> u8 {
     }
 }
 
-fn data(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> Value {
+fn data(model: &Model, log: &RunLog, world: &World) -> Value {
     let frames = frame_steps(log.steps.len(), log.dt);
     let links: Vec<_> = world.bodies.iter().filter_map(|b| b.joint.map(|j| (b, j))).collect();
-    let effectors: Vec<_> = scenario.trajectories.iter().map(|(f, _)| *f).collect();
+    let effector_ids: Vec<FrameId> =
+        log.frames.iter().map(|name| model.frame_id(name).expect("the log's frames are the model's")).collect();
     let mut kin = KinData::new(model);
     let mut link_frames = vec![Vec::with_capacity(frames.len()); links.len()];
-    let mut targets = vec![Vec::with_capacity(frames.len()); effectors.len()];
-    let mut actual = vec![Vec::with_capacity(frames.len()); effectors.len()];
+    let mut targets = vec![Vec::with_capacity(frames.len()); effector_ids.len()];
+    let mut actual = vec![Vec::with_capacity(frames.len()); effector_ids.len()];
     let (mut status, mut clearance) = (Vec::new(), Vec::new());
     let mut previous = None;
     for &k in &frames {
         let step = &log.steps[k];
         forward_kinematics(model, &mut kin, &step.q);
         for ((body, joint), out) in links.iter().zip(&mut link_frames) {
-            out.push(points(&shape_points(&body.shape.transformed(kin.joint_prefix(*joint))).1));
+            out.push(points(&shape_points(&body.shape.transformed(&(step.base * *kin.joint_prefix(*joint)))).1));
         }
-        for (e, &frame) in effectors.iter().enumerate() {
-            let g = scenario.trajectories[e].1.at(step.t).0;
-            let r = g.rotation;
-            targets[e].push(points(&[
-                g.translation,
-                r.column(0).into_owned(),
-                r.column(1).into_owned(),
-                r.column(2).into_owned(),
-            ]));
-            actual[e].push(points(&[kin.frame_pose(frame).translation]));
+        for (e, &frame) in effector_ids.iter().enumerate() {
+            targets[e].push(step.target.get(e).copied().flatten().map(|g| {
+                let r = g.rotation;
+                points(&[g.translation, r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned()])
+            }));
+            actual[e].push(points(&[(step.base * *kin.frame_pose(frame)).translation]));
         }
         let since = previous.map_or(k, |p: usize| p + 1);
         let worst = log.steps[since..=k].iter().map(|s| &s.status).max_by_key(|s| severity(s)).expect("k ≥ since");
@@ -143,7 +143,7 @@ fn data(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> Valu
     let per_effector = |e: usize, field: fn(&super::StepRecord) -> &Vec<f64>| -> Vec<Option<f64>> {
         frames.iter().map(|&k| field(&log.steps[k]).get(e).copied().and_then(significant)).collect()
     };
-    let effectors: Vec<Value> = effectors
+    let effectors: Vec<Value> = effector_ids
         .iter()
         .enumerate()
         .map(|(e, &frame)| {
@@ -160,9 +160,8 @@ fn data(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> Valu
     // A link belongs to the one end effector it moves; a link that moves
     // several (or none) is the trunk.
     let group = |joint| {
-        let served: Vec<usize> = (0..scenario.trajectories.len())
-            .filter(|&e| model.supports(scenario.trajectories[e].0).contains(&joint))
-            .collect();
+        let served: Vec<usize> =
+            (0..effector_ids.len()).filter(|&e| model.supports(effector_ids[e]).contains(&joint)).collect();
         if served.len() == 1 {
             served[0] as i64
         } else {

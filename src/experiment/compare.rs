@@ -94,7 +94,7 @@ pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Ve
         let mut settings = p.settings(problem);
         settings["variant"] = json!(v.name);
         let dir = out.join(slug(&v.name));
-        let metrics = write_run(&dir, &problem.model, &log, &problem.world, p.scenario, settings).map_err(cannot)?;
+        let metrics = write_run(&dir, &problem.model, &log, &problem.world, settings).map_err(cannot)?;
         runs.push(VariantRun { name: v.name.clone(), metrics, log });
     }
     write_atomically(&out.join("compare.md"), &markdown(&runs)).map_err(cannot)?;

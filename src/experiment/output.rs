@@ -9,7 +9,6 @@ use std::path::Path;
 use super::{Metrics, RunLog};
 use crate::model::Model;
 use crate::resolve::qp::World;
-use crate::scenario::Scenario;
 
 /// Writes `content` to `path` by way of a temporary file beside it and a
 /// rename. The temporary name is unique to this process and moment, so
@@ -24,7 +23,7 @@ pub(crate) fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
     })
 }
 
-/// Writes the run of `scenario` among `world`'s bodies into `dir` (created
+/// Writes the run `log` among `world`'s bodies into `dir` (created
 /// if needed): the trajectory, the plots, the snapshots, the animation and
 /// the summary, last, so a folder with `summary.json` is complete. Returns
 /// the metrics.
@@ -33,7 +32,6 @@ pub fn write_run(
     model: &Model,
     log: &RunLog,
     world: &World,
-    scenario: &Scenario,
     settings: serde_json::Value,
 ) -> io::Result<Metrics> {
     std::fs::create_dir_all(dir)?;
@@ -81,8 +79,8 @@ pub fn write_run(
     for (name, svg) in super::plots::plots(model, log, world.settings.safety) {
         write_atomically(&dir.join(name), &svg)?;
     }
-    write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world, scenario))?;
-    write_atomically(&dir.join("animation.html"), &super::animation(model, log, world, scenario))?;
+    write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world))?;
+    write_atomically(&dir.join("animation.html"), &super::animation(model, log, world))?;
     let metrics = Metrics::of(model, log);
     let summary = serde_json::json!({
         "metrics": metrics,

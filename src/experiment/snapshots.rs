@@ -1,6 +1,7 @@
 //! Configuration snapshots like the seed paper's Fig. 5: the robot's links at
 //! six instants, in three orthographic views, with the targets and the
-//! obstacles.
+//! obstacles. The links are drawn from the step's base pose, which a base
+//! switch moves.
 
 use nalgebra::Vector3;
 use plotters::prelude::*;
@@ -8,18 +9,18 @@ use plotters::prelude::*;
 use super::RunLog;
 use crate::geometry::Shape;
 use crate::kinematics::{forward_kinematics, KinData};
+use crate::math::Se3;
 use crate::model::Model;
 use crate::resolve::qp::World;
-use crate::scenario::Scenario;
 
 /// The three views: which world axes go right and up.
 const VIEWS: [(&str, usize, usize); 3] = [("front (y–z)", 1, 2), ("side (x–z)", 0, 2), ("top (x–y)", 0, 1)];
 
 /// `snapshots.svg`: a row per instant (six, evenly over the run), a column
 /// per view.
-pub fn snapshots(model: &Model, log: &RunLog, world: &World, scenario: &Scenario) -> String {
+pub fn snapshots(model: &Model, log: &RunLog, world: &World) -> String {
     let mut svg = String::new();
-    if let Err(e) = draw(&mut svg, model, log, world, scenario) {
+    if let Err(e) = draw(&mut svg, model, log, world) {
         return format!("<svg xmlns=\"http://www.w3.org/2000/svg\"><!-- snapshots failed: {e} --></svg>");
     }
     svg
@@ -28,12 +29,13 @@ pub fn snapshots(model: &Model, log: &RunLog, world: &World, scenario: &Scenario
 /// A line segment in world coordinates.
 type Segment = [Vector3<f64>; 2];
 
-/// The links at configuration `q`, and the obstacles' outlines.
-fn segments(model: &Model, world: &World, kin: &mut KinData, q: &[f64]) -> (Vec<Segment>, Vec<Segment>) {
+/// The links at configuration `q` with the model's base at `base`, and the
+/// obstacles' outlines.
+fn segments(model: &Model, world: &World, kin: &mut KinData, q: &[f64], base: &Se3) -> (Vec<Segment>, Vec<Segment>) {
     forward_kinematics(model, kin, q);
     let (mut links, mut obstacles) = (Vec::new(), Vec::new());
     for body in &world.bodies {
-        let shape = body.joint.map_or(body.shape, |j| body.shape.transformed(kin.joint_prefix(j)));
+        let shape = body.joint.map_or(body.shape, |j| body.shape.transformed(&(*base * *kin.joint_prefix(j))));
         let out = if body.joint.is_some() { &mut links } else { &mut obstacles };
         match shape {
             Shape::Capsule { a, b, .. } => out.push([a, b]),
@@ -61,13 +63,7 @@ fn segments(model: &Model, world: &World, kin: &mut KinData, q: &[f64]) -> (Vec<
     (links, obstacles)
 }
 
-fn draw(
-    svg: &mut String,
-    model: &Model,
-    log: &RunLog,
-    world: &World,
-    scenario: &Scenario,
-) -> Result<(), Box<dyn std::error::Error>> {
+fn draw(svg: &mut String, model: &Model, log: &RunLog, world: &World) -> Result<(), Box<dyn std::error::Error>> {
     let duration = log.steps.last().map_or(0.0, |s| s.t);
     let instants: Vec<f64> = (0..6).map(|k| duration * k as f64 / 5.0).collect();
     let mut kin = KinData::new(model);
@@ -76,9 +72,8 @@ fn draw(
     let mut frames = Vec::new();
     for &t in &instants {
         let step = log.steps.iter().min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs())).ok_or("empty run")?;
-        let (links, obstacles) = segments(model, world, &mut kin, &step.q);
-        let targets: Vec<Vector3<f64>> =
-            scenario.trajectories.iter().map(|(_, tr)| tr.at(step.t).0.translation).collect();
+        let (links, obstacles) = segments(model, world, &mut kin, &step.q, &step.base);
+        let targets: Vec<Vector3<f64>> = step.target.iter().flatten().map(|g| g.translation).collect();
         all.extend(links.iter().chain(&obstacles).flatten().copied().chain(targets.iter().copied()));
         frames.push((step.t, links, obstacles, targets));
     }

@@ -306,7 +306,7 @@ fn run_case(sweep: &Sweep, out: &Path, case: &Case, problem: &Problem) -> io::Re
     let log = prepared.play(problem, &mut |_, _| {});
     let mut settings = prepared.settings(problem);
     settings["sweep"] = json!({"case": case.index, "params": case.params_json()});
-    write_run(&sweep.case_dir(out, case.index), &problem.model, &log, &problem.world, prepared.scenario, settings)?;
+    write_run(&sweep.case_dir(out, case.index), &problem.model, &log, &problem.world, settings)?;
     Ok(())
 }
 
