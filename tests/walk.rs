@@ -341,3 +341,30 @@ fn the_animation_draws_the_walk_in_the_world_with_a_target_only_where_tracked() 
     assert!(near(point(&e2["actual"][k], 0), handhold(3)) && near(e2_tool(k), handhold(3)), "{}", e2["actual"][k]);
     assert!(e1["target"][k].is_null() && near(point(&e2["target"][k], 0), handhold(3)));
 }
+
+/// A replay of `trajectory.csv` alone finds the walk: q on the file's model,
+/// moved by the row's base pose.
+#[test]
+fn the_csv_records_the_base_so_a_replay_finds_the_gripping_ends_on_their_handholds() {
+    let out = std::env::temp_dir().join(format!("trident-walk-csv-{}", std::process::id()));
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/walk.toml");
+    let run = common::trident(&["run", file, "--out", out.to_str().unwrap()]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    std::fs::remove_dir_all(&out).ok();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let last: Vec<f64> = csv.lines().last().unwrap().split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+    let column = |name: &str| last[header.iter().position(|&h| h == name).unwrap_or_else(|| panic!("no {name}"))];
+    let m = &load_problem(file).unwrap().model;
+    let q: Vec<f64> = m.joints().iter().map(|j| column(&format!("q_{}", j.name))).collect();
+    let at = |axis: &str| {
+        Vector3::new(column(&format!("{axis}x")), column(&format!("{axis}y")), column(&format!("{axis}z")))
+    };
+    let base = Se3::new(so3::exp(&at("base_r")), at("base_"));
+    let mut kin = KinData::new(m);
+    forward_kinematics(m, &mut kin, &q);
+    for (frame, hold) in [("E1", handhold(2)), ("E2", handhold(3))] {
+        let p = (base * *kin.frame_pose(m.frame_id(frame).unwrap())).translation;
+        assert!((p - hold).norm() < 1e-3, "{frame} replays to {p:?}");
+    }
+}

@@ -7,6 +7,7 @@ use std::io;
 use std::path::Path;
 
 use super::{Metrics, RunLog};
+use crate::math::so3;
 use crate::model::Model;
 use crate::resolve::qp::World;
 
@@ -42,6 +43,9 @@ pub fn write_run(
     for j in model.joints() {
         write!(csv, ",qd_{}", j.name).ok();
     }
+    // Where the model's base is (a base switch moves it), so that q says where
+    // every link is: position and rotation vector.
+    csv.push_str(",base_x,base_y,base_z,base_rx,base_ry,base_rz");
     for f in &log.frames {
         write!(csv, ",position_error_{f},orientation_error_{f}").ok();
     }
@@ -59,6 +63,9 @@ pub fn write_run(
     for s in &log.steps {
         write!(csv, "{}", s.t).ok();
         for x in s.q.iter().chain(&s.qd) {
+            write!(csv, ",{x}").ok();
+        }
+        for x in s.base.translation.iter().chain(&so3::log(&s.base.rotation)) {
             write!(csv, ",{x}").ok();
         }
         for (p, o) in s.position_error.iter().zip(&s.orientation_error) {
