@@ -7,9 +7,9 @@ use std::io;
 use std::path::Path;
 
 use super::{Metrics, RunLog};
+use crate::math::so3;
 use crate::model::Model;
 use crate::resolve::qp::World;
-use crate::scenario::Scenario;
 
 /// Writes `content` to `path` by way of a temporary file beside it and a
 /// rename. The temporary name is unique to this process and moment, so
@@ -24,7 +24,7 @@ pub(crate) fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
     })
 }
 
-/// Writes the run of `scenario` among `world`'s bodies into `dir` (created
+/// Writes the run `log` among `world`'s bodies into `dir` (created
 /// if needed): the trajectory, the plots, the snapshots, the animation and
 /// the summary, last, so a folder with `summary.json` is complete. Returns
 /// the metrics.
@@ -33,7 +33,6 @@ pub fn write_run(
     model: &Model,
     log: &RunLog,
     world: &World,
-    scenario: &Scenario,
     settings: serde_json::Value,
 ) -> io::Result<Metrics> {
     std::fs::create_dir_all(dir)?;
@@ -44,6 +43,9 @@ pub fn write_run(
     for j in model.joints() {
         write!(csv, ",qd_{}", j.name).ok();
     }
+    // Where the model's base is (a base switch moves it), so that q says where
+    // every link is: position and rotation vector.
+    csv.push_str(",base_x,base_y,base_z,base_rx,base_ry,base_rz");
     for f in &log.frames {
         write!(csv, ",position_error_{f},orientation_error_{f}").ok();
     }
@@ -61,6 +63,9 @@ pub fn write_run(
     for s in &log.steps {
         write!(csv, "{}", s.t).ok();
         for x in s.q.iter().chain(&s.qd) {
+            write!(csv, ",{x}").ok();
+        }
+        for x in s.base.translation.iter().chain(&so3::log(&s.base.rotation)) {
             write!(csv, ",{x}").ok();
         }
         for (p, o) in s.position_error.iter().zip(&s.orientation_error) {
@@ -81,8 +86,8 @@ pub fn write_run(
     for (name, svg) in super::plots::plots(model, log, world.settings.safety) {
         write_atomically(&dir.join(name), &svg)?;
     }
-    write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world, scenario))?;
-    write_atomically(&dir.join("animation.html"), &super::animation(model, log, world, scenario))?;
+    write_atomically(&dir.join("snapshots.svg"), &super::snapshots(model, log, world))?;
+    write_atomically(&dir.join("animation.html"), &super::animation(model, log, world))?;
     let metrics = Metrics::of(model, log);
     let summary = serde_json::json!({
         "metrics": metrics,
