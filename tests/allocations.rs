@@ -77,15 +77,22 @@ fn qp_steps_do_not_allocate() {
     use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, LevelOutcome, MinTorque, MinVelocity, Task};
     use trident::{LevelSpec, QpResolver, QpSettings};
     let (model, frames, q) = seed_robot_at_start();
-    let tracking: Vec<Box<dyn Task>> =
-        frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect();
-    let levels = vec![
-        LevelSpec::new(tracking),
-        LevelSpec::new(vec![Box::new(MinTorque)]),
-        LevelSpec::new(vec![Box::new(JointCentering { gain: 1.0 })]),
-        LevelSpec::new(vec![Box::new(MinVelocity)]),
-    ];
-    let mut ranked = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
+    let ranked_levels = || {
+        let tracking: Vec<Box<dyn Task>> = frames
+            .iter()
+            .map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>)
+            .collect();
+        vec![
+            LevelSpec::new(tracking),
+            LevelSpec::new(vec![Box::new(MinTorque)]),
+            LevelSpec::new(vec![Box::new(JointCentering { gain: 1.0 })]),
+            LevelSpec::new(vec![Box::new(MinVelocity)]),
+        ]
+    };
+    let levels = ranked_levels();
+    // Without the warm start, so that clarabel solves where bounds bind.
+    let cold = QpSettings { warm_start: false, ..QpSettings::default() };
+    let mut ranked = QpResolver::new(&model, levels, cold).unwrap();
     let tracking: Vec<Box<dyn Task>> =
         frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect();
     let mut plain = QpResolver::new(&model, vec![LevelSpec::new(tracking)], QpSettings::default()).unwrap();
@@ -113,6 +120,20 @@ fn qp_steps_do_not_allocate() {
             assert_eq!(n, 0, "the dense path allocated");
         }
     }
+    // The warm start: the same binding state again certifies the last
+    // step's face, with nothing allocated.
+    ranked = QpResolver::new(&model, ranked_levels(), QpSettings::default()).unwrap();
+    let targets: Vec<Target> =
+        frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(1.0), pose: None }).collect();
+    let state = State::at_rest(q.clone());
+    ranked.step(&model, &state, &targets, 0.01);
+    let n = allocations(|| {
+        for _ in 0..5 {
+            ranked.step(&model, &state, &targets, 0.01);
+            assert!(ranked.report().levels.iter().all(|l| l.outcome == LevelOutcome::Face));
+        }
+    });
+    assert_eq!(n, 0, "the warm start allocated");
     // A free joint adds its dynamics rows (M and h every step), and nothing
     // that allocates.
     plain.release(&model, 4, 0.1).unwrap();

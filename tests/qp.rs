@@ -421,25 +421,37 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
     use trident::dynamics::{bias_into, mass_matrix_into, DynData};
     let (model, frames, q) = seed_robot_at_start();
     let n = model.nq();
-    let mut qp = with_levels(&model, &frames, vec![Box::new(MinVelocity)]);
     let free = [4, 12]; // a trunk joint and one of branch 3's
-    for j in free {
-        qp.release(&model, j, 0.2).unwrap();
-    }
     let mut rng = Lcg(11);
     let dt = 0.01;
     let (mut dynamics, mut mass, mut bias) = (DynData::new(&model), DMatrix::zeros(n, n), vec![0.0; n]);
-    for trial in 0..6 {
+    // Without the warm start, the binding trials are clarabel's; with it,
+    // the face's.
+    let levels = || vec![tracking(&model, &frames), LevelSpec::new(vec![Box::new(MinVelocity)])];
+    let cold = QpSettings { warm_start: false, ..QpSettings::default() };
+    let mut qp = QpResolver::new(&model, levels(), cold).unwrap();
+    for j in free {
+        qp.release(&model, j, 0.2).unwrap();
+    }
+    for trial in 0..12 {
+        if trial == 6 {
+            qp = QpResolver::new(&model, levels(), QpSettings::default()).unwrap();
+            for j in free {
+                qp.release(&model, j, 0.2).unwrap();
+            }
+        }
         // Slow targets from rest (the dense path), then moving with targets
-        // far beyond the limits (clarabel's).
-        let slow = trial < 2;
+        // far beyond the limits.
+        let slow = trial % 6 < 2;
         let targets = twists(&mut rng, &frames, if slow { 1e-5 } else { 1.0 });
         let speed = if slow { 0.0 } else { 0.3 };
         let qd: Vec<f64> = (0..n).map(|k| speed * model.joint(k).limits.velocity * rng.next()).collect();
         let state = State { q: q.clone(), qd: qd.clone() };
         let r = qp.step(&model, &state, &targets, dt).clone();
         assert!(!matches!(r.status, Status::Failed(_)), "{}", r.status);
-        assert_eq!(qp.report().used_qp, !slow, "trial {trial}");
+        if trial < 6 {
+            assert_eq!(qp.report().used_qp, !slow, "trial {trial}");
+        }
         mass_matrix_into(&model, &mut dynamics, &q, &mut mass);
         bias_into(&model, &mut dynamics, &q, &qd, &mut bias);
         for j in free {
@@ -462,4 +474,49 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
     let r = qp.step(&model, &State::at_rest(q.clone()), &twists(&mut rng, &frames, 0.01), dt);
     assert_eq!(r.qd[4], 0.0);
     assert!(!qp.is_free(4) && qp.is_free(12));
+}
+
+#[test]
+fn the_warm_start_answers_what_clarabel_answers_where_bounds_bind() {
+    use trident::bench::{Regime, SeedBench, DT};
+    use trident::resolve::qp::LevelOutcome;
+    let seed = SeedBench::new();
+    let m = &seed.model;
+    for regime in [Regime::VelocityLimitsBind, Regime::PositionLimitsBind] {
+        let world = || seed.obstacles(&seed.start(regime).0, 4);
+        // clarabel's levels keep the ones above within a band (1e-7 by
+        // default), which lets a lower level gain a little at their cost;
+        // the warm start holds them exactly, so compare with a narrow band.
+        let build = |warm_start| {
+            let settings = QpSettings { warm_start, level_tolerance: 1e-9, ..QpSettings::default() };
+            QpResolver::with_world(m, seed.levels(2), settings, world()).unwrap()
+        };
+        let (mut warm, mut cold) = (build(true), build(false));
+        let mut certified = 0;
+        let steps = seed.trajectory(regime, 300);
+        for (k, (state, targets)) in steps.iter().enumerate() {
+            warm.step(m, state, targets, DT);
+            cold.step(m, state, targets, DT);
+            assert!(!cold.report().levels.iter().any(|l| l.outcome == LevelOutcome::Face));
+            if warm.report().levels.iter().all(|l| l.outcome == LevelOutcome::Face) {
+                certified += 1;
+            }
+            // Lexicographically no worse than clarabel: at the first level
+            // where it is better, even by a hair, the rest may differ (a
+            // lower level can gain much where clarabel, within its
+            // tolerance, gives up a little of a higher one); it is never
+            // worse by more than clarabel's tolerance.
+            for (level, (w, c)) in warm.report().levels.iter().zip(&cold.report().levels).enumerate() {
+                let (w, c) = (w.error, c.error);
+                if w < c - 1e-12 * (1.0 + c) {
+                    break;
+                }
+                assert!(
+                    w <= c + 1e-7 * (1.0 + c),
+                    "{regime:?} step {k}, level {level}: warm start {w:.9e}, clarabel {c:.9e}"
+                );
+            }
+        }
+        assert!(certified > steps.len() / 3, "{regime:?}: {certified} of {} steps certified", steps.len());
+    }
 }

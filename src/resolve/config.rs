@@ -76,6 +76,8 @@ pub struct ResolverSpec {
     pub max_iterations: Option<u32>,
     pub tolerance: Option<f64>,
     pub iterative_refinement: Option<bool>,
+    /// QP: try the last step's face before clarabel (default on).
+    pub warm_start: Option<bool>,
     /// QP: joints held still, as after an actuator fault.
     #[serde(default)]
     pub locked: Vec<String>,
@@ -155,6 +157,7 @@ impl ResolverSpec {
             max_iterations: None,
             tolerance: None,
             iterative_refinement: None,
+            warm_start: None,
             locked: Vec::new(),
             level: Vec::new(),
         }
@@ -254,6 +257,7 @@ impl ResolverSpec {
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
             tolerance: self.tolerance.unwrap_or(d.tolerance),
             iterative_refinement: self.iterative_refinement.unwrap_or(d.iterative_refinement),
+            warm_start: self.warm_start.unwrap_or(d.warm_start),
             ..d
         };
         let gain = self.gain.unwrap_or(10.0);

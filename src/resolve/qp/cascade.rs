@@ -80,6 +80,11 @@ impl EqualityCascade {
         self.rank = self.n;
     }
 
+    /// A basis of the directions the levels so far leave free (n × rank).
+    pub fn null_space(&self) -> MatRef<'_, f64> {
+        self.z.as_ref().submatrix(0, 0, self.n, self.rank)
+    }
+
     /// Adds a level A x ≈ b (A is `b.len()` × n) and updates `x`.
     /// Returns `None` if the SVD did not converge.
     pub fn push(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {

@@ -20,6 +20,7 @@
 mod bounds;
 mod cascade;
 pub mod clearance;
+mod face;
 mod free;
 mod level;
 mod tasks;
@@ -44,6 +45,7 @@ use crate::dynamics::{bias_into, mass_matrix_into, DynData};
 use crate::kinematics::{forward_kinematics, KinData, StackedJacobian};
 use crate::model::{FrameId, JointId, Model};
 use cascade::EqualityCascade;
+use face::{Face, Held, Verdict};
 use free::FreeJoints;
 use level::LevelQp;
 
@@ -80,6 +82,9 @@ pub struct QpSettings {
     pub tolerance: f64,
     /// clarabel's iterative refinement of the KKT solves. Default on.
     pub iterative_refinement: bool,
+    /// Before clarabel, try the face of the last step's answer and take it
+    /// when certified optimal (see `face`). Default on.
+    pub warm_start: bool,
 }
 
 impl Default for QpSettings {
@@ -94,6 +99,7 @@ impl Default for QpSettings {
             max_iterations: 50,
             tolerance: 1e-9,
             iterative_refinement: true,
+            warm_start: true,
         }
     }
 }
@@ -119,6 +125,10 @@ pub enum LevelOutcome {
     /// By the dense cascade in the face of the constraints a QP level above
     /// found active.
     Refined,
+    /// By the dense cascade in the face of the constraints the last step's
+    /// answer sat on (adjusted), with a certificate that it is the optimum
+    /// of every level: clarabel was not called.
+    Face,
     /// By clarabel.
     Qp(SolverStatus),
     /// Not solved: a level above failed, its solution was kept.
@@ -129,6 +139,8 @@ pub enum LevelOutcome {
 pub struct LevelReport {
     /// |A θ̇ − b|∞ of the level's rows at the returned θ̇.
     pub residual: f64,
+    /// |√W (A θ̇ − b)|₂, the level's objective (what it minimises).
+    pub error: f64,
     pub iterations: u32,
     pub outcome: LevelOutcome,
     /// Time spent on the level's solve, µs.
@@ -204,6 +216,10 @@ pub struct QpResolver {
     clearance: Clearance,
     locked: Vec<bool>,
     free: FreeJoints,
+    /// The warm start: the face of the last step's answer.
+    face: Face,
+    /// A level's gradient, for the face's certificate.
+    gradient: Vec<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
     x: Vec<f64>,
@@ -343,6 +359,7 @@ impl QpResolver {
                 qp,
             });
         }
+        let levels = built.len();
         let tasks = built.iter().map(|l| l.tasks.len()).sum();
         let report = QpReport {
             levels: Vec::with_capacity(built.len()),
@@ -370,6 +387,8 @@ impl QpResolver {
             factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())),
             locked: vec![false; n],
             free,
+            face: Face::new(n, pairs, levels),
+            gradient: vec![0.0; n],
             lower: vec![0.0; n],
             upper: vec![0.0; n],
             x: vec![0.0; n],
@@ -499,11 +518,13 @@ impl QpResolver {
         }
         let mut rank1 = 0;
         for (k, level) in self.levels.iter().enumerate() {
+            self.face.keep_null_space(k, self.cascade.null_space());
             let info = self.cascade.push(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x)?;
             if k == 0 {
                 rank1 = info.rank;
             }
         }
+        self.face.keep_null_space(self.levels.len(), self.cascade.null_space());
         let mut x = std::mem::take(&mut self.x);
         let feasible = self.feasible(&mut x);
         self.x = x;
@@ -650,7 +671,7 @@ impl QpResolver {
             let kept = |l: &Level| {
                 let clarabel = l.achieved.iter().zip(&l.b).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
                 let scale = 1.0 + l.b.iter().map(|b| b * b).sum::<f64>().sqrt();
-                level_error(l, &x) <= clarabel + tol * scale
+                level_error(l, &x, false) <= clarabel + tol * scale
             };
             self.levels[..=k].iter().all(kept)
         };
@@ -693,12 +714,13 @@ fn dampers_hold(clearance: &Clearance, x: &[f64]) -> bool {
     })
 }
 
-/// |A x − b| of a level's rows.
-fn level_error(level: &Level, x: &[f64]) -> f64 {
+/// |A x − b| of a level's rows, weighted (√W) or not.
+fn level_error(level: &Level, x: &[f64], weighted: bool) -> f64 {
+    let (a, b) = if weighted { (&level.scaled_a, &level.scaled_b) } else { (&level.a, &level.b) };
     (0..level.rows)
         .map(|r| {
-            let ax: f64 = (0..x.len()).map(|c| level.a[(r, c)] * x[c]).sum();
-            (ax - level.b[r]).powi(2)
+            let ax: f64 = (0..x.len()).map(|c| a[(r, c)] * x[c]).sum();
+            (ax - b[r]).powi(2)
         })
         .sum::<f64>()
         .sqrt()
@@ -730,6 +752,7 @@ impl QpResolver {
         for _ in 0..self.levels.len() {
             self.report.levels.push(LevelReport {
                 residual: 0.0,
+                error: 0.0,
                 iterations: 0,
                 outcome: LevelOutcome::Dense,
                 micros: 0.0,
@@ -745,6 +768,13 @@ impl QpResolver {
                 self.report.levels.iter_mut().for_each(|l| l.micros = micros);
                 None
             }
+            Some(_) if self.settings.warm_start && self.solve_in_face(n) => {
+                let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
+                for l in &mut self.report.levels {
+                    (l.outcome, l.micros) = (LevelOutcome::Face, micros);
+                }
+                None
+            }
             _ => {
                 self.report.used_qp = true;
                 self.solve_qp(n)
@@ -752,6 +782,130 @@ impl QpResolver {
         };
         (failed, rank1)
     }
+}
+
+/// Rounds of the face's warm start before clarabel decides.
+const FACE_ROUNDS: usize = 6;
+
+impl QpResolver {
+    /// Every level, densely, in the face of the last step's answer, adjusted
+    /// for a few rounds (see [`face`]): true, with θ̇ in the result, when the
+    /// answer is certified as the optimum of every level.
+    fn solve_in_face(&mut self, n: usize) -> bool {
+        let clearance = &self.clearance;
+        self.face.held.retain(|c| !matches!(*c, Held::Damper(p) if clearance.damper(p).is_none()));
+        for _ in 0..FACE_ROUNDS {
+            self.active_a.fill(0.0);
+            for (i, c) in self.face.held.iter().enumerate() {
+                self.active_b[i] = match *c {
+                    Held::Upper(j) | Held::Lower(j) => {
+                        self.active_a[(i, j)] = 1.0;
+                        if matches!(c, Held::Upper(_)) {
+                            self.upper[j]
+                        } else {
+                            self.lower[j]
+                        }
+                    }
+                    Held::Damper(p) => {
+                        for j in 0..n {
+                            self.active_a[(i, j)] = -self.clearance.gradient[(p, j)];
+                        }
+                        self.clearance.damper(p).expect("dampers out of influence were dropped")
+                    }
+                };
+            }
+            let m = self.face.held.len();
+            let mut x = std::mem::take(&mut self.x);
+            self.cascade.reset(&mut x);
+            let mut ok =
+                self.free.rows() == 0 || self.cascade.push(self.free.a.as_ref(), &self.free.b, &mut x).is_some();
+            ok = ok && self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], &mut x).is_some();
+            for l in &self.levels {
+                ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, &mut x).is_some();
+            }
+            if !ok {
+                self.x = x;
+                return false;
+            }
+            if let Some(c) = self.most_violated(&x) {
+                self.x = x;
+                if !self.face.join(c) {
+                    return false;
+                }
+                continue;
+            }
+            let mut verdict = Verdict::Optimal;
+            for k in 0..=self.levels.len() {
+                let scale = match self.levels.get(k) {
+                    Some(l) => level_gradient(l, &x, &mut self.gradient),
+                    None => {
+                        self.gradient.copy_from_slice(&x); // the least norm
+                        x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+                    }
+                };
+                let gradient = &self.clearance.gradient;
+                verdict = self.face.certify(k, &self.gradient, scale, |p, j| gradient[(p, j)]);
+                if verdict != Verdict::Optimal {
+                    break;
+                }
+            }
+            let certified = verdict == Verdict::Optimal && self.feasible(&mut x);
+            if certified {
+                self.result.qd.copy_from_slice(&x);
+            }
+            self.x = x;
+            match verdict {
+                Verdict::Optimal => return certified,
+                Verdict::Leave(i) => {
+                    self.face.held.remove(i);
+                }
+                Verdict::Unknown => return false,
+            }
+        }
+        false
+    }
+
+    /// The bound or damper `x` breaks most (beyond 1e-10), if any.
+    fn most_violated(&self, x: &[f64]) -> Option<Held> {
+        let slack = |b: f64| 1e-10 * (1.0 + b.abs());
+        let mut worst: (f64, Option<Held>) = (0.0, None);
+        let mut consider = |excess: f64, allowed: f64, c: Held| {
+            if excess > allowed && excess > worst.0 {
+                worst = (excess, Some(c));
+            }
+        };
+        for (j, &v) in x.iter().enumerate() {
+            consider(v - self.upper[j], slack(self.upper[j]), Held::Upper(j));
+            consider(self.lower[j] - v, slack(self.lower[j]), Held::Lower(j));
+        }
+        for p in 0..self.clearance.len() {
+            if let Some(bound) = self.clearance.damper(p) {
+                let rate: f64 = (0..x.len()).map(|j| self.clearance.gradient[(p, j)] * x[j]).sum();
+                consider(-rate - bound, slack(bound), Held::Damper(p));
+            }
+        }
+        worst.1
+    }
+}
+
+/// The gradient of a level's ½ |√W (A θ̇ − b)|² at `x` into `out`, and the
+/// size of the terms it sums (what its rounding errors scale with).
+fn level_gradient(level: &Level, x: &[f64], out: &mut [f64]) -> f64 {
+    out.fill(0.0);
+    let mut scale = 0.0f64;
+    for r in 0..level.rows {
+        let (mut ax, mut size) = (0.0, level.scaled_b[r].abs());
+        for (c, xc) in x.iter().enumerate() {
+            ax += level.scaled_a[(r, c)] * xc;
+            size += (level.scaled_a[(r, c)] * xc).abs();
+        }
+        let e = ax - level.scaled_b[r];
+        for (c, o) in out.iter_mut().enumerate() {
+            *o += level.scaled_a[(r, c)] * e;
+            scale = scale.max((level.scaled_a[(r, c)] * size).abs());
+        }
+    }
+    scale
 }
 
 impl Resolver for QpResolver {
@@ -837,6 +991,7 @@ impl Resolver for QpResolver {
                 worst = worst.max(task_worst);
             }
             self.report.levels[k].residual = worst;
+            self.report.levels[k].error = level_error(level, &self.result.qd, true);
         }
         for j in 0..n {
             let eps = 1e-9 * (1.0 + self.upper[j].abs().max(self.lower[j].abs()));
@@ -854,6 +1009,12 @@ impl Resolver for QpResolver {
                 }
             }
         }
+        // The next step starts from this answer's face.
+        self.face.held.clear();
+        for a in &self.report.active {
+            self.face.held.push(if a.upper { Held::Upper(a.joint) } else { Held::Lower(a.joint) });
+        }
+        self.face.held.extend(self.report.active_clearance.iter().map(|c| Held::Damper(c.pair)));
         let first = &self.levels[0];
         let scale = first.b.iter().fold(1.0f64, |m, b| m.max(b.abs()));
         let residual = self.report.levels[0].residual;
