@@ -1,10 +1,10 @@
 //! The benches' workloads on the seed robot are what their names say: at
-//! each regime's bench state the free QP workloads need no clarabel, the
-//! binding ones do, the obstacles are within the dampers' influence, and
-//! no resolver fails.
+//! each regime's bench state the free QP workloads need no clarabel, in the
+//! binding ones bounds bind, the obstacles are within the dampers'
+//! influence, and no resolver fails.
 
 use trident::bench::{Method, Regime, SeedBench, Workload, DT};
-use trident::resolve::qp::ClearanceSettings;
+use trident::resolve::qp::{ClearanceSettings, LevelOutcome};
 use trident::{Resolver, Status};
 
 #[test]
@@ -25,7 +25,12 @@ fn each_bench_state_binds_what_its_regime_says() {
             let report = qp.report();
             match regime {
                 Regime::Free => assert!(status.is_solved() && !report.used_qp, "{}: {status}", w.name()),
-                _ => assert!(report.used_qp && !matches!(status, Status::Failed(_)), "{}: {status}", w.name()),
+                // Bounds bind: clarabel or the warm start's face decides.
+                _ => {
+                    let face = report.levels.iter().all(|l| l.outcome == LevelOutcome::Face);
+                    assert!(report.used_qp || face, "{}: neither clarabel nor a face", w.name());
+                    assert!(!report.active.is_empty() && !matches!(status, Status::Failed(_)), "{}: {status}", w.name())
+                }
             }
             if obstacles > 0 {
                 assert!(report.min_clearance < influence, "{}: nearest {}", w.name(), report.min_clearance);

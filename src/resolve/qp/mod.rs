@@ -785,7 +785,7 @@ impl QpResolver {
 }
 
 /// Rounds of the face's warm start before clarabel decides.
-const FACE_ROUNDS: usize = 6;
+const FACE_ROUNDS: usize = 16;
 
 impl QpResolver {
     /// Every level, densely, in the face of the last step's answer, adjusted
