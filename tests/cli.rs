@@ -411,7 +411,10 @@ fn step_qp_reports_levels_active_bounds_and_clearance() {
     assert_eq!(levels.len(), 1);
     assert_eq!(levels[0]["tasks"], serde_json::json!(["E2"]));
     assert_eq!(levels[0]["task_residuals"]["E2"].as_f64(), levels[0]["residual"].as_f64());
-    assert!(v["used_qp"].as_bool().unwrap() && !v["active"].as_array().unwrap().is_empty(), "{v}");
+    // Bounds bind: clarabel or the warm start's certified face decides.
+    let face = levels[0]["solver"].as_str().is_some_and(|s| s.contains("face"));
+    assert!(v["used_qp"].as_bool().unwrap() || face, "{v}");
+    assert!(!v["active"].as_array().unwrap().is_empty(), "{v}");
     assert!(v["min_clearance"].as_f64().is_some_and(|d| d > 0.0), "the seed robot's links have capsules");
     let qd = numbers(&v["qd"]);
     assert!(qd.iter().all(|x| x.abs() <= 0.02 + 1e-9), "acceleration bound broken: {qd:?}");

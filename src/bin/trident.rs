@@ -502,7 +502,7 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
             let solver = match l.outcome {
                 LevelOutcome::Dense => "dense".to_string(),
                 LevelOutcome::Refined => "dense, in the active face of the level above".to_string(),
-                LevelOutcome::Face => "dense, in the last step's face, certified".to_string(),
+                LevelOutcome::Face => "dense, in a face certified optimal (the warm start)".to_string(),
                 LevelOutcome::Qp(s) => format!("clarabel {s:?}"),
                 LevelOutcome::Skipped => "skipped".to_string(),
             };

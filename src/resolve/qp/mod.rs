@@ -402,10 +402,12 @@ impl QpResolver {
     pub fn lock(&mut self, j: JointId) {
         self.free.hold(j);
         self.locked[j] = true;
+        self.face.held.clear(); // the last step's face was another problem's
     }
 
     pub fn unlock(&mut self, j: JointId) {
         self.locked[j] = false;
+        self.face.held.clear();
     }
 
     /// Frees joint `j` (an actuator failure that leaves it limp): from the
@@ -430,6 +432,7 @@ impl QpResolver {
         }
         self.free = free;
         self.locked[j] = false;
+        self.face.held.clear();
         Ok(())
     }
 
