@@ -107,9 +107,11 @@ impl Face {
     /// `gradient(p, j)` is the clearance gradient ∇d_p.
     pub fn certify(&mut self, k: usize, g: &[f64], scale: f64, gradient: impl Fn(usize, usize) -> f64) -> Verdict {
         let (n, r, m) = (g.len(), self.rank[k], self.held.len());
-        // The cascade drops singular values below 1e-9 of the largest.
-        let tol = 1e-8 * scale;
-        if r == 0 || g.iter().all(|x| x.abs() <= tol) {
+        // Rounding leaves g ≈ 1e-16 · scale where the level is met; a torque
+        // level's terms (M/dt · θ̇_prev) make scale large, so only that much
+        // of it is forgiven.
+        let rounding = 1e-12 * scale;
+        if r == 0 || g.iter().all(|x| x.abs() <= rounding) {
             return Verdict::Optimal; // nothing left to gain, or nothing to gain it for
         }
         let z = self.null[k].as_ref().submatrix(0, 0, n, r);
@@ -135,7 +137,10 @@ impl Face {
         for l in 0..r {
             self.rhs[l] = -(0..n).map(|j| z[(j, l)] * g[j]).sum::<f64>();
         }
-        // Is d in the cone of the c_i? Non-negative least squares decides.
+        // Is d in the cone of the c_i? Non-negative least squares decides,
+        // to 1e-9 of |d| (the gradient left to explain) or rounding.
+        let d = (0..r).map(|l| self.rhs[l].powi(2)).sum::<f64>().sqrt();
+        let tol = (1e-9 * d).max(rounding);
         match self.nnls(r, m, tol) {
             Some(residual) if residual <= tol => Verdict::Optimal,
             _ => match self.most_negative(r, m) {
