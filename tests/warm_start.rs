@@ -704,15 +704,15 @@ fn positions(bench: &SeedBench) -> LevelSpec {
     )
 }
 
-/// Minimised from the weighted campaign: one step from the start pose,
-/// moving, with targets beyond the limits, in weighted mode (positions and
-/// torque in one level). From the empty face the warm start joins violated
-/// bounds and certifies a face clarabel beats by 0.4 %: the KKT residual
-/// the certificate accepts is 1e-8 of the largest term of the level's
-/// gradient, and the torque rows (M/dt against M θ̇_prev/dt) make that 3e7,
-/// so a residual of 0.23 against |Zᵀg| = 16 passes.
+/// Regression, minimised from the weighted campaign: one step from the
+/// start pose, moving, with targets beyond the limits, in weighted mode
+/// (positions and torque in one level). From the empty face the warm start
+/// joined violated bounds and certified a face clarabel beat by 0.4 %: the
+/// certificate forgave a KKT residual of 1e-8 of the largest term of the
+/// level's gradient, which the torque rows (M/dt against M θ̇_prev/dt) made
+/// 3e7, so a residual of 0.23 against |Zᵀg| = 16 passed.
 #[test]
-fn reproducer_weighted_torque_accepts_a_loose_certificate() {
+fn a_torque_term_does_not_loosen_the_weighted_certificate() {
     let bench = SeedBench::new();
     let m = &bench.model;
     let levels = || vec![positions(&bench), LevelSpec::new(vec![Box::new(MinTorque)])];
@@ -732,17 +732,17 @@ fn reproducer_weighted_torque_accepts_a_loose_certificate() {
     warm.step(m, &state, &targets, 0.01);
     cold.step(m, &state, &targets, 0.01);
     let (w, c) = (warm.report().levels[0].error, cold.report().levels[0].error);
-    // Today the face decides: 1.464833 against clarabel's 1.458880.
+    // With the loose certificate: 1.464833 against clarabel's 1.458880.
     assert!(w <= c + 1e-7 * (1.0 + c), "warm start {w:.9e} ({:?}), clarabel {c:.9e}", outcomes(warm.report()));
 }
 
-/// Minimised from the strict campaigns: positions, then torque alone, from
-/// the start pose; the fourth step of the closed loop. The torque level's
-/// certificate accepts a KKT residual of 0.055 (tolerance 0.14 from a
-/// gradient scale of 1.4e7, |Zᵀg| = 1.3e4), and clarabel, holding the
-/// positions as well, finds torques 5e-5 lower.
+/// Regression, minimised from the strict campaigns: positions, then torque
+/// alone, from the start pose; the fourth step of the closed loop. The
+/// torque level's certificate forgave a KKT residual of 0.055 (tolerance
+/// 0.14 from a gradient scale of 1.4e7, |Zᵀg| = 1.3e4), and clarabel,
+/// holding the positions as well, found torques 5e-5 lower.
 #[test]
-fn reproducer_strict_torque_level_accepts_a_loose_certificate() {
+fn a_torque_term_does_not_loosen_a_strict_levels_certificate() {
     let bench = SeedBench::new();
     let m = &bench.model;
     let levels = || vec![positions(&bench), LevelSpec::new(vec![Box::new(MinTorque)])];
@@ -763,7 +763,7 @@ fn reproducer_strict_torque_level_accepts_a_loose_certificate() {
         let qd = warm.step(m, &state, &targets, 0.01).qd.clone();
         cold.step(m, &state, &targets, 0.01);
         let (w, c) = (errors(warm.report()), errors(cold.report()));
-        // Today, step 3: torque 41.736730 with the warm start, 41.736679 by
+        // With the loose certificate, step 3: torque 41.736730 warm, 41.736679 by
         // clarabel, positions equal to 1e-9.
         assert!(
             lexicographic(&w, &c).is_ok(),
