@@ -14,8 +14,10 @@
 //!
 //! First the equality-only cascade is solved densely in closed form; when its
 //! θ̇ already satisfies every bound it is the exact optimum of the
-//! constrained hierarchy and clarabel is not called. Otherwise each level is
-//! a clarabel QP built once with a fixed pattern and updated in place.
+//! constrained hierarchy and clarabel is not called. Otherwise the cascade
+//! is solved again in the face of the last step's answer and taken when
+//! certified optimal (see `face`); only if that does not settle is each
+//! level a clarabel QP, built once with a fixed pattern and updated in place.
 
 mod bounds;
 mod cascade;
