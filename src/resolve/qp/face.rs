@@ -188,17 +188,21 @@ impl Face {
                     }
                     break;
                 }
-                // Step toward s until a μ_i reaches zero; it leaves.
-                let mut alpha = 1.0f64;
-                for (a, &i) in self.passive.iter().enumerate() {
-                    if self.step[a] <= 0.0 {
-                        alpha = alpha.min(mu[i] / (mu[i] - self.step[a]));
+                // Step toward s until a μ_i reaches zero; it leaves (set to
+                // zero exactly, so that rounding cannot keep it in).
+                let (mut alpha, mut blocking) = (f64::INFINITY, self.passive[0]);
+                for (a, &i) in self.passive.iter().enumerate().filter(|&(a, _)| self.step[a] <= 0.0) {
+                    let gap = mu[i] - self.step[a];
+                    let ratio = if gap > 0.0 { mu[i] / gap } else { 0.0 };
+                    if ratio < alpha {
+                        (alpha, blocking) = (ratio, i);
                     }
                 }
                 for (a, &i) in self.passive.iter().enumerate() {
                     mu[i] += alpha * (self.step[a] - mu[i]);
                 }
-                self.passive.retain(|&i| mu[i] > 1e-300);
+                mu[blocking] = 0.0;
+                self.passive.retain(|&i| mu[i] > 0.0);
                 if self.passive.is_empty() {
                     break;
                 }
