@@ -77,41 +77,47 @@ fn qp_steps_do_not_allocate() {
     use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, LevelOutcome, MinTorque, MinVelocity, Task};
     use trident::{LevelSpec, QpResolver, QpSettings};
     let (model, frames, q) = seed_robot_at_start();
+    let tracking = || -> Vec<Box<dyn Task>> {
+        frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect()
+    };
     let ranked_levels = || {
-        let tracking: Vec<Box<dyn Task>> = frames
-            .iter()
-            .map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>)
-            .collect();
         vec![
-            LevelSpec::new(tracking),
+            LevelSpec::new(tracking()),
             LevelSpec::new(vec![Box::new(MinTorque)]),
             LevelSpec::new(vec![Box::new(JointCentering { gain: 1.0 })]),
             LevelSpec::new(vec![Box::new(MinVelocity)]),
         ]
     };
-    let levels = ranked_levels();
+    let state = State::at_rest(q.clone());
+    // A warm-up step at rest toward targets of `speed`, then five more
+    // counted: whether the warm-up used clarabel, the allocations, the
+    // clarabel solves and the steps the warm start's face decided.
+    let steady = |qp: &mut QpResolver, speed: f64| {
+        let targets: Vec<Target> =
+            frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(speed), pose: None }).collect();
+        qp.step(&model, &state, &targets, 0.01);
+        let used_qp = qp.report().used_qp;
+        let (mut solves, mut faces) = (0, 0);
+        let n = allocations(|| {
+            for _ in 0..5 {
+                qp.step(&model, &state, &targets, 0.01);
+                let levels = &qp.report().levels;
+                solves += levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Qp(_))).count();
+                faces += usize::from(levels.iter().all(|l| l.outcome == LevelOutcome::Face));
+            }
+        });
+        (used_qp, n, solves, faces)
+    };
     // Without the warm start, so that clarabel solves where bounds bind.
     let cold = QpSettings { warm_start: false, ..QpSettings::default() };
-    let mut ranked = QpResolver::new(&model, levels, cold).unwrap();
-    let tracking: Vec<Box<dyn Task>> =
-        frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect();
-    let mut plain = QpResolver::new(&model, vec![LevelSpec::new(tracking)], QpSettings::default()).unwrap();
+    let mut ranked = QpResolver::new(&model, ranked_levels(), cold).unwrap();
+    let mut plain = QpResolver::new(&model, vec![LevelSpec::new(tracking())], QpSettings::default()).unwrap();
     // Slow targets and tracking alone take the dense path; the ranked goals
     // push joints against their acceleration bounds, so clarabel solves.
     for (ranked_goals, speed, uses_qp) in [(false, 0.001, false), (true, 0.001, true), (true, 1.0, true)] {
         let qp = if ranked_goals { &mut ranked } else { &mut plain };
-        let targets: Vec<Target> =
-            frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(speed), pose: None }).collect();
-        let state = State::at_rest(q.clone());
-        qp.step(&model, &state, &targets, 0.01); // warm-up
-        assert_eq!(qp.report().used_qp, uses_qp);
-        let mut solves = 0;
-        let n = allocations(|| {
-            for _ in 0..5 {
-                qp.step(&model, &state, &targets, 0.01);
-                solves += qp.report().levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Qp(_))).count();
-            }
-        });
+        let (used_qp, n, solves, _) = steady(qp, speed);
+        assert_eq!(used_qp, uses_qp);
         // clarabel 0.11 rebuilds the nested maps of its internal timers in
         // every solve (up to three small allocations, not avoidable through its
         // API); everything trident owns allocates nothing.
@@ -122,34 +128,16 @@ fn qp_steps_do_not_allocate() {
     }
     // The warm start: the same binding state again certifies the last
     // step's face, with nothing allocated.
-    ranked = QpResolver::new(&model, ranked_levels(), QpSettings::default()).unwrap();
-    let targets: Vec<Target> =
-        frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(1.0), pose: None }).collect();
-    let state = State::at_rest(q.clone());
-    ranked.step(&model, &state, &targets, 0.01);
-    let n = allocations(|| {
-        for _ in 0..5 {
-            ranked.step(&model, &state, &targets, 0.01);
-            assert!(ranked.report().levels.iter().all(|l| l.outcome == LevelOutcome::Face));
-        }
-    });
+    let mut warm = QpResolver::new(&model, ranked_levels(), QpSettings::default()).unwrap();
+    let (_, n, _, faces) = steady(&mut warm, 1.0);
+    assert_eq!(faces, 5, "the warm start's face decided {faces} of 5 steps");
     assert_eq!(n, 0, "the warm start allocated");
     // A free joint adds its dynamics rows (M and h every step), and nothing
     // that allocates.
     plain.release(&model, 4, 0.1).unwrap();
     for (speed, uses_qp) in [(1e-5, false), (1.0, true)] {
-        let targets: Vec<Target> =
-            frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(speed), pose: None }).collect();
-        let state = State::at_rest(q.clone());
-        plain.step(&model, &state, &targets, 0.01);
-        assert_eq!(plain.report().used_qp, uses_qp, "speed {speed}");
-        let mut solves = 0;
-        let n = allocations(|| {
-            for _ in 0..5 {
-                plain.step(&model, &state, &targets, 0.01);
-                solves += plain.report().levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Qp(_))).count();
-            }
-        });
+        let (used_qp, n, solves, _) = steady(&mut plain, speed);
+        assert_eq!(used_qp, uses_qp, "speed {speed}");
         assert!(n <= 3 * solves, "with a free joint the QP step allocated {n} times in {solves} clarabel solves");
     }
 }

@@ -54,7 +54,6 @@ pub(crate) struct Face {
     /// Non-negative least squares: its passive set and least-squares step.
     passive: Vec<usize>,
     step: Vec<f64>,
-    normal: Vec<f64>,
 }
 
 impl Face {
@@ -67,11 +66,10 @@ impl Face {
             rank: vec![0; levels + 1],
             projected: Mat::zeros(n, cap),
             gram: Mat::zeros(cap, cap),
-            rhs: vec![0.0; cap.max(n)],
+            rhs: vec![0.0; n],
             mu: vec![0.0; cap],
             passive: Vec::with_capacity(cap),
             step: vec![0.0; cap],
-            normal: vec![0.0; n],
         }
     }
 
@@ -125,11 +123,8 @@ impl Face {
                     }
                 }
                 Held::Damper(p) => {
-                    for (j, v) in self.normal.iter_mut().enumerate() {
-                        *v = -gradient(p, j);
-                    }
                     for l in 0..r {
-                        self.projected[(l, i)] = (0..n).map(|j| z[(j, l)] * self.normal[j]).sum();
+                        self.projected[(l, i)] = -(0..n).map(|j| z[(j, l)] * gradient(p, j)).sum::<f64>();
                     }
                 }
             }

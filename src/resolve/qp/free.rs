@@ -105,18 +105,4 @@ impl FreeJoints {
             upper[j] = wide;
         }
     }
-
-    /// Do the rows hold at `x`, within the band `tol` (absolute plus
-    /// relative) the QP gave them, allowing for `shift`, how far projecting
-    /// onto the box moved any θ̇_j?
-    pub fn hold_at(&self, x: &[f64], tol: f64, shift: f64) -> bool {
-        (0..self.rows()).all(|r| {
-            let (mut ax, mut norm) = (0.0, 0.0);
-            for (c, xc) in x.iter().enumerate() {
-                ax += self.a[(r, c)] * xc;
-                norm += self.a[(r, c)].abs();
-            }
-            (ax - self.b[r]).abs() <= 2.0 * tol * (1.0 + self.b[r].abs()) + 2.0 * norm * shift
-        })
-    }
 }

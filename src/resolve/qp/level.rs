@@ -110,6 +110,20 @@ impl LevelQp {
 }
 
 impl LevelQp {
+    /// Writes inequality rows `row` and `row + 1` as |a θ̇ − held| ≤ tol (1 +
+    /// |held|), the band a row of a level above is held in; returns the row
+    /// after them.
+    pub fn hold(&mut self, row: usize, a: faer::RowRef<'_, f64>, held: f64, tol: f64) -> usize {
+        let slack = tol * (1.0 + held.abs());
+        for c in 0..self.n {
+            *self.at(row, c) = a[c];
+            *self.at(row + 1, c) = -a[c];
+        }
+        self.b[row] = held + slack;
+        self.b[row + 1] = -(held - slack);
+        row + 2
+    }
+
     /// Does the last solution sit on inequality `row` (counted from the first
     /// inequality), to 1e-7? The slack decides, not the multiplier: a bound
     /// held only by the tiny regularisation has a multiplier near zero but is

@@ -39,7 +39,7 @@ use std::time::Instant;
 use clarabel::solver::SolverStatus;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
-use faer::{Mat, Par};
+use faer::{Mat, Par, RowRef};
 use nalgebra::DMatrix;
 
 use super::{check_inputs, Failure, Resolver, State, Status, StepResult, Target};
@@ -561,15 +561,7 @@ impl QpResolver {
             let mut row = rows + 2 * n;
             for higher in above.iter() {
                 for r in 0..higher.rows {
-                    let held = higher.achieved[r];
-                    let slack = tol * (1.0 + held.abs());
-                    for c in 0..n {
-                        *qp.at(row, c) = higher.a[(r, c)];
-                        *qp.at(row + 1, c) = -higher.a[(r, c)];
-                    }
-                    qp.b[row] = held + slack;
-                    qp.b[row + 1] = -(held - slack);
-                    row += 2;
+                    row = qp.hold(row, higher.a.as_ref().row(r), higher.achieved[r], tol);
                 }
             }
             for p in 0..self.clearance.len() {
@@ -582,15 +574,7 @@ impl QpResolver {
                 row += 1;
             }
             for r in 0..self.free.rows() {
-                let b = self.free.b[r];
-                let slack = tol * (1.0 + b.abs());
-                for c in 0..n {
-                    *qp.at(row, c) = self.free.a[(r, c)];
-                    *qp.at(row + 1, c) = -self.free.a[(r, c)];
-                }
-                qp.b[row] = b + slack;
-                qp.b[row + 1] = -(b - slack);
-                row += 2;
+                row = qp.hold(row, self.free.a.as_ref().row(r), self.free.b[r], tol);
             }
             let mut x = std::mem::take(&mut self.x);
             let solve = qp.solve(&mut x);
@@ -612,7 +596,11 @@ impl QpResolver {
                 shift = shift.max((clamped - *xj).abs());
                 *xj = clamped;
             }
-            let held = above.iter().all(|h| holds(h, &x, tol, shift)) && self.free.hold_at(&x, tol, shift);
+            let held = above
+                .iter()
+                .all(|h| (0..h.rows).all(|r| within_band(h.a.as_ref().row(r), &x, h.achieved[r], tol, shift)))
+                && (0..self.free.rows())
+                    .all(|r| within_band(self.free.a.as_ref().row(r), &x, self.free.b[r], tol, shift));
             if !held || !dampers_hold(&self.clearance, &x) {
                 self.x = x;
                 return Some(k);
@@ -640,36 +628,24 @@ impl QpResolver {
     /// lower level that would gain by leaving a held bound does not leave it.
     fn refine(&mut self, k: usize, n: usize) -> bool {
         let start = Instant::now();
+        // The face is the warm start's, but the step's end sets it anew.
         let level = &self.levels[k];
         let above: usize = self.levels[..k].iter().map(|l| l.rows).sum();
-        let mut m = 0;
-        self.active_a.fill(0.0);
+        self.face.held.clear();
         for j in 0..n {
-            let (upper, lower) = (level.qp.is_active(j), level.qp.is_active(n + j));
-            if upper || lower {
-                self.active_a[(m, j)] = 1.0;
-                self.active_b[m] = if upper { self.upper[j] } else { self.lower[j] };
-                m += 1;
+            if level.qp.is_active(j) {
+                self.face.held.push(Held::Upper(j));
+            } else if level.qp.is_active(n + j) {
+                self.face.held.push(Held::Lower(j));
             }
         }
         for p in 0..self.clearance.len() {
-            if let Some(bound) = self.clearance.damper(p) {
-                if level.qp.is_active(2 * n + 2 * above + p) {
-                    for c in 0..n {
-                        self.active_a[(m, c)] = -self.clearance.gradient[(p, c)];
-                    }
-                    self.active_b[m] = bound;
-                    m += 1;
-                }
+            if self.clearance.damper(p).is_some() && level.qp.is_active(2 * n + 2 * above + p) {
+                self.face.held.push(Held::Damper(p));
             }
         }
         let mut x = std::mem::take(&mut self.x);
-        self.cascade.reset(&mut x);
-        let mut ok = self.free.rows() == 0 || self.cascade.push(self.free.a.as_ref(), &self.free.b, &mut x).is_some();
-        ok = ok && self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], &mut x).is_some();
-        for l in &self.levels {
-            ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, &mut x).is_some();
-        }
+        let ok = self.solve_in_held(n, &mut x);
         // The dense solve must not give up any of what clarabel achieved.
         let tol = self.settings.level_tolerance;
         let feasible = ok && self.feasible(&mut x) && {
@@ -731,21 +707,19 @@ fn level_error(level: &Level, x: &[f64], weighted: bool) -> f64 {
         .sqrt()
 }
 
-/// Are `level`'s rows at `x` within the hold band around what it achieved,
-/// allowing for `shift`, how far projecting onto the box moved any θ̇_j?
-/// A breach beyond that is a loose solve (e.g. `AlmostSolved`), not rounding.
-fn holds(level: &Level, x: &[f64], tol: f64, shift: f64) -> bool {
-    (0..level.rows).all(|r| {
-        let (mut ax, mut norm) = (0.0, 0.0);
-        for (c, xc) in x.iter().enumerate() {
-            ax += level.a[(r, c)] * xc;
-            norm += level.a[(r, c)].abs();
-        }
-        // Twice the band the QP imposed: the solver may sit on its edge, a
-        // feasibility tolerance beyond.
-        let held = level.achieved[r];
-        (ax - held).abs() <= 2.0 * tol * (1.0 + held.abs()) + 2.0 * norm * shift
-    })
+/// Is row `a` at `x` within the band `tol` a level's QP held it in around
+/// `held`, allowing for `shift`, how far projecting onto the box moved any
+/// θ̇_j? A breach beyond that is a loose solve (e.g. `AlmostSolved`), not
+/// rounding.
+fn within_band(a: RowRef<'_, f64>, x: &[f64], held: f64, tol: f64, shift: f64) -> bool {
+    let (mut ax, mut norm) = (0.0, 0.0);
+    for (c, xc) in x.iter().enumerate() {
+        ax += a[c] * xc;
+        norm += a[c].abs();
+    }
+    // Twice the band the QP imposed: the solver may sit on its edge, a
+    // feasibility tolerance beyond.
+    (ax - held).abs() <= 2.0 * tol * (1.0 + held.abs()) + 2.0 * norm * shift
 }
 
 impl QpResolver {
@@ -800,35 +774,8 @@ impl QpResolver {
         let clearance = &self.clearance;
         self.face.held.retain(|c| !matches!(*c, Held::Damper(p) if clearance.damper(p).is_none()));
         for _ in 0..FACE_ROUNDS {
-            self.active_a.fill(0.0);
-            for (i, c) in self.face.held.iter().enumerate() {
-                self.active_b[i] = match *c {
-                    Held::Upper(j) | Held::Lower(j) => {
-                        self.active_a[(i, j)] = 1.0;
-                        if matches!(c, Held::Upper(_)) {
-                            self.upper[j]
-                        } else {
-                            self.lower[j]
-                        }
-                    }
-                    Held::Damper(p) => {
-                        for j in 0..n {
-                            self.active_a[(i, j)] = -self.clearance.gradient[(p, j)];
-                        }
-                        self.clearance.damper(p).expect("dampers out of influence were dropped")
-                    }
-                };
-            }
-            let m = self.face.held.len();
             let mut x = std::mem::take(&mut self.x);
-            self.cascade.reset(&mut x);
-            let mut ok =
-                self.free.rows() == 0 || self.cascade.push(self.free.a.as_ref(), &self.free.b, &mut x).is_some();
-            ok = ok && self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], &mut x).is_some();
-            for l in &self.levels {
-                ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, &mut x).is_some();
-            }
-            if !ok {
+            if !self.solve_in_held(n, &mut x) {
                 self.x = x;
                 return false;
             }
@@ -868,6 +815,39 @@ impl QpResolver {
             }
         }
         false
+    }
+
+    /// The dense cascade with the face's constraints held as equalities,
+    /// after the free joints' rows and before every level, into `x`; false if
+    /// an SVD failed.
+    fn solve_in_held(&mut self, n: usize, x: &mut [f64]) -> bool {
+        self.active_a.fill(0.0);
+        for (i, c) in self.face.held.iter().enumerate() {
+            self.active_b[i] = match *c {
+                Held::Upper(j) => {
+                    self.active_a[(i, j)] = 1.0;
+                    self.upper[j]
+                }
+                Held::Lower(j) => {
+                    self.active_a[(i, j)] = 1.0;
+                    self.lower[j]
+                }
+                Held::Damper(p) => {
+                    for j in 0..n {
+                        self.active_a[(i, j)] = -self.clearance.gradient[(p, j)];
+                    }
+                    self.clearance.damper(p).expect("a held damper is in influence")
+                }
+            };
+        }
+        let m = self.face.held.len();
+        self.cascade.reset(x);
+        let mut ok = self.free.rows() == 0 || self.cascade.push(self.free.a.as_ref(), &self.free.b, x).is_some();
+        ok = ok && self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], x).is_some();
+        for l in &self.levels {
+            ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, x).is_some();
+        }
+        ok
     }
 
     /// The bound or damper `x` breaks most (beyond 1e-10), if any.
