@@ -13,7 +13,6 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use trident::bench::{Method, Regime, SeedBench, Workload, DT};
-use trident::resolve::qp::LevelOutcome;
 use trident::Resolver;
 
 fn qp(c: &mut Criterion) {
@@ -30,14 +29,7 @@ fn qp(c: &mut Criterion) {
                 let mut qp = seed.qp(secondary, obstacles, w.regime);
                 let status = qp.step(m, state, targets, DT).status;
                 let report = qp.report();
-                let solvers: Vec<String> = report
-                    .levels
-                    .iter()
-                    .map(|l| match l.outcome {
-                        LevelOutcome::Qp(s) => format!("clarabel {s:?}"),
-                        other => format!("{other:?}"),
-                    })
-                    .collect();
+                let solvers: Vec<String> = report.levels.iter().map(|l| l.outcome.describe()).collect();
                 eprintln!(
                     "{name}: {status}; levels solved by {}; {} bounds and {} dampers active, nearest obstacle {:.3} m",
                     solvers.join(", "),

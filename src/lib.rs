@@ -20,6 +20,7 @@ pub use model::{
     FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
 };
 pub use resolve::{
-    solve_pose, IkSettings, IkSolution, IkStatus, LevelSpec, Mode, NullSpace, PinvSettings, PoseTarget, QpResolver,
-    QpSettings, Resolver, State, Status, StepResult, Target, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    solve_pose, IkSettings, IkSolution, IkStatus, LevelSpec, Mode, NullSpace, PinvSettings, PoseTarget, QpError,
+    QpResolver, QpSettings, QpSolver, Resolver, Shortfall, State, Status, StepInfo, StepResult, Target, Unified,
+    UnifiedSettings, WristPartitioned, WristSettings,
 };

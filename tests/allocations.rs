@@ -75,7 +75,7 @@ fn resolver_steps_do_not_allocate() {
 #[test]
 fn qp_steps_do_not_allocate() {
     use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, LevelOutcome, MinTorque, MinVelocity, Task};
-    use trident::{LevelSpec, QpResolver, QpSettings};
+    use trident::{LevelSpec, QpResolver, QpSettings, QpSolver};
     let (model, frames, q) = seed_robot_at_start();
     let tracking = || -> Vec<Box<dyn Task>> {
         frames.iter().map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect()
@@ -90,54 +90,52 @@ fn qp_steps_do_not_allocate() {
     };
     let state = State::at_rest(q.clone());
     // A warm-up step at rest toward targets of `speed`, then five more
-    // counted: whether the warm-up used clarabel, the allocations, the
-    // clarabel solves and the steps the warm start's face decided.
+    // counted: whether the warm-up took the active-set method, the
+    // allocations and the clarabel solves.
     let steady = |qp: &mut QpResolver, speed: f64| {
         let targets: Vec<Target> =
             frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(speed), pose: None }).collect();
         qp.step(&model, &state, &targets, 0.01);
-        let used_qp = qp.report().used_qp;
-        let (mut solves, mut faces) = (0, 0);
+        let active_set = qp.report().levels.iter().any(|l| l.outcome == LevelOutcome::ActiveSet);
+        let mut solves = 0;
         let n = allocations(|| {
             for _ in 0..5 {
                 qp.step(&model, &state, &targets, 0.01);
                 let levels = &qp.report().levels;
-                solves += levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Qp(_))).count();
-                faces += usize::from(levels.iter().all(|l| l.outcome == LevelOutcome::Face));
+                solves += levels.iter().filter(|l| matches!(l.outcome, LevelOutcome::Clarabel(_))).count();
             }
         });
-        (used_qp, n, solves, faces)
+        (active_set, n, solves)
     };
-    // Without the warm start, so that clarabel solves where bounds bind.
-    let cold = QpSettings { warm_start: false, ..QpSettings::default() };
-    let mut ranked = QpResolver::new(&model, ranked_levels(), cold).unwrap();
+    let mut ranked = QpResolver::new(&model, ranked_levels(), QpSettings::default()).unwrap();
     let mut plain = QpResolver::new(&model, vec![LevelSpec::new(tracking())], QpSettings::default()).unwrap();
     // Slow targets and tracking alone take the dense path; the ranked goals
-    // push joints against their acceleration bounds, so clarabel solves.
-    for (ranked_goals, speed, uses_qp) in [(false, 0.001, false), (true, 0.001, true), (true, 1.0, true)] {
+    // push joints against their acceleration bounds, so the active-set
+    // method solves, from the last step's face and (no warm start) from the
+    // cascade clamped.
+    let cold = QpSettings { warm_start: false, ..QpSettings::default() };
+    let mut cold = QpResolver::new(&model, ranked_levels(), cold).unwrap();
+    for (ranked_goals, speed, binds) in [(false, 0.001, false), (true, 0.001, true), (true, 1.0, true)] {
         let qp = if ranked_goals { &mut ranked } else { &mut plain };
-        let (used_qp, n, solves, _) = steady(qp, speed);
-        assert_eq!(used_qp, uses_qp);
-        // clarabel 0.11 rebuilds the nested maps of its internal timers in
-        // every solve (up to three small allocations, not avoidable through its
-        // API); everything trident owns allocates nothing.
-        assert!(n <= 3 * solves, "the QP step allocated {n} times in {solves} clarabel solves");
-        if !uses_qp {
-            assert_eq!(n, 0, "the dense path allocated");
-        }
+        let (active_set, n, solves) = steady(qp, speed);
+        assert_eq!((active_set, solves), (binds, 0), "speed {speed}");
+        assert_eq!(n, 0, "the QP step allocated (speed {speed})");
     }
-    // The warm start: the same binding state again certifies the last
-    // step's face, with nothing allocated.
-    let mut warm = QpResolver::new(&model, ranked_levels(), QpSettings::default()).unwrap();
-    let (_, n, _, faces) = steady(&mut warm, 1.0);
-    assert_eq!(faces, 5, "the warm start's face decided {faces} of 5 steps");
-    assert_eq!(n, 0, "the warm start allocated");
+    let (active_set, n, _) = steady(&mut cold, 1.0);
+    assert!(active_set && n == 0, "without the warm start the QP step allocated {n} times");
+    // clarabel, the last resort: version 0.11 rebuilds the nested maps of
+    // its internal timers in every solve (up to three small allocations, not
+    // avoidable through its API); everything trident owns allocates nothing.
+    let reference = QpSettings { solver: QpSolver::Clarabel, ..QpSettings::default() };
+    let mut reference = QpResolver::new(&model, ranked_levels(), reference).unwrap();
+    let (_, n, solves) = steady(&mut reference, 1.0);
+    assert!(solves > 0 && n <= 3 * solves, "the QP step allocated {n} times in {solves} clarabel solves");
     // A free joint adds its dynamics rows (M and h every step), and nothing
     // that allocates.
     plain.release(&model, 4, 0.1).unwrap();
-    for (speed, uses_qp) in [(1e-5, false), (1.0, true)] {
-        let (used_qp, n, solves, _) = steady(&mut plain, speed);
-        assert_eq!(used_qp, uses_qp, "speed {speed}");
-        assert!(n <= 3 * solves, "with a free joint the QP step allocated {n} times in {solves} clarabel solves");
+    for (speed, binds) in [(1e-5, false), (1.0, true)] {
+        let (active_set, n, solves) = steady(&mut plain, speed);
+        assert_eq!((active_set, solves), (binds, 0), "speed {speed}");
+        assert_eq!(n, 0, "with a free joint the QP step allocated {n} times");
     }
 }

@@ -1,6 +1,6 @@
 //! The benches' workloads on the seed robot are what their names say: at
-//! each regime's bench state the free QP workloads need no clarabel, in the
-//! binding ones bounds bind, the obstacles are within the dampers'
+//! each regime's bench state the free QP workloads are solved in closed
+//! form, in the binding ones bounds bind and the active-set method decides, the obstacles are within the dampers'
 //! influence, and no resolver fails.
 
 use trident::bench::{Method, Regime, SeedBench, Workload, DT};
@@ -25,10 +25,10 @@ fn each_bench_state_binds_what_its_regime_says() {
             let report = qp.report();
             match regime {
                 Regime::Free => assert!(status.is_solved() && !report.used_qp, "{}: {status}", w.name()),
-                // Bounds bind: clarabel or the warm start's face decides.
+                // Bounds bind: the active-set method decides.
                 _ => {
-                    let face = report.levels.iter().all(|l| l.outcome == LevelOutcome::Face);
-                    assert!(report.used_qp || face, "{}: neither clarabel nor a face", w.name());
+                    let active_set = report.levels.iter().all(|l| l.outcome == LevelOutcome::ActiveSet);
+                    assert!(active_set && !report.used_qp, "{}: {:?}", w.name(), report.levels);
                     assert!(!report.active.is_empty() && !matches!(status, Status::Failed(_)), "{}: {status}", w.name())
                 }
             }

@@ -411,9 +411,9 @@ fn step_qp_reports_levels_active_bounds_and_clearance() {
     assert_eq!(levels.len(), 1);
     assert_eq!(levels[0]["tasks"], serde_json::json!(["E2"]));
     assert_eq!(levels[0]["task_residuals"]["E2"].as_f64(), levels[0]["residual"].as_f64());
-    // Bounds bind: clarabel or the warm start's certified face decides.
-    let face = levels[0]["solver"].as_str().is_some_and(|s| s.contains("face"));
-    assert!(v["used_qp"].as_bool().unwrap() || face, "{v}");
+    // Bounds bind: the active-set method decides, without clarabel.
+    assert_eq!(levels[0]["solver"].as_str(), Some("active set"), "{v}");
+    assert_eq!(v["used_qp"].as_bool(), Some(false), "{v}");
     assert!(!v["active"].as_array().unwrap().is_empty(), "{v}");
     assert!(v["min_clearance"].as_f64().is_some_and(|d| d > 0.0), "the seed robot's links have capsules");
     let qd = numbers(&v["qd"]);

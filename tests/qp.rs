@@ -7,8 +7,8 @@ use nalgebra::{DMatrix, DVector, Matrix6xX};
 use trident::kinematics::spatial_jacobian_into;
 use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, RelativeTask, Task};
 use trident::{
-    forward_kinematics, KinData, LevelSpec, Model, QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist,
-    Unified, UnifiedSettings,
+    forward_kinematics, KinData, LevelSpec, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3, State, Status,
+    Target, Twist, Unified, UnifiedSettings,
 };
 
 fn tracking(model: &Model, frames: &[usize]) -> LevelSpec {
@@ -93,7 +93,7 @@ fn fast_targets_keep_every_bound_and_degrade_to_the_least_error() {
         let state = State { q: q.clone(), qd: qd.clone() };
         let r = qp.step(&model, &state, &targets, dt).clone();
         assert!(matches!(r.status, Status::Degraded { level: 0, .. }), "{}", r.status);
-        assert!(qp.report().used_qp && !qp.report().active.is_empty());
+        assert!(!qp.report().used_qp && !qp.report().active.is_empty());
         let (lo, hi) = qp.bounds();
         for (k, joint) in model.joints().iter().enumerate() {
             let l = &joint.limits;
@@ -303,7 +303,7 @@ fn clearance_keeps_a_branch_driven_at_an_obstacle_outside_the_safety_distance() 
     let tool = Shape::Capsule { a: Vector3::new(0.0, -0.2, 1.84), b: Vector3::new(0.0, -0.2, 2.14), radius: 0.04 };
     let direction = Vector3::new(1.0, 0.0, 0.0);
     let ball = Shape::Sphere { center: e2 + direction * 0.4, radius: 0.1 };
-    let settings = ClearanceSettings { influence: 0.15, safety: 0.05, speed: 0.2 };
+    let settings = ClearanceSettings { influence: 0.15, safety: 0.05, speed: 0.2, ..ClearanceSettings::default() };
     let world = World {
         bodies: vec![
             Body { name: "tool2".into(), joint: Some(10), shape: tool },
@@ -425,10 +425,9 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
     let mut rng = Lcg(11);
     let dt = 0.01;
     let (mut dynamics, mut mass, mut bias) = (DynData::new(&model), DMatrix::zeros(n, n), vec![0.0; n]);
-    // Without the warm start, the binding trials are clarabel's; with it,
-    // the face's.
+    // clarabel decides the first trials, the active-set method the rest.
     let levels = || vec![tracking(&model, &frames), LevelSpec::new(vec![Box::new(MinVelocity)])];
-    let cold = QpSettings { warm_start: false, ..QpSettings::default() };
+    let cold = QpSettings { solver: QpSolver::Clarabel, ..QpSettings::default() };
     let mut qp = QpResolver::new(&model, levels(), cold).unwrap();
     for j in free {
         qp.release(&model, j, 0.2).unwrap();
@@ -449,9 +448,7 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
         let state = State { q: q.clone(), qd: qd.clone() };
         let r = qp.step(&model, &state, &targets, dt).clone();
         assert!(!matches!(r.status, Status::Failed(_)), "{}", r.status);
-        if trial < 6 {
-            assert_eq!(qp.report().used_qp, !slow, "trial {trial}");
-        }
+        assert_eq!(qp.report().used_qp, trial < 6, "trial {trial}");
         mass_matrix_into(&model, &mut dynamics, &q, &mut mass);
         bias_into(&model, &mut dynamics, &q, &qd, &mut bias);
         for j in free {
@@ -477,7 +474,7 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
 }
 
 #[test]
-fn the_warm_start_answers_what_clarabel_answers_where_bounds_bind() {
+fn the_active_set_method_answers_what_clarabel_answers_where_bounds_bind() {
     use trident::bench::{Regime, SeedBench, DT};
     use trident::resolve::qp::LevelOutcome;
     let seed = SeedBench::new();
@@ -486,19 +483,25 @@ fn the_warm_start_answers_what_clarabel_answers_where_bounds_bind() {
         let world = || seed.obstacles(&seed.start(regime).0, 4);
         // clarabel's levels keep the ones above within a band (1e-7 by
         // default), which lets a lower level gain a little at their cost;
-        // the warm start holds them exactly, so compare with a narrow band.
-        let build = |warm_start| {
-            let settings = QpSettings { warm_start, level_tolerance: 1e-9, ..QpSettings::default() };
+        // the active-set method holds them exactly, so compare with a narrow
+        // band.
+        let build = |solver| {
+            let settings = QpSettings { solver, level_tolerance: 1e-9, ..QpSettings::default() };
             QpResolver::with_world(m, seed.levels(2), settings, world()).unwrap()
         };
-        let (mut warm, mut cold) = (build(true), build(false));
+        let (mut warm, mut cold) = (build(QpSolver::ActiveSet), build(QpSolver::Clarabel));
         let mut certified = 0;
         let steps = seed.trajectory(regime, 300);
         for (k, (state, targets)) in steps.iter().enumerate() {
-            warm.step(m, state, targets, DT);
-            cold.step(m, state, targets, DT);
-            assert!(!cold.report().levels.iter().any(|l| l.outcome == LevelOutcome::Face));
-            if warm.report().levels.iter().all(|l| l.outcome == LevelOutcome::Face) {
+            let ours = warm.step(m, state, targets, DT).status;
+            let theirs = cold.step(m, state, targets, DT).status;
+            assert!(cold.report().used_qp && !warm.report().used_qp, "{regime:?} step {k}");
+            assert!(!matches!(ours, Status::Failed(_)), "{regime:?} step {k}: {ours}");
+            if matches!(theirs, Status::Failed(_)) {
+                println!("{regime:?} step {k}: {ours}; clarabel {theirs}, {:?}", warm.report().conflicts);
+                continue;
+            }
+            if warm.report().levels.iter().all(|l| l.outcome == LevelOutcome::ActiveSet) {
                 certified += 1;
             }
             // Lexicographically no worse than clarabel: at the first level
@@ -517,6 +520,6 @@ fn the_warm_start_answers_what_clarabel_answers_where_bounds_bind() {
                 );
             }
         }
-        assert!(certified > steps.len() / 3, "{regime:?}: {certified} of {} steps certified", steps.len());
+        assert!(certified > steps.len() / 3, "{regime:?}: {certified} of {} steps by the active set", steps.len());
     }
 }

@@ -8,8 +8,8 @@ use trident::kinematics::spatial_jacobian_into;
 use trident::math::so3;
 use trident::resolve::Failure;
 use trident::{
-    forward_kinematics, solve_pose, IkSettings, IkStatus, KinData, Model, NullSpace, PoseTarget, Resolver, Se3, State,
-    Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    forward_kinematics, solve_pose, IkSettings, IkStatus, KinData, Model, NullSpace, PoseTarget, Resolver, Se3,
+    Shortfall, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
 };
 
 fn random_twist(rng: &mut Lcg, scale: f64) -> Twist {
@@ -255,7 +255,7 @@ fn unified_with_more_task_rows_than_joints_degrades_to_least_squares() {
     ];
     let mut resolver = Unified::new(&model, &[e2, w2], UnifiedSettings::default());
     let r = resolver.step(&model, &State::at_rest(q.clone()), &targets, 0.01);
-    assert!(matches!(r.status, Status::Degraded { rank: 9, rows: 12, .. }), "{}", r.status);
+    assert!(matches!(r.status, Status::Degraded { cause: Shortfall::Rank { rank: 9, rows: 12 }, .. }), "{}", r.status);
     // Normal equations: Jᵀ (J θ̇ − ẋ) = 0.
     let mut data = KinData::new(&model);
     forward_kinematics(&model, &mut data, &q);

@@ -16,7 +16,6 @@ use trident::experiment::{default_variants, prepare, Sweep, SweepOptions, Violat
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::spec::pose_from_rows;
 use trident::resolve::config::{ResolverKind, ResolverSpec};
-use trident::resolve::qp::LevelOutcome;
 use trident::{
     forward_kinematics, load_problem, solve_pose, FrameId, IkSettings, IkStatus, KinData, Model, PoseTarget, Problem,
     QpResolver, Resolver, Se3, State, Status, StepResult, Target, Twist,
@@ -499,13 +498,7 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
         .map(|(tasks, l)| {
             let per_task: Map<String, Value> =
                 tasks.iter().map(|t| (t.clone(), finite_or_null(*residuals.next().unwrap_or(&f64::NAN)))).collect();
-            let solver = match l.outcome {
-                LevelOutcome::Dense => "dense".to_string(),
-                LevelOutcome::Refined => "dense, in the active face of the level above".to_string(),
-                LevelOutcome::Face => "dense, in a face certified optimal (the warm start)".to_string(),
-                LevelOutcome::Qp(s) => format!("clarabel {s:?}"),
-                LevelOutcome::Skipped => "skipped".to_string(),
-            };
+            let solver = l.outcome.describe();
             json!({"tasks": tasks, "residual": finite_or_null(l.residual), "task_residuals": per_task,
                    "iterations": l.iterations, "solver": solver, "micros": l.micros})
         })
@@ -517,6 +510,21 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
         .collect();
     out.insert("levels".into(), json!(levels));
     out.insert("active".into(), json!(active));
+    let conflicts = &report.conflicts;
+    let names = |joints: &[usize]| joints.iter().map(|&j| m.joint(j).name.clone()).collect::<Vec<_>>();
+    let dampers: Vec<Value> = conflicts
+        .dampers
+        .iter()
+        .map(|&(p, excess)| {
+            let (a, b) = qp.clearance().pair_names(p);
+            json!({"pair": [a, b], "excess": excess})
+        })
+        .collect();
+    out.insert(
+        "conflicts".into(),
+        json!({"braking": names(&conflicts.braking), "released": names(&conflicts.released),
+               "dampers": dampers, "free_residual": conflicts.free_residual}),
+    );
     out.insert("used_qp".into(), json!(report.used_qp));
     out.insert("failed_level".into(), json!(report.failed_level.map(|k| k + 1)));
     out.insert("min_clearance".into(), finite_or_null(report.min_clearance));

@@ -30,11 +30,13 @@
 //! ```
 
 mod box_box;
+mod bvh;
 mod direction;
 mod oriented_box;
 mod proximity;
 mod segment;
 mod shape;
 
+pub use bvh::{Aabb, Bvh};
 pub use proximity::{proximity, Proximity};
 pub use shape::Shape;

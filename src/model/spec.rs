@@ -153,6 +153,7 @@ struct ClearanceSpec {
     influence: Option<f64>,
     safety: Option<f64>,
     speed: Option<f64>,
+    max_dampers: Option<usize>,
 }
 
 /// A robot written out (`name`, `branch`, `frame`) or read from a URDF
@@ -376,6 +377,7 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
             influence: c.influence.unwrap_or(d.influence),
             safety: c.safety.unwrap_or(d.safety),
             speed: c.speed.unwrap_or(d.speed),
+            max_dampers: c.max_dampers.unwrap_or(d.max_dampers),
         };
         let ok = settings.safety.is_finite()
             && settings.safety >= 0.0

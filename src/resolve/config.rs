@@ -293,7 +293,7 @@ impl ResolverSpec {
             }
             levels
         };
-        let mut qp = QpResolver::with_world(model, levels, settings, world.clone())?;
+        let mut qp = QpResolver::with_world(model, levels, settings, world.clone()).map_err(|e| e.to_string())?;
         for name in &self.locked {
             qp.lock(model.joint_id(name).ok_or_else(|| format!("resolver.locked: no joint `{name}`"))?);
         }

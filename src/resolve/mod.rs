@@ -19,7 +19,7 @@ mod wrist;
 pub use ik::{solve_pose, IkSettings, IkSolution, IkStatus, PoseTarget};
 pub use nullspace::NullSpace;
 pub use pinv::{PinvInfo, PinvSettings};
-pub use qp::{LevelSpec, Mode, QpResolver, QpSettings};
+pub use qp::{LevelSpec, Mode, QpError, QpResolver, QpSettings, QpSolver};
 pub use unified::{Unified, UnifiedSettings};
 pub use wrist::{WristPartitioned, WristSettings};
 
@@ -95,14 +95,30 @@ pub enum Failure {
     Solver,
 }
 
+/// Why a level of a step was not met.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shortfall {
+    /// Its rows lost rank (a singularity): `rank` of `rows`.
+    Rank { rank: usize, rows: usize },
+    /// The hard limits keep it from being met.
+    Limits,
+    /// The hard constraints could not all hold: acceleration bounds gave
+    /// way, or a damper or a free joint's row was kept at its least
+    /// violation (the QP's report says which).
+    Conflict,
+    /// The solver did not finish it; θ̇ is the optimum of the levels above.
+    Unsolved,
+}
+
 /// The outcome of a step, never to be ignored.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Status {
-    /// Every task velocity met to tolerance.
+    /// Every task velocity met to tolerance, every level solved.
     Solved,
     /// The best that could be done: the tasks of `level` (0 is the first)
-    /// lost rank or could not be met within the hard constraints.
-    Degraded { level: usize, rank: usize, rows: usize, residual: f64 },
+    /// were not met, or not solved, for the reason `cause`; `residual` is
+    /// their |A θ̇ − b|∞.
+    Degraded { level: usize, residual: f64, cause: Shortfall },
     /// No solution; `qd` is zero.
     Failed(Failure),
 }
@@ -125,11 +141,28 @@ impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Status::Solved => write!(f, "solved"),
-            Status::Degraded { level, rank, rows, residual } if rank < rows => {
-                write!(f, "degraded: level {} lost rank ({rank} of {rows} rows), residual {residual:.3e}", level + 1)
-            }
-            Status::Degraded { level, residual, .. } => {
-                write!(f, "degraded: level {} cannot be met within the hard limits, residual {residual:.3e}", level + 1)
+            Status::Degraded { level, residual, cause } => {
+                let level = level + 1;
+                match cause {
+                    Shortfall::Rank { rank, rows } => {
+                        write!(f, "degraded: level {level} lost rank ({rank} of {rows} rows), residual {residual:.3e}")
+                    }
+                    Shortfall::Limits => write!(
+                        f,
+                        "degraded: level {level} cannot be met within the hard limits, residual {residual:.3e}"
+                    ),
+                    Shortfall::Conflict => write!(
+                        f,
+                        "degraded: the hard constraints conflict (acceleration bounds gave way), level {level} \
+                         residual {residual:.3e}"
+                    ),
+                    Shortfall::Unsolved => {
+                        write!(
+                            f,
+                            "degraded: level {level} was not solved (the levels above were), residual {residual:.3e}"
+                        )
+                    }
+                }
             }
             Status::Failed(why) => match why {
                 Failure::NonPositiveDt(dt) => write!(f, "failed: dt must be finite and positive, got {dt}"),
@@ -152,18 +185,29 @@ impl fmt::Display for Status {
     }
 }
 
+/// How a step was computed, beside its answer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepInfo {
+    /// Iterations of the iterative solvers (the QP's active-set method and
+    /// clarabel); 0 for a step in closed form.
+    pub iterations: u32,
+    /// Did the QP need clarabel, its last resort?
+    pub clarabel: bool,
+}
+
 /// The result of a step: joint velocities, status and the largest task
-/// velocity residual |J θ̇ − ẋ|∞.
+/// velocity residual |J θ̇ − ẋ|∞ of the first level.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepResult {
     pub qd: Vec<f64>,
     pub status: Status,
     pub residual: f64,
+    pub info: StepInfo,
 }
 
 impl StepResult {
     pub fn new(nq: usize) -> Self {
-        Self { qd: vec![0.0; nq], status: Status::Solved, residual: 0.0 }
+        Self { qd: vec![0.0; nq], status: Status::Solved, residual: 0.0, info: StepInfo::default() }
     }
 
     fn fail(&mut self, why: Failure) -> &StepResult {

@@ -7,7 +7,7 @@ use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
 use faer::reborrow::ReborrowMut;
 use faer::{Col, Mat, MatMut, Par};
 
-use super::Status;
+use super::{Shortfall, Status};
 
 /// Settings of the pseudo-inverse.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,7 +137,7 @@ pub(crate) fn pinv_status(info: &PinvInfo, residual: f64, b: &[f64], tolerance: 
     if info.rank == info.rows && residual <= tolerance * scale {
         Status::Solved
     } else {
-        Status::Degraded { level: 0, rank: info.rank, rows: info.rows, residual }
+        Status::Degraded { level: 0, residual, cause: Shortfall::Rank { rank: info.rank, rows: info.rows } }
     }
 }
 

@@ -2,19 +2,13 @@
 //! after integration (θ + θ̇·dt stays in [lo, hi]) with a damping zone,
 //! acceleration bounds, and locked joints.
 
-use crate::model::Model;
-
-/// Which bounds had to give way this step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct BoxConflicts {
-    /// Joints whose acceleration bound could not be met together with their
-    /// position and velocity limits: those won, and the speed nearest the
-    /// acceleration bound was kept.
-    pub acceleration: usize,
-}
+use crate::model::{JointId, Model};
 
 /// Writes lower[j] ≤ θ̇_j ≤ upper[j]; without `accelerate`, the
 /// acceleration bounds are left out (the braking toward a limit stays).
+/// `braking` receives the joints whose acceleration bound could not be met
+/// together with their position and velocity limits: those won, and the
+/// speed nearest the acceleration bound was kept.
 ///
 /// Toward a limit at distance d the speed is at most min(v_max, d/dt, the
 /// braking speed √(2 a d)) for a joint with an acceleration bound a, and
@@ -33,8 +27,8 @@ pub(crate) fn joint_box(
     accelerate: bool,
     lower: &mut [f64],
     upper: &mut [f64],
-) -> BoxConflicts {
-    let mut conflicts = BoxConflicts::default();
+    mut braking: Option<&mut Vec<JointId>>,
+) {
     for (j, joint) in model.joints().iter().enumerate() {
         if locked[j] {
             lower[j] = 0.0;
@@ -70,7 +64,9 @@ pub(crate) fn joint_box(
                 } else {
                     // Position and velocity win; of what they allow, take the
                     // speed nearest the acceleration bound.
-                    conflicts.acceleration += 1;
+                    if let Some(b) = braking.as_deref_mut() {
+                        b.push(j);
+                    }
                     lower[j] = alo.clamp(lo, hi);
                     upper[j] = ahi.clamp(lo, hi);
                 }
@@ -87,5 +83,4 @@ pub(crate) fn joint_box(
             upper[j] = mid;
         }
     }
-    conflicts
 }

@@ -4,18 +4,20 @@
 //! approaches and never comes closer than d_s.
 //!
 //! ḋ = n · (ṗ_b − ṗ_a) for the witness points, each moving with its link:
-//! ṗ = Σ_k (v_k + ω_k × p) θ̇_k over the joints that carry it. The row of a
-//! pair out of influence stays in the QP with zero coefficients and a loose
-//! bound, so the pattern never changes.
+//! ṗ = Σ_k (v_k + ω_k × p) θ̇_k over the joints that carry it.
+//!
+//! Only the pairs within influence become dampers, at most
+//! [`ClearanceSettings::max_dampers`] of them (the nearest), so memory and
+//! time follow the pairs in range, not the size of the scene: the obstacles
+//! sit in a bounding-volume hierarchy built once, which each step asks for
+//! the obstacles near each link, and for the nearest one (the step's
+//! smallest distance, reported whether or not it is in influence).
 
 use faer::Mat;
 
-use crate::geometry::{proximity, Proximity, Shape};
+use crate::geometry::{proximity, Aabb, Bvh, Proximity, Shape};
 use crate::kinematics::KinData;
 use crate::model::{JointId, Model};
-
-/// The bound on an inactive row: far beyond any joint speed.
-pub(crate) const LOOSE: f64 = 1e6;
 
 /// Damper settings, in metres and m/s.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,11 +28,14 @@ pub struct ClearanceSettings {
     pub safety: f64,
     /// ξ: the approach speed allowed at d_i. Default 0.2 m/s.
     pub speed: f64,
+    /// At most this many pairs within influence are dampers in a step, the
+    /// nearest; the rest are counted ([`Clearance::dropped`]). Default 256.
+    pub max_dampers: usize,
 }
 
 impl Default for ClearanceSettings {
     fn default() -> Self {
-        Self { influence: 0.15, safety: 0.03, speed: 0.2 }
+        Self { influence: 0.15, safety: 0.03, speed: 0.2, max_dampers: 256 }
     }
 }
 
@@ -51,112 +56,214 @@ pub struct World {
     pub settings: ClearanceSettings,
 }
 
-impl World {
-    /// Pairs to watch: every link against every obstacle, and links of
-    /// different branches (neither carries the other) against each other,
-    /// except pairs already closer than d_s at the zero configuration (parts
-    /// that touch by design).
-    pub fn pairs(&self, model: &Model) -> Vec<(usize, usize)> {
-        let mut out = Vec::new();
-        for i in 0..self.bodies.len() {
-            for k in i + 1..self.bodies.len() {
-                let (a, b) = (&self.bodies[i], &self.bodies[k]);
-                let watched = match (a.joint, b.joint) {
-                    (None, None) => false,
-                    (Some(_), None) | (None, Some(_)) => true,
-                    (Some(x), Some(y)) => !model.is_ancestor(x, y) && !model.is_ancestor(y, x),
-                };
-                if watched && proximity(&a.shape, &b.shape).distance >= self.settings.safety {
-                    out.push((i, k));
-                }
-            }
-        }
-        out
-    }
+/// A pair within influence this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Near {
+    /// The pair (see [`Clearance::pair_names`]).
+    pub pair: usize,
+    pub proximity: Proximity,
 }
 
-/// Per-step clearance data: each pair's proximity and distance gradient.
+/// Per-step clearance data: the pairs within influence, their distance
+/// gradients, and the smallest distance of all.
+///
+/// Pairs are numbered: first the watched link–link pairs, then link i of
+/// the links against obstacle k as `link_pairs + i · obstacles + k`.
 pub struct Clearance {
     world: World,
-    pairs: Vec<(usize, usize)>,
-    /// Per pair, this step.
-    pub proximity: Vec<Proximity>,
-    /// ∂d/∂θ per pair (pairs × nq).
+    /// Bodies on links and obstacles, as indices into the world's bodies.
+    links: Vec<usize>,
+    obstacles: Vec<usize>,
+    /// Link–link pairs (indices into `links`): links of different branches
+    /// (neither carries the other).
+    link_pairs: Vec<(usize, usize)>,
+    /// Link–obstacle pairs closer than d_s at the zero configuration (parts
+    /// that touch by design), sorted: never watched.
+    touching: Vec<usize>,
+    bvh: Bvh,
+    /// The links' shapes this step.
+    placed: Vec<Shape>,
+    near: Vec<Near>,
+    /// ∂d/∂θ of each pair in `near` (row i for near[i]; rows × nq).
     pub gradient: Mat<f64>,
+    min_distance: f64,
+    dropped: usize,
 }
 
 impl Clearance {
     pub fn new(model: &Model, world: World) -> Self {
-        let pairs = world.pairs(model);
-        let none = Proximity {
-            distance: f64::INFINITY,
-            point_a: Default::default(),
-            point_b: Default::default(),
-            normal: Default::default(),
-        };
-        Self { proximity: vec![none; pairs.len()], gradient: Mat::zeros(pairs.len(), model.nq()), world, pairs }
+        let (links, obstacles): (Vec<usize>, Vec<usize>) =
+            (0..world.bodies.len()).partition(|&i| world.bodies[i].joint.is_some());
+        let safety = world.settings.safety;
+        let mut link_pairs = Vec::new();
+        for (a, &i) in links.iter().enumerate() {
+            for (b, &k) in links.iter().enumerate().skip(a + 1) {
+                let (x, y) = (world.bodies[i].joint.unwrap(), world.bodies[k].joint.unwrap());
+                let apart = !model.is_ancestor(x, y) && !model.is_ancestor(y, x);
+                if apart && proximity(&world.bodies[i].shape, &world.bodies[k].shape).distance >= safety {
+                    link_pairs.push((a, b));
+                }
+            }
+        }
+        let shapes: Vec<Shape> = obstacles.iter().map(|&o| world.bodies[o].shape).collect();
+        let bvh = Bvh::new(&shapes);
+        let mut touching = Vec::new();
+        for (a, &i) in links.iter().enumerate() {
+            let link = &world.bodies[i].shape;
+            bvh.within(&Aabb::of(link), safety, |k| {
+                if proximity(link, &shapes[k]).distance < safety {
+                    touching.push(link_pairs.len() + a * obstacles.len() + k);
+                }
+            });
+        }
+        touching.sort_unstable();
+        let capacity = world.settings.max_dampers.min(link_pairs.len() + links.len() * obstacles.len());
+        Self {
+            placed: links.iter().map(|&i| world.bodies[i].shape).collect(),
+            near: Vec::with_capacity(capacity),
+            gradient: Mat::zeros(capacity, model.nq()),
+            min_distance: f64::INFINITY,
+            dropped: 0,
+            links,
+            obstacles,
+            link_pairs,
+            touching,
+            bvh,
+            world,
+        }
     }
 
+    /// The number of watched pairs.
     pub fn len(&self) -> usize {
-        self.pairs.len()
+        self.link_pairs.len() + self.links.len() * self.obstacles.len() - self.touching.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.pairs.is_empty()
+        self.len() == 0
+    }
+
+    /// The most pairs that can be dampers in one step.
+    pub fn capacity(&self) -> usize {
+        self.gradient.nrows()
     }
 
     pub fn settings(&self) -> &ClearanceSettings {
         &self.world.settings
     }
 
-    /// Names of the two bodies of pair `p`.
-    pub fn pair_names(&self, p: usize) -> (&str, &str) {
-        let (a, b) = self.pairs[p];
-        (&self.world.bodies[a].name, &self.world.bodies[b].name)
-    }
-
-    /// Can the row of pair `p` have a coefficient on `joint`?
-    pub fn pattern(&self, model: &Model, p: usize, joint: usize) -> bool {
-        let (a, b) = self.pairs[p];
-        let moves = |body: usize| self.world.bodies[body].joint.is_some_and(|j| model.is_ancestor(joint, j));
-        moves(a) || moves(b)
-    }
-
-    /// Proximities and gradients at the kinematics in `kin`.
-    pub fn update(&mut self, model: &Model, kin: &KinData) {
-        let placed = |body: &Body| match body.joint {
-            Some(j) => body.shape.transformed(kin.joint_prefix(j)),
-            None => body.shape,
-        };
-        for (p, &(a, b)) in self.pairs.iter().enumerate() {
-            let (ba, bb) = (&self.world.bodies[a], &self.world.bodies[b]);
-            let prox = proximity(&placed(ba), &placed(bb));
-            self.proximity[p] = prox;
-            for j in 0..model.nq() {
-                let tw = kin.joint_twist(j);
-                let (v, w) = (tw.fixed_rows::<3>(0), tw.fixed_rows::<3>(3));
-                let carries = |body: &Body| body.joint.is_some_and(|l| model.is_ancestor(j, l));
-                let mut g = 0.0;
-                if carries(bb) {
-                    g += prox.normal.dot(&(v + w.cross(&prox.point_b)));
-                }
-                if carries(ba) {
-                    g -= prox.normal.dot(&(v + w.cross(&prox.point_a)));
-                }
-                self.gradient[(p, j)] = g;
+    /// The two bodies of pair `p`, as indices into the world's bodies.
+    fn bodies(&self, p: usize) -> (usize, usize) {
+        match self.link_pairs.get(p) {
+            Some(&(a, b)) => (self.links[a], self.links[b]),
+            None => {
+                let k = p - self.link_pairs.len();
+                let n = self.obstacles.len();
+                (self.links[k / n], self.obstacles[k % n])
             }
         }
     }
 
-    /// The damper of pair `p`: −∇d · θ̇ ≤ bound, or `None` out of influence.
-    pub fn damper(&self, p: usize) -> Option<f64> {
-        let s = &self.world.settings;
-        let d = self.proximity[p].distance;
-        (d < s.influence).then(|| s.speed * (d - s.safety) / (s.influence - s.safety))
+    /// Names of the two bodies of pair `p`.
+    pub fn pair_names(&self, p: usize) -> (&str, &str) {
+        let (a, b) = self.bodies(p);
+        (&self.world.bodies[a].name, &self.world.bodies[b].name)
     }
 
-    /// The smallest distance over the pairs (∞ with none).
+    /// The pairs within influence this step, up to the capacity.
+    pub fn near(&self) -> &[Near] {
+        &self.near
+    }
+
+    /// Pairs within influence this step that found no room.
+    pub fn dropped(&self) -> usize {
+        self.dropped
+    }
+
+    /// Proximities and gradients at the kinematics in `kin`.
+    pub fn update(&mut self, model: &Model, kin: &KinData) {
+        let influence = self.world.settings.influence;
+        for (s, &i) in self.placed.iter_mut().zip(&self.links) {
+            let body = &self.world.bodies[i];
+            *s = body.shape.transformed(kin.joint_prefix(body.joint.expect("a link body")));
+        }
+        self.near.clear();
+        self.dropped = 0;
+        let mut min_distance = f64::INFINITY;
+        let (placed, capacity) = (&self.placed, self.gradient.nrows());
+        let (near, dropped) = (&mut self.near, &mut self.dropped);
+        let mut keep = |pair: usize, prox: Proximity| {
+            if prox.distance >= influence {
+                return;
+            }
+            if near.len() < capacity {
+                near.push(Near { pair, proximity: prox });
+                return;
+            }
+            *dropped += 1;
+            // Full: the farthest kept pair gives way to a nearer one.
+            let far =
+                (0..near.len()).max_by(|&a, &b| near[a].proximity.distance.total_cmp(&near[b].proximity.distance));
+            if let Some(f) = far.filter(|&f| near[f].proximity.distance > prox.distance) {
+                near[f] = Near { pair, proximity: prox };
+            }
+        };
+        for (p, &(a, b)) in self.link_pairs.iter().enumerate() {
+            let prox = proximity(&placed[a], &placed[b]);
+            min_distance = min_distance.min(prox.distance);
+            keep(p, prox);
+        }
+        let first = self.link_pairs.len();
+        let count = self.obstacles.len();
+        for (a, link) in placed.iter().enumerate() {
+            let aabb = Aabb::of(link);
+            let obstacle = |k: usize| &self.world.bodies[self.obstacles[k]].shape;
+            let watched = |k: usize| self.touching.binary_search(&(first + a * count + k)).is_err();
+            self.bvh.within(&aabb, influence, |k| {
+                if watched(k) {
+                    let prox = proximity(link, obstacle(k));
+                    min_distance = min_distance.min(prox.distance);
+                    keep(first + a * count + k, prox);
+                }
+            });
+            // Beyond influence only the distance is wanted.
+            min_distance = self.bvh.nearest(&aabb, min_distance, |k| {
+                if watched(k) {
+                    proximity(link, obstacle(k)).distance
+                } else {
+                    f64::INFINITY
+                }
+            });
+        }
+        self.min_distance = min_distance;
+        self.near.sort_unstable_by_key(|n| n.pair);
+        for (row, n) in self.near.iter().enumerate() {
+            let (a, b) = self.bodies(n.pair);
+            let (ja, jb) = (self.world.bodies[a].joint, self.world.bodies[b].joint);
+            let prox = n.proximity;
+            for j in 0..model.nq() {
+                let tw = kin.joint_twist(j);
+                let (v, w) = (tw.fixed_rows::<3>(0), tw.fixed_rows::<3>(3));
+                let carries = |joint: Option<JointId>| joint.is_some_and(|l| model.is_ancestor(j, l));
+                let mut g = 0.0;
+                if carries(jb) {
+                    g += prox.normal.dot(&(v + w.cross(&prox.point_b)));
+                }
+                if carries(ja) {
+                    g -= prox.normal.dot(&(v + w.cross(&prox.point_a)));
+                }
+                self.gradient[(row, j)] = g;
+            }
+        }
+    }
+
+    /// The damper of near pair `i`: −∇d · θ̇ ≤ bound.
+    pub fn damper(&self, i: usize) -> f64 {
+        let s = &self.world.settings;
+        s.speed * (self.near[i].proximity.distance - s.safety) / (s.influence - s.safety)
+    }
+
+    /// The smallest distance over the watched pairs this step (∞ with none).
     pub fn min_distance(&self) -> f64 {
-        self.proximity.iter().map(|p| p.distance).fold(f64::INFINITY, f64::min)
+        self.min_distance
     }
 }

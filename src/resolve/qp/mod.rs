@@ -3,59 +3,82 @@
 //! order the configuration ranks them.
 //!
 //! A level is a set of tasks (rows A θ̇ ≈ b, weighted within the level).
-//! Strict mode solves a cascade, one level after another, each keeping the
-//! rows of every level above within `level_tolerance` of their optimum;
-//! weighted mode merges all tasks into one level for comparison. Hard
-//! constraints (the joint box of [`bounds`]) hold at every level; task rows
-//! carry slack variables, so level 1 is never infeasible.
+//! Strict mode solves the levels lexicographically: each level's optimum
+//! within the optimum set of the levels above, then the least |θ̇|; weighted
+//! mode merges all tasks into one level for comparison. Hard constraints
+//! hold at every level: the joint box of [`bounds`] (velocity, position after
+//! integration, acceleration, locked joints), the clearance dampers of the
+//! pairs in influence ([`clearance`]) and the rows of joints a fault let go
+//! (`free`).
 //!
-//! A joint let go by a fault ([`QpResolver::release`]) adds its zero-torque
-//! row, a hard equality held at every level (see `free`).
+//! How a step is solved (`hierarchy`):
+//! - the equality cascade in closed form (`cascade`): when its θ̇ keeps
+//!   every bound it is the exact answer;
+//! - otherwise a primal active-set method (`active_set`), level by level in
+//!   the null space of the levels above, from the face the last step's
+//!   answer sat on, after a feasibility phase when the start breaks a damper
+//!   or a free joint's row (`feasibility`): exact to rounding, with a budget;
+//! - clarabel (`fallback`), built once with a fixed pattern and updated in
+//!   place, only for the levels the budget did not reach.
 //!
-//! First the equality-only cascade is solved densely in closed form; when its
-//! θ̇ already satisfies every bound it is the exact optimum of the
-//! constrained hierarchy and clarabel is not called. Otherwise the cascade
-//! is solved again in the face of the last step's answer and taken when
-//! certified optimal (see `face`); only if that does not settle is each
-//! level a clarabel QP, built once with a fixed pattern and updated in place.
+//! The rows of the hard constraints are written once per step (`hard`); each
+//! level's are written by its tasks ([`tasks`]).
 
+mod active_set;
 mod bounds;
 mod cascade;
 pub mod clearance;
-mod face;
+mod dense;
+mod fallback;
+mod feasibility;
 mod free;
-mod level;
+mod hard;
+mod hierarchy;
+mod report;
 mod tasks;
+mod tolerance;
 
-pub use bounds::BoxConflicts;
-pub use clearance::{Body, Clearance, ClearanceSettings, World};
+pub use clearance::{Body, Clearance, ClearanceSettings, Near, World};
+pub use report::{ActiveBound, ActiveClearance, Conflicts, LevelOutcome, LevelReport, QpReport};
 pub use tasks::{
-    ClearanceObjective, FrameAxes, FrameTask, JointCentering, Manipulability, MinAcceleration, MinKineticEnergy,
-    MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, Task, TaskContext,
+    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, Manipulability, MinAcceleration,
+    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, Task, TaskContext,
 };
 
 use std::time::Instant;
 
-use clarabel::solver::SolverStatus;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
-use faer::{Mat, Par, RowRef};
+use faer::{Mat, Par};
 use nalgebra::DMatrix;
+use thiserror::Error;
 
-use super::{check_inputs, Failure, Resolver, State, Status, StepResult, Target};
+use super::{check_inputs, Failure, Resolver, Shortfall, State, Status, StepResult, Target};
 use crate::dynamics::{bias_into, mass_matrix_into, DynData};
 use crate::kinematics::{forward_kinematics, KinData, StackedJacobian};
 use crate::model::{FrameId, JointId, Model};
-use cascade::EqualityCascade;
-use face::{Face, Held, Verdict};
+use fallback::{Layout, LevelQp, Row};
 use free::FreeJoints;
-use level::LevelQp;
+use hard::Hard;
+use hierarchy::Hierarchy;
+
+/// Which solver decides the levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QpSolver {
+    /// The closed-form cascade where no bound is in the way, else the
+    /// active-set method, with clarabel as the last resort.
+    ActiveSet,
+    /// clarabel for every level: the independent reference the active-set
+    /// method is tested against (slower, and its levels hold the ones above
+    /// within `level_tolerance`, not exactly).
+    Clarabel,
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
-    /// One QP per level, each keeping the optimum of the levels above.
+    /// The levels in strict order: each keeps the optimum of the levels above.
     Strict,
-    /// One QP with every task weighted by its level's weight.
+    /// One level with every task weighted by its level's weight.
     Weighted,
 }
 
@@ -63,11 +86,13 @@ pub enum Mode {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QpSettings {
     pub mode: Mode,
-    /// ε of the ½ ε |θ̇|² term that keeps each level's QP strictly convex.
-    /// Default 1e-9.
+    /// Default [`QpSolver::ActiveSet`].
+    pub solver: QpSolver,
+    /// clarabel's ε of the ½ ε |θ̇|² term that keeps each level's QP
+    /// strictly convex. Default 1e-9.
     pub regularization: f64,
-    /// How far (absolute, plus the same relative) a lower level may move a
-    /// higher level's task velocity rows from their optimum. Default 1e-7.
+    /// How far (absolute, plus the same relative) clarabel may move a higher
+    /// level's task velocity rows from their optimum. Default 1e-7.
     pub level_tolerance: f64,
     /// Width of the zone before a position limit in which a joint is slowed
     /// down (rad or m). Default 0.1.
@@ -75,8 +100,8 @@ pub struct QpSettings {
     /// Level-1 tasks count as met when |A θ̇ − b|∞ ≤ (task_tolerance +
     /// 2 level_tolerance) · max(1, |b|∞). Default 1e-8.
     pub task_tolerance: f64,
-    /// Singular values below rcond · σ_max are dropped in the dense cascade.
-    /// Default 1e-9.
+    /// Singular values (and pivots) below rcond · the largest are dropped
+    /// in the cascade and the active-set method. Default 1e-9.
     pub rcond: f64,
     /// clarabel's iteration limit per level. Default 50.
     pub max_iterations: u32,
@@ -84,8 +109,8 @@ pub struct QpSettings {
     pub tolerance: f64,
     /// clarabel's iterative refinement of the KKT solves. Default on.
     pub iterative_refinement: bool,
-    /// Before clarabel, try the face of the last step's answer and take it
-    /// when certified optimal (see `face`). Default on.
+    /// Start the active-set method from the face the last step's answer sat
+    /// on (off: from the cascade's answer clamped onto the box). Default on.
     pub warm_start: bool,
 }
 
@@ -93,6 +118,7 @@ impl Default for QpSettings {
     fn default() -> Self {
         Self {
             mode: Mode::Strict,
+            solver: QpSolver::ActiveSet,
             regularization: 1e-9,
             level_tolerance: 1e-7,
             limit_zone: 0.1,
@@ -104,6 +130,23 @@ impl Default for QpSettings {
             warm_start: true,
         }
     }
+}
+
+/// Why a QP resolver could not be built or changed.
+#[derive(Debug, Error)]
+pub enum QpError {
+    #[error("the QP resolver needs at least one task")]
+    NoTasks,
+    #[error("task `{task}`: weight must be finite and positive, got {weight}")]
+    Weight { task: String, weight: f64 },
+    #[error("frame `{0}` has two tasks")]
+    FrameTwice(String),
+    #[error("joint `{joint}`: damping must be finite and ≥ 0, got {damping}")]
+    Damping { joint: String, damping: f64 },
+    #[error("clarabel refused a level: {0}")]
+    Clarabel(#[from] clarabel::solver::SolverError),
+    #[error("clarabel changed the problem's structure; in-place updates are impossible")]
+    Pattern,
 }
 
 /// One priority level as configured: its tasks and, for weighted mode, its
@@ -119,70 +162,6 @@ impl LevelSpec {
     }
 }
 
-/// How a level was solved this step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum LevelOutcome {
-    /// By the dense equality cascade (no bound was active).
-    Dense,
-    /// By the dense cascade in the face of the constraints a QP level above
-    /// found active.
-    Refined,
-    /// By the dense cascade in the face of the constraints the last step's
-    /// answer sat on (adjusted), with a certificate that it is the optimum
-    /// of every level: clarabel was not called.
-    Face,
-    /// By clarabel.
-    Qp(SolverStatus),
-    /// Not solved: a level above failed, its solution was kept.
-    Skipped,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LevelReport {
-    /// |A θ̇ − b|∞ of the level's rows at the returned θ̇.
-    pub residual: f64,
-    /// |√W (A θ̇ − b)|₂, the level's objective (what it minimises).
-    pub error: f64,
-    pub iterations: u32,
-    pub outcome: LevelOutcome,
-    /// Time spent on the level's solve, µs.
-    pub micros: f64,
-}
-
-/// A clearance damper that the returned θ̇ sits on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ActiveClearance {
-    /// Index of the pair (see [`Clearance::pair_names`]).
-    pub pair: usize,
-}
-
-/// A joint bound that the returned θ̇ sits on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ActiveBound {
-    pub joint: JointId,
-    pub upper: bool,
-}
-
-/// Everything a step found out beyond [`StepResult`].
-#[derive(Clone, Debug, Default)]
-pub struct QpReport {
-    pub levels: Vec<LevelReport>,
-    pub active: Vec<ActiveBound>,
-    pub active_clearance: Vec<ActiveClearance>,
-    /// The smallest distance between watched bodies this step (m; ∞ with none).
-    pub min_clearance: f64,
-    pub conflicts: BoxConflicts,
-    /// |A θ̇ − b|∞ of each task, levels in order and tasks in order within
-    /// them (names in [`QpResolver::level_names`]).
-    pub task_residuals: Vec<f64>,
-    /// Was clarabel called?
-    pub used_qp: bool,
-    /// The first level clarabel could not solve (its θ̇ is the level above's).
-    pub failed_level: Option<usize>,
-    /// Time of the whole step, µs.
-    pub micros: f64,
-}
-
 struct Level {
     tasks: Vec<Box<dyn Task>>,
     /// First row of each task.
@@ -191,42 +170,12 @@ struct Level {
     row_weight: Vec<f64>,
     a: Mat<f64>,
     b: Vec<f64>,
-    /// The rows scaled by √w for the dense cascade.
+    /// The rows scaled by √w, as the level minimises them.
     scaled_a: Mat<f64>,
     scaled_b: Vec<f64>,
-    /// A θ̇ at this level's optimum, held by the levels below.
+    /// A θ̇ at this level's optimum, held by clarabel's levels below.
     achieved: Vec<f64>,
     qp: LevelQp,
-}
-
-pub struct QpResolver {
-    levels: Vec<Level>,
-    frames: Vec<FrameId>,
-    settings: QpSettings,
-    needs: Needs,
-    kin: KinData,
-    stacked: StackedJacobian,
-    dynamics: DynData,
-    mass: DMatrix<f64>,
-    bias: Vec<f64>,
-    mass_factor: Mat<f64>,
-    factor_mem: MemBuffer,
-    cascade: EqualityCascade,
-    /// The constraints a QP level found active, as equality rows.
-    active_a: Mat<f64>,
-    active_b: Vec<f64>,
-    clearance: Clearance,
-    locked: Vec<bool>,
-    free: FreeJoints,
-    /// The warm start: the face of the last step's answer.
-    face: Face,
-    /// A level's gradient, for the face's certificate.
-    gradient: Vec<f64>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    x: Vec<f64>,
-    result: StepResult,
-    report: QpReport,
 }
 
 /// A level's task rows: its tasks, the first row of each and the rows'
@@ -250,49 +199,61 @@ impl Level {
     }
 }
 
-/// A level's clarabel QP below the levels `above`. Its rows, in order: its
-/// task rows, the joint box (2 n), each row of the levels above held both
-/// ways, a damper per clearance pair and each free joint's dynamics row held
-/// both ways.
+/// A level's clarabel QP below the levels `above` (see [`Layout`]).
 fn level_qp(
     model: &Model,
     own: &TaskRows<'_>,
     above: &[Level],
-    clearance: &Clearance,
+    dampers: usize,
     free: &FreeJoints,
     settings: &QpSettings,
-) -> Result<LevelQp, String> {
-    let n = model.nq();
-    let rows = own.row_weight.len();
+) -> Result<LevelQp, QpError> {
     let higher: Vec<(usize, usize)> =
         above.iter().enumerate().flat_map(|(i, l)| (0..l.rows).map(move |r| (i, r))).collect();
-    let pattern = |r: usize, c: usize| -> bool {
-        if r < rows {
-            return own.pattern(model, r, c);
+    let layout =
+        Layout { tasks: own.row_weight.len(), joints: model.nq(), held: higher.len(), dampers, free: free.rows() };
+    let pattern = |row: Row, c: usize| -> bool {
+        match row {
+            Row::Task(r) => own.pattern(model, r, c),
+            Row::Upper(j) | Row::Lower(j) => j == c,
+            Row::Held(i) => {
+                let (l, r) = higher[i];
+                above[l].task_rows().pattern(model, r, c)
+            }
+            Row::Damper(_) => true,
+            Row::Free(r) => free.pattern(model, r, c),
         }
-        let r = r - rows;
-        if r < 2 * n {
-            return r % n == c;
-        }
-        let r = r - 2 * n;
-        if r < 2 * higher.len() {
-            let (i, hr) = higher[r / 2];
-            return above[i].task_rows().pattern(model, hr, c);
-        }
-        let r = r - 2 * higher.len();
-        if r < clearance.len() {
-            return clearance.pattern(model, r, c);
-        }
-        free.pattern(model, (r - clearance.len()) / 2, c)
     };
-    let inequalities = 2 * n + 2 * higher.len() + clearance.len() + 2 * free.rows();
-    LevelQp::new(n, rows, inequalities, own.row_weight, pattern, settings)
+    LevelQp::new(layout, own.row_weight, pattern, settings)
+}
+
+pub struct QpResolver {
+    levels: Vec<Level>,
+    frames: Vec<FrameId>,
+    settings: QpSettings,
+    needs: Needs,
+    kin: KinData,
+    stacked: StackedJacobian,
+    dynamics: DynData,
+    mass: DMatrix<f64>,
+    bias: Vec<f64>,
+    mass_factor: Mat<f64>,
+    factor_mem: MemBuffer,
+    clearance: Clearance,
+    hard: Hard,
+    locked: Vec<bool>,
+    hierarchy: Hierarchy,
+    x: Vec<f64>,
+    /// clarabel's answer before it is checked.
+    y: Vec<f64>,
+    result: StepResult,
+    report: QpReport,
 }
 
 impl QpResolver {
     /// Builds every level's QP once. The frames of the frame tasks are the
     /// frames this resolver accepts targets for.
-    pub fn new(model: &Model, levels: Vec<LevelSpec>, settings: QpSettings) -> Result<Self, String> {
+    pub fn new(model: &Model, levels: Vec<LevelSpec>, settings: QpSettings) -> Result<Self, QpError> {
         Self::with_world(model, levels, settings, World::default())
     }
 
@@ -302,10 +263,10 @@ impl QpResolver {
         levels: Vec<LevelSpec>,
         settings: QpSettings,
         world: World,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, QpError> {
         let n = model.nq();
         let clearance = Clearance::new(model, world);
-        let pairs = clearance.len();
+        let dampers = clearance.capacity();
         // Each level as (task, weight of its rows).
         let grouped: Vec<Vec<(Box<dyn Task>, f64)>> = match settings.mode {
             Mode::Strict => levels.into_iter().map(|l| l.tasks.into_iter().map(|t| (t, 1.0)).collect()).collect(),
@@ -314,17 +275,17 @@ impl QpResolver {
             }
         };
         if grouped.iter().all(|l| l.is_empty()) {
-            return Err("the QP resolver needs at least one task".into());
+            return Err(QpError::NoTasks);
         }
         let mut frames: Vec<FrameId> = Vec::new();
         let mut needs = Needs::default();
         for (t, w) in grouped.iter().flatten() {
             if !(w.is_finite() && *w > 0.0) {
-                return Err(format!("task `{}`: weight must be finite and positive, got {w}", t.name()));
+                return Err(QpError::Weight { task: t.name().to_string(), weight: *w });
             }
             if let Some(f) = t.frame() {
                 if frames.contains(&f) {
-                    return Err(format!("frame `{}` has two tasks", model.frame(f).name));
+                    return Err(QpError::FrameTwice(model.frame(f).name.clone()));
                 }
                 frames.push(f);
             }
@@ -332,9 +293,8 @@ impl QpResolver {
             needs.mass_factor |= t.needs().mass_factor;
         }
 
-        let free = FreeJoints::new(n);
+        let hard = Hard::new(n, dampers);
         let mut built: Vec<Level> = Vec::with_capacity(grouped.len());
-        let mut max_rows = 0;
         for group in grouped {
             let mut offsets = Vec::new();
             let mut row_weight = Vec::new();
@@ -345,9 +305,8 @@ impl QpResolver {
                 tasks.push(t);
             }
             let rows = row_weight.len();
-            max_rows = max_rows.max(rows);
             let own = TaskRows { tasks: &tasks, offsets: &offsets, row_weight: &row_weight };
-            let qp = level_qp(model, &own, &built, &clearance, &free, &settings)?;
+            let qp = level_qp(model, &own, &built, dampers, &hard.free, &settings)?;
             built.push(Level {
                 tasks,
                 offsets,
@@ -361,24 +320,29 @@ impl QpResolver {
                 qp,
             });
         }
-        let levels = built.len();
+        let level_rows: Vec<usize> = built.iter().map(|l| l.rows).collect();
         let tasks = built.iter().map(|l| l.tasks.len()).sum();
         let report = QpReport {
             levels: Vec::with_capacity(built.len()),
             active: Vec::with_capacity(2 * n),
-            active_clearance: Vec::with_capacity(pairs),
+            active_clearance: Vec::with_capacity(dampers),
             task_residuals: Vec::with_capacity(tasks),
             min_clearance: f64::INFINITY,
+            conflicts: Conflicts {
+                braking: Vec::with_capacity(n),
+                released: Vec::with_capacity(n),
+                dampers: Vec::with_capacity(dampers),
+                free_residual: 0.0,
+            },
             ..QpReport::default()
         };
         Ok(Self {
             stacked: StackedJacobian::new(model, &frames),
             frames,
-            cascade: EqualityCascade::new(n, max_rows.max(n + pairs), settings.rcond),
-            active_a: Mat::zeros(n + pairs, n),
-            active_b: vec![0.0; n + pairs],
+            hierarchy: Hierarchy::new(n, dampers, n, &level_rows, settings.rcond),
             levels: built,
             clearance,
+            hard,
             settings,
             needs,
             kin: KinData::new(model),
@@ -388,12 +352,8 @@ impl QpResolver {
             mass_factor: Mat::zeros(n, n),
             factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())),
             locked: vec![false; n],
-            free,
-            face: Face::new(n, pairs, levels),
-            gradient: vec![0.0; n],
-            lower: vec![0.0; n],
-            upper: vec![0.0; n],
             x: vec![0.0; n],
+            y: vec![0.0; n],
             result: StepResult::new(n),
             report,
         })
@@ -402,14 +362,14 @@ impl QpResolver {
     /// Locks joint `j` (an actuator failure): from the next step θ̇_j = 0 and
     /// the remaining redundancy serves the tasks.
     pub fn lock(&mut self, j: JointId) {
-        self.free.hold(j);
+        self.hard.free.hold(j);
         self.locked[j] = true;
-        self.face.held.clear(); // the last step's face was another problem's
+        self.hierarchy.face.clear(); // the last step's face was another problem's
     }
 
     pub fn unlock(&mut self, j: JointId) {
         self.locked[j] = false;
-        self.face.held.clear();
+        self.hierarchy.face.clear();
     }
 
     /// Frees joint `j` (an actuator failure that leaves it limp): from the
@@ -417,30 +377,30 @@ impl QpResolver {
     /// prismatic joint) acts on it, the dynamics decide how it moves, and the
     /// other joints serve the tasks knowing that. Rebuilds the levels' QPs
     /// the first time a joint is freed: set-up, not a step.
-    pub fn release(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), String> {
+    pub fn release(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), QpError> {
         if !(damping.is_finite() && damping >= 0.0) {
-            return Err(format!("joint `{}`: damping must be finite and ≥ 0, got {damping}", model.joint(j).name));
+            return Err(QpError::Damping { joint: model.joint(j).name.clone(), damping });
         }
-        let mut free = self.free.clone();
+        let mut free = self.hard.free.clone();
         if free.free(j, damping) {
             // Every level's QP with the new row, or none if one fails.
-            let (levels, clearance, settings) = (&self.levels, &self.clearance, &self.settings);
+            let (levels, dampers, settings) = (&self.levels, self.clearance.capacity(), &self.settings);
             let qps = (0..levels.len())
-                .map(|k| level_qp(model, &levels[k].task_rows(), &levels[..k], clearance, &free, settings))
+                .map(|k| level_qp(model, &levels[k].task_rows(), &levels[..k], dampers, &free, settings))
                 .collect::<Result<Vec<_>, _>>()?;
             for (level, qp) in self.levels.iter_mut().zip(qps) {
                 level.qp = qp;
             }
         }
-        self.free = free;
+        self.hard.free = free;
         self.locked[j] = false;
-        self.face.held.clear();
+        self.hierarchy.face.clear();
         Ok(())
     }
 
     /// Is joint `j` swinging freely?
     pub fn is_free(&self, j: JointId) -> bool {
-        self.free.is_free(j)
+        self.hard.free.is_free(j)
     }
 
     pub fn locked(&self) -> &[bool] {
@@ -472,9 +432,11 @@ impl QpResolver {
         &self.clearance
     }
 
-    /// Lower and upper joint-velocity bounds of the last step.
+    /// Lower and upper joint-velocity bounds the last step kept (the
+    /// acceleration bounds of joints a conflict released opened as far as
+    /// it needed).
     pub fn bounds(&self) -> (&[f64], &[f64]) {
-        (&self.lower, &self.upper)
+        (&self.hard.lower, &self.hard.upper)
     }
 
     fn write_tasks(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) {
@@ -498,9 +460,8 @@ impl QpResolver {
                 let (start, rows) = (level.offsets[k], task.rows(model));
                 task.write(&ctx, level.a.as_mut().subrows_mut(start, rows), &mut level.b[start..start + rows]);
             }
-            // A locked joint's column would make the dense cascade move it and
-            // then fall back to clarabel; without it the cascade solves the
-            // problem of the joints that remain.
+            // A locked joint cannot move: without its column the cascade
+            // solves the problem of the joints that remain.
             for (c, _) in self.locked.iter().enumerate().filter(|(_, &l)| l) {
                 level.a.col_mut(c).fill(0.0);
             }
@@ -514,383 +475,118 @@ impl QpResolver {
         }
     }
 
-    /// The dense equality cascade: the rank of level 1 and whether θ̇ meets
-    /// every bound (then it is clamped onto the box); `None` if an SVD failed.
-    fn solve_dense(&mut self) -> Option<(usize, bool)> {
-        self.cascade.reset(&mut self.x);
-        if self.free.rows() > 0 {
-            self.cascade.push(self.free.a.as_ref(), &self.free.b, &mut self.x)?;
-        }
-        let mut rank1 = 0;
-        for (k, level) in self.levels.iter().enumerate() {
-            self.face.keep_null_space(k, self.cascade.null_space());
-            let info = self.cascade.push(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x)?;
-            if k == 0 {
-                rank1 = info.rank;
-            }
-        }
-        self.face.keep_null_space(self.levels.len(), self.cascade.null_space());
-        let mut x = std::mem::take(&mut self.x);
-        let feasible = self.feasible(&mut x);
-        self.x = x;
-        Some((rank1, feasible))
-    }
-
-    /// The clarabel cascade. Returns the index of the first level that
-    /// failed, if any (its θ̇ is that of the level above).
-    fn solve_qp(&mut self, n: usize) -> Option<usize> {
-        let tol = self.settings.level_tolerance;
-        for k in 0..self.levels.len() {
-            let start = Instant::now();
-            let (above, rest) = self.levels.split_at_mut(k);
-            let level = &mut rest[0];
-            let rows = level.rows;
-            let qp = &mut level.qp;
-            for r in 0..rows {
-                for c in 0..n {
-                    *qp.at(r, c) = level.a[(r, c)];
-                }
-                qp.b[r] = level.b[r];
-            }
-            for j in 0..n {
-                *qp.at(rows + j, j) = 1.0;
-                qp.b[rows + j] = self.upper[j];
-                *qp.at(rows + n + j, j) = -1.0;
-                qp.b[rows + n + j] = -self.lower[j];
-            }
-            let mut row = rows + 2 * n;
-            for higher in above.iter() {
-                for r in 0..higher.rows {
-                    row = qp.hold(row, higher.a.as_ref().row(r), higher.achieved[r], tol);
-                }
-            }
-            for p in 0..self.clearance.len() {
-                let damper = self.clearance.damper(p);
-                for c in 0..n {
-                    *qp.at(row, c) = if damper.is_some() { -self.clearance.gradient[(p, c)] } else { 0.0 };
-                }
-                // A hair inside the damper, so solver tolerance cannot cross it.
-                qp.b[row] = damper.map_or(clearance::LOOSE, |d| d - 1e-9);
-                row += 1;
-            }
-            for r in 0..self.free.rows() {
-                row = qp.hold(row, self.free.a.as_ref().row(r), self.free.b[r], tol);
-            }
-            let mut x = std::mem::take(&mut self.x);
-            let solve = qp.solve(&mut x);
-            let ok = matches!(solve.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
-                && x.iter().all(|v| v.is_finite());
-            self.report.levels[k].iterations = solve.iterations;
-            self.report.levels[k].outcome = LevelOutcome::Qp(solve.status);
-            self.report.levels[k].micros = start.elapsed().as_secs_f64() * 1e6;
-            if !ok {
-                self.x = x;
-                return Some(k);
-            }
-            // Solver tolerance can leave θ̇ a hair outside the box: project,
-            // then make sure the dampers and the rows held for the levels
-            // above still hold (an AlmostSolved answer may be loose).
-            let mut shift = 0.0f64;
-            for ((xj, lo), hi) in x.iter_mut().zip(&self.lower).zip(&self.upper) {
-                let clamped = xj.clamp(*lo, *hi);
-                shift = shift.max((clamped - *xj).abs());
-                *xj = clamped;
-            }
-            let held = above
-                .iter()
-                .all(|h| (0..h.rows).all(|r| within_band(h.a.as_ref().row(r), &x, h.achieved[r], tol, shift)))
-                && (0..self.free.rows())
-                    .all(|r| within_band(self.free.a.as_ref().row(r), &x, self.free.b[r], tol, shift));
-            if !held || !dampers_hold(&self.clearance, &x) {
-                self.x = x;
-                return Some(k);
-            }
-            for r in 0..rows {
-                level.achieved[r] = (0..n).map(|c| level.a[(r, c)] * x[c]).sum();
-            }
-            self.result.qd.copy_from_slice(&x);
-            self.x = x;
-            if self.refine(k, n) {
-                for l in &mut self.report.levels[k + 1..] {
-                    l.outcome = LevelOutcome::Refined;
-                }
-                return None;
-            }
-        }
-        None
-    }
-
-    /// After level `k` was solved by clarabel: hold the constraints it found
-    /// active as equalities and solve every level densely in that face. The
-    /// result is returned when it satisfies every bound and keeps what the
-    /// levels ≤ k achieved: then it is their optimum (exactly, without the
-    /// solver's tolerance). The levels below are optimal within that face; a
-    /// lower level that would gain by leaving a held bound does not leave it.
-    fn refine(&mut self, k: usize, n: usize) -> bool {
-        let start = Instant::now();
-        // The face is the warm start's, but the step's end sets it anew.
-        let level = &self.levels[k];
-        let above: usize = self.levels[..k].iter().map(|l| l.rows).sum();
-        self.face.held.clear();
-        for j in 0..n {
-            if level.qp.is_active(j) {
-                self.face.held.push(Held::Upper(j));
-            } else if level.qp.is_active(n + j) {
-                self.face.held.push(Held::Lower(j));
-            }
-        }
-        for p in 0..self.clearance.len() {
-            if self.clearance.damper(p).is_some() && level.qp.is_active(2 * n + 2 * above + p) {
-                self.face.held.push(Held::Damper(p));
-            }
-        }
-        let mut x = std::mem::take(&mut self.x);
-        let ok = self.solve_in_held(n, &mut x);
-        // The dense solve must not give up any of what clarabel achieved.
-        let tol = self.settings.level_tolerance;
-        let feasible = ok && self.feasible(&mut x) && {
-            let kept = |l: &Level| {
-                let clarabel = l.achieved.iter().zip(&l.b).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-                let scale = 1.0 + l.b.iter().map(|b| b * b).sum::<f64>().sqrt();
-                level_error(l, &x, false) <= clarabel + tol * scale
-            };
-            self.levels[..=k].iter().all(kept)
-        };
-        if feasible {
-            self.result.qd.copy_from_slice(&x);
-        }
-        self.x = x;
-        let micros = start.elapsed().as_secs_f64() * 1e6;
-        self.report.levels[k].micros += micros;
-        feasible
-    }
-
-    /// Does `x` satisfy the joint box and the dampers (to 1e-10)? Projects it
-    /// onto the box when it does. NaN satisfies nothing.
-    fn feasible(&self, x: &mut [f64]) -> bool {
-        let slack = |b: f64| 1e-10 * (1.0 + b.abs());
-        let inside = x
-            .iter()
-            .zip(&self.lower)
-            .zip(&self.upper)
-            .all(|((&v, &lo), &hi)| v.is_finite() && v >= lo - slack(lo) && v <= hi + slack(hi));
-        if !inside || !dampers_hold(&self.clearance, x) {
-            return false;
-        }
-        for ((xj, lo), hi) in x.iter_mut().zip(&self.lower).zip(&self.upper) {
-            *xj = xj.clamp(*lo, *hi);
-        }
-        true
-    }
-}
-
-/// Does every damper in influence hold at `x` (to 1e-10)?
-fn dampers_hold(clearance: &Clearance, x: &[f64]) -> bool {
-    (0..clearance.len()).all(|p| match clearance.damper(p) {
-        Some(bound) => {
-            let rate: f64 = (0..x.len()).map(|j| clearance.gradient[(p, j)] * x[j]).sum();
-            rate.is_finite() && -rate <= bound + 1e-10 * (1.0 + bound.abs())
-        }
-        None => true,
-    })
-}
-
-/// |A x − b| of a level's rows, weighted (√W) or not.
-fn level_error(level: &Level, x: &[f64], weighted: bool) -> f64 {
-    let (a, b) = if weighted { (&level.scaled_a, &level.scaled_b) } else { (&level.a, &level.b) };
-    (0..level.rows)
-        .map(|r| {
-            let ax: f64 = (0..x.len()).map(|c| a[(r, c)] * x[c]).sum();
-            (ax - b[r]).powi(2)
-        })
-        .sum::<f64>()
-        .sqrt()
-}
-
-/// Is row `a` at `x` within the band `tol` a level's QP held it in around
-/// `held`, allowing for `shift`, how far projecting onto the box moved any
-/// θ̇_j? A breach beyond that is a loose solve (e.g. `AlmostSolved`), not
-/// rounding.
-fn within_band(a: RowRef<'_, f64>, x: &[f64], held: f64, tol: f64, shift: f64) -> bool {
-    let (mut ax, mut norm) = (0.0, 0.0);
-    for (c, xc) in x.iter().enumerate() {
-        ax += a[c] * xc;
-        norm += a[c].abs();
-    }
-    // Twice the band the QP imposed: the solver may sit on its edge, a
-    // feasibility tolerance beyond.
-    (ax - held).abs() <= 2.0 * tol * (1.0 + held.abs()) + 2.0 * norm * shift
-}
-
-impl QpResolver {
-    /// Every level, densely when that meets every bound, else with clarabel:
-    /// the first level that failed, if any, and the rank of level 1.
-    fn solve_levels(&mut self, n: usize) -> (Option<usize>, usize) {
+    /// Every level: the first level not solved, if any, and the rank of
+    /// level 1.
+    fn solve_levels(&mut self) -> (Option<usize>, usize) {
         self.report.levels.clear();
-        self.report.used_qp = false;
         for _ in 0..self.levels.len() {
             self.report.levels.push(LevelReport {
                 residual: 0.0,
                 error: 0.0,
                 iterations: 0,
-                outcome: LevelOutcome::Dense,
+                outcome: LevelOutcome::Skipped,
                 micros: 0.0,
             });
         }
-        let dense_start = Instant::now();
-        let dense = self.solve_dense();
-        let rank1 = dense.map_or(self.levels[0].rows, |(rank, _)| rank);
-        let failed = match dense {
-            Some((_, true)) => {
-                self.result.qd.copy_from_slice(&self.x);
-                let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
-                self.report.levels.iter_mut().for_each(|l| l.micros = micros);
-                None
-            }
-            Some(_) if self.settings.warm_start && self.solve_in_face(n) => {
-                let micros = dense_start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
-                for l in &mut self.report.levels {
-                    (l.outcome, l.micros) = (LevelOutcome::Face, micros);
+        if self.settings.solver == QpSolver::Clarabel {
+            self.report.used_qp = true;
+            let mut x = std::mem::take(&mut self.x);
+            let failed = self.solve_clarabel(0, &mut x);
+            self.result.qd.copy_from_slice(&x);
+            self.x = x;
+            return (failed, self.levels[0].rows);
+        }
+        if !self.settings.warm_start {
+            self.hierarchy.face.clear();
+        }
+        let start = Instant::now();
+        let solved = self.hierarchy.solve(
+            &mut self.hard,
+            &self.levels,
+            self.settings.rcond,
+            &mut self.report.levels,
+            &mut self.report.conflicts,
+            &mut self.x,
+        );
+        let micros = start.elapsed().as_secs_f64() * 1e6 / self.levels.len() as f64;
+        let (from, rank1) = match solved {
+            Ok(s) => {
+                for l in self.report.levels.iter_mut().filter(|l| l.outcome != LevelOutcome::Skipped) {
+                    l.micros = micros;
                 }
-                None
+                match s.unsolved {
+                    None => {
+                        self.result.qd.copy_from_slice(&self.x);
+                        return (None, s.rank1);
+                    }
+                    Some(k) => (k, s.rank1),
+                }
             }
-            _ => {
-                self.report.used_qp = true;
-                self.solve_qp(n)
+            Err(_) => {
+                // Nothing is known: clarabel from level 1, on the step's own
+                // box and dampers.
+                self.hard.tighten();
+                self.hard.write_dampers(&self.clearance);
+                self.report.conflicts.released.clear();
+                self.report.conflicts.dampers.clear();
+                self.report.conflicts.free_residual = 0.0;
+                (0, self.levels[0].rows)
             }
         };
+        self.report.used_qp = true;
+        let mut x = std::mem::take(&mut self.x);
+        let failed = self.solve_clarabel(from, &mut x);
+        self.result.qd.copy_from_slice(&x);
+        self.x = x;
         (failed, rank1)
     }
-}
 
-/// Rounds of the face's warm start before clarabel decides.
-const FACE_ROUNDS: usize = 16;
-
-impl QpResolver {
-    /// Every level, densely, in the face of the last step's answer, adjusted
-    /// for a few rounds (see [`face`]): true, with θ̇ in the result, when the
-    /// answer is certified as the optimum of every level.
-    fn solve_in_face(&mut self, n: usize) -> bool {
-        let clearance = &self.clearance;
-        self.face.held.retain(|c| !matches!(*c, Held::Damper(p) if clearance.damper(p).is_none()));
-        for _ in 0..FACE_ROUNDS {
-            let mut x = std::mem::take(&mut self.x);
-            if !self.solve_in_held(n, &mut x) {
-                self.x = x;
-                return false;
-            }
-            if let Some(c) = self.most_violated(&x) {
-                self.x = x;
-                if !self.face.join(c) {
-                    return false;
+    /// Residuals, the bounds and dampers the answer sits on, what gave way.
+    fn summarise(&mut self) {
+        let n = self.result.qd.len();
+        let qd = &self.result.qd;
+        self.report.task_residuals.clear();
+        for (k, level) in self.levels.iter().enumerate() {
+            let mut worst = 0.0f64;
+            for (t, &start) in level.offsets.iter().enumerate() {
+                let end = level.offsets.get(t + 1).copied().unwrap_or(level.rows);
+                let mut task_worst = 0.0f64;
+                for r in start..end {
+                    let ax: f64 = (0..n).map(|c| level.a[(r, c)] * qd[c]).sum();
+                    task_worst = task_worst.max((ax - level.b[r]).abs());
                 }
-                continue;
+                self.report.task_residuals.push(task_worst);
+                worst = worst.max(task_worst);
             }
-            let mut verdict = Verdict::Optimal;
-            for k in 0..=self.levels.len() {
-                let scale = match self.levels.get(k) {
-                    Some(l) => level_gradient(l, &x, &mut self.gradient),
-                    None => {
-                        self.gradient.copy_from_slice(&x); // the least norm
-                        x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
-                    }
-                };
-                let gradient = &self.clearance.gradient;
-                verdict = self.face.certify(k, &self.gradient, scale, |p, j| gradient[(p, j)]);
-                if verdict != Verdict::Optimal {
-                    break;
-                }
+            self.report.levels[k].residual = worst;
+            self.report.levels[k].error = (0..level.rows)
+                .map(|r| {
+                    let ax: f64 = (0..n).map(|c| level.scaled_a[(r, c)] * qd[c]).sum();
+                    (ax - level.scaled_b[r]).powi(2)
+                })
+                .sum::<f64>()
+                .sqrt();
+        }
+        let hard = &self.hard;
+        for (j, &v) in qd.iter().enumerate() {
+            let eps = tolerance::ACTIVE * (1.0 + hard.upper[j].abs().max(hard.lower[j].abs()));
+            if v >= hard.upper[j] - eps {
+                self.report.active.push(ActiveBound { joint: j, upper: true });
+            } else if v <= hard.lower[j] + eps {
+                self.report.active.push(ActiveBound { joint: j, upper: false });
             }
-            let certified = verdict == Verdict::Optimal && self.feasible(&mut x);
-            if certified {
-                self.result.qd.copy_from_slice(&x);
-            }
-            self.x = x;
-            match verdict {
-                Verdict::Optimal => return certified,
-                Verdict::Leave(i) => {
-                    self.face.held.remove(i);
-                }
-                Verdict::Unknown => return false,
+            let tight = tolerance::FEASIBLE * (1.0 + hard.tight_upper[j].abs().max(hard.tight_lower[j].abs()));
+            if v > hard.tight_upper[j] + tight || v < hard.tight_lower[j] - tight {
+                self.report.conflicts.released.push(j);
             }
         }
-        false
-    }
-
-    /// The dense cascade with the face's constraints held as equalities,
-    /// after the free joints' rows and before every level, into `x`; false if
-    /// an SVD failed.
-    fn solve_in_held(&mut self, n: usize, x: &mut [f64]) -> bool {
-        self.active_a.fill(0.0);
-        for (i, c) in self.face.held.iter().enumerate() {
-            self.active_b[i] = match *c {
-                Held::Upper(j) => {
-                    self.active_a[(i, j)] = 1.0;
-                    self.upper[j]
-                }
-                Held::Lower(j) => {
-                    self.active_a[(i, j)] = 1.0;
-                    self.lower[j]
-                }
-                Held::Damper(p) => {
-                    for j in 0..n {
-                        self.active_a[(i, j)] = -self.clearance.gradient[(p, j)];
-                    }
-                    self.clearance.damper(p).expect("a held damper is in influence")
-                }
-            };
-        }
-        let m = self.face.held.len();
-        self.cascade.reset(x);
-        let mut ok = self.free.rows() == 0 || self.cascade.push(self.free.a.as_ref(), &self.free.b, x).is_some();
-        ok = ok && self.cascade.push(self.active_a.as_ref().subrows(0, m), &self.active_b[..m], x).is_some();
-        for l in &self.levels {
-            ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, x).is_some();
-        }
-        ok
-    }
-
-    /// The bound or damper `x` breaks most (beyond 1e-10), if any.
-    fn most_violated(&self, x: &[f64]) -> Option<Held> {
-        let slack = |b: f64| 1e-10 * (1.0 + b.abs());
-        let mut worst: (f64, Option<Held>) = (0.0, None);
-        let mut consider = |excess: f64, allowed: f64, c: Held| {
-            if excess > allowed && excess > worst.0 {
-                worst = (excess, Some(c));
+        let ineq = hard.inequalities();
+        for i in 0..hard.dampers {
+            if ineq.slack(active_set::Constraint::Row(i), qd) <= tolerance::ACTIVE * (1.0 + hard.bound[i].abs()) {
+                self.report.active_clearance.push(ActiveClearance { pair: hard.pair[i] });
             }
-        };
-        for (j, &v) in x.iter().enumerate() {
-            consider(v - self.upper[j], slack(self.upper[j]), Held::Upper(j));
-            consider(self.lower[j] - v, slack(self.lower[j]), Held::Lower(j));
-        }
-        for p in 0..self.clearance.len() {
-            if let Some(bound) = self.clearance.damper(p) {
-                let rate: f64 = (0..x.len()).map(|j| self.clearance.gradient[(p, j)] * x[j]).sum();
-                consider(-rate - bound, slack(bound), Held::Damper(p));
-            }
-        }
-        worst.1
-    }
-}
-
-/// The gradient of a level's ½ |√W (A θ̇ − b)|² at `x` into `out`, and the
-/// size of the terms it sums (what its rounding errors scale with).
-fn level_gradient(level: &Level, x: &[f64], out: &mut [f64]) -> f64 {
-    out.fill(0.0);
-    let mut scale = 0.0f64;
-    for r in 0..level.rows {
-        let (mut ax, mut size) = (0.0, level.scaled_b[r].abs());
-        for (c, xc) in x.iter().enumerate() {
-            ax += level.scaled_a[(r, c)] * xc;
-            size += (level.scaled_a[(r, c)] * xc).abs();
-        }
-        let e = ax - level.scaled_b[r];
-        for (c, o) in out.iter_mut().enumerate() {
-            *o += level.scaled_a[(r, c)] * e;
-            scale = scale.max((level.scaled_a[(r, c)] * size).abs());
         }
     }
-    scale
 }
 
 impl Resolver for QpResolver {
@@ -904,16 +600,18 @@ impl Resolver for QpResolver {
     }
 
     fn release_joint(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), String> {
-        self.release(model, j, damping)
+        self.release(model, j, damping).map_err(|e| e.to_string())
     }
 
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
         let start = Instant::now();
-        let n = model.nq();
         self.report.levels.clear();
         self.report.active.clear();
         self.report.active_clearance.clear();
+        self.report.conflicts.clear();
         self.report.used_qp = false;
+        self.report.failed_level = None;
+        self.result.info = Default::default();
         if let Err(why) = check_inputs(model, state, targets, &self.frames, dt) {
             return self.result.fail(why);
         }
@@ -921,34 +619,43 @@ impl Resolver for QpResolver {
         self.stacked.update(&self.kin);
         self.clearance.update(model, &self.kin);
         self.report.min_clearance = self.clearance.min_distance();
-        if self.needs.dynamics || self.free.any() {
+        self.report.dampers_dropped = self.clearance.dropped();
+        if self.needs.dynamics || self.hard.free.any() {
             mass_matrix_into(model, &mut self.dynamics, &state.q, &mut self.mass);
             bias_into(model, &mut self.dynamics, &state.q, &state.qd, &mut self.bias);
         }
         if self.needs.mass_factor && !factor_in_place(&self.mass, &mut self.mass_factor, &mut self.factor_mem) {
             return self.result.fail(Failure::Numerical);
         }
-        let joint_box = |qp: &mut Self, accelerate: bool| {
-            let (lower, upper) = (&mut qp.lower, &mut qp.upper);
-            let zone = qp.settings.limit_zone;
-            let conflicts =
-                bounds::joint_box(model, &state.q, &state.qd, dt, &qp.locked, zone, accelerate, lower, upper);
-            qp.free.widen(model, lower, upper);
-            conflicts
-        };
-        self.free.write(&self.mass, &self.bias, &state.qd, dt, &self.locked);
-        self.report.conflicts = joint_box(self, true);
+        let zone = self.settings.limit_zone;
+        let hard = &mut self.hard;
+        hard.free.write(&self.mass, &self.bias, &state.qd, dt, &self.locked);
+        let (q, qd) = (&state.q, &state.qd);
+        let braking = &mut self.report.conflicts.braking;
+        let locked = &self.locked;
+        bounds::joint_box(
+            model,
+            q,
+            qd,
+            dt,
+            locked,
+            zone,
+            true,
+            &mut hard.tight_lower,
+            &mut hard.tight_upper,
+            Some(braking),
+        );
+        bounds::joint_box(model, q, qd, dt, locked, zone, false, &mut hard.wide_lower, &mut hard.wide_upper, None);
+        hard.free.widen(model, &mut hard.tight_lower, &mut hard.tight_upper);
+        braking.retain(|&j| !hard.free.is_free(j)); // nothing brakes a limp joint
+        hard.free.widen(model, &mut hard.wide_lower, &mut hard.wide_upper);
+        hard.tighten();
+        hard.write_dampers(&self.clearance);
         self.write_tasks(model, state, targets, dt);
-        let (mut failed, mut rank1) = self.solve_levels(n);
-        if failed == Some(0) && model.joints().iter().any(|j| j.limits.acceleration.is_some()) {
-            // The hard constraints conflict: a damper or a limit asks for
-            // more braking than the acceleration bounds allow. Let those give
-            // way, as the box lets them give way to position and velocity.
-            self.report.conflicts = joint_box(self, false);
-            self.report.conflicts.acceleration = n;
-            (failed, rank1) = self.solve_levels(n);
-        }
+        let (failed, rank1) = self.solve_levels();
         self.report.failed_level = failed;
+        self.result.info.clarabel = self.report.used_qp;
+        self.result.info.iterations = self.report.levels.iter().map(|l| l.iterations).sum();
         if failed == Some(0) {
             return self.result.fail(Failure::Solver);
         }
@@ -960,57 +667,26 @@ impl Resolver for QpResolver {
         if !self.result.qd.iter().all(|v| v.is_finite()) {
             return self.result.fail(Failure::Numerical);
         }
+        self.summarise();
 
-        // Residuals, the status and the bounds the answer sits on.
-        self.report.task_residuals.clear();
-        for (k, level) in self.levels.iter().enumerate() {
-            let mut worst = 0.0f64;
-            for (t, &start) in level.offsets.iter().enumerate() {
-                let end = level.offsets.get(t + 1).copied().unwrap_or(level.rows);
-                let mut task_worst = 0.0f64;
-                for r in start..end {
-                    let ax: f64 = (0..n).map(|c| level.a[(r, c)] * self.result.qd[c]).sum();
-                    task_worst = task_worst.max((ax - level.b[r]).abs());
-                }
-                self.report.task_residuals.push(task_worst);
-                worst = worst.max(task_worst);
-            }
-            self.report.levels[k].residual = worst;
-            self.report.levels[k].error = level_error(level, &self.result.qd, true);
-        }
-        for j in 0..n {
-            let eps = 1e-9 * (1.0 + self.upper[j].abs().max(self.lower[j].abs()));
-            if self.result.qd[j] >= self.upper[j] - eps {
-                self.report.active.push(ActiveBound { joint: j, upper: true });
-            } else if self.result.qd[j] <= self.lower[j] + eps {
-                self.report.active.push(ActiveBound { joint: j, upper: false });
-            }
-        }
-        for p in 0..self.clearance.len() {
-            if let Some(bound) = self.clearance.damper(p) {
-                let rate: f64 = (0..n).map(|j| self.clearance.gradient[(p, j)] * self.result.qd[j]).sum();
-                if -rate >= bound - 1e-9 * (1.0 + bound.abs()) {
-                    self.report.active_clearance.push(ActiveClearance { pair: p });
-                }
-            }
-        }
-        // The next step starts from this answer's face.
-        self.face.held.clear();
-        for a in &self.report.active {
-            self.face.held.push(if a.upper { Held::Upper(a.joint) } else { Held::Lower(a.joint) });
-        }
-        self.face.held.extend(self.report.active_clearance.iter().map(|c| Held::Damper(c.pair)));
         let first = &self.levels[0];
         let scale = first.b.iter().fold(1.0f64, |m, b| m.max(b.abs()));
         let residual = self.report.levels[0].residual;
         self.result.residual = residual;
-        // Lower levels may move level 1's rows within the hold band: that is
-        // still met.
+        // Lower levels may move level 1's rows within clarabel's band: that
+        // is still met.
         let met = (self.settings.task_tolerance + 2.0 * self.settings.level_tolerance) * scale;
-        self.result.status = if residual <= met {
-            Status::Solved
+        let conflicts = &self.report.conflicts;
+        self.result.status = if conflicts.any_released() {
+            Status::Degraded { level: 0, residual, cause: Shortfall::Conflict }
+        } else if residual > met {
+            let cause =
+                if rank1 < first.rows { Shortfall::Rank { rank: rank1, rows: first.rows } } else { Shortfall::Limits };
+            Status::Degraded { level: 0, residual, cause }
+        } else if let Some(k) = failed {
+            Status::Degraded { level: k, residual: self.report.levels[k].residual, cause: Shortfall::Unsolved }
         } else {
-            Status::Degraded { level: 0, rank: rank1, rows: first.rows, residual }
+            Status::Solved
         };
         self.report.micros = start.elapsed().as_secs_f64() * 1e6;
         &self.result

@@ -266,6 +266,16 @@ fn identity_rows(mut a: MatMut<'_, f64>) {
 
 macro_rules! per_joint_task {
     ($ty:ty, $name:expr) => {
+        impl JointGoal for $ty {
+            fn goal_name(&self) -> &'static str {
+                $name
+            }
+            fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+                self.goal(ctx, b)
+            }
+        }
+
+        /// The full form: θ̇ ≈ g, one row per joint.
         impl Task for $ty {
             fn name(&self) -> &str {
                 $name
@@ -278,27 +288,71 @@ macro_rules! per_joint_task {
             }
             fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]) {
                 identity_rows(a);
-                self.target(ctx, b);
+                self.goal(ctx, b);
             }
         }
     };
 }
 
-/// Per-joint tasks (A = I) only differ in their right-hand side.
-trait PerJointTarget {
-    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]);
+/// A goal for every joint's velocity, θ̇ ≈ g (a gradient step on some
+/// criterion, a posture): as a [`Task`] it is the full form, n rows that take
+/// every direction the levels above leave; wrapped in [`Directional`], one
+/// row along g.
+pub trait JointGoal {
+    /// The name of the goal for reports.
+    fn goal_name(&self) -> &'static str;
+    /// Writes g (one entry per joint) into `g`.
+    fn target(&mut self, ctx: &TaskContext<'_>, g: &mut [f64]);
 }
 
-impl PerJointTarget for PostureTask {
-    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+/// The directional form of a [`JointGoal`]: the one row ĝᵀ θ̇ ≈ |g|, the
+/// component of θ̇ along g that θ̇ = g would have. It asks nothing of the
+/// other n − 1 directions, so a level below still has them; with g = 0 it
+/// asks nothing.
+pub struct Directional<G> {
+    pub goal: G,
+    g: Vec<f64>,
+}
+
+impl<G: JointGoal> Directional<G> {
+    pub fn new(model: &Model, goal: G) -> Self {
+        Self { goal, g: vec![0.0; model.nq()] }
+    }
+}
+
+impl<G: JointGoal> Task for Directional<G> {
+    fn name(&self) -> &str {
+        self.goal.goal_name()
+    }
+    fn rows(&self, _model: &Model) -> usize {
+        1
+    }
+    fn pattern(&self, _model: &Model, _row: usize, _joint: usize) -> bool {
+        true
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        self.goal.target(ctx, &mut self.g);
+        let norm = self.g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return; // no direction: nothing asked
+        }
+        for (j, gj) in self.g.iter().enumerate() {
+            a[(0, j)] = gj / norm;
+        }
+        b[0] = norm;
+    }
+}
+
+impl PostureTask {
+    fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         for ((bj, r), q) in b.iter_mut().zip(&self.q_ref).zip(ctx.q) {
             *bj = self.gain * (r - q);
         }
     }
 }
 
-impl PerJointTarget for JointCentering {
-    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+impl JointCentering {
+    fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         for (j, joint) in ctx.model.joints().iter().enumerate() {
             let l = &joint.limits;
             b[j] = if l.lower.is_finite() && l.upper.is_finite() {
@@ -310,20 +364,20 @@ impl PerJointTarget for JointCentering {
     }
 }
 
-impl PerJointTarget for MinVelocity {
-    fn target(&mut self, _ctx: &TaskContext<'_>, b: &mut [f64]) {
+impl MinVelocity {
+    fn goal(&mut self, _ctx: &TaskContext<'_>, b: &mut [f64]) {
         b.fill(0.0);
     }
 }
 
-impl PerJointTarget for MinAcceleration {
-    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+impl MinAcceleration {
+    fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         b.copy_from_slice(ctx.qd_prev);
     }
 }
 
-impl PerJointTarget for Manipulability {
-    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+impl Manipulability {
+    fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         b.fill(0.0);
         // The frame nearest a singularity sets the direction.
         let Some((f, w)) =
@@ -347,17 +401,14 @@ pub struct ClearanceObjective {
     pub gain: f64,
 }
 
-impl PerJointTarget for ClearanceObjective {
-    fn target(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+impl ClearanceObjective {
+    fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         b.fill(0.0);
         let s = *ctx.clearance.settings();
-        for p in 0..ctx.clearance.len() {
-            let d = ctx.clearance.proximity[p].distance;
-            if d < s.influence {
-                let weight = self.gain * (s.influence - d) / (s.influence - s.safety);
-                for (j, bj) in b.iter_mut().enumerate() {
-                    *bj += weight * ctx.clearance.gradient[(p, j)];
-                }
+        for (i, near) in ctx.clearance.near().iter().enumerate() {
+            let weight = self.gain * (s.influence - near.proximity.distance) / (s.influence - s.safety);
+            for (j, bj) in b.iter_mut().enumerate() {
+                *bj += weight * ctx.clearance.gradient[(i, j)];
             }
         }
     }

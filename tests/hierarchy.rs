@@ -1,13 +1,14 @@
-//! A campaign against the QP warm start (`src/resolve/qp/face.rs`): random
-//! states near the limits, fast targets, random hierarchies, obstacles,
-//! locked and free joints and weighted mode, each run as a sequence of
-//! steps (the warm start needs the last step's answer). Every step the warm
-//! resolver's answer is checked against the hard constraints exactly and
-//! against clarabel's (warm start off, a narrow band) lexicographically: a
-//! wrong certificate shows as an answer worse than clarabel's at the first
-//! level where the two differ, or as a bound it breaks.
+//! A campaign against the QP's hierarchy solver (the cascade and the
+//! active-set method): random states near the limits, fast targets, random
+//! hierarchies, obstacles, locked and free joints and weighted mode, each
+//! run as a sequence of steps (the active-set method starts from the last
+//! step's face). Every step the answer is checked against the hard
+//! constraints exactly and against clarabel's (every level by clarabel, a
+//! narrow band) lexicographically: a wrong answer shows as one worse than
+//! clarabel's at the first level where the two differ, or as a bound it
+//! breaks.
 //!
-//! `WARM_START_CASES=k` runs k times as many cases (a heavier campaign).
+//! `HIERARCHY_CASES=k` runs k times as many cases (a heavier campaign).
 
 mod common;
 
@@ -20,8 +21,8 @@ use trident::resolve::qp::{
     MinKineticEnergy, MinTorque, MinVelocity, PostureTask, QpReport, RelativeTask, Task, World,
 };
 use trident::{
-    forward_kinematics, JointId, KinData, LevelSpec, Mode, Model, QpResolver, QpSettings, Resolver, Se3, State, Status,
-    StepResult, Target, Twist,
+    forward_kinematics, JointId, KinData, LevelSpec, Mode, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3,
+    State, Status, StepResult, Target, Twist,
 };
 
 /// A number in [lo, hi).
@@ -305,17 +306,17 @@ impl Case {
         levels
     }
 
-    fn resolver(&self, bench: &SeedBench, warm_start: bool) -> QpResolver {
+    fn resolver(&self, bench: &SeedBench, solver: QpSolver) -> QpResolver {
         // clarabel holds the levels above, and a free joint's dynamics row,
-        // within a band; the warm start holds them exactly. A light joint's
-        // row allows θ̇ far more than the band itself (1e-9 of the row is
-        // about 1e-6 rad/s of a wrist joint), which buys a lower level more
-        // than the comparison's tolerance: with a free joint the band is
-        // narrower. Both resolvers alike, so that where the warm start does
-        // not decide their answers are the same.
+        // within a band; the active-set method holds them exactly. A light
+        // joint's row allows θ̇ far more than the band itself (1e-9 of the
+        // row is about 1e-6 rad/s of a wrist joint), which buys a lower level
+        // more than the comparison's tolerance: with a free joint the band is
+        // narrower. Both resolvers alike, so that where the active-set method
+        // gives up, clarabel's answers below are alike too.
         let free = self.faults.iter().any(|(_, f)| matches!(f, Fault::Release(..)));
         let band = if free { 1e-11 } else { 1e-9 };
-        let settings = QpSettings { mode: self.mode, warm_start, level_tolerance: band, ..QpSettings::default() };
+        let settings = QpSettings { mode: self.mode, solver, level_tolerance: band, ..QpSettings::default() };
         let world = if self.obstacles == 0 { World::default() } else { bench.obstacles(&self.q0, self.obstacles) };
         QpResolver::with_world(&bench.model, self.levels(bench), settings, world).expect("a valid hierarchy")
     }
@@ -326,9 +327,9 @@ impl Case {
 struct Tally {
     cases: usize,
     steps: usize,
-    /// Steps clarabel solved in the cold run (some bound bound).
+    /// Steps where some bound was in the way (the active-set method ran).
     binding: usize,
-    /// Steps the warm start decided.
+    /// Steps the active-set method decided (clarabel not needed).
     face: usize,
     /// Steps compared lexicographically, and those where the warm answer
     /// was better.
@@ -336,8 +337,8 @@ struct Tally {
     better: usize,
     /// Steps where clarabel failed level 1.
     cold_failed: usize,
-    /// Steps where clarabel let the acceleration bounds go and the warm
-    /// start did not need to (two different problems: not compared).
+    /// Steps where the hard constraints conflicted and acceleration bounds
+    /// gave way (clarabel, holding them, has no answer: not compared).
     relaxed: usize,
     /// Steps not compared because clarabel's answer breaks a free joint's
     /// row beyond 1e-10.
@@ -373,8 +374,14 @@ fn errors(r: &QpReport) -> Vec<f64> {
     r.levels.iter().map(|l| l.error).collect()
 }
 
+/// Did the active-set method decide the step (clarabel not needed)?
 fn decided(r: &QpReport) -> bool {
-    r.levels.iter().all(|l| l.outcome == LevelOutcome::Face)
+    !r.used_qp
+}
+
+/// Did the active-set method run (a bound in the way of the cascade)?
+fn binding(r: &QpReport) -> bool {
+    r.levels.iter().any(|l| l.outcome == LevelOutcome::ActiveSet)
 }
 
 /// The lexicographic walk: `Ok(true)` if warm is better at the first level
@@ -453,23 +460,25 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
         if inside && !(l.lower - 1e-9 <= next && next <= l.upper + 1e-9) {
             out.push(format!("joint {j}: q {next:.12e} after the step beyond [{}, {}]", l.lower, l.upper));
         }
-        if let (Some(a), 0) = (l.acceleration, report.conflicts.acceleration) {
+        let gave_way = report.conflicts.braking.contains(&j) || report.conflicts.released.contains(&j);
+        if let (Some(a), false) = (l.acceleration, gave_way) {
             if (v - qd_prev[j]).abs() > a * s.dt + 1e-9 {
                 out.push(format!("joint {j}: Δθ̇ {:.12e} beyond the acceleration limit", v - qd_prev[j]));
             }
         }
     }
     let clearance = s.warm.clearance();
-    for p in 0..clearance.len() {
-        if let Some(bound) = clearance.damper(p) {
-            let rate: f64 = (0..model.nq()).map(|j| clearance.gradient[(p, j)] * r.qd[j]).sum();
-            if -rate > bound + 1e-9 {
-                out.push(format!("damper {p}: approach {:.12e} beyond {bound:.12e}", -rate));
-            }
+    for (i, near) in clearance.near().iter().enumerate() {
+        let bound = clearance.damper(i);
+        let rate: f64 = (0..model.nq()).map(|j| clearance.gradient[(i, j)] * r.qd[j]).sum();
+        let gave_way = report.conflicts.dampers.iter().any(|&(p, _)| p == near.pair);
+        if -rate > bound + 1e-9 && !gave_way {
+            out.push(format!("damper {}: approach {:.12e} beyond {bound:.12e}", near.pair, -rate));
         }
     }
-    // The warm start holds the rows exactly; clarabel within its band, and
-    // an answer it only almost solved (projected onto the box) looser still.
+    // The active-set method holds the rows exactly; clarabel within its
+    // band, and an answer it only almost solved (projected onto the box)
+    // looser still.
     let tol = if decided(report) { 1e-9 } else { 1e-4 };
     for (j, residual) in free_torque(s, &r.qd) {
         if residual > tol {
@@ -481,9 +490,7 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
 
 /// Compares one step's answers; returns what is wrong.
 fn compare(s: &Step<'_>, cold: &QpResolver, rw: &StepResult, rc: &StepResult, tally: &mut Tally) -> Vec<String> {
-    let n = s.model.nq();
     let (w, c) = (s.warm.report(), cold.report());
-    let face = decided(w);
     let mut problems = Vec::new();
     match (rw.status, rc.status) {
         (Status::Failed(a), Status::Failed(b)) => {
@@ -495,21 +502,17 @@ fn compare(s: &Step<'_>, cold: &QpResolver, rw: &StepResult, rc: &StepResult, ta
         (Status::Failed(a), _) => problems.push(format!("warm failed with {a:?}, clarabel did not")),
         (_, Status::Failed(_)) => {
             tally.cold_failed += 1;
+            tally.relaxed += usize::from(w.conflicts.any_released());
             problems.extend(hard_constraints(s, rw));
         }
         (sw, sc) => {
             problems.extend(hard_constraints(s, rw));
-            if w.conflicts != c.conflicts {
-                // clarabel found no answer within the acceleration bounds
-                // and let them go; the warm start found one (checked above).
+            if w.conflicts.any_released() {
                 tally.relaxed += 1;
-                if !(face && c.conflicts.acceleration == n) {
-                    problems.push(format!("box conflicts: warm {:?}, clarabel {:?}", w.conflicts, c.conflicts));
-                }
                 return problems;
             }
-            if !face && rw.qd != rc.qd {
-                problems.push("the warm start did not decide, yet its answer is not clarabel's".into());
+            if w.conflicts.braking != c.conflicts.braking {
+                problems.push(format!("braking: {:?}, clarabel {:?}", w.conflicts.braking, c.conflicts.braking));
             }
             // clarabel's answer may break a free joint's row a little (its
             // band, and the projection onto the box after it): then it can
@@ -545,8 +548,8 @@ fn compare(s: &Step<'_>, cold: &QpResolver, rw: &StepResult, rc: &StepResult, ta
 fn run(case: &Case, bench: &SeedBench) -> (Tally, Vec<String>) {
     let m = &bench.model;
     let n = m.nq();
-    let mut warm = case.resolver(bench, true);
-    let mut cold = case.resolver(bench, false);
+    let mut warm = case.resolver(bench, QpSolver::ActiveSet);
+    let mut cold = case.resolver(bench, QpSolver::Clarabel);
     let mut rng = Lcg(case.seed ^ 0x5eed);
     let mut kin = KinData::new(m);
     forward_kinematics(m, &mut kin, &case.q0);
@@ -596,7 +599,7 @@ fn run(case: &Case, bench: &SeedBench) -> (Tally, Vec<String>) {
         let rc = cold.step(m, &state, &targets, case.dt).clone();
         let (w, c) = (warm.report(), cold.report());
         tally.steps += 1;
-        tally.binding += usize::from(c.used_qp);
+        tally.binding += usize::from(binding(w));
         if decided(w) {
             tally.face += 1;
             tally.face_free += usize::from(!free.is_empty());
@@ -620,9 +623,11 @@ fn run(case: &Case, bench: &SeedBench) -> (Tally, Vec<String>) {
         let problems = compare(&s, &cold, &rw, &rc, &mut tally);
         if !problems.is_empty() {
             failures.push(format!(
-                "case {} step {k}: {}\n    warm {:?} errors {:?}: {}\n    cold {:?} errors {:?}: {}",
+                "case {} step {k}: {}\n    conflicts {:?} status {}\n    warm {:?} errors {:?}: {}\n    cold {:?} errors {:?}: {}",
                 case.seed,
                 problems.join("; "),
+                w.conflicts,
+                rw.status,
                 outcomes(w),
                 errors(w),
                 rw.status,
@@ -647,7 +652,7 @@ fn run(case: &Case, bench: &SeedBench) -> (Tally, Vec<String>) {
 /// Runs `cases` random cases (seeds from `first`) of `steps` steps; panics
 /// with the failures.
 fn campaign(name: &str, first: u64, cases: u64, steps: usize, features: Features) -> Tally {
-    let scale: u64 = std::env::var("WARM_START_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let scale: u64 = std::env::var("HIERARCHY_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
     let bench = SeedBench::new();
     let mut tally = Tally::default();
     let (mut failed, mut report) = (0, Vec::new());

@@ -1,0 +1,447 @@
+//! A primal active-set method for one level of the hierarchy:
+//!
+//!   min ½ |A x − b|²  over x ∈ x₀ + span(Z)
+//!   subject to lower ≤ x ≤ upper and n_iᵀ x ≤ d_i (rows),
+//!
+//! from a feasible x₀. Z, with orthonormal columns, spans the directions the
+//! hard equalities and the levels above leave free: a least-squares level's
+//! optimal A x is unique over a convex set, so the levels above stay optimal
+//! exactly when every later step keeps their rows, that is moves in their
+//! null space.
+//!
+//! The working set W holds the inequalities the point sits on, as
+//! equalities, linearly independent within span(Z) (a dependent one is
+//! implied by the others and dropped). Each iteration steps to the least
+//! squares optimum on W's face, the minimum-norm one, stopping at the first
+//! inequality in the way, which joins W; at the face's optimum the
+//! multipliers μ of Zᵀ(∇f + Σ μ_i n_i) = 0 decide: with every μ_i ≥ 0 the
+//! point is optimal (the KKT conditions of the level), else the most
+//! negative one leaves.
+//!
+//! Termination: each step that is not degenerate lowers f strictly, so no
+//! working set returns; a run of degenerate steps (α = 0) switches to
+//! Bland's rule (the first eligible constraint in a fixed order enters or
+//! leaves), which cannot cycle; and a budget sized by the caller to the
+//! problem ends any run that numerics would drag out. Factorisations are
+//! recomputed on the current face by Householder reflectors and a complete
+//! orthogonal decomposition: no normal equations.
+
+use faer::MatRef;
+
+use super::dense::{MinNormLeastSquares, Reflectors};
+
+/// An inequality of a level's problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Constraint {
+    /// x_j ≤ upper_j.
+    Upper(usize),
+    /// x_j ≥ lower_j.
+    Lower(usize),
+    /// n_iᵀ x ≤ d_i, row i of the rows.
+    Row(usize),
+}
+
+/// The inequalities every level keeps.
+#[derive(Clone, Copy)]
+pub(crate) struct Inequalities<'a> {
+    pub lower: &'a [f64],
+    pub upper: &'a [f64],
+    /// n_iᵀ, one per row (rows × variables).
+    pub rows: MatRef<'a, f64>,
+    pub bounds: &'a [f64],
+}
+
+impl Inequalities<'_> {
+    /// n_cᵀ v.
+    pub fn along(&self, c: Constraint, v: &[f64]) -> f64 {
+        match c {
+            Constraint::Upper(j) => v[j],
+            Constraint::Lower(j) => -v[j],
+            Constraint::Row(i) => (0..v.len()).map(|k| self.rows[(i, k)] * v[k]).sum(),
+        }
+    }
+
+    /// d_c − n_cᵀ x: how far x is inside the inequality.
+    pub fn slack(&self, c: Constraint, x: &[f64]) -> f64 {
+        match c {
+            Constraint::Upper(j) => self.upper[j] - x[j],
+            Constraint::Lower(j) => x[j] - self.lower[j],
+            Constraint::Row(i) => self.bounds[i] - self.along(c, x),
+        }
+    }
+
+    fn fixed(&self, j: usize) -> bool {
+        self.lower[j] == self.upper[j]
+    }
+}
+
+/// A level: min ½ |A x − b|² moving in span(`null`) only. `a: None` is the
+/// identity (per-joint goals, and the least norm with b = 0).
+#[derive(Clone, Copy)]
+pub(crate) struct Objective<'a> {
+    pub null: MatRef<'a, f64>,
+    pub a: Option<MatRef<'a, f64>>,
+    pub b: &'a [f64],
+}
+
+/// Why a level was not solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Stop {
+    /// The iteration budget ran out.
+    Budget,
+    /// A value became non-finite.
+    Numerical,
+}
+
+/// A constraint counts as dependent on the working set (and a step along it
+/// as no step) when its part outside their span is below this fraction of
+/// its size.
+const DEPENDENT: f64 = 1e-9;
+/// A step shorter than this (relative to |x|) is no step: the point is the
+/// optimum of its face.
+const NO_STEP: f64 = 1e-13;
+/// A multiplier below −MULTIPLIER · |Zᵀ∇f| (scaled by its constraint's size)
+/// is negative: the level gains by leaving that constraint.
+const MULTIPLIER: f64 = 1e-10;
+/// A projected gradient within this many rounding errors of the level's
+/// terms is zero.
+const ROUNDING: f64 = 1e-13;
+/// Degenerate steps in a row before Bland's rule takes over.
+const STALLS: usize = 2;
+
+pub(crate) struct ActiveSet {
+    /// W, in the order constraints joined.
+    pub working: Vec<Constraint>,
+    /// Per constraint (2 per variable, then rows): is it in W?
+    member: Vec<bool>,
+    vars: usize,
+    face: Reflectors,
+    lstsq: MinNormLeastSquares,
+    /// B = A Z, row-major (rows × r).
+    bz: Vec<f64>,
+    res: Vec<f64>,
+    column: Vec<f64>,
+    u: Vec<f64>,
+    p: Vec<f64>,
+    row_norm: Vec<f64>,
+}
+
+impl ActiveSet {
+    /// For up to `vars` variables, `rows` inequality rows and `objective`
+    /// rows per level.
+    pub fn new(vars: usize, rows: usize, objective: usize) -> Self {
+        let m = objective.max(vars);
+        Self {
+            working: Vec::with_capacity(vars + rows),
+            member: vec![false; 2 * vars + rows],
+            vars,
+            face: Reflectors::new(vars, vars),
+            lstsq: MinNormLeastSquares::new(m, vars),
+            bz: vec![0.0; m * vars],
+            res: vec![0.0; m],
+            column: vec![0.0; vars.max(1)],
+            u: vec![0.0; vars.max(1)],
+            p: vec![0.0; vars.max(1)],
+            row_norm: vec![0.0; rows],
+        }
+    }
+
+    fn index(&self, c: Constraint) -> usize {
+        match c {
+            Constraint::Upper(j) => 2 * j,
+            Constraint::Lower(j) => 2 * j + 1,
+            Constraint::Row(i) => 2 * self.vars + i,
+        }
+    }
+
+    /// Sets W (e.g. from the last step), marking its members.
+    pub fn set_working(&mut self, working: impl IntoIterator<Item = Constraint>) {
+        self.clear_working();
+        for c in working {
+            let i = self.index(c);
+            if !self.member[i] {
+                self.member[i] = true;
+                self.working.push(c);
+            }
+        }
+    }
+
+    pub fn clear_working(&mut self) {
+        for k in 0..self.working.len() {
+            let i = self.index(self.working[k]);
+            self.member[i] = false;
+        }
+        self.working.clear();
+    }
+
+    /// Keeps in W only the constraints `keep` says.
+    pub fn retain_working(&mut self, keep: impl Fn(Constraint) -> bool) {
+        let mut kept = 0;
+        for w in 0..self.working.len() {
+            let c = self.working[w];
+            if keep(c) {
+                self.working[kept] = c;
+                kept += 1;
+            } else {
+                let i = self.index(c);
+                self.member[i] = false;
+            }
+        }
+        self.working.truncate(kept);
+    }
+
+    fn join(&mut self, c: Constraint) {
+        let i = self.index(c);
+        if !self.member[i] {
+            self.member[i] = true;
+            self.working.push(c);
+        }
+    }
+
+    fn leave(&mut self, k: usize) {
+        let c = self.working.remove(k);
+        let i = self.index(c);
+        self.member[i] = false;
+    }
+
+    /// Solves the level from the feasible `x` (overwritten by the optimum),
+    /// starting from the current W; returns the iterations. `budget` bounds
+    /// them; `rcond` is the rank cut of the face's least squares.
+    pub fn solve(
+        &mut self,
+        ineq: &Inequalities<'_>,
+        level: &Objective<'_>,
+        x: &mut [f64],
+        budget: usize,
+        rcond: f64,
+    ) -> Result<usize, Stop> {
+        let (nz, r) = (x.len(), level.null.ncols());
+        let m = level.b.len();
+        assert!(nz <= self.vars && ineq.rows.nrows() <= self.row_norm.len(), "problem beyond the set-up size");
+        if r == 0 {
+            return Ok(0); // the levels above fix everything
+        }
+        for j in (0..nz).filter(|&j| ineq.fixed(j)) {
+            if !self.member[self.index(Constraint::Lower(j))] {
+                self.join(Constraint::Upper(j));
+            }
+        }
+        for i in 0..ineq.rows.nrows() {
+            self.row_norm[i] = (0..nz).map(|k| ineq.rows[(i, k)].powi(2)).sum::<f64>().sqrt();
+        }
+        // B = A Z, row by row.
+        let mut b_max = 0.0f64;
+        for i in 0..m {
+            let mut norm = 0.0;
+            for l in 0..r {
+                let v = match level.a {
+                    Some(a) => (0..nz).map(|c| a[(i, c)] * level.null[(c, l)]).sum(),
+                    None => level.null[(i, l)],
+                };
+                self.bz[i * r + l] = v;
+                norm += v * v;
+            }
+            b_max = b_max.max(norm.sqrt());
+        }
+        let mut stalls = 0;
+        let mut left: Option<Constraint> = None;
+        for iteration in 1..=budget {
+            let scale = self.residual(level, x);
+            if !scale.is_finite() {
+                return Err(Stop::Numerical);
+            }
+            self.factor(ineq, level.null);
+            let k = self.face.rank();
+            // A step to the least squares optimum on the face.
+            let unorm = self.face_step(level, r, m, rcond);
+            if !unorm.is_finite() {
+                return Err(Stop::Numerical);
+            }
+            let xmax = x[..nz].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if unorm > NO_STEP * (1.0 + xmax) {
+                let (alpha, blocking) = self.ratio_test(ineq, x, unorm, stalls >= STALLS, left);
+                for (xj, pj) in x.iter_mut().zip(&self.p[..nz]) {
+                    *xj += alpha * pj;
+                }
+                left = None;
+                if let Some(c) = blocking {
+                    match c {
+                        Constraint::Upper(j) => x[j] = ineq.upper[j],
+                        Constraint::Lower(j) => x[j] = ineq.lower[j],
+                        Constraint::Row(_) => {}
+                    }
+                    self.join(c);
+                    stalls = if alpha == 0.0 { stalls + 1 } else { 0 };
+                    continue;
+                }
+                stalls = 0;
+                self.residual(level, x);
+            }
+            // The multipliers: Zᵀ∇f = −Bᵀ res = −Σ μ_i Zᵀ n_i.
+            let h = &mut self.column[..r];
+            h.fill(0.0);
+            for i in 0..m {
+                for (l, hl) in h.iter_mut().enumerate() {
+                    *hl += self.bz[i * r + l] * self.res[i];
+                }
+            }
+            let h_norm = h.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if h_norm <= ROUNDING * scale * b_max * (m as f64).sqrt() || k == 0 {
+                return Ok(iteration);
+            }
+            self.face.apply_qt(h);
+            self.face.solve_r(h);
+            let bland = stalls >= STALLS;
+            let mut leaving: Option<(usize, f64)> = None;
+            for (w, &c) in self.working.iter().enumerate() {
+                if let Constraint::Upper(j) | Constraint::Lower(j) = c {
+                    if ineq.fixed(j) {
+                        continue;
+                    }
+                }
+                let mu = self.column[w] * self.face.norm(w);
+                if mu < -MULTIPLIER * h_norm {
+                    let better = match leaving {
+                        None => true,
+                        Some((v, best)) => {
+                            if bland {
+                                c < self.working[v]
+                            } else {
+                                mu < best
+                            }
+                        }
+                    };
+                    if better {
+                        leaving = Some((w, mu));
+                    }
+                }
+            }
+            let Some((w, _)) = leaving else { return Ok(iteration) };
+            left = Some(self.working[w]);
+            self.leave(w);
+        }
+        Err(Stop::Budget)
+    }
+
+    /// res = b − A x; returns the size of the terms it sums.
+    fn residual(&mut self, level: &Objective<'_>, x: &[f64]) -> f64 {
+        let mut scale = 0.0f64;
+        for i in 0..level.b.len() {
+            let (ax, size) = match level.a {
+                Some(a) => {
+                    (0..x.len()).fold((0.0, 0.0), |(s, t), c| (s + a[(i, c)] * x[c], t + (a[(i, c)] * x[c]).abs()))
+                }
+                None => (x[i], x[i].abs()),
+            };
+            self.res[i] = level.b[i] - ax;
+            scale = scale.max(size + level.b[i].abs());
+        }
+        scale
+    }
+
+    /// Householder basis of W's normals within span(Z), dropping dependent
+    /// ones from W.
+    fn factor(&mut self, ineq: &Inequalities<'_>, z: MatRef<'_, f64>) {
+        let (nz, r) = (z.nrows(), z.ncols());
+        self.face.reset(r);
+        let mut kept = 0;
+        for w in 0..self.working.len() {
+            let c = self.working[w];
+            for l in 0..r {
+                self.column[l] = match c {
+                    Constraint::Upper(j) => z[(j, l)],
+                    Constraint::Lower(j) => -z[(j, l)],
+                    Constraint::Row(i) => (0..nz).map(|k| ineq.rows[(i, k)] * z[(k, l)]).sum(),
+                };
+            }
+            if self.face.push(&self.column[..r], DEPENDENT) {
+                self.working[kept] = c;
+                kept += 1;
+            } else {
+                let i = self.index(c);
+                self.member[i] = false;
+            }
+        }
+        self.working.truncate(kept);
+    }
+
+    /// p = Z Y u with u the minimum-norm least squares of (B Y) u = res,
+    /// Y the face's free directions; returns |u| = |p|.
+    fn face_step(&mut self, level: &Objective<'_>, r: usize, m: usize, rcond: f64) -> f64 {
+        let k = self.face.rank();
+        let free = r - k;
+        let nz = level.null.nrows();
+        self.p[..nz].fill(0.0);
+        if free == 0 {
+            return 0.0;
+        }
+        for i in 0..m {
+            let row = &mut self.column[..r];
+            row.copy_from_slice(&self.bz[i * r..(i + 1) * r]);
+            self.face.apply_qt(row);
+            for c in 0..free {
+                *self.lstsq.at(i, c) = self.column[k + c];
+            }
+        }
+        self.lstsq.solve(m, free, &self.res[..m], rcond, &mut self.u[..free]);
+        let w = &mut self.column[..r];
+        w[..k].fill(0.0);
+        w[k..].copy_from_slice(&self.u[..free]);
+        self.face.apply_q(w);
+        for (c, pc) in self.p[..nz].iter_mut().enumerate() {
+            *pc = (0..r).map(|l| level.null[(c, l)] * self.column[l]).sum();
+        }
+        self.u[..free].iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// The longest α ≤ 1 along p that keeps every inequality outside W, and
+    /// the first one in the way; `left` (just left W) cannot block.
+    fn ratio_test(
+        &self,
+        ineq: &Inequalities<'_>,
+        x: &[f64],
+        unorm: f64,
+        bland: bool,
+        left: Option<Constraint>,
+    ) -> (f64, Option<Constraint>) {
+        let nz = x.len();
+        let floor = DEPENDENT * unorm;
+        let mut best_alpha = 1.0;
+        let mut best: Option<(Constraint, f64)> = None;
+        let mut consider = |alpha: f64, c: Constraint, rate: f64| {
+            if alpha > best_alpha {
+                return;
+            }
+            let take = match best {
+                None => true,
+                Some((b, best_rate)) => alpha < best_alpha || if bland { c < b } else { rate > best_rate },
+            };
+            if take {
+                best_alpha = alpha;
+                best = Some((c, rate));
+            }
+        };
+        for (j, (&pj, &xj)) in self.p[..nz].iter().zip(x).enumerate() {
+            if pj > floor && !self.member[2 * j] && left != Some(Constraint::Upper(j)) && ineq.upper[j].is_finite() {
+                consider((ineq.upper[j] - xj).max(0.0) / pj, Constraint::Upper(j), pj);
+            } else if pj < -floor
+                && !self.member[2 * j + 1]
+                && left != Some(Constraint::Lower(j))
+                && ineq.lower[j].is_finite()
+            {
+                consider((xj - ineq.lower[j]).max(0.0) / -pj, Constraint::Lower(j), -pj);
+            }
+        }
+        for i in 0..ineq.rows.nrows() {
+            let c = Constraint::Row(i);
+            if self.member[2 * self.vars + i] || left == Some(c) {
+                continue;
+            }
+            let rate = ineq.along(c, &self.p[..nz]);
+            if rate > floor * self.row_norm[i] {
+                consider(ineq.slack(c, x).max(0.0) / rate, c, rate / self.row_norm[i]);
+            }
+        }
+        (best_alpha, best.map(|(c, _)| c))
+    }
+}

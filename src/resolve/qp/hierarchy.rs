@@ -1,0 +1,290 @@
+//! One step's strict hierarchy, solved exactly: the lexicographic optimum
+//! of the levels in their order, then the least |θ̇|, under the hard
+//! constraints.
+//!
+//! 1. The equality cascade alone (`cascade`): when its θ̇ keeps every bound
+//!    and damper it is the answer, in closed form.
+//! 2. A feasible start: the cascade in the face of the last step's answer
+//!    (the bounds and dampers it sat on, held as equalities) when that keeps
+//!    every constraint, else the cascade's θ̇ clamped onto the box.
+//! 3. Feasibility first (only when the start breaks a damper or a free
+//!    joint's row): the least squared violation of those, by the same
+//!    active-set method with one slack per broken damper. What cannot be
+//!    met within the box is a true conflict: the acceleration bounds of the
+//!    joints that move the conflicting rows give way (then every joint's),
+//!    and what still cannot be met is kept at its least violation and
+//!    reported.
+//! 4. Each level by the active-set method (`active_set`) in the null space
+//!    of the free joints' rows and the levels above (the cascade's bases),
+//!    the working set carried from level to level; then the least norm.
+//!
+//! A level the method cannot finish within its budget is reported, and the
+//! levels from it on are left to clarabel (`fallback`).
+
+use faer::Mat;
+
+use super::active_set::{ActiveSet, Constraint, Objective, Stop};
+use super::cascade::EqualityCascade;
+use super::feasibility::Feasibility;
+use super::hard::Hard;
+use super::report::{Conflicts, LevelOutcome, LevelReport};
+use super::tolerance::{active_set_budget, ACTIVE};
+use super::Level;
+use crate::model::JointId;
+
+/// A constraint the answer sat on, kept from one step to the next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Held {
+    Upper(JointId),
+    Lower(JointId),
+    /// The damper of a clearance pair.
+    Damper(usize),
+}
+
+/// How a step's hierarchy came out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Solved {
+    /// Rank of level 1's rows (in the cascade, in the free joints' null space).
+    pub rank1: usize,
+    /// The first level the active-set method did not finish; θ̇ is the
+    /// optimum of the levels above it.
+    pub unsolved: Option<usize>,
+}
+
+pub(crate) struct Hierarchy {
+    cascade: EqualityCascade,
+    /// Z_k, the null space left before level k, and after the last level
+    /// (its first `rank[k]` columns).
+    null: Vec<Mat<f64>>,
+    rank: Vec<usize>,
+    engine: ActiveSet,
+    /// The face of the last step's answer.
+    pub face: Vec<Held>,
+    face_a: Mat<f64>,
+    face_b: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    zeros: Vec<f64>,
+    feasibility: Feasibility,
+}
+
+impl Hierarchy {
+    /// For `n` joints, up to `dampers` dampers, `free` free-joint rows and
+    /// levels of the given row counts.
+    pub fn new(n: usize, dampers: usize, free: usize, level_rows: &[usize], rcond: f64) -> Self {
+        let max_rows = level_rows.iter().copied().max().unwrap_or(0);
+        Self {
+            cascade: EqualityCascade::new(n, max_rows.max(n + dampers).max(free), rcond),
+            null: (0..=level_rows.len()).map(|_| Mat::zeros(n, n)).collect(),
+            rank: vec![0; level_rows.len() + 1],
+            engine: ActiveSet::new(n + dampers, dampers, max_rows.max(free + dampers).max(n)),
+            face: Vec::with_capacity(n + dampers),
+            face_a: Mat::zeros(n + dampers, n),
+            face_b: vec![0.0; n + dampers],
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            zeros: vec![0.0; n + dampers],
+            feasibility: Feasibility::new(n, dampers),
+        }
+    }
+
+    /// Solves the hierarchy of `levels` under `hard` into `out`; `reports`
+    /// get each level's outcome and iterations, `conflicts` what gave way
+    /// (and `hard` the box and damper bounds that then hold). An error when
+    /// a factorisation of the cascade failed or feasibility could not be
+    /// reached: then `out` is untouched.
+    pub fn solve(
+        &mut self,
+        hard: &mut Hard,
+        levels: &[Level],
+        rcond: f64,
+        reports: &mut [LevelReport],
+        conflicts: &mut Conflicts,
+        out: &mut [f64],
+    ) -> Result<Solved, Stop> {
+        let n = hard.n();
+        let rank1 = self.dense(hard, levels)?;
+        if hard.holds(&self.x) {
+            hard.clamp(&mut self.x);
+            out.copy_from_slice(&self.x);
+            self.face.clear();
+            for r in reports.iter_mut() {
+                r.outcome = LevelOutcome::Dense;
+            }
+            return Ok(Solved { rank1, unsolved: None });
+        }
+        self.start(hard, levels);
+        let budget = active_set_budget(n, hard.dampers);
+        let free_null = basis(&self.null[0], self.rank[0]);
+        self.feasibility.reach(&mut self.engine, hard, free_null, &mut self.x, budget, rcond, conflicts)?;
+        let mut unsolved = None;
+        for (k, level) in levels.iter().enumerate() {
+            let objective = Objective {
+                null: basis(&self.null[k], self.rank[k]),
+                a: Some(level.scaled_a.as_ref()),
+                b: &level.scaled_b,
+            };
+            match self.engine.solve(&hard.inequalities(), &objective, &mut self.x, budget, rcond) {
+                Ok(iterations) => {
+                    reports[k].outcome = LevelOutcome::ActiveSet;
+                    reports[k].iterations = iterations as u32;
+                }
+                Err(_) => {
+                    unsolved = Some(k);
+                    break;
+                }
+            }
+        }
+        if unsolved.is_none() {
+            // The least norm, from a copy: failing it leaves an optimum of
+            // every level.
+            self.y.copy_from_slice(&self.x);
+            let objective = Objective {
+                null: basis(&self.null[levels.len()], self.rank[levels.len()]),
+                a: None,
+                b: &self.zeros[..n],
+            };
+            if self.engine.solve(&hard.inequalities(), &objective, &mut self.y, budget, rcond).is_ok() {
+                self.x.copy_from_slice(&self.y);
+            }
+        }
+        hard.clamp(&mut self.x);
+        out.copy_from_slice(&self.x);
+        self.keep_face(hard);
+        Ok(Solved { rank1, unsolved })
+    }
+
+    /// The equality cascade into `x`, keeping each level's null space; the
+    /// rank of level 1.
+    fn dense(&mut self, hard: &Hard, levels: &[Level]) -> Result<usize, Stop> {
+        let free = &hard.free;
+        self.cascade.reset(&mut self.x);
+        if free.rows() > 0 {
+            self.cascade.push(free.a.as_ref(), &free.b, &mut self.x).ok_or(Stop::Numerical)?;
+        }
+        let mut rank1 = 0;
+        for (k, level) in levels.iter().enumerate() {
+            self.keep_basis(k);
+            let info =
+                self.cascade.push(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x).ok_or(Stop::Numerical)?;
+            if k == 0 {
+                rank1 = info.rank;
+            }
+        }
+        self.keep_basis(levels.len());
+        Ok(rank1)
+    }
+
+    /// A start in the box, and its working set: the cascade in the last
+    /// step's face if that keeps every constraint and sits on the face, else
+    /// the cascade's θ̇ clamped onto the box, with the bounds it was clamped
+    /// to as the working set.
+    fn start(&mut self, hard: &Hard, levels: &[Level]) {
+        let n = hard.n();
+        self.face.retain(|c| !matches!(*c, Held::Damper(p) if hard.damper_of(p).is_none()));
+        if !self.face.is_empty() && self.in_face(hard, levels) {
+            let ineq = hard.inequalities();
+            let on_face = self.face.iter().all(|&held| {
+                let c = constraint(hard, held);
+                let bound = ineq.slack(c, &self.zeros[..n]);
+                ineq.slack(c, &self.y).abs() <= ACTIVE * (1.0 + bound.abs())
+            });
+            if on_face && hard.holds(&self.y) {
+                hard.clamp(&mut self.y);
+                self.x.copy_from_slice(&self.y);
+                self.engine.set_working(self.face.iter().map(|&c| constraint(hard, c)));
+                return;
+            }
+        }
+        let x = &self.x;
+        self.engine.set_working((0..n).filter_map(|j| {
+            if x[j] > hard.upper[j] {
+                Some(Constraint::Upper(j))
+            } else if x[j] < hard.lower[j] {
+                Some(Constraint::Lower(j))
+            } else {
+                None
+            }
+        }));
+        hard.clamp(&mut self.x);
+    }
+
+    /// The dense cascade with the face's constraints held as equalities,
+    /// after the free joints' rows and before every level, into `y`; false
+    /// if a factorisation failed.
+    fn in_face(&mut self, hard: &Hard, levels: &[Level]) -> bool {
+        let n = hard.n();
+        let ineq = hard.inequalities();
+        self.face_a.fill(0.0);
+        for (i, &held) in self.face.iter().enumerate() {
+            let c = constraint(hard, held);
+            match c {
+                Constraint::Upper(j) => self.face_a[(i, j)] = 1.0,
+                Constraint::Lower(j) => self.face_a[(i, j)] = -1.0,
+                Constraint::Row(r) => {
+                    for j in 0..n {
+                        self.face_a[(i, j)] = ineq.rows[(r, j)];
+                    }
+                }
+            }
+            // n_cᵀ y = d_c, d_c being the slack at zero.
+            self.face_b[i] = ineq.slack(c, &self.zeros[..n]);
+        }
+        let m = self.face.len();
+        let y = &mut self.y;
+        self.cascade.reset(y);
+        let free = &hard.free;
+        let mut ok = free.rows() == 0 || self.cascade.push(free.a.as_ref(), &free.b, y).is_some();
+        ok = ok && self.cascade.push(self.face_a.as_ref().subrows(0, m), &self.face_b[..m], y).is_some();
+        for l in levels {
+            ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, y).is_some();
+        }
+        ok
+    }
+
+    /// Keeps the cascade's current null space as Z_k.
+    fn keep_basis(&mut self, k: usize) {
+        let z = self.cascade.null_space();
+        let (n, r) = (z.nrows(), z.ncols());
+        self.rank[k] = r;
+        for c in 0..r {
+            for i in 0..n {
+                self.null[k][(i, c)] = z[(i, c)];
+            }
+        }
+    }
+
+    /// The constraints the answer sits on, for the next step's start.
+    fn keep_face(&mut self, hard: &Hard) {
+        let ineq = hard.inequalities();
+        let n = hard.n();
+        self.face.clear();
+        for j in 0..n {
+            let eps = ACTIVE * (1.0 + hard.upper[j].abs().max(hard.lower[j].abs()));
+            if self.x[j] >= hard.upper[j] - eps {
+                self.face.push(Held::Upper(j));
+            } else if self.x[j] <= hard.lower[j] + eps {
+                self.face.push(Held::Lower(j));
+            }
+        }
+        for i in 0..hard.dampers {
+            if ineq.slack(Constraint::Row(i), &self.x) <= ACTIVE * (1.0 + hard.bound[i].abs()) {
+                self.face.push(Held::Damper(hard.pair[i]));
+            }
+        }
+    }
+}
+
+/// The step's constraint of a held one (its damper in use).
+fn constraint(hard: &Hard, held: Held) -> Constraint {
+    match held {
+        Held::Upper(j) => Constraint::Upper(j),
+        Held::Lower(j) => Constraint::Lower(j),
+        Held::Damper(p) => Constraint::Row(hard.damper_of(p).expect("a held damper is in use")),
+    }
+}
+
+/// The first `rank` columns of a kept basis.
+fn basis(z: &Mat<f64>, rank: usize) -> faer::MatRef<'_, f64> {
+    z.as_ref().submatrix(0, 0, z.nrows(), rank)
+}
