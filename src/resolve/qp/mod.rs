@@ -149,6 +149,21 @@ pub enum QpError {
     Pattern,
 }
 
+/// The rows of the last step's problem as the hierarchy solved them, to
+/// check an answer with another method: min |A_k θ̇ − b_k| for each level k
+/// in order (rows scaled by √w), then the least |θ̇|, subject to
+/// `lower ≤ θ̇ ≤ upper`, `dampers · θ̇ ≤ damper_bounds` and
+/// `free · θ̇ = free_b`.
+pub struct QpProblem<'a> {
+    pub lower: &'a [f64],
+    pub upper: &'a [f64],
+    pub dampers: faer::MatRef<'a, f64>,
+    pub damper_bounds: &'a [f64],
+    pub free: faer::MatRef<'a, f64>,
+    pub free_b: &'a [f64],
+    pub levels: Vec<(faer::MatRef<'a, f64>, &'a [f64])>,
+}
+
 /// One priority level as configured: its tasks and, for weighted mode, its
 /// weight.
 pub struct LevelSpec {
@@ -430,6 +445,20 @@ impl QpResolver {
     /// The watched pairs and their proximities at the last step.
     pub fn clearance(&self) -> &Clearance {
         &self.clearance
+    }
+
+    /// The rows of the last step's problem (see [`QpProblem`]).
+    pub fn problem(&self) -> QpProblem<'_> {
+        let hard = &self.hard;
+        QpProblem {
+            lower: &hard.lower,
+            upper: &hard.upper,
+            dampers: hard.normal.as_ref().subrows(0, hard.dampers),
+            damper_bounds: &hard.bound[..hard.dampers],
+            free: hard.free.a.as_ref(),
+            free_b: &hard.free.b,
+            levels: self.levels.iter().map(|l| (l.scaled_a.as_ref(), l.scaled_b.as_slice())).collect(),
+        }
     }
 
     /// Lower and upper joint-velocity bounds the last step kept (the
