@@ -139,3 +139,58 @@ fn qp_steps_do_not_allocate() {
         assert_eq!(n, 0, "with a free joint the QP step allocated {n} times");
     }
 }
+
+/// Memory follows the pairs in influence, not the scene: the seed robot
+/// among 20,000 balls (a few within reach, most far away) builds its QP and
+/// steps in well under 200 MB, and a step allocates nothing.
+#[test]
+fn a_qp_among_twenty_thousand_obstacles_stays_small() {
+    use counting::peak_bytes;
+    use nalgebra::Vector3;
+    use trident::geometry::Shape;
+    use trident::resolve::qp::{Body, FrameAxes, FrameTask, MinVelocity, Task};
+    use trident::{forward_kinematics, KinData, LevelSpec, QpResolver, QpSettings};
+    let problem = common::seed_problem();
+    let (model, frames, q) = seed_robot_at_start();
+    let mut kin = KinData::new(&model);
+    forward_kinematics(&model, &mut kin, &q);
+    let mut world = problem.world.clone();
+    let mut rng = common::Lcg(77);
+    for k in 0..20_000 {
+        // Every thousandth within 0.2 m of a tool, the rest anywhere in a 40 m cube.
+        let center = if k % 1000 == 0 {
+            let tip = kin.frame_pose(frames[k / 1000 % 2]).translation;
+            tip + Vector3::new(rng.next(), rng.next(), rng.next()).normalize() * 0.2
+        } else {
+            Vector3::new(rng.next(), rng.next(), rng.next()) * 20.0 + Vector3::new(0.0, 0.0, 25.0)
+        };
+        world.bodies.push(Body {
+            name: format!("ball{k}"),
+            joint: None,
+            shape: Shape::Sphere { center, radius: 0.05 },
+        });
+    }
+    let targets: Vec<Target> =
+        frames.iter().map(|&f| Target { frame: f, twist: Twist::from_element(0.05), pose: None }).collect();
+    let state = State::at_rest(q.clone());
+    let (bytes, mut qp) = peak_bytes(|| {
+        let tracking: Vec<Box<dyn Task>> = frames
+            .iter()
+            .map(|&f| Box::new(FrameTask::new(&model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>)
+            .collect();
+        let levels = vec![LevelSpec::new(tracking), LevelSpec::new(vec![Box::new(MinVelocity)])];
+        let mut qp = QpResolver::with_world(&model, levels, QpSettings::default(), world).unwrap();
+        qp.step(&model, &state, &targets, 0.01);
+        qp
+    });
+    assert!(bytes < 200 << 20, "set-up and a step held {} MB", bytes >> 20);
+    let near = qp.clearance().near().len();
+    assert!(near > 0 && qp.report().dampers_dropped == 0, "{near} pairs in influence");
+    let n = allocations(|| {
+        for _ in 0..3 {
+            qp.step(&model, &state, &targets, 0.01);
+        }
+    });
+    assert_eq!(n, 0, "a step among 20,000 obstacles allocated");
+    println!("20,000 obstacles: {} MB at set-up, {near} pairs in influence", bytes >> 20);
+}

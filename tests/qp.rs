@@ -523,3 +523,80 @@ fn the_active_set_method_answers_what_clarabel_answers_where_bounds_bind() {
         assert!(certified > steps.len() / 3, "{regime:?}: {certified} of {} steps by the active set", steps.len());
     }
 }
+
+/// The seed robot without acceleration bounds or capsules, tracking both
+/// tools and then minimising torque: the problem of the first reproducer
+/// of the solver's issue, written to a temporary file.
+fn torque_problem() -> std::path::PathBuf {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let kept: Vec<&str> = seed.lines().filter(|l| !l.contains("acceleration") && !l.contains("capsule")).collect();
+    let text = format!(
+        "{}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\", \"E3\"]\n[[resolver.level]]\ntasks = [\"torque\"]\n",
+        kept.join("\n")
+    );
+    let path = std::env::temp_dir().join(format!("trident-torque-{}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Regression (the solver issue's first reproducer): clarabel found the
+/// torque optimum but moved level 1 outside its band, the answer was
+/// rejected and level 1's θ̇ returned with `failed_level: 2`, status
+/// `solved`, torque 447 where 236 is reachable. The active-set method
+/// solves both levels and the status says so.
+#[test]
+fn a_lower_level_is_solved_not_silently_dropped() {
+    let path = torque_problem();
+    let args = [
+        "step",
+        path.to_str().unwrap(),
+        "--q",
+        "0.363,-1.87,-2.64,-0.515,-1.88,-0.477,2.16,-1.19,-0.815,0.491,1.15,-0.674,0.424,-1.91,-0.933,-2.74",
+        "--qd",
+        "-0.0447,0.0156,-0.124,0.188,0.258,-0.143,-0.195,-0.235,-0.431,0.455,-0.459,-0.249,0.284,-0.486,-0.475,0.459",
+        "--twist",
+        "E2=0.142,0.0844,-0.146,0.0953,-0.0359,0.261",
+        "--twist",
+        "E3=0.185,-0.0475,-0.431,0.189,-0.00237,0.281",
+        "--resolver",
+        "qp",
+        "--dt",
+        "0.01",
+        "--json",
+    ];
+    let out = common::trident(&args);
+    std::fs::remove_file(&path).ok();
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    assert_eq!(v["status"], "solved", "{v}");
+    assert_eq!((v["used_qp"].as_bool(), v["failed_level"].as_u64()), (Some(false), None), "{v}");
+    let levels = v["levels"].as_array().unwrap();
+    assert!(levels.iter().all(|l| l["solver"] == "active set"), "{v}");
+    assert!(levels[0]["residual"].as_f64().unwrap() < 1e-9, "{v}");
+    let torque = levels[1]["residual"].as_f64().unwrap();
+    assert!(torque < 236.0, "torque residual {torque}: 236 is reachable within level 1");
+}
+
+/// Regression (the solver issue's third reproducer): from rest with
+/// twists of 1e6, clarabel failed level 1 for a numerical reason, and the
+/// step rebuilt the box without acceleration bounds, every joint jumping to
+/// its velocity limit. Nothing conflicts here: every joint keeps its
+/// acceleration bound, and the status says the limits keep the task unmet.
+#[test]
+fn a_numerical_failure_never_widens_the_box() {
+    let (model, frames, _) = seed_robot_at_start();
+    let levels = vec![tracking(&model, &frames)];
+    let mut qp = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
+    let targets = [
+        Target { frame: frames[0], twist: Twist::from_element(1e6), pose: None },
+        Target { frame: frames[1], twist: Twist::new(-1e6, 0.0, 0.0, 0.0, 0.0, 1e6), pose: None },
+    ];
+    let dt = 0.01;
+    let r = qp.step(&model, &State::at_rest(vec![0.0; model.nq()]), &targets, dt).clone();
+    assert!(matches!(r.status, Status::Degraded { level: 0, cause: trident::Shortfall::Limits, .. }), "{}", r.status);
+    assert!(!qp.report().used_qp && qp.report().conflicts == Default::default(), "{:?}", qp.report().conflicts);
+    for (j, joint) in model.joints().iter().enumerate() {
+        let a = joint.limits.acceleration.expect("the seed robot's joints have acceleration bounds");
+        assert!(r.qd[j].abs() <= a * dt + 1e-12, "{}: θ̇ {} beyond a·dt = {}", joint.name, r.qd[j], a * dt);
+    }
+}

@@ -112,6 +112,10 @@ const STALLS: usize = 2;
 pub(crate) struct ActiveSet {
     /// W, in the order constraints joined.
     pub working: Vec<Constraint>,
+    /// The first `factored` constraints of W are in `face` (Householder QR
+    /// is column by column: joining adds a column, leaving refactors only
+    /// the columns after the one that left).
+    factored: usize,
     /// Per constraint (2 per variable, then rows): is it in W?
     member: Vec<bool>,
     vars: usize,
@@ -133,6 +137,7 @@ impl ActiveSet {
         let m = objective.max(vars);
         Self {
             working: Vec::with_capacity(vars + rows),
+            factored: 0,
             member: vec![false; 2 * vars + rows],
             vars,
             face: Reflectors::new(vars, vars),
@@ -167,6 +172,7 @@ impl ActiveSet {
     }
 
     pub fn clear_working(&mut self) {
+        self.factored = 0;
         for k in 0..self.working.len() {
             let i = self.index(self.working[k]);
             self.member[i] = false;
@@ -176,6 +182,7 @@ impl ActiveSet {
 
     /// Keeps in W only the constraints `keep` says.
     pub fn retain_working(&mut self, keep: impl Fn(Constraint) -> bool) {
+        self.factored = 0;
         let mut kept = 0;
         for w in 0..self.working.len() {
             let c = self.working[w];
@@ -199,6 +206,7 @@ impl ActiveSet {
     }
 
     fn leave(&mut self, k: usize) {
+        self.factored = self.factored.min(k);
         let c = self.working.remove(k);
         let i = self.index(c);
         self.member[i] = false;
@@ -221,6 +229,8 @@ impl ActiveSet {
         if r == 0 {
             return Ok(0); // the levels above fix everything
         }
+        self.face.reset(r);
+        self.factored = 0;
         for j in (0..nz).filter(|&j| ineq.fixed(j)) {
             if !self.member[self.index(Constraint::Lower(j))] {
                 self.join(Constraint::Upper(j));
@@ -340,12 +350,12 @@ impl ActiveSet {
     }
 
     /// Householder basis of W's normals within span(Z), dropping dependent
-    /// ones from W.
+    /// ones from W; the columns factored already stay.
     fn factor(&mut self, ineq: &Inequalities<'_>, z: MatRef<'_, f64>) {
         let (nz, r) = (z.nrows(), z.ncols());
-        self.face.reset(r);
-        let mut kept = 0;
-        for w in 0..self.working.len() {
+        self.face.truncate(self.factored);
+        let mut kept = self.factored;
+        for w in self.factored..self.working.len() {
             let c = self.working[w];
             for l in 0..r {
                 self.column[l] = match c {
@@ -363,6 +373,7 @@ impl ActiveSet {
             }
         }
         self.working.truncate(kept);
+        self.factored = kept;
     }
 
     /// p = Z Y u with u the minimum-norm least squares of (B Y) u = res,

@@ -54,7 +54,7 @@ impl EqualityCascade {
                 .collect::<Vec<_>>(),
         );
         let k = max_rows.min(n);
-        Self {
+        let mut cascade = Self {
             n,
             z: Mat::identity(n, n),
             z_next: Mat::zeros(n, n),
@@ -67,6 +67,20 @@ impl EqualityCascade {
             rank: n,
             rcond,
             mem: MemBuffer::new(req),
+        };
+        cascade.warm_up();
+        cascade
+    }
+
+    /// Runs both products of a push at their largest shapes once: faer's
+    /// matrix product allocates its thread's workspace on first use, which
+    /// must happen at set-up, not in a step.
+    fn warm_up(&mut self) {
+        let a = Mat::<f64>::zeros(self.az.nrows(), self.n);
+        let products =
+            [(self.az.as_mut(), a.as_ref(), self.z.as_ref()), (self.z_next.as_mut(), self.z.as_ref(), self.v.as_ref())];
+        for (out, left, right) in products {
+            faer::linalg::matmul::matmul(out, faer::Accum::Replace, left, right, 1.0, Par::Seq);
         }
     }
 

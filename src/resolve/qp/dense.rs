@@ -80,6 +80,11 @@ impl Reflectors {
         self.k = 0;
     }
 
+    /// Keeps the first `k` columns only.
+    pub fn truncate(&mut self, k: usize) {
+        self.k = self.k.min(k);
+    }
+
     /// Columns accepted so far.
     pub fn rank(&self) -> usize {
         self.k

@@ -189,7 +189,7 @@ impl Feasibility {
         self.lower[n..vars].fill(0.0);
         self.upper[n..vars].fill(f64::INFINITY);
         // Moves: the free joints' null space for θ̇, every slack.
-        self.null.fill(0.0);
+        self.null.as_mut().submatrix_mut(0, 0, vars, r0 + v).fill(0.0);
         for c in 0..r0 {
             for j in 0..n {
                 self.null[(j, c)] = free_null[(j, c)];
@@ -198,7 +198,7 @@ impl Feasibility {
         for s in 0..v {
             self.null[(n + s, r0 + s)] = 1.0;
         }
-        self.a.fill(0.0);
+        self.a.as_mut().submatrix_mut(0, 0, v, vars).fill(0.0);
         self.z[..n].copy_from_slice(x);
         for i in 0..d {
             for j in 0..vars {
