@@ -137,16 +137,19 @@ fn in_face(p: &QpProblem<'_>, face: &Face) -> Option<Vec<f64>> {
     if misfit > 1e-9 * (1.0 + target.iter().fold(0.0f64, |m, t| m.max(t.abs()))) {
         return None;
     }
-    for (a, b) in &p.levels {
+    for level in &p.levels {
         if z.ncols() == 0 {
             break;
         }
-        let az = *a * z.as_ref();
+        let (a, b) = (level.a, level.b);
+        let az = a * z.as_ref();
         let r: Vec<f64> = (0..a.nrows()).map(|i| b[i] - (0..n).map(|j| a[(i, j)] * x[j]).sum::<f64>()).collect();
-        let (y, null) = lstsq(az.as_ref(), &r)?;
+        let (y, _) = lstsq(az.as_ref(), &r)?;
         for (j, xj) in x.iter_mut().enumerate() {
             *xj += (0..y.len()).map(|c| z[(j, c)] * y[c]).sum::<f64>();
         }
+        // The levels below keep the level's kept rows.
+        let (_, null) = lstsq((level.kept * z.as_ref()).as_ref(), &vec![0.0; level.kept.nrows()])?;
         z = z.as_ref() * null.as_ref();
     }
     Some(x)
@@ -168,9 +171,9 @@ fn objectives(p: &QpProblem<'_>, x: &[f64]) -> Vec<f64> {
     let mut out: Vec<f64> = p
         .levels
         .iter()
-        .map(|(a, b)| {
-            (0..a.nrows())
-                .map(|i| ((0..x.len()).map(|j| a[(i, j)] * x[j]).sum::<f64>() - b[i]).powi(2))
+        .map(|l| {
+            (0..l.a.nrows())
+                .map(|i| ((0..x.len()).map(|j| l.a[(i, j)] * x[j]).sum::<f64>() - l.b[i]).powi(2))
                 .sum::<f64>()
                 .sqrt()
         })

@@ -460,7 +460,8 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
         if inside && !(l.lower - 1e-9 <= next && next <= l.upper + 1e-9) {
             out.push(format!("joint {j}: q {next:.12e} after the step beyond [{}, {}]", l.lower, l.upper));
         }
-        let gave_way = report.conflicts.braking.contains(&j) || report.conflicts.released.contains(&j);
+        let c = &report.conflicts;
+        let gave_way = c.braking.contains(&j) || c.outside.contains(&j) || c.released.contains(&j);
         if let (Some(a), false) = (l.acceleration, gave_way) {
             if (v - qd_prev[j]).abs() > a * s.dt + 1e-9 {
                 out.push(format!("joint {j}: Δθ̇ {:.12e} beyond the acceleration limit", v - qd_prev[j]));

@@ -600,3 +600,124 @@ fn a_numerical_failure_never_widens_the_box() {
         assert!(r.qd[j].abs() <= a * dt + 1e-12, "{}: θ̇ {} beyond a·dt = {}", joint.name, r.qd[j], a * dt);
     }
 }
+
+/// A robot switched on past a limit (the case that makes a plain QP
+/// infeasible): the joint heads back as fast as its acceleration and
+/// velocity bounds allow, the status says so, the other joints track what
+/// they can, and once back inside it stays inside.
+#[test]
+fn a_joint_that_starts_past_its_limit_comes_back_within_its_bounds() {
+    let (model, frames, q0) = seed_robot_at_start();
+    let j = 3; // an arm joint of the trunk, ±2.8 rad, 0.6 rad/s, 1.5 rad/s²
+    let l = model.joint(j).limits;
+    let mut q = q0.clone();
+    q[j] = l.upper + 0.05;
+    let mut qd = vec![0.0; model.nq()];
+    qd[j] = 0.3; // and still moving outward
+    let mut state = State { q, qd };
+    let mut qp = with_levels(&model, &frames, vec![Box::new(MinVelocity)]);
+    let targets: Vec<Target> = frames.iter().map(|&f| Target { frame: f, twist: Twist::zeros(), pose: None }).collect();
+    let dt = 0.01;
+    let mut inside_at = None;
+    for step in 0..200 {
+        let was_outside = state.q[j] > l.upper;
+        let r = qp.step(&model, &state, &targets, dt).clone();
+        let report = qp.report();
+        if was_outside {
+            assert!(report.conflicts.outside.contains(&j) || r.qd[j] <= 0.0, "step {step}: {:?}", report.conflicts);
+            if report.conflicts.outside.contains(&j) {
+                assert!(
+                    matches!(r.status, Status::Degraded { cause: trident::Shortfall::OutsideLimits, .. }),
+                    "{}",
+                    r.status
+                );
+            }
+        }
+        for (k, joint) in model.joints().iter().enumerate() {
+            let lk = &joint.limits;
+            assert!(r.qd[k].abs() <= lk.velocity + 1e-12, "step {step}: joint {k} beyond its velocity limit");
+            let accel = (r.qd[k] - state.qd[k]).abs();
+            assert!(accel <= lk.acceleration.unwrap() * dt + 1e-12, "step {step}: joint {k} accelerates {accel}");
+        }
+        state.q = state.q.iter().zip(&r.qd).map(|(q, v)| q + v * dt).collect();
+        state.qd = r.qd;
+        if inside_at.is_none() && state.q[j] <= l.upper {
+            inside_at = Some(step);
+        }
+        if inside_at.is_some() {
+            assert!(state.q[j] <= l.upper + 1e-9, "step {step}: back outside at {}", state.q[j]);
+        }
+    }
+    // From 0.3 rad/s outward at 1.5 rad/s², turning takes 0.2 s and adds
+    // 0.03 rad; the 0.08 rad back at 1.5 rad/s² take √(2·0.08/1.5) = 0.33 s.
+    let back = inside_at.expect("the joint came back inside");
+    assert!((50..=56).contains(&back), "back inside after {back} steps, not about 53");
+}
+
+/// The gradient objectives' directional form keeps one row for the levels
+/// below, its rate along the gradient, so a level below still has the other
+/// directions: under the full form of manipulability a centring level
+/// changes nothing (no direction is left), under the directional form it
+/// centres, and the manipulability rate stays what the level reached.
+#[test]
+fn a_directional_objective_leaves_a_level_below_its_freedom() {
+    use trident::resolve::qp::{Directional, Manipulability};
+    let (model, frames, q0) = seed_robot_at_start();
+    let state = State::at_rest(q0.clone());
+    let targets: Vec<Target> = frames
+        .iter()
+        .map(|&f| Target { frame: f, twist: Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1e-3), pose: None })
+        .collect();
+    // Gains small enough for the step from rest to stay inside the
+    // acceleration bounds.
+    let step = |directional: bool, centring: bool| {
+        let manip = Manipulability::new(&model, frames.to_vec(), 1e-3);
+        let mut below: Vec<Box<dyn Task>> =
+            if directional { vec![Box::new(Directional::new(&model, manip))] } else { vec![Box::new(manip)] };
+        if centring {
+            below.push(Box::new(JointCentering { gain: 1e-3 }));
+        }
+        let mut qp = with_levels(&model, &frames, below);
+        let r = qp.step(&model, &state, &targets, 0.01).clone();
+        assert!(r.status.is_solved() && qp.report().active.is_empty(), "{}", r.status);
+        r.qd
+    };
+    let gap = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let off_centre =
+        |qd: &[f64]| (0..model.nq()).map(|j| (qd[j] + 1e-3 * (q0[j] - model.mid_range(j))).powi(2)).sum::<f64>().sqrt();
+    let (full, full_centred) = (step(false, false), step(false, true));
+    assert!(gap(&full, &full_centred) < 1e-12, "under the full form centring moved θ̇ by {}", gap(&full, &full_centred));
+    let (directional, centred) = (step(true, false), step(true, true));
+    assert!(gap(&directional, &full) < 1e-12, "alone, both forms give the same step");
+    assert!(off_centre(&centred) < 0.99 * off_centre(&directional), "centring did not centre");
+    // The rate along the gradient step (full − the tracking part) is kept.
+    let tracking_only = {
+        let mut qp = with_levels(&model, &frames, vec![]);
+        qp.step(&model, &state, &targets, 0.01).qd.clone()
+    };
+    let g: Vec<f64> = full.iter().zip(&tracking_only).map(|(a, b)| a - b).collect();
+    let rate = |qd: &[f64]| qd.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>();
+    assert!((rate(&centred) - rate(&directional)).abs() < 1e-12 * (1.0 + rate(&directional).abs()));
+}
+
+/// In problem files the gradient objectives are directional unless
+/// `form = "full"` (the levels below keep one row, or all of them), and
+/// `form` is refused where it means nothing.
+#[test]
+fn problem_files_choose_the_form_of_a_gradient_objective() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let rows = |objective: &str| {
+        let text = format!(
+            "{seed}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\"]\n[[resolver.level]]\ntasks = [{objective}]\n"
+        );
+        let p = trident::parse_problem(&text, "form.toml".as_ref()).map_err(|e| e.to_string())?;
+        let frames = [p.model.frame_id("E2").unwrap()];
+        let qp = p.resolver.unwrap().build_qp(&p.model, &frames, &p.world)?;
+        Ok::<_, String>(qp.problem().levels[1].kept.nrows())
+    };
+    assert_eq!(rows("\"manipulability\""), Ok(1));
+    assert_eq!(rows("{ objective = \"joint_centering\", form = \"directional\" }"), Ok(1));
+    assert_eq!(rows("{ objective = \"clearance\", form = \"full\" }"), Ok(16));
+    let err = rows("{ objective = \"torque\", form = \"full\" }").unwrap_err();
+    assert!(err.contains("`form` is for the gradient objectives"), "{err}");
+}

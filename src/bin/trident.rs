@@ -522,7 +522,8 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
         .collect();
     out.insert(
         "conflicts".into(),
-        json!({"braking": names(&conflicts.braking), "released": names(&conflicts.released),
+        json!({"braking": names(&conflicts.braking), "outside": names(&conflicts.outside),
+               "released": names(&conflicts.released),
                "dampers": dampers, "free_residual": conflicts.free_residual}),
     );
     out.insert("used_qp".into(), json!(report.used_qp));

@@ -20,12 +20,18 @@
 //! orientation = [false, false, false], gain = 5.0 }` to track selected axes,
 //! or `{ objective = "joint_centering", gain = 2.0 }`, or `{ relative = "E3",
 //! to = "E2" }` to track E3's pose in E2's frame (a grasp on a carried object).
+//!
+//! The gradient objectives (manipulability, clearance, joint_centering) are
+//! one row by default, ĝᵀθ̇ ≈ |g| along their gradient step g, so a level
+//! below them keeps the other directions; `{ objective = "manipulability",
+//! form = "full" }` asks θ̇ ≈ g of every joint instead, which takes every
+//! direction the levels above leave.
 
 use serde::Deserialize;
 
 use super::qp::{
-    ClearanceObjective, FrameAxes, FrameTask, JointCentering, LevelSpec, Manipulability, MinAcceleration,
-    MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, RelativeTask, Task, World,
+    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, LevelSpec, Manipulability,
+    MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, RelativeTask, Task, World,
 };
 use super::{NullSpace, PinvSettings, Resolver, Unified, UnifiedSettings, WristPartitioned, WristSettings};
 use crate::model::{FrameId, Model};
@@ -130,12 +136,26 @@ pub struct FrameEntry {
     pub gain: Option<f64>,
 }
 
-/// `{ objective = "joint_centering", gain = .. }`
+/// `{ objective = "joint_centering", gain = .., form = .. }`
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectiveEntry {
     pub objective: String,
     pub gain: Option<f64>,
+    /// For a gradient objective: one row along the gradient (the default)
+    /// or one per joint.
+    pub form: Option<Form>,
+}
+
+/// How a gradient objective asks for its step g.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Form {
+    /// ĝᵀθ̇ ≈ |g|: one row.
+    #[default]
+    Directional,
+    /// θ̇ ≈ g: a row per joint.
+    Full,
 }
 
 const OBJECTIVES: &str =
@@ -307,7 +327,7 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
         Ok(Box::new(FrameTask::new(model, f, axes, gain)))
     };
     match entry {
-        TaskEntry::Name(name) => match objective(model, name, None, tracked) {
+        TaskEntry::Name(name) => match objective(model, name, None, Form::default(), tracked) {
             Some(t) => Ok(t),
             None => frame_task(name, FrameAxes::Full, default_gain).map_err(|_| {
                 format!(
@@ -323,8 +343,13 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
             };
             frame_task(frame, axes, gain.unwrap_or(default_gain))
         }
-        TaskEntry::Objective(ObjectiveEntry { objective: name, gain }) => objective(model, name, *gain, tracked)
-            .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}")),
+        TaskEntry::Objective(ObjectiveEntry { objective: name, gain, form }) => {
+            if form.is_some() && !GRADIENTS.contains(&name.as_str()) {
+                return Err(format!("`form` is for the gradient objectives ({}), not `{name}`", GRADIENTS.join(", ")));
+            }
+            objective(model, name, *gain, form.unwrap_or_default(), tracked)
+                .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}"))
+        }
         TaskEntry::Relative(RelativeEntry { relative, to, gain }) => {
             let frame = model.find_frame(relative).map_err(|e| e.to_string())?;
             let reference = model.find_frame(to).map_err(|e| e.to_string())?;
@@ -336,13 +361,23 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
     }
 }
 
-fn objective(model: &Model, name: &str, gain: Option<f64>, tracked: &[FrameId]) -> Option<Box<dyn Task>> {
+/// The objectives that step along a gradient, and so have two forms.
+const GRADIENTS: [&str; 3] = ["manipulability", "clearance", "joint_centering"];
+
+fn objective(model: &Model, name: &str, gain: Option<f64>, form: Form, tracked: &[FrameId]) -> Option<Box<dyn Task>> {
+    fn shaped<G: JointGoal + Task + 'static>(model: &Model, goal: G, form: Form) -> Box<dyn Task> {
+        match form {
+            Form::Directional => Box::new(Directional::new(model, goal)),
+            Form::Full => Box::new(goal),
+        }
+    }
+    let gain = gain.unwrap_or(1.0);
     Some(match name {
         "torque" => Box::new(MinTorque),
         "kinetic_energy" => Box::new(MinKineticEnergy),
-        "manipulability" => Box::new(Manipulability::new(model, tracked.to_vec(), gain.unwrap_or(1.0))),
-        "clearance" => Box::new(ClearanceObjective { gain: gain.unwrap_or(1.0) }),
-        "joint_centering" => Box::new(JointCentering { gain: gain.unwrap_or(1.0) }),
+        "manipulability" => shaped(model, Manipulability::new(model, tracked.to_vec(), gain), form),
+        "clearance" => shaped(model, ClearanceObjective { gain }, form),
+        "joint_centering" => shaped(model, JointCentering { gain }, form),
         "min_velocity" => Box::new(MinVelocity),
         "min_acceleration" => Box::new(MinAcceleration),
         _ => return None,

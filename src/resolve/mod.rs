@@ -108,6 +108,10 @@ pub enum Shortfall {
     Conflict,
     /// The solver did not finish it; θ̇ is the optimum of the levels above.
     Unsolved,
+    /// A joint starts outside its position limits (the QP's report says
+    /// which): it heads back as fast as its velocity and acceleration bounds
+    /// allow, and the tasks get what the other joints can do.
+    OutsideLimits,
 }
 
 /// The outcome of a step, never to be ignored.
@@ -155,6 +159,11 @@ impl fmt::Display for Status {
                         f,
                         "degraded: the hard constraints conflict (acceleration bounds gave way), level {level} \
                          residual {residual:.3e}"
+                    ),
+                    Shortfall::OutsideLimits => write!(
+                        f,
+                        "degraded: a joint starts outside its limits and heads back, level {level} residual \
+                         {residual:.3e}"
                     ),
                     Shortfall::Unsolved => {
                         write!(

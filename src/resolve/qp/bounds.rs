@@ -2,13 +2,19 @@
 //! after integration (θ + θ̇·dt stays in [lo, hi]) with a damping zone,
 //! acceleration bounds, and locked joints.
 
-use crate::model::{JointId, Model};
+use super::report::Conflicts;
+use crate::model::Model;
 
 /// Writes lower[j] ≤ θ̇_j ≤ upper[j]; without `accelerate`, the
 /// acceleration bounds are left out (the braking toward a limit stays).
-/// `braking` receives the joints whose acceleration bound could not be met
-/// together with their position and velocity limits: those won, and the
-/// speed nearest the acceleration bound was kept.
+///
+/// Where a joint's acceleration bound cannot be met together with its
+/// position and velocity limits, `conflicts` learns which joint: inside its
+/// limits (`braking`: approaching one faster than it can brake) position and
+/// velocity win, and of what they allow the speed nearest the acceleration
+/// bound is kept; outside them (`outside`: a robot switched on past a limit)
+/// the acceleration bound wins, and the joint heads back as fast as it
+/// allows.
 ///
 /// Toward a limit at distance d the speed is at most min(v_max, d/dt, the
 /// braking speed √(2 a d)) for a joint with an acceleration bound a, and
@@ -27,7 +33,7 @@ pub(crate) fn joint_box(
     accelerate: bool,
     lower: &mut [f64],
     upper: &mut [f64],
-    mut braking: Option<&mut Vec<JointId>>,
+    mut conflicts: Option<&mut Conflicts>,
 ) {
     for (j, joint) in model.joints().iter().enumerate() {
         if locked[j] {
@@ -61,11 +67,20 @@ pub(crate) fn joint_box(
                 if alo.max(lo) <= ahi.min(hi) {
                     lower[j] = alo.max(lo);
                     upper[j] = ahi.min(hi);
+                } else if d_lo < 0.0 || d_hi < 0.0 {
+                    // Outside: of the window the acceleration bound allows,
+                    // the speed nearest the way back.
+                    if let Some(c) = conflicts.as_deref_mut() {
+                        c.outside.push(j);
+                    }
+                    let back = if hi < alo { alo } else { ahi }.clamp(-l.velocity, l.velocity);
+                    lower[j] = back;
+                    upper[j] = back;
                 } else {
                     // Position and velocity win; of what they allow, take the
                     // speed nearest the acceleration bound.
-                    if let Some(b) = braking.as_deref_mut() {
-                        b.push(j);
+                    if let Some(c) = conflicts.as_deref_mut() {
+                        c.braking.push(j);
                     }
                     lower[j] = alo.clamp(lo, hi);
                     upper[j] = ahi.clamp(lo, hi);

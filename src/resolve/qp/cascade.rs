@@ -99,30 +99,46 @@ impl EqualityCascade {
         self.z.as_ref().submatrix(0, 0, self.n, self.rank)
     }
 
-    /// Adds a level A x ≈ b (A is `b.len()` × n) and updates `x`.
-    /// Returns `None` if the SVD did not converge.
+    /// Adds a level A x ≈ b (A is `b.len()` × n) and updates `x`; the
+    /// levels below keep its rows. Returns `None` if the SVD did not
+    /// converge.
     pub fn push(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
-        let m = b.len();
-        let (n, r) = (self.n, self.rank);
-        if m == 0 {
-            return Some(CascadeLevel { rank: 0 });
-        }
-        // Residual left to this level and its rows in the free directions.
-        for i in 0..m {
-            let mut acc = b[i];
-            for j in 0..n {
-                acc -= a[(i, j)] * x[j];
+        let level = self.solve(a, b, x)?;
+        self.restrict_to_null(level.rank);
+        Some(level)
+    }
+
+    /// As [`push`](Self::push), but the levels below keep only the rows
+    /// `kept` (at their value now).
+    pub fn push_keeping(
+        &mut self,
+        a: MatRef<'_, f64>,
+        b: &[f64],
+        kept: MatRef<'_, f64>,
+        x: &mut [f64],
+    ) -> Option<CascadeLevel> {
+        let level = self.solve(a, b, x)?;
+        let rank = self.factor(kept)?;
+        self.restrict_to_null(rank);
+        Some(level)
+    }
+
+    /// The SVD of M Z into `u`, `s`, `v` (M is m × n, its rows in the free
+    /// directions); the rank, or `None` if the SVD did not converge.
+    fn factor(&mut self, m_rows: MatRef<'_, f64>) -> Option<usize> {
+        let (m, n, r) = (m_rows.nrows(), self.n, self.rank);
+        if m == 0 || r == 0 {
+            self.v.as_mut().submatrix_mut(0, 0, r, r).fill(0.0);
+            for i in 0..r {
+                self.v[(i, i)] = 1.0;
             }
-            self.r[i] = acc;
-        }
-        if r == 0 {
-            return Some(CascadeLevel { rank: 0 });
+            return Some(0);
         }
         let mut az = self.az.as_mut().submatrix_mut(0, 0, m, r);
         faer::linalg::matmul::matmul(
             az.rb_mut(),
             faer::Accum::Replace,
-            a,
+            m_rows,
             self.z.as_ref().submatrix(0, 0, n, r),
             1.0,
             Par::Seq,
@@ -148,34 +164,57 @@ impl EqualityCascade {
         .ok()?;
         let sigma_max = (0..k).map(|i| s[i]).fold(0.0, f64::max);
         let cut = self.rcond * sigma_max;
-        let rank = (0..k).filter(|&i| s[i] > cut && s[i] > 0.0).count();
+        Some((0..k).filter(|&i| s[i] > cut && s[i] > 0.0).count())
+    }
+
+    /// x += Z (A Z)⁺ (b − A x); its SVD is left for the null space.
+    fn solve(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
+        let m = b.len();
+        let (n, r) = (self.n, self.rank);
+        // Residual left to this level.
+        for i in 0..m {
+            let mut acc = b[i];
+            for j in 0..n {
+                acc -= a[(i, j)] * x[j];
+            }
+            self.r[i] = acc;
+        }
+        let rank = self.factor(a)?;
+        if m == 0 || r == 0 {
+            return Some(CascadeLevel { rank: 0 });
+        }
         // x += Z (V Σ⁺ Uᵀ r) over the kept singular values: y first, so the
         // cost is r² + n·r, not rank·n·r.
         let y = &mut self.y[..r];
         y.fill(0.0);
         for i in 0..rank {
-            let c = (0..m).map(|row| u[(row, i)] * self.r[row]).sum::<f64>() / s[i];
+            let c = (0..m).map(|row| self.u[(row, i)] * self.r[row]).sum::<f64>() / self.s[i];
             for (l, yl) in y.iter_mut().enumerate() {
-                *yl += v[(l, i)] * c;
+                *yl += self.v[(l, i)] * c;
             }
         }
         for (j, xj) in x.iter_mut().enumerate() {
             *xj += (0..r).map(|l| self.z[(j, l)] * y[l]).sum::<f64>();
         }
-        // Z ← Z V₀: the directions this level leaves free.
+        Some(CascadeLevel { rank })
+    }
+
+    /// Z ← Z V₀, V₀ the last `r − rank` columns of the last SVD's V: the
+    /// directions its rows leave free.
+    fn restrict_to_null(&mut self, rank: usize) {
+        let (n, r) = (self.n, self.rank);
         let left = r - rank;
-        if left > 0 {
+        if left > 0 && rank > 0 {
             faer::linalg::matmul::matmul(
                 self.z_next.as_mut().submatrix_mut(0, 0, n, left),
                 faer::Accum::Replace,
                 self.z.as_ref().submatrix(0, 0, n, r),
-                v.as_ref().submatrix(0, rank, r, left),
+                self.v.as_ref().submatrix(0, rank, r, left),
                 1.0,
                 Par::Seq,
             );
             std::mem::swap(&mut self.z, &mut self.z_next);
         }
         self.rank = left;
-        Some(CascadeLevel { rank })
     }
 }

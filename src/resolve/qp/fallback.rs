@@ -221,11 +221,8 @@ impl super::QpResolver {
         let n = x.len();
         let tol = self.settings.level_tolerance;
         let hard = &self.hard;
-        for k in 0..from {
-            let level = &mut self.levels[k];
-            for r in 0..level.rows {
-                level.achieved[r] = (0..n).map(|c| level.a[(r, c)] * x[c]).sum();
-            }
+        for level in &mut self.levels[..from] {
+            keep_achieved(level, x);
         }
         for k in from..self.levels.len() {
             let start = std::time::Instant::now();
@@ -247,8 +244,8 @@ impl super::QpResolver {
             }
             let mut i = 0;
             for higher in above.iter() {
-                for r in 0..higher.rows {
-                    qp.hold(layout.held(i), higher.a.as_ref().row(r), higher.achieved[r], tol);
+                for (r, &achieved) in higher.achieved.iter().enumerate() {
+                    qp.hold(layout.held(i), higher.kept().row(r), achieved, tol);
                     i += 1;
                 }
             }
@@ -285,17 +282,23 @@ impl super::QpResolver {
             let y = &self.y;
             let held = above
                 .iter()
-                .all(|h| (0..h.rows).all(|r| within_band(h.a.as_ref().row(r), y, h.achieved[r], tol, shift)))
+                .all(|h| h.achieved.iter().enumerate().all(|(r, &v)| within_band(h.kept().row(r), y, v, tol, shift)))
                 && (0..hard.free.rows())
                     .all(|r| within_band(hard.free.a.as_ref().row(r), y, hard.free.b[r], tol, shift));
             if !held || !hard.holds(y) {
                 return Some(k);
             }
-            for r in 0..level.rows {
-                level.achieved[r] = (0..n).map(|c| level.a[(r, c)] * y[c]).sum();
-            }
+            keep_achieved(level, y);
             x.copy_from_slice(y);
         }
         None
+    }
+}
+
+/// The level's kept rows at `x`, for the levels below to hold.
+fn keep_achieved(level: &mut Level, x: &[f64]) {
+    let kept = level.kept.as_ref().map_or(level.a.as_ref(), |k| k.as_ref());
+    for (r, achieved) in level.achieved.iter_mut().enumerate() {
+        *achieved = (0..x.len()).map(|c| kept[(r, c)] * x[c]).sum();
     }
 }

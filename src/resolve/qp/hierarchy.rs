@@ -165,8 +165,7 @@ impl Hierarchy {
         let mut rank1 = 0;
         for (k, level) in levels.iter().enumerate() {
             self.keep_basis(k);
-            let info =
-                self.cascade.push(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x).ok_or(Stop::Numerical)?;
+            let info = push(&mut self.cascade, level, &mut self.x).ok_or(Stop::Numerical)?;
             if k == 0 {
                 rank1 = info.rank;
             }
@@ -237,7 +236,7 @@ impl Hierarchy {
         let mut ok = free.rows() == 0 || self.cascade.push(free.a.as_ref(), &free.b, y).is_some();
         ok = ok && self.cascade.push(self.face_a.as_ref().subrows(0, m), &self.face_b[..m], y).is_some();
         for l in levels {
-            ok = ok && self.cascade.push(l.scaled_a.as_ref(), &l.scaled_b, y).is_some();
+            ok = ok && push(&mut self.cascade, l, y).is_some();
         }
         ok
     }
@@ -287,4 +286,12 @@ fn constraint(hard: &Hard, held: Held) -> Constraint {
 /// The first `rank` columns of a kept basis.
 fn basis(z: &Mat<f64>, rank: usize) -> faer::MatRef<'_, f64> {
     z.as_ref().submatrix(0, 0, z.nrows(), rank)
+}
+
+/// Pushes a level onto the cascade, the levels below keeping its kept rows.
+fn push(cascade: &mut EqualityCascade, level: &Level, x: &mut [f64]) -> Option<super::cascade::CascadeLevel> {
+    match &level.kept {
+        Some(kept) => cascade.push_keeping(level.scaled_a.as_ref(), &level.scaled_b, kept.as_ref(), x),
+        None => cascade.push(level.scaled_a.as_ref(), &level.scaled_b, x),
+    }
 }

@@ -151,7 +151,8 @@ pub enum QpError {
 
 /// The rows of the last step's problem as the hierarchy solved them, to
 /// check an answer with another method: min |A_k θ̇ − b_k| for each level k
-/// in order (rows scaled by √w), then the least |θ̇|, subject to
+/// in order (rows scaled by √w), each keeping the rows `kept` of the levels
+/// above at their optimum, then the least |θ̇|, subject to
 /// `lower ≤ θ̇ ≤ upper`, `dampers · θ̇ ≤ damper_bounds` and
 /// `free · θ̇ = free_b`.
 pub struct QpProblem<'a> {
@@ -161,7 +162,15 @@ pub struct QpProblem<'a> {
     pub damper_bounds: &'a [f64],
     pub free: faer::MatRef<'a, f64>,
     pub free_b: &'a [f64],
-    pub levels: Vec<(faer::MatRef<'a, f64>, &'a [f64])>,
+    pub levels: Vec<QpLevel<'a>>,
+}
+
+/// One level of a [`QpProblem`].
+pub struct QpLevel<'a> {
+    pub a: faer::MatRef<'a, f64>,
+    pub b: &'a [f64],
+    /// The rows the levels below keep: `a` itself, or fewer.
+    pub kept: faer::MatRef<'a, f64>,
 }
 
 /// One priority level as configured: its tasks and, for weighted mode, its
@@ -188,7 +197,10 @@ struct Level {
     /// The rows scaled by √w, as the level minimises them.
     scaled_a: Mat<f64>,
     scaled_b: Vec<f64>,
-    /// A θ̇ at this level's optimum, held by clarabel's levels below.
+    /// The rows the levels below keep, when fewer than its own (see
+    /// [`Task::kept_rows`]); `None`: all of `a`.
+    kept: Option<Mat<f64>>,
+    /// Those rows at this level's optimum, held by clarabel's levels below.
     achieved: Vec<f64>,
     qp: LevelQp,
 }
@@ -212,6 +224,16 @@ impl Level {
     fn task_rows(&self) -> TaskRows<'_> {
         TaskRows { tasks: &self.tasks, offsets: &self.offsets, row_weight: &self.row_weight }
     }
+
+    /// The rows the levels below keep.
+    fn kept(&self) -> faer::MatRef<'_, f64> {
+        self.kept.as_ref().map_or(self.a.as_ref(), |k| k.as_ref())
+    }
+
+    /// Can kept row `r` have a coefficient on `joint`?
+    fn kept_pattern(&self, model: &Model, r: usize, joint: usize) -> bool {
+        self.kept.is_some() || self.task_rows().pattern(model, r, joint)
+    }
 }
 
 /// A level's clarabel QP below the levels `above` (see [`Layout`]).
@@ -224,7 +246,7 @@ fn level_qp(
     settings: &QpSettings,
 ) -> Result<LevelQp, QpError> {
     let higher: Vec<(usize, usize)> =
-        above.iter().enumerate().flat_map(|(i, l)| (0..l.rows).map(move |r| (i, r))).collect();
+        above.iter().enumerate().flat_map(|(i, l)| (0..l.kept().nrows()).map(move |r| (i, r))).collect();
     let layout =
         Layout { tasks: own.row_weight.len(), joints: model.nq(), held: higher.len(), dampers, free: free.rows() };
     let pattern = |row: Row, c: usize| -> bool {
@@ -233,7 +255,7 @@ fn level_qp(
             Row::Upper(j) | Row::Lower(j) => j == c,
             Row::Held(i) => {
                 let (l, r) = higher[i];
-                above[l].task_rows().pattern(model, r, c)
+                above[l].kept_pattern(model, r, c)
             }
             Row::Damper(_) => true,
             Row::Free(r) => free.pattern(model, r, c),
@@ -320,6 +342,8 @@ impl QpResolver {
                 tasks.push(t);
             }
             let rows = row_weight.len();
+            let kept_rows: usize = tasks.iter().map(|t| t.kept_rows(model).unwrap_or(t.rows(model))).sum();
+            let keeps_fewer = tasks.iter().any(|t| t.kept_rows(model).is_some());
             let own = TaskRows { tasks: &tasks, offsets: &offsets, row_weight: &row_weight };
             let qp = level_qp(model, &own, &built, dampers, &hard.free, &settings)?;
             built.push(Level {
@@ -331,7 +355,8 @@ impl QpResolver {
                 b: vec![0.0; rows],
                 scaled_a: Mat::zeros(rows, n),
                 scaled_b: vec![0.0; rows],
-                achieved: vec![0.0; rows],
+                kept: keeps_fewer.then(|| Mat::zeros(kept_rows, n)),
+                achieved: vec![0.0; kept_rows],
                 qp,
             });
         }
@@ -345,6 +370,7 @@ impl QpResolver {
             min_clearance: f64::INFINITY,
             conflicts: Conflicts {
                 braking: Vec::with_capacity(n),
+                outside: Vec::with_capacity(n),
                 released: Vec::with_capacity(n),
                 dampers: Vec::with_capacity(dampers),
                 free_residual: 0.0,
@@ -457,7 +483,11 @@ impl QpResolver {
             damper_bounds: &hard.bound[..hard.dampers],
             free: hard.free.a.as_ref(),
             free_b: &hard.free.b,
-            levels: self.levels.iter().map(|l| (l.scaled_a.as_ref(), l.scaled_b.as_slice())).collect(),
+            levels: self
+                .levels
+                .iter()
+                .map(|l| QpLevel { a: l.scaled_a.as_ref(), b: &l.scaled_b, kept: l.kept() })
+                .collect(),
         }
     }
 
@@ -489,10 +519,27 @@ impl QpResolver {
                 let (start, rows) = (level.offsets[k], task.rows(model));
                 task.write(&ctx, level.a.as_mut().subrows_mut(start, rows), &mut level.b[start..start + rows]);
             }
+            if let Some(kept) = &mut level.kept {
+                kept.fill(0.0);
+                let mut row = 0;
+                for (k, task) in level.tasks.iter().enumerate() {
+                    let (start, rows) = (level.offsets[k], task.rows(model));
+                    let count = task.kept_rows(model).unwrap_or(rows);
+                    let mut into = kept.as_mut().subrows_mut(row, count);
+                    match task.kept_rows(model) {
+                        Some(_) => task.write_kept(into),
+                        None => into.copy_from(level.a.as_ref().subrows(start, rows)),
+                    }
+                    row += count;
+                }
+            }
             // A locked joint cannot move: without its column the cascade
             // solves the problem of the joints that remain.
             for (c, _) in self.locked.iter().enumerate().filter(|(_, &l)| l) {
                 level.a.col_mut(c).fill(0.0);
+                if let Some(kept) = &mut level.kept {
+                    kept.col_mut(c).fill(0.0);
+                }
             }
             for r in 0..level.rows {
                 let w = level.row_weight[r].sqrt();
@@ -660,7 +707,7 @@ impl Resolver for QpResolver {
         let hard = &mut self.hard;
         hard.free.write(&self.mass, &self.bias, &state.qd, dt, &self.locked);
         let (q, qd) = (&state.q, &state.qd);
-        let braking = &mut self.report.conflicts.braking;
+        let conflicts = &mut self.report.conflicts;
         let locked = &self.locked;
         bounds::joint_box(
             model,
@@ -672,11 +719,13 @@ impl Resolver for QpResolver {
             true,
             &mut hard.tight_lower,
             &mut hard.tight_upper,
-            Some(braking),
+            Some(&mut *conflicts),
         );
         bounds::joint_box(model, q, qd, dt, locked, zone, false, &mut hard.wide_lower, &mut hard.wide_upper, None);
         hard.free.widen(model, &mut hard.tight_lower, &mut hard.tight_upper);
-        braking.retain(|&j| !hard.free.is_free(j)); // nothing brakes a limp joint
+        // Nothing brakes a limp joint.
+        conflicts.braking.retain(|&j| !hard.free.is_free(j));
+        conflicts.outside.retain(|&j| !hard.free.is_free(j));
         hard.free.widen(model, &mut hard.wide_lower, &mut hard.wide_upper);
         hard.tighten();
         hard.write_dampers(&self.clearance);
@@ -708,6 +757,8 @@ impl Resolver for QpResolver {
         let conflicts = &self.report.conflicts;
         self.result.status = if conflicts.any_released() {
             Status::Degraded { level: 0, residual, cause: Shortfall::Conflict }
+        } else if !conflicts.outside.is_empty() {
+            Status::Degraded { level: 0, residual, cause: Shortfall::OutsideLimits }
         } else if residual > met {
             let cause =
                 if rank1 < first.rows { Shortfall::Rank { rank: rank1, rows: first.rows } } else { Shortfall::Limits };

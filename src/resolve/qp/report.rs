@@ -67,6 +67,10 @@ pub struct Conflicts {
     /// brake, they keep the speed nearest the acceleration bound that the
     /// limit allows.
     pub braking: Vec<JointId>,
+    /// Joints that start outside their position limits (a robot switched on
+    /// past one): the acceleration bound wins, and they head back as fast as
+    /// it and the velocity limit allow.
+    pub outside: Vec<JointId>,
     /// Joints whose acceleration bound gave way because a damper or a free
     /// joint's row could not hold with it: their θ̇ leaves the window
     /// θ̇_prev ± a·dt.
@@ -88,6 +92,7 @@ impl Conflicts {
 
     pub(crate) fn clear(&mut self) {
         self.braking.clear();
+        self.outside.clear();
         self.released.clear();
         self.dampers.clear();
         self.free_residual = 0.0;

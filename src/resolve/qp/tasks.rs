@@ -55,6 +55,14 @@ pub trait Task {
     fn frame(&self) -> Option<FrameId> {
         None
     }
+    /// How many rows the levels below keep at the value this one reaches,
+    /// when fewer than its own (a [`Directional`] goal keeps its rate
+    /// along the goal only); `None`, the default, keeps every row.
+    fn kept_rows(&self, _model: &Model) -> Option<usize> {
+        None
+    }
+    /// Writes the kept rows (kept × nq, zeroed), after [`write`](Self::write).
+    fn write_kept(&self, _kept: MatMut<'_, f64>) {}
 }
 
 /// Which part of a frame's motion a [`FrameTask`] tracks.
@@ -305,10 +313,11 @@ pub trait JointGoal {
     fn target(&mut self, ctx: &TaskContext<'_>, g: &mut [f64]);
 }
 
-/// The directional form of a [`JointGoal`]: the one row ĝᵀ θ̇ ≈ |g|, the
-/// component of θ̇ along g that θ̇ = g would have. It asks nothing of the
-/// other n − 1 directions, so a level below still has them; with g = 0 it
-/// asks nothing.
+/// The directional form of a [`JointGoal`]: the level asks θ̇ ≈ g as the
+/// full form does, but the levels below keep only the rate along g that it
+/// reached, the one row ĝᵀθ̇, and have the other n − 1 directions to
+/// themselves. (The full form keeps all n rows, so nothing is left below
+/// it.) With g = 0 nothing is kept.
 pub struct Directional<G> {
     pub goal: G,
     g: Vec<f64>,
@@ -324,22 +333,27 @@ impl<G: JointGoal> Task for Directional<G> {
     fn name(&self) -> &str {
         self.goal.goal_name()
     }
-    fn rows(&self, _model: &Model) -> usize {
-        1
+    fn rows(&self, model: &Model) -> usize {
+        model.nq()
     }
-    fn pattern(&self, _model: &Model, _row: usize, _joint: usize) -> bool {
-        true
+    fn pattern(&self, _model: &Model, row: usize, joint: usize) -> bool {
+        row == joint
     }
-    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+    fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]) {
+        identity_rows(a);
         self.goal.target(ctx, &mut self.g);
+        b.copy_from_slice(&self.g);
+    }
+    fn kept_rows(&self, _model: &Model) -> Option<usize> {
+        Some(1)
+    }
+    fn write_kept(&self, mut kept: MatMut<'_, f64>) {
         let norm = self.g.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return; // no direction: nothing asked
+        if norm > 0.0 && norm.is_finite() {
+            for (j, gj) in self.g.iter().enumerate() {
+                kept[(0, j)] = gj / norm;
+            }
         }
-        for (j, gj) in self.g.iter().enumerate() {
-            a[(0, j)] = gj / norm;
-        }
-        b[0] = norm;
     }
 }
 
