@@ -111,6 +111,31 @@ pub fn trajectory<R: Resolver + ?Sized>(
     out
 }
 
+/// What a step's time is measured by.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Clock {
+    /// Wall-clock time: what a control loop sees.
+    #[default]
+    Wall,
+    /// The thread's CPU time: leaves out the time other processes held the
+    /// core, so a shared machine's load does not inflate the tail.
+    Cpu,
+}
+
+impl Clock {
+    /// Now, in µs from an arbitrary origin.
+    pub fn micros(self) -> f64 {
+        match self {
+            Clock::Wall => {
+                use std::sync::OnceLock;
+                static ORIGIN: OnceLock<Instant> = OnceLock::new();
+                ORIGIN.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e6
+            }
+            Clock::Cpu => cpu_time::ThreadTime::now().as_duration().as_secs_f64() * 1e6,
+        }
+    }
+}
+
 /// Per-step times (µs) and what the steps returned.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct StepTimes {
@@ -126,8 +151,7 @@ pub struct StepTimes {
 }
 
 /// Runs `resolver` on each of `steps` in turn and times the steps after the
-/// first `warmup` one by one (the step alone). `used_qp` tells whether the
-/// last step called clarabel.
+/// first `warmup` one by one (the step alone) by `clock`.
 ///
 /// # Panics
 /// If no step is left to time.
@@ -135,20 +159,21 @@ pub struct StepTimes {
 pub fn time_steps<R: Resolver + ?Sized>(
     model: &Model,
     resolver: &mut R,
-    used_qp: impl Fn(&R) -> bool,
     steps: &[Step],
     warmup: usize,
+    clock: Clock,
 ) -> StepTimes {
     assert!(steps.len() > warmup, "{} steps leave none to time after a warm-up of {warmup}", steps.len());
     let mut micros = Vec::with_capacity(steps.len() - warmup);
     let (mut qp_steps, mut degraded, mut failed) = (0, 0, 0);
     for (k, (state, targets)) in steps.iter().enumerate() {
-        let start = Instant::now();
-        let status = resolver.step(model, state, targets, DT).status;
-        let elapsed = start.elapsed().as_secs_f64() * 1e6;
+        let start = clock.micros();
+        let r = resolver.step(model, state, targets, DT);
+        let elapsed = clock.micros() - start;
+        let (status, clarabel) = (r.status, r.info.clarabel);
         if k >= warmup {
             micros.push(elapsed);
-            qp_steps += usize::from(used_qp(resolver));
+            qp_steps += usize::from(clarabel);
             degraded += usize::from(matches!(status, Status::Degraded { .. }));
             failed += usize::from(matches!(status, Status::Failed(_)));
         }
@@ -456,14 +481,8 @@ impl SeedBench {
 
     /// Times a workload's resolver at each of `steps` (from [`trajectory`](Self::trajectory)
     /// of its regime) after `warmup` of them.
-    pub fn time(&self, w: Workload, steps: &[Step], warmup: usize) -> StepTimes {
-        match w.method {
-            Method::Qp { secondary, obstacles } => {
-                let mut qp = self.qp(secondary, obstacles, w.regime);
-                time_steps(&self.model, &mut qp, |r| r.report().used_qp, steps, warmup)
-            }
-            _ => time_steps(&self.model, self.resolver(w).as_mut(), |_| false, steps, warmup),
-        }
+    pub fn time(&self, w: Workload, steps: &[Step], warmup: usize, clock: Clock) -> StepTimes {
+        time_steps(&self.model, self.resolver(w).as_mut(), steps, warmup, clock)
     }
 }
 
@@ -519,7 +538,7 @@ pub struct ScalingRow {
 
 /// Times the scaling bench's loop on the synthetic tree of every
 /// combination of `joints` and `effectors`.
-pub fn scaling(joints: &[usize], effectors: &[usize], warmup: usize, steps: usize) -> Vec<ScalingRow> {
+pub fn scaling(joints: &[usize], effectors: &[usize], warmup: usize, steps: usize, clock: Clock) -> Vec<ScalingRow> {
     let mut rows = Vec::new();
     for &n in joints {
         for &k in effectors {
@@ -530,7 +549,7 @@ pub fn scaling(joints: &[usize], effectors: &[usize], warmup: usize, steps: usiz
                 let q0 = vec![0.0; model.nq()];
                 // The QP's own closed loop, replayed under the clock.
                 let steps = trajectory(&model, &mut qp, &q0, &scaling_motion(&model), warmup + steps);
-                time_steps(&model, &mut qp, |r| r.report().used_qp, &steps, warmup)
+                time_steps(&model, &mut qp, &steps, warmup, clock)
             });
             rows.push(ScalingRow { joints: n, effectors: k, shape, times });
         }

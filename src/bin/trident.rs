@@ -139,6 +139,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A closed-loop campaign against the QP resolver: random scenarios near
+    /// the limits on each robot (random goals below its levels, faults,
+    /// wandering targets), every hard constraint checked after every step,
+    /// and the step times. Exits 1 if a step failed or broke a constraint
+    /// beyond 1e-9 outside a conflict it reported.
+    Campaign {
+        /// Problem files, and synthetic trees as tree:JOINTSxEFFECTORS.
+        /// Default: problems/trinal16.toml, problems/cabinet_compare.toml,
+        /// problems/carry.toml, tree:32x4 and tree:64x8.
+        robots: Vec<String>,
+        /// Scenarios per robot.
+        #[arg(long, default_value_t = 100)]
+        scenarios: usize,
+        /// Steps per scenario.
+        #[arg(long, default_value_t = 200)]
+        steps: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// What a step's time is: wall-clock, or the thread's CPU time.
+        #[arg(long, value_enum, default_value = "wall")]
+        clock: ClockArg,
+        #[arg(long)]
+        json: bool,
+    },
     /// Time the QP step on synthetic trees (a trunk and a branch per end
     /// effector) of each size: median and p99 per step, and the fitted
     /// exponent of the time in the number of joints. With --workloads, every
@@ -159,9 +183,28 @@ enum Command {
         /// Time the seed robot's workloads instead of the synthetic trees.
         #[arg(long)]
         workloads: bool,
+        /// What a step's time is: wall-clock, or the thread's CPU time
+        /// (which leaves out the time other processes held the core).
+        #[arg(long, value_enum, default_value = "wall")]
+        clock: ClockArg,
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ClockArg {
+    Wall,
+    Cpu,
+}
+
+impl From<ClockArg> for trident::bench::Clock {
+    fn from(c: ClockArg) -> Self {
+        match c {
+            ClockArg::Wall => trident::bench::Clock::Wall,
+            ClockArg::Cpu => trident::bench::Clock::Cpu,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -266,14 +309,17 @@ fn run(command: Command) -> Result<ExitCode, Bad> {
             let input = StepInput { q: &q, qd: qd.as_deref(), twists: &twists, poses: &targets, dt: &dt };
             step(&p, input, resolver, json)
         }
-        Command::BenchScaling { joints, effectors, steps, warmup, workloads, json } => {
+        Command::Campaign { robots, scenarios, steps, seed, clock, json } => {
+            campaign(robots, scenarios, steps, seed, clock.into(), json)
+        }
+        Command::BenchScaling { joints, effectors, steps, warmup, workloads, clock, json } => {
             if steps == 0 {
                 return Err(Bad("--steps must be at least 1".into()));
             }
             if workloads {
-                bench_workloads(steps, warmup, json)
+                bench_workloads(steps, warmup, clock.into(), json)
             } else {
-                bench_scaling(&joints, &effectors, steps, warmup, json)
+                bench_scaling(&joints, &effectors, steps, warmup, clock.into(), json)
             }
         }
     }
@@ -738,11 +784,12 @@ fn bench_scaling(
     effectors: &[usize],
     steps: usize,
     warmup: usize,
+    clock: trident::bench::Clock,
     json: bool,
 ) -> Result<ExitCode, Bad> {
     use trident::bench;
     use trident::model::synthetic;
-    let rows = bench::scaling(joints, effectors, warmup, steps);
+    let rows = bench::scaling(joints, effectors, warmup, steps, clock);
     let (each, all) = bench::scaling_exponents(&rows);
     let failed = rows.iter().filter_map(|r| r.times).any(|t| t.failed > 0);
     if json {
@@ -793,14 +840,14 @@ fn bench_scaling(
 }
 
 /// Every resolver on the seed robot, at the states of its regime's reference loop.
-fn bench_workloads(steps: usize, warmup: usize, json: bool) -> Result<ExitCode, Bad> {
+fn bench_workloads(steps: usize, warmup: usize, clock: trident::bench::Clock, json: bool) -> Result<ExitCode, Bad> {
     use trident::bench::{self, StepTimes, Workload};
     let seed = bench::SeedBench::new();
     let mut timed: Vec<(Workload, StepTimes)> = Vec::new();
     for regime in bench::Regime::ALL {
         let loop_steps = seed.trajectory(regime, warmup + steps);
         for w in Workload::all().into_iter().filter(|w| w.regime == regime) {
-            timed.push((w, seed.time(w, &loop_steps, warmup)));
+            timed.push((w, seed.time(w, &loop_steps, warmup, clock)));
         }
     }
     let median = |w: Workload| timed.iter().find(|(v, _)| *v == w).map(|(_, t)| t.median);
@@ -825,6 +872,86 @@ fn bench_workloads(steps: usize, warmup: usize, json: bool) -> Result<ExitCode, 
         }
     }
     Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+fn campaign(
+    robots: Vec<String>,
+    scenarios: usize,
+    steps: usize,
+    seed: u64,
+    clock: trident::bench::Clock,
+    json: bool,
+) -> Result<ExitCode, Bad> {
+    use trident::experiment::campaign::{campaign, Robot};
+    const DEFAULT: [&str; 5] =
+        ["problems/trinal16.toml", "problems/cabinet_compare.toml", "problems/carry.toml", "tree:32x4", "tree:64x8"];
+    let names: Vec<String> = if robots.is_empty() { DEFAULT.map(String::from).to_vec() } else { robots };
+    let mut built = Vec::new();
+    for name in &names {
+        let robot = match name.strip_prefix("tree:") {
+            Some(size) => {
+                let parsed = size.split_once('x').and_then(|(j, e)| Some((j.parse().ok()?, e.parse().ok()?)));
+                let (joints, effectors) =
+                    parsed.ok_or_else(|| Bad(format!("`{name}`: a tree is tree:JOINTSxEFFECTORS, e.g. tree:64x8")))?;
+                Robot::tree(joints, effectors)
+                    .ok_or_else(|| Bad(format!("`{name}`: too few joints for a 6-joint branch per end effector")))?
+            }
+            None => Robot::from_problem(&load_problem(name)?)?,
+        };
+        built.push(robot);
+    }
+    let total = (built.len() * scenarios) as u64;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios, about {eta} to go").expect("valid template"),
+    );
+    let mut reports = Vec::new();
+    for robot in &built {
+        let done = bar.position();
+        reports.push(campaign(robot, scenarios, steps, seed, clock, &mut |k| bar.set_position(done + k as u64))?);
+    }
+    bar.finish_and_clear();
+    let clean = reports.iter().all(|r| r.failed == 0 && r.excess.none());
+    if json {
+        print_json(&json!({"scenarios": scenarios, "steps": steps, "seed": seed, "robots": reports}));
+    } else {
+        println!("{scenarios} scenarios of {steps} steps per robot, seed {seed}");
+        println!(
+            "{:<18} {:>6} {:>8} {:>6} {:>8} {:>9} {:>8} {:>10} {:>11} {:>10} {:>9} {:>9}",
+            "robot",
+            "joints",
+            "steps",
+            "failed",
+            "degraded",
+            "conflicts",
+            "clarabel",
+            "excess",
+            "iterations",
+            "median µs",
+            "p99 µs",
+            "max µs"
+        );
+        for r in &reports {
+            let e = &r.excess;
+            let worst =
+                [e.velocity, e.position, e.acceleration, e.damper, e.free_torque].into_iter().fold(0.0, f64::max);
+            println!(
+                "{:<18} {:>6} {:>8} {:>6} {:>8} {:>9} {:>8} {:>10.1e} {:>11} {:>10.1} {:>9.1} {:>9.1}",
+                r.robot,
+                r.joints,
+                r.steps,
+                r.failed,
+                r.degraded,
+                r.conflicts,
+                r.clarabel,
+                worst,
+                format!("{:.1}/{}", r.iterations_mean, r.iterations_max),
+                r.times.median,
+                r.times.p99,
+                r.times.max
+            );
+        }
+    }
+    Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 const TIMES_HEADER: &str = " median µs     p99 µs     max µs  clarabel  degraded  failed";

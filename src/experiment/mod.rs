@@ -3,6 +3,7 @@
 //! a grid of such cases.
 
 mod animation;
+pub mod campaign;
 mod compare;
 mod metrics;
 mod output;

@@ -28,7 +28,7 @@
 
 use faer::MatRef;
 
-use super::dense::{MinNormLeastSquares, Reflectors};
+use super::dense::{FaceBasis, MinNormLeastSquares};
 
 /// An inequality of a level's problem.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -76,12 +76,14 @@ impl Inequalities<'_> {
 }
 
 /// A level: min ½ |A x − b|² moving in span(`null`) only. `a: None` is the
-/// identity (per-joint goals, and the least norm with b = 0).
+/// identity (per-joint goals, and the least norm with b = 0); `projected`,
+/// when given, is A Z already computed.
 #[derive(Clone, Copy)]
 pub(crate) struct Objective<'a> {
     pub null: MatRef<'a, f64>,
     pub a: Option<MatRef<'a, f64>>,
     pub b: &'a [f64],
+    pub projected: Option<MatRef<'a, f64>>,
 }
 
 /// Why a level was not solved.
@@ -112,20 +114,19 @@ const STALLS: usize = 2;
 pub(crate) struct ActiveSet {
     /// W, in the order constraints joined.
     pub working: Vec<Constraint>,
-    /// The first `factored` constraints of W are in `face` (Householder QR
-    /// is column by column: joining adds a column, leaving refactors only
-    /// the columns after the one that left).
-    factored: usize,
     /// Per constraint (2 per variable, then rows): is it in W?
     member: Vec<bool>,
     vars: usize,
-    face: Reflectors,
+    /// W's normals within span(Z) and the free directions, with the
+    /// level's rows B = A Z attached (so B Q, whose last columns are B Y).
+    face: FaceBasis,
     lstsq: MinNormLeastSquares,
     /// B = A Z, row-major (rows × r).
     bz: Vec<f64>,
     res: Vec<f64>,
     column: Vec<f64>,
     u: Vec<f64>,
+    w: Vec<f64>,
     p: Vec<f64>,
     row_norm: Vec<f64>,
 }
@@ -137,15 +138,15 @@ impl ActiveSet {
         let m = objective.max(vars);
         Self {
             working: Vec::with_capacity(vars + rows),
-            factored: 0,
             member: vec![false; 2 * vars + rows],
             vars,
-            face: Reflectors::new(vars, vars),
+            face: FaceBasis::new(vars, m),
             lstsq: MinNormLeastSquares::new(m, vars),
             bz: vec![0.0; m * vars],
             res: vec![0.0; m],
             column: vec![0.0; vars.max(1)],
             u: vec![0.0; vars.max(1)],
+            w: vec![0.0; vars.max(1)],
             p: vec![0.0; vars.max(1)],
             row_norm: vec![0.0; rows],
         }
@@ -172,7 +173,6 @@ impl ActiveSet {
     }
 
     pub fn clear_working(&mut self) {
-        self.factored = 0;
         for k in 0..self.working.len() {
             let i = self.index(self.working[k]);
             self.member[i] = false;
@@ -182,7 +182,6 @@ impl ActiveSet {
 
     /// Keeps in W only the constraints `keep` says.
     pub fn retain_working(&mut self, keep: impl Fn(Constraint) -> bool) {
-        self.factored = 0;
         let mut kept = 0;
         for w in 0..self.working.len() {
             let c = self.working[w];
@@ -197,7 +196,8 @@ impl ActiveSet {
         self.working.truncate(kept);
     }
 
-    fn join(&mut self, c: Constraint) {
+    /// Marks `c` a member of W (the face is built from W at a level's start).
+    fn mark(&mut self, c: Constraint) {
         let i = self.index(c);
         if !self.member[i] {
             self.member[i] = true;
@@ -205,11 +205,34 @@ impl ActiveSet {
         }
     }
 
+    /// Joins `c` to W and its normal to the face; false if it is dependent
+    /// on W within span(Z).
+    fn join(&mut self, ineq: &Inequalities<'_>, z: MatRef<'_, f64>, c: Constraint) -> bool {
+        self.normal_in(ineq, z, c);
+        if !self.face.push(&self.column[..z.ncols()], DEPENDENT) {
+            return false;
+        }
+        self.mark(c);
+        true
+    }
+
     fn leave(&mut self, k: usize) {
-        self.factored = self.factored.min(k);
+        self.face.remove(k);
         let c = self.working.remove(k);
         let i = self.index(c);
         self.member[i] = false;
+    }
+
+    /// Zᵀ n_c into `column`.
+    fn normal_in(&mut self, ineq: &Inequalities<'_>, z: MatRef<'_, f64>, c: Constraint) {
+        let (nz, r) = (z.nrows(), z.ncols());
+        for l in 0..r {
+            self.column[l] = match c {
+                Constraint::Upper(j) => z[(j, l)],
+                Constraint::Lower(j) => -z[(j, l)],
+                Constraint::Row(i) => (0..nz).map(|k| ineq.rows[(i, k)] * z[(k, l)]).sum(),
+            };
+        }
     }
 
     /// Solves the level from the feasible `x` (overwritten by the optimum),
@@ -229,11 +252,9 @@ impl ActiveSet {
         if r == 0 {
             return Ok(0); // the levels above fix everything
         }
-        self.face.reset(r);
-        self.factored = 0;
         for j in (0..nz).filter(|&j| ineq.fixed(j)) {
             if !self.member[self.index(Constraint::Lower(j))] {
-                self.join(Constraint::Upper(j));
+                self.mark(Constraint::Upper(j));
             }
         }
         for i in 0..ineq.rows.nrows() {
@@ -244,15 +265,17 @@ impl ActiveSet {
         for i in 0..m {
             let mut norm = 0.0;
             for l in 0..r {
-                let v = match level.a {
-                    Some(a) => (0..nz).map(|c| a[(i, c)] * level.null[(c, l)]).sum(),
-                    None => level.null[(i, l)],
+                let v = match (level.projected, level.a) {
+                    (Some(b), _) => b[(i, l)],
+                    (None, Some(a)) => (0..nz).map(|c| a[(i, c)] * level.null[(c, l)]).sum(),
+                    (None, None) => level.null[(i, l)],
                 };
                 self.bz[i * r + l] = v;
                 norm += v * v;
             }
             b_max = b_max.max(norm.sqrt());
         }
+        self.factor(ineq, level.null, m);
         let mut stalls = 0;
         let mut left: Option<Constraint> = None;
         for iteration in 1..=budget {
@@ -260,7 +283,6 @@ impl ActiveSet {
             if !scale.is_finite() {
                 return Err(Stop::Numerical);
             }
-            self.factor(ineq, level.null);
             let k = self.face.rank();
             // A step to the least squares optimum on the face.
             let unorm = self.face_step(level, r, m, rcond);
@@ -280,26 +302,26 @@ impl ActiveSet {
                         Constraint::Lower(j) => x[j] = ineq.lower[j],
                         Constraint::Row(_) => {}
                     }
-                    self.join(c);
+                    self.join(ineq, level.null, c);
                     stalls = if alpha == 0.0 { stalls + 1 } else { 0 };
                     continue;
                 }
                 stalls = 0;
                 self.residual(level, x);
             }
-            // The multipliers: Zᵀ∇f = −Bᵀ res = −Σ μ_i Zᵀ n_i.
+            // The multipliers: Zᵀ∇f = −Bᵀ res = −Σ μ_i Zᵀ n_i, in Q's
+            // coordinates (B Q)ᵀ res, whose norm is |Bᵀ res|.
             let h = &mut self.column[..r];
             h.fill(0.0);
             for i in 0..m {
                 for (l, hl) in h.iter_mut().enumerate() {
-                    *hl += self.bz[i * r + l] * self.res[i];
+                    *hl += self.face.attached(i, l) * self.res[i];
                 }
             }
             let h_norm = h.iter().map(|v| v * v).sum::<f64>().sqrt();
             if h_norm <= ROUNDING * scale * b_max * (m as f64).sqrt() || k == 0 {
                 return Ok(iteration);
             }
-            self.face.apply_qt(h);
             self.face.solve_r(h);
             let bland = stalls >= STALLS;
             let mut leaving: Option<(usize, f64)> = None;
@@ -349,21 +371,16 @@ impl ActiveSet {
         scale
     }
 
-    /// Householder basis of W's normals within span(Z), dropping dependent
-    /// ones from W; the columns factored already stay.
-    fn factor(&mut self, ineq: &Inequalities<'_>, z: MatRef<'_, f64>) {
-        let (nz, r) = (z.nrows(), z.ncols());
-        self.face.truncate(self.factored);
-        let mut kept = self.factored;
-        for w in self.factored..self.working.len() {
+    /// The face basis of W's normals within span(Z) from scratch, with the
+    /// level's rows attached; drops dependent constraints from W.
+    fn factor(&mut self, ineq: &Inequalities<'_>, z: MatRef<'_, f64>, m: usize) {
+        let r = z.ncols();
+        let bz = &self.bz;
+        self.face.reset(r, m, |i, l| bz[i * r + l]);
+        let mut kept = 0;
+        for w in 0..self.working.len() {
             let c = self.working[w];
-            for l in 0..r {
-                self.column[l] = match c {
-                    Constraint::Upper(j) => z[(j, l)],
-                    Constraint::Lower(j) => -z[(j, l)],
-                    Constraint::Row(i) => (0..nz).map(|k| ineq.rows[(i, k)] * z[(k, l)]).sum(),
-                };
-            }
+            self.normal_in(ineq, z, c);
             if self.face.push(&self.column[..r], DEPENDENT) {
                 self.working[kept] = c;
                 kept += 1;
@@ -373,7 +390,6 @@ impl ActiveSet {
             }
         }
         self.working.truncate(kept);
-        self.factored = kept;
     }
 
     /// p = Z Y u with u the minimum-norm least squares of (B Y) u = res,
@@ -387,20 +403,14 @@ impl ActiveSet {
             return 0.0;
         }
         for i in 0..m {
-            let row = &mut self.column[..r];
-            row.copy_from_slice(&self.bz[i * r..(i + 1) * r]);
-            self.face.apply_qt(row);
             for c in 0..free {
-                *self.lstsq.at(i, c) = self.column[k + c];
+                *self.lstsq.at(i, c) = self.face.attached(i, k + c);
             }
         }
         self.lstsq.solve(m, free, &self.res[..m], rcond, &mut self.u[..free]);
-        let w = &mut self.column[..r];
-        w[..k].fill(0.0);
-        w[k..].copy_from_slice(&self.u[..free]);
-        self.face.apply_q(w);
+        self.face.free_combination(&self.u[..free], &mut self.w);
         for (c, pc) in self.p[..nz].iter_mut().enumerate() {
-            *pc = (0..r).map(|l| level.null[(c, l)] * self.column[l]).sum();
+            *pc = (0..r).map(|l| level.null[(c, l)] * self.w[l]).sum();
         }
         self.u[..free].iter().map(|v| v * v).sum::<f64>().sqrt()
     }

@@ -99,6 +99,12 @@ impl EqualityCascade {
         self.z.as_ref().submatrix(0, 0, self.n, self.rank)
     }
 
+    /// The last factored rows in the free directions before the push, M Z
+    /// (`m` × `r`): after a [`push`](Self::push), the level's A Z.
+    pub fn projected(&self, m: usize, r: usize) -> MatRef<'_, f64> {
+        self.az.as_ref().submatrix(0, 0, m, r)
+    }
+
     /// Adds a level A x ≈ b (A is `b.len()` × n) and updates `x`; the
     /// levels below keep its rows. Returns `None` if the SVD did not
     /// converge.

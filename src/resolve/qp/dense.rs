@@ -38,51 +38,70 @@ fn apply(tau: f64, tail: &[f64], y: &mut [f64]) {
     }
 }
 
-/// An orthogonal Q = H₀ H₁ … H_{k−1} of R^dim grown one column at a time:
-/// column i of [m₀ … m_{k−1}] = Q R, with R upper triangular. A column that
-/// lies (to a relative tolerance) in the span of those before it is refused,
-/// so R stays well conditioned; the last dim − k columns of Q span the
-/// orthogonal complement.
-pub(crate) struct Reflectors {
+/// An orthogonal basis Q of R^dim whose first k columns span the columns
+/// m₀ … m_{k−1} given so far (the working set's normals): [m₀ … m_{k−1}] =
+/// Q[:, ..k] R with R upper triangular, and the last dim − k columns the
+/// directions they leave free. Kept explicitly and updated in place: a
+/// column joins by one Householder reflector on the free part, a column
+/// leaves by Givens rotations that close the gap in R, each O(dim²). The
+/// same right-hand transforms are applied to an attached matrix (B Q, the
+/// level's rows in this basis). A column that lies (to a relative
+/// tolerance) in the span of those before it is refused, so R stays well
+/// conditioned.
+pub(crate) struct FaceBasis {
     dim: usize,
     k: usize,
-    /// Column i: v of reflector i in rows i+1..dim (row i holds R's diagonal).
-    v: Vec<f64>,
-    tau: Vec<f64>,
-    /// R, column-major, leading dimension `cap`.
+    /// Q, column-major, dim × dim (leading dimension `cap`).
+    q: Vec<f64>,
+    /// R, column-major, k × k (leading dimension `cap`).
     r: Vec<f64>,
-    /// |m_i| of each accepted column.
+    /// |m_i| of each column.
     norms: Vec<f64>,
+    /// The attached matrix, row-major, `rows` × dim (row stride `cap`).
+    attached: Vec<f64>,
+    rows: usize,
     cap: usize,
     scratch: Vec<f64>,
+    /// The column being pushed, in Q's coordinates.
+    pushed: Vec<f64>,
 }
 
-impl Reflectors {
-    /// Room for dimension up to `dim` and up to `cap` columns.
-    pub fn new(dim: usize, cap: usize) -> Self {
-        let cap = cap.min(dim).max(1);
+impl FaceBasis {
+    /// Room for dimension up to `dim` and an attached matrix of up to
+    /// `rows` rows.
+    pub fn new(dim: usize, rows: usize) -> Self {
+        let cap = dim.max(1);
         Self {
-            dim,
+            dim: 0,
             k: 0,
-            v: vec![0.0; dim * cap],
-            tau: vec![0.0; cap],
+            q: vec![0.0; cap * cap],
             r: vec![0.0; cap * cap],
             norms: vec![0.0; cap],
+            attached: vec![0.0; rows.max(1) * cap],
+            rows: 0,
             cap,
-            scratch: vec![0.0; dim],
+            scratch: vec![0.0; cap],
+            pushed: vec![0.0; cap],
         }
     }
 
-    /// Starts again in dimension `dim` with no column.
-    pub fn reset(&mut self, dim: usize) {
-        assert!(dim * self.cap <= self.v.len(), "dimension beyond the set-up size");
+    /// Starts again in dimension `dim` with no column: Q = I, and the
+    /// attached matrix `rows` × dim from `fill(i, l)`.
+    pub fn reset(&mut self, dim: usize, rows: usize, fill: impl Fn(usize, usize) -> f64) {
+        assert!(dim <= self.cap && rows * self.cap <= self.attached.len(), "beyond the set-up size");
+        let cap = self.cap;
         self.dim = dim;
         self.k = 0;
-    }
-
-    /// Keeps the first `k` columns only.
-    pub fn truncate(&mut self, k: usize) {
-        self.k = self.k.min(k);
+        self.rows = rows;
+        for c in 0..dim {
+            self.q[c * cap..c * cap + dim].fill(0.0);
+            self.q[c * cap + c] = 1.0;
+        }
+        for i in 0..rows {
+            for l in 0..dim {
+                self.attached[i * cap + l] = fill(i, l);
+            }
+        }
     }
 
     /// Columns accepted so far.
@@ -90,61 +109,129 @@ impl Reflectors {
         self.k
     }
 
-    /// Offers column `m` (length dim): accepted (true) unless its part
-    /// outside the span of the accepted columns is at most `tol` · |m|, or no
-    /// direction is left.
-    pub fn push(&mut self, m: &[f64], tol: f64) -> bool {
-        let (dim, k) = (self.dim, self.k);
-        let norm = m.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if k == self.cap || k == dim || norm == 0.0 {
-            return false;
-        }
-        let y = &mut self.scratch[..dim];
-        y.copy_from_slice(&m[..dim]);
-        for i in 0..k {
-            apply(self.tau[i], &self.v[i * dim + i + 1..(i + 1) * dim], &mut y[i..]);
-        }
-        let outside = y[k..].iter().map(|v| v * v).sum::<f64>().sqrt();
-        if outside <= tol * norm {
-            return false;
-        }
-        let (tau, beta) = reflector(&mut y[k..]);
-        self.r[k * self.cap..k * self.cap + k].copy_from_slice(&y[..k]);
-        self.r[k + k * self.cap] = beta;
-        self.v[k * dim + k + 1..(k + 1) * dim].copy_from_slice(&y[k + 1..]);
-        self.tau[k] = tau;
-        self.norms[k] = norm;
-        self.k += 1;
-        true
-    }
-
     /// |m_i| of accepted column i.
     pub fn norm(&self, i: usize) -> f64 {
         self.norms[i]
     }
 
+    /// Entry (i, l) of the attached matrix in the current basis.
+    #[inline]
+    pub fn attached(&self, i: usize, l: usize) -> f64 {
+        self.attached[i * self.cap + l]
+    }
+
     /// y ← Qᵀ y.
-    pub fn apply_qt(&self, y: &mut [f64]) {
-        let dim = self.dim;
-        for i in 0..self.k {
-            apply(self.tau[i], &self.v[i * dim + i + 1..(i + 1) * dim], &mut y[i..dim]);
+    pub fn apply_qt(&mut self, y: &mut [f64]) {
+        let (dim, cap) = (self.dim, self.cap);
+        for c in 0..dim {
+            self.scratch[c] = (0..dim).map(|i| self.q[c * cap + i] * y[i]).sum();
+        }
+        y[..dim].copy_from_slice(&self.scratch[..dim]);
+    }
+
+    /// out ← Q[:, k..] u, the free directions combined.
+    pub fn free_combination(&self, u: &[f64], out: &mut [f64]) {
+        let (dim, cap, k) = (self.dim, self.cap, self.k);
+        out[..dim].fill(0.0);
+        for (c, &uc) in u.iter().enumerate().take(dim - k) {
+            let col = &self.q[(k + c) * cap..(k + c) * cap + dim];
+            for (o, qc) in out.iter_mut().zip(col) {
+                *o += qc * uc;
+            }
         }
     }
 
-    /// y ← Q y.
-    pub fn apply_q(&self, y: &mut [f64]) {
-        let dim = self.dim;
-        for i in (0..self.k).rev() {
-            apply(self.tau[i], &self.v[i * dim + i + 1..(i + 1) * dim], &mut y[i..dim]);
+    /// Offers column `m` (length dim): accepted (true) unless its part
+    /// outside the span of the accepted columns is at most `tol` · |m|, or no
+    /// direction is left.
+    pub fn push(&mut self, m: &[f64], tol: f64) -> bool {
+        let (dim, k, cap) = (self.dim, self.k, self.cap);
+        let norm = m[..dim].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if k == dim || norm == 0.0 {
+            return false;
         }
+        let mut y = std::mem::take(&mut self.pushed);
+        y[..dim].copy_from_slice(&m[..dim]);
+        self.apply_qt(&mut y);
+        let outside = y[k..dim].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if outside <= tol * norm {
+            self.pushed = y;
+            return false;
+        }
+        let (tau, beta) = reflector(&mut y[k..dim]);
+        // Q[:, k..] ← Q[:, k..] H and the attached rows alike: each row of
+        // Q (and of the attached matrix) times H.
+        let tail = &y[k + 1..dim];
+        if tau != 0.0 {
+            for i in 0..dim {
+                let dot =
+                    self.q[k * cap + i] + (1..dim - k).map(|c| self.q[(k + c) * cap + i] * tail[c - 1]).sum::<f64>();
+                let s = tau * dot;
+                self.q[k * cap + i] -= s;
+                for c in 1..dim - k {
+                    self.q[(k + c) * cap + i] -= s * tail[c - 1];
+                }
+            }
+            for i in 0..self.rows {
+                let row = &mut self.attached[i * cap + k..i * cap + dim];
+                apply(tau, tail, row);
+            }
+        }
+        self.r[k * cap..k * cap + k].copy_from_slice(&y[..k]);
+        self.r[k * cap + k] = beta;
+        self.norms[k] = norm;
+        self.k += 1;
+        self.pushed = y;
+        true
+    }
+
+    /// Removes accepted column `w`: the columns after it move down one, and
+    /// Givens rotations restore R's triangle, Q's and the attached matrix's
+    /// columns w..k turning with them.
+    pub fn remove(&mut self, w: usize) {
+        let (dim, k, cap) = (self.dim, self.k, self.cap);
+        assert!(w < k, "no column {w}");
+        for c in w..k - 1 {
+            for i in 0..=c + 1 {
+                self.r[c * cap + i] = self.r[(c + 1) * cap + i];
+            }
+            self.norms[c] = self.norms[c + 1];
+        }
+        // R is upper Hessenberg from column w: rotate rows (i, i + 1) to zero
+        // R[i + 1, i].
+        for i in w..k - 1 {
+            let (a, b) = (self.r[i * cap + i], self.r[i * cap + i + 1]);
+            let h = a.hypot(b);
+            if h == 0.0 {
+                continue;
+            }
+            let (c, s) = (a / h, b / h);
+            for col in i..k - 1 {
+                let (x, y) = (self.r[col * cap + i], self.r[col * cap + i + 1]);
+                self.r[col * cap + i] = c * x + s * y;
+                self.r[col * cap + i + 1] = -s * x + c * y;
+            }
+            // Q's columns i and i + 1 turn the same way (R's rows are Qᵀ's).
+            for row in 0..dim {
+                let (x, y) = (self.q[i * cap + row], self.q[(i + 1) * cap + row]);
+                self.q[i * cap + row] = c * x + s * y;
+                self.q[(i + 1) * cap + row] = -s * x + c * y;
+            }
+            for row in 0..self.rows {
+                let (x, y) = (self.attached[row * cap + i], self.attached[row * cap + i + 1]);
+                self.attached[row * cap + i] = c * x + s * y;
+                self.attached[row * cap + i + 1] = -s * x + c * y;
+            }
+        }
+        self.k -= 1;
     }
 
     /// Solves R μ = y[..k] in place (the first k entries of `y`).
     pub fn solve_r(&self, y: &mut [f64]) {
         let cap = self.cap;
         for i in (0..self.k).rev() {
-            let s: f64 = (i + 1..self.k).map(|j| self.r[i + j * cap] * y[j]).sum();
-            y[i] = (y[i] - s) / self.r[i + i * cap];
+            let s: f64 = (i + 1..self.k).map(|j| self.r[j * cap + i] * y[j]).sum();
+            y[i] = (y[i] - s) / self.r[i * cap + i];
         }
     }
 }
@@ -356,36 +443,63 @@ mod tests {
     }
 
     #[test]
-    fn reflectors_give_an_orthonormal_complement_and_refuse_dependent_columns() {
+    fn the_face_basis_spans_its_columns_through_joins_and_removals() {
         let mut seed = 3;
-        let dim = 9;
-        let mut q = Reflectors::new(dim, dim);
-        let cols = random(dim, 4, 4, &mut seed);
+        let (dim, rows) = (9, 4);
+        let b = DMatrix::from_fn(rows, dim, |_, _| lcg(&mut seed));
+        let mut face = FaceBasis::new(dim, rows);
+        face.reset(dim, rows, |i, l| b[(i, l)]);
+        let cols = random(dim, 5, 5, &mut seed);
+        let mut held: Vec<usize> = Vec::new();
+        let check = |face: &mut FaceBasis, held: &[usize]| {
+            let k = face.rank();
+            assert_eq!(k, held.len());
+            let mut q = DMatrix::zeros(dim, dim);
+            for c in 0..dim {
+                let mut e = vec![0.0; dim];
+                e[c] = 1.0;
+                face.apply_qt(&mut e);
+                q.set_row(c, &nalgebra::RowDVector::from_row_slice(&e));
+            }
+            assert!((q.transpose() * &q - DMatrix::identity(dim, dim)).amax() < 1e-13, "Q orthogonal");
+            // The held columns lie in Q's first k columns: Qᵀ m has nothing below k.
+            for (i, &c) in held.iter().enumerate() {
+                let mut y: Vec<f64> = cols.column(c).iter().copied().collect();
+                face.apply_qt(&mut y);
+                assert!(y[k..].iter().all(|v| v.abs() < 1e-12), "column {c} outside the span");
+                // R solves: the first k entries are R's column i.
+                let mut mu = vec![0.0; dim];
+                mu[..k].copy_from_slice(&y[..k]);
+                face.solve_r(&mut mu);
+                for (j, m) in mu[..k].iter().enumerate() {
+                    assert!((m - f64::from(u8::from(i == j))).abs() < 1e-11, "R column {i}: {mu:?}");
+                }
+            }
+            // The attached matrix is B Q.
+            let bq = &b * &q;
+            for i in 0..rows {
+                for l in 0..dim {
+                    assert!((face.attached(i, l) - bq[(i, l)]).abs() < 1e-12);
+                }
+            }
+        };
         for c in 0..4 {
-            assert!(q.push(cols.column(c).as_slice(), 1e-9));
+            assert!(face.push(cols.column(c).as_slice(), 1e-9));
+            held.push(c);
+            check(&mut face, &held);
         }
-        // A combination of the first two is refused.
-        let combo: Vec<f64> = (0..dim).map(|i| 2.0 * cols[(i, 0)] - cols[(i, 1)]).collect();
-        assert!(!q.push(&combo, 1e-9));
-        assert_eq!(q.rank(), 4);
-        // Q's last columns are orthogonal to every pushed column, Q is orthogonal.
-        let mut qm = DMatrix::identity(dim, dim);
-        for c in 0..dim {
-            let mut e = qm.column(c).clone_owned();
-            q.apply_q(e.as_mut_slice());
-            qm.set_column(c, &e);
-        }
-        assert!((qm.transpose() * &qm - DMatrix::identity(dim, dim)).amax() < 1e-13);
-        let complement = qm.columns(4, dim - 4);
-        assert!((cols.transpose() * complement).amax() < 1e-12);
-        // R solves: Qᵀ m_i = R e_i, so R⁻¹ (Qᵀ Σ μ_i m_i)[..4] = μ.
-        let mu = [0.5, -2.0, 1.5, 3.0];
-        let mut y: Vec<f64> = (0..dim).map(|i| (0..4).map(|c| cols[(i, c)] * mu[c]).sum()).collect();
-        q.apply_qt(&mut y);
-        assert!(y[4..].iter().all(|v| v.abs() < 1e-12));
-        q.solve_r(&mut y);
-        for c in 0..4 {
-            assert!((y[c] - mu[c]).abs() < 1e-12, "μ_{c} = {}", y[c]);
+        // A combination of two held columns is refused.
+        let combo: Vec<f64> = (0..dim).map(|i| 2.0 * cols[(i, 0)] - cols[(i, 2)]).collect();
+        assert!(!face.push(&combo, 1e-9));
+        for w in [1, 0, 1] {
+            face.remove(w);
+            held.remove(w);
+            check(&mut face, &held);
+            assert!(face.push(cols.column(4).as_slice(), 1e-9) || held.contains(&4));
+            if !held.contains(&4) {
+                held.push(4);
+            }
+            check(&mut face, &held);
         }
     }
 }

@@ -155,8 +155,12 @@ impl Feasibility {
             bounds: &[],
         };
         let free = &hard.free;
-        let objective =
-            Objective { null: self.eye.as_ref().submatrix(0, 0, n, n), a: Some(free.a.as_ref()), b: &free.b };
+        let objective = Objective {
+            null: self.eye.as_ref().submatrix(0, 0, n, n),
+            a: Some(free.a.as_ref()),
+            b: &free.b,
+            projected: None,
+        };
         engine.solve(&ineq, &objective, x, budget, rcond)?;
         Ok(free_residual(hard, x))
     }
@@ -222,6 +226,7 @@ impl Feasibility {
             null: self.null.as_ref().submatrix(0, 0, vars, r0 + v),
             a: Some(self.a.as_ref().submatrix(0, 0, v, vars)),
             b: &self.b[..v],
+            projected: None,
         };
         engine.solve(&ineq, &objective, &mut self.z[..vars], budget, rcond)?;
         engine.retain_working(|c| !matches!(c, Constraint::Upper(j) | Constraint::Lower(j) if j >= n));

@@ -57,6 +57,10 @@ pub(crate) struct Hierarchy {
     /// (its first `rank[k]` columns).
     null: Vec<Mat<f64>>,
     rank: Vec<usize>,
+    /// Each level's A Z_k from the cascade (its first `rank[k]` columns),
+    /// when the cascade factored A itself (not rows it keeps fewer of).
+    projected: Vec<Mat<f64>>,
+    has_projected: Vec<bool>,
     engine: ActiveSet,
     /// The face of the last step's answer.
     pub face: Vec<Held>,
@@ -77,6 +81,8 @@ impl Hierarchy {
             cascade: EqualityCascade::new(n, max_rows.max(n + dampers).max(free), rcond),
             null: (0..=level_rows.len()).map(|_| Mat::zeros(n, n)).collect(),
             rank: vec![0; level_rows.len() + 1],
+            projected: level_rows.iter().map(|&m| Mat::zeros(m, n)).collect(),
+            has_projected: vec![false; level_rows.len()],
             engine: ActiveSet::new(n + dampers, dampers, max_rows.max(free + dampers).max(n)),
             face: Vec::with_capacity(n + dampers),
             face_a: Mat::zeros(n + dampers, n),
@@ -119,10 +125,12 @@ impl Hierarchy {
         self.feasibility.reach(&mut self.engine, hard, free_null, &mut self.x, budget, rcond, conflicts)?;
         let mut unsolved = None;
         for (k, level) in levels.iter().enumerate() {
+            let r = self.rank[k];
             let objective = Objective {
-                null: basis(&self.null[k], self.rank[k]),
+                null: basis(&self.null[k], r),
                 a: Some(level.scaled_a.as_ref()),
                 b: &level.scaled_b,
+                projected: self.has_projected[k].then(|| self.projected[k].as_ref().submatrix(0, 0, level.rows, r)),
             };
             match self.engine.solve(&hard.inequalities(), &objective, &mut self.x, budget, rcond) {
                 Ok(iterations) => {
@@ -143,6 +151,7 @@ impl Hierarchy {
                 null: basis(&self.null[levels.len()], self.rank[levels.len()]),
                 a: None,
                 b: &self.zeros[..n],
+                projected: None,
             };
             if self.engine.solve(&hard.inequalities(), &objective, &mut self.y, budget, rcond).is_ok() {
                 self.x.copy_from_slice(&self.y);
@@ -166,6 +175,11 @@ impl Hierarchy {
         for (k, level) in levels.iter().enumerate() {
             self.keep_basis(k);
             let info = push(&mut self.cascade, level, &mut self.x).ok_or(Stop::Numerical)?;
+            let (m, r) = (level.rows, self.rank[k]);
+            self.has_projected[k] = level.kept.is_none();
+            if self.has_projected[k] && m > 0 && r > 0 {
+                self.projected[k].as_mut().submatrix_mut(0, 0, m, r).copy_from(self.cascade.projected(m, r));
+            }
             if k == 0 {
                 rank1 = info.rank;
             }
@@ -175,28 +189,22 @@ impl Hierarchy {
     }
 
     /// A start in the box, and its working set: the cascade in the last
-    /// step's face if that keeps every constraint and sits on the face, else
-    /// the cascade's θ̇ clamped onto the box, with the bounds it was clamped
-    /// to as the working set.
+    /// step's face when it solves (else the cascade alone), clamped onto the
+    /// box; the working set is the face's constraints the start still sits
+    /// on and the bounds it was clamped to.
     fn start(&mut self, hard: &Hard, levels: &[Level]) {
         let n = hard.n();
         self.face.retain(|c| !matches!(*c, Held::Damper(p) if hard.damper_of(p).is_none()));
-        if !self.face.is_empty() && self.in_face(hard, levels) {
-            let ineq = hard.inequalities();
-            let on_face = self.face.iter().all(|&held| {
-                let c = constraint(hard, held);
-                let bound = ineq.slack(c, &self.zeros[..n]);
-                ineq.slack(c, &self.y).abs() <= ACTIVE * (1.0 + bound.abs())
-            });
-            if on_face && hard.holds(&self.y) {
-                hard.clamp(&mut self.y);
-                self.x.copy_from_slice(&self.y);
-                self.engine.set_working(self.face.iter().map(|&c| constraint(hard, c)));
-                return;
-            }
+        let from_face = !self.face.is_empty() && self.in_face(hard, levels);
+        if from_face {
+            self.x.copy_from_slice(&self.y);
         }
-        let x = &self.x;
-        self.engine.set_working((0..n).filter_map(|j| {
+        let ineq = hard.inequalities();
+        let zeros = &self.zeros[..n];
+        let on = |c: Constraint, x: &[f64]| ineq.slack(c, x).abs() <= ACTIVE * (1.0 + ineq.slack(c, zeros).abs());
+        let (x, face) = (&self.x, &self.face);
+        let held = face.iter().filter(|_| from_face).map(|&h| constraint(hard, h)).filter(|&c| on(c, x));
+        let clamped = (0..n).filter_map(|j| {
             if x[j] > hard.upper[j] {
                 Some(Constraint::Upper(j))
             } else if x[j] < hard.lower[j] {
@@ -204,8 +212,12 @@ impl Hierarchy {
             } else {
                 None
             }
-        }));
+        });
+        self.engine.set_working(held.chain(clamped));
         hard.clamp(&mut self.x);
+        // Clamping moved the dampers' rows: keep those still met exactly.
+        let x = &self.x;
+        self.engine.retain_working(|c| !matches!(c, Constraint::Row(_)) || on(c, x));
     }
 
     /// The dense cascade with the face's constraints held as equalities,

@@ -1,0 +1,444 @@
+//! A closed-loop campaign against the QP resolver: random scenarios near the
+//! limits on several robots, every hard constraint checked after every step
+//! from the robot's own limits (not from the box the QP computed), and the
+//! step times.
+//!
+//! A scenario: the robot's hierarchy (its problem file's QP levels, or
+//! tracking every frame) with up to two random goals below it, sometimes in
+//! weighted mode; a start with joints near their limits, moving; targets
+//! whose twists wander and now and then jump, with pose feedback or
+//! without; a control period of 5, 10 or 20 ms; now and then a joint that
+//! brakes or goes limp part-way. Starts closer than the safety distance to
+//! an obstacle are drawn again.
+
+use serde::Serialize;
+
+use crate::bench::{Clock, StepTimes};
+use crate::dynamics::{bias_into, mass_matrix_into, DynData};
+use crate::kinematics::{forward_kinematics, KinData};
+use crate::model::spec::Problem;
+use crate::model::synthetic::{tree, SplitMix64, TreeShape};
+use crate::model::{FrameId, Model};
+use crate::resolve::config::{Form, LevelEntry, ModeSpec, ObjectiveEntry, ResolverKind, ResolverSpec, TaskEntry};
+use crate::resolve::qp::{QpResolver, World};
+use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver, State, Status, Target};
+use crate::{Se3, Twist};
+
+/// A robot the campaign drives.
+pub struct Robot {
+    pub name: String,
+    pub model: Model,
+    pub world: World,
+    /// The frames that get targets.
+    pub frames: Vec<FrameId>,
+    /// The QP levels every scenario starts from.
+    pub spec: ResolverSpec,
+    /// Where scenarios start from.
+    pub q_start: Vec<f64>,
+}
+
+impl Robot {
+    /// A problem file's robot, world and QP levels (tracking its start
+    /// frames when it has none), from the IK of its start poses.
+    pub fn from_problem(p: &Problem) -> Result<Self, String> {
+        let m = &p.model;
+        let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
+        let ik = solve_pose(m, &p.start.pose_targets(), &seed, &IkSettings::default());
+        if ik.status != IkStatus::Converged {
+            return Err(format!("{}: the start poses are out of reach", p.path.display()));
+        }
+        let frames: Vec<FrameId> =
+            if p.start.poses.is_empty() { p.tips.clone() } else { p.start.poses.iter().map(|&(f, _)| f).collect() };
+        let spec = match &p.resolver {
+            Some(s) if s.kind == ResolverKind::Qp => s.clone(),
+            _ => ResolverSpec::of_kind(ResolverKind::Qp),
+        };
+        let name = p.path.file_stem().map_or_else(|| m.name().to_string(), |s| s.to_string_lossy().into_owned());
+        Ok(Self { name, model: m.clone(), world: p.world.clone(), frames, spec, q_start: ik.q })
+    }
+
+    /// A synthetic tree of `joints` joints and `effectors` end effectors
+    /// (see [`TreeShape::for_size`]), tracking every end effector, from the
+    /// zero configuration.
+    pub fn tree(joints: usize, effectors: usize) -> Option<Self> {
+        let model = tree(TreeShape::for_size(joints, effectors)?, crate::bench::TREE_SEED);
+        let frames: Vec<FrameId> = (0..model.frames().len()).collect();
+        Some(Self {
+            name: format!("tree {joints}x{effectors}"),
+            q_start: vec![0.0; model.nq()],
+            world: World::default(),
+            frames,
+            spec: ResolverSpec::of_kind(ResolverKind::Qp),
+            model,
+        })
+    }
+}
+
+/// The worst excess over a hard constraint, beyond 1e-9, outside the
+/// conflicts the steps reported (0 when none).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Excess {
+    /// Over a velocity limit (rad/s, m/s).
+    pub velocity: f64,
+    /// Past a position limit after the step (rad, m).
+    pub position: f64,
+    /// Over an acceleration bound (rad/s², m/s²).
+    pub acceleration: f64,
+    /// An approach faster than a damper allows (m/s).
+    pub damper: f64,
+    /// A limp joint's torque beyond its damping's, relative to the
+    /// torques it sums.
+    pub free_torque: f64,
+}
+
+impl Excess {
+    fn max(&mut self, o: &Excess) {
+        self.velocity = self.velocity.max(o.velocity);
+        self.position = self.position.max(o.position);
+        self.acceleration = self.acceleration.max(o.acceleration);
+        self.damper = self.damper.max(o.damper);
+        self.free_torque = self.free_torque.max(o.free_torque);
+    }
+
+    /// Is every excess zero?
+    pub fn none(&self) -> bool {
+        *self == Excess::default()
+    }
+}
+
+/// What the campaign saw on one robot.
+#[derive(Clone, Debug, Serialize)]
+pub struct RobotReport {
+    pub robot: String,
+    pub joints: usize,
+    pub scenarios: usize,
+    pub steps: usize,
+    pub failed: usize,
+    pub degraded: usize,
+    /// Steps where the hard constraints conflicted and some gave way (reported).
+    pub conflicts: usize,
+    /// Steps that needed clarabel.
+    pub clarabel: usize,
+    /// Active-set iterations per step, on average and at most.
+    pub iterations_mean: f64,
+    pub iterations_max: u32,
+    pub excess: Excess,
+    /// The smallest distance between watched bodies (m; `None` without any).
+    pub min_clearance: Option<f64>,
+    pub times: StepTimes,
+}
+
+/// Runs `scenarios` scenarios of `steps` steps on `robot`, seeded by `seed`;
+/// `on_scenario(k)` after each.
+pub fn campaign(
+    robot: &Robot,
+    scenarios: usize,
+    steps: usize,
+    seed: u64,
+    clock: Clock,
+    on_scenario: &mut dyn FnMut(usize),
+) -> Result<RobotReport, String> {
+    let m = &robot.model;
+    let mut report = RobotReport {
+        robot: robot.name.clone(),
+        joints: m.nq(),
+        scenarios,
+        steps: 0,
+        failed: 0,
+        degraded: 0,
+        conflicts: 0,
+        clarabel: 0,
+        iterations_mean: 0.0,
+        iterations_max: 0,
+        excess: Excess::default(),
+        min_clearance: None,
+        times: StepTimes { steps: 0, median: 0.0, p99: 0.0, max: 0.0, qp_steps: 0, degraded: 0, failed: 0 },
+    };
+    let mut micros = Vec::with_capacity(scenarios * steps);
+    let mut closest = f64::INFINITY;
+    for k in 0..scenarios {
+        let mut rng = SplitMix64(seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut scenario = Scenario::random(robot, &mut rng, steps)?;
+        for _ in 0..steps {
+            let outcome = scenario.step(robot, &mut rng, clock);
+            micros.push(outcome.micros);
+            report.steps += 1;
+            report.failed += usize::from(matches!(outcome.status, Status::Failed(_)));
+            report.degraded += usize::from(matches!(outcome.status, Status::Degraded { .. }));
+            report.conflicts += usize::from(outcome.conflict);
+            report.clarabel += usize::from(outcome.clarabel);
+            report.iterations_mean += outcome.iterations as f64;
+            report.iterations_max = report.iterations_max.max(outcome.iterations);
+            report.excess.max(&outcome.excess);
+            closest = closest.min(outcome.min_clearance);
+        }
+        on_scenario(k + 1);
+    }
+    report.iterations_mean /= report.steps.max(1) as f64;
+    micros.sort_by(f64::total_cmp);
+    if !micros.is_empty() {
+        let pick = |q: f64| micros[((micros.len() - 1) as f64 * q).round() as usize];
+        report.times = StepTimes {
+            steps: micros.len(),
+            median: pick(0.5),
+            p99: pick(0.99),
+            max: pick(1.0),
+            qp_steps: report.clarabel,
+            degraded: report.degraded,
+            failed: report.failed,
+        };
+    }
+    report.min_clearance = closest.is_finite().then_some(closest);
+    Ok(report)
+}
+
+/// One step's outcome as the campaign checks it.
+struct Outcome {
+    status: Status,
+    iterations: u32,
+    micros: f64,
+    conflict: bool,
+    clarabel: bool,
+    excess: Excess,
+    min_clearance: f64,
+}
+
+/// A fault part-way: a joint that brakes, or goes limp with some damping.
+#[derive(Clone, Copy)]
+enum Fault {
+    Lock(usize),
+    Free(usize, f64),
+}
+
+struct Scenario {
+    qp: QpResolver,
+    state: State,
+    twists: Vec<Twist>,
+    poses: Vec<Se3>,
+    feedback: bool,
+    wander: f64,
+    jump: usize,
+    dt: f64,
+    fault: Option<(usize, Fault)>,
+    free: Vec<(usize, f64)>,
+    step: usize,
+    dynamics: DynData,
+    mass: nalgebra::DMatrix<f64>,
+    bias: Vec<f64>,
+}
+
+fn uniform(rng: &mut SplitMix64, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.uniform()
+}
+
+fn chance(rng: &mut SplitMix64, p: f64) -> bool {
+    rng.uniform() < p
+}
+
+fn index(rng: &mut SplitMix64, n: usize) -> usize {
+    ((rng.uniform() * n as f64) as usize).min(n - 1)
+}
+
+/// A goal below the robot's own levels.
+fn random_goal(rng: &mut SplitMix64, world: &World) -> TaskEntry {
+    let objective = |name: &str, gain: f64, form: Option<Form>| {
+        TaskEntry::Objective(ObjectiveEntry { objective: name.into(), gain: Some(gain), form })
+    };
+    let form = |rng: &mut SplitMix64| Some(if chance(rng, 0.5) { Form::Directional } else { Form::Full });
+    let choices = if world.bodies.is_empty() { 7 } else { 8 };
+    match index(rng, choices) {
+        0 => TaskEntry::Name("torque".into()),
+        1 => TaskEntry::Name("min_velocity".into()),
+        2 => TaskEntry::Name("min_acceleration".into()),
+        3 => TaskEntry::Name("kinetic_energy".into()),
+        4 => {
+            let gain = uniform(rng, 0.1, 3.0);
+            objective("joint_centering", gain, form(rng))
+        }
+        5 | 6 => {
+            let gain = uniform(rng, 0.1, 2.0);
+            objective("manipulability", gain, form(rng))
+        }
+        _ => {
+            let gain = uniform(rng, 0.2, 2.0);
+            objective("clearance", gain, form(rng))
+        }
+    }
+}
+
+impl Scenario {
+    fn random(robot: &Robot, rng: &mut SplitMix64, steps: usize) -> Result<Self, String> {
+        let m = &robot.model;
+        let n = m.nq();
+        let mut spec = robot.spec.clone();
+        if spec.level.is_empty() {
+            let tasks = robot.frames.iter().map(|&f| TaskEntry::Name(m.frame(f).name.clone())).collect();
+            spec.level.push(toml::Spanned::new(0..0, LevelEntry { weight: None, tasks }));
+        }
+        for _ in 0..index(rng, 3) {
+            let entry =
+                LevelEntry { weight: Some(uniform(rng, 0.01, 1.0)), tasks: vec![random_goal(rng, &robot.world)] };
+            spec.level.push(toml::Spanned::new(0..0, entry));
+        }
+        if chance(rng, 0.15) {
+            spec.mode = Some(ModeSpec::Weighted);
+            spec.level[0].get_mut().weight = Some(10f64.powf(uniform(rng, 1.0, 4.0)));
+        }
+        let mut qp = spec.build_qp(m, &robot.frames, &robot.world)?;
+        let mut kin = KinData::new(m);
+        // Joints near a limit (within 0.05), the rest near the start; away
+        // from obstacles.
+        let mut q = robot.q_start.clone();
+        for attempt in 0.. {
+            q = (0..n)
+                .map(|j| {
+                    let l = &m.joint(j).limits;
+                    if chance(rng, 0.4) {
+                        let inside = uniform(rng, 0.001, 0.05);
+                        if chance(rng, 0.5) {
+                            l.upper - inside
+                        } else {
+                            l.lower + inside
+                        }
+                    } else {
+                        (robot.q_start[j] + 0.3 * uniform(rng, -1.0, 1.0)).clamp(l.lower + 0.05, l.upper - 0.05)
+                    }
+                })
+                .collect();
+            forward_kinematics(m, &mut kin, &q);
+            let mut clearance = crate::resolve::qp::Clearance::new(m, robot.world.clone());
+            clearance.update(m, &kin);
+            if clearance.min_distance() > robot.world.settings.safety || attempt == 50 {
+                break;
+            }
+        }
+        // Moving at up to half the velocity limit, toward the nearer limit
+        // more often than not.
+        let qd = (0..n)
+            .map(|j| {
+                let l = &m.joint(j).limits;
+                let toward = if q[j] > m.mid_range(j) { 1.0 } else { -1.0 };
+                let sign = if chance(rng, 0.7) { toward } else { -toward };
+                sign * uniform(rng, 0.0, 0.5) * l.velocity
+            })
+            .collect();
+        let scale = 10f64.powf(uniform(rng, -2.5, 0.0));
+        let twists = robot.frames.iter().map(|_| Twist::from_fn(|_, _| scale * uniform(rng, -1.0, 1.0))).collect();
+        let poses = robot.frames.iter().map(|&f| *kin.frame_pose(f)).collect();
+        let fault = chance(rng, 0.2).then(|| {
+            let (at, j) = (index(rng, steps.max(1)), index(rng, n));
+            (at, if chance(rng, 0.5) { Fault::Lock(j) } else { Fault::Free(j, uniform(rng, 0.0, 1.0)) })
+        });
+        if let Some((0, Fault::Lock(j))) = fault {
+            qp.lock(j);
+        }
+        Ok(Self {
+            qp,
+            state: State { q, qd },
+            twists,
+            poses,
+            feedback: chance(rng, 0.5),
+            wander: scale * uniform(rng, 0.0, 0.1),
+            jump: [7, 13, 25, usize::MAX][index(rng, 4)],
+            dt: [0.005, 0.01, 0.01, 0.02][index(rng, 4)],
+            fault,
+            free: Vec::new(),
+            step: 0,
+            dynamics: DynData::new(m),
+            mass: nalgebra::DMatrix::zeros(n, n),
+            bias: vec![0.0; n],
+        })
+    }
+
+    fn step(&mut self, robot: &Robot, rng: &mut SplitMix64, clock: Clock) -> Outcome {
+        let m = &robot.model;
+        let n = m.nq();
+        if let Some((_, fault)) = self.fault.filter(|&(at, _)| at == self.step && at > 0) {
+            match fault {
+                Fault::Lock(j) => self.qp.lock(j),
+                Fault::Free(j, d) => {
+                    if self.qp.release(m, j, d).is_ok() {
+                        self.free.push((j, d));
+                    }
+                }
+            }
+        }
+        if self.step > 0 && self.step % self.jump == 0 {
+            let scale = self.twists.iter().map(|t| t.amax()).fold(1e-3, f64::max);
+            for t in &mut self.twists {
+                *t = Twist::from_fn(|_, _| scale * uniform(rng, -1.0, 1.0));
+            }
+        }
+        let targets: Vec<Target> = robot
+            .frames
+            .iter()
+            .zip(&self.twists)
+            .zip(&self.poses)
+            .map(|((&frame, &twist), &pose)| Target { frame, twist, pose: self.feedback.then_some(pose) })
+            .collect();
+        let start = clock.micros();
+        let r = self.qp.step(m, &self.state, &targets, self.dt);
+        let micros = clock.micros() - start;
+        let (status, qd, iterations) = (r.status, r.qd.clone(), r.info.iterations);
+        let report = self.qp.report();
+        let c = &report.conflicts;
+        let mut excess = Excess::default();
+        if !matches!(status, Status::Failed(_)) {
+            let free = |j: usize| self.free.iter().any(|&(f, _)| f == j);
+            for (j, joint) in m.joints().iter().enumerate().filter(|&(j, _)| !free(j)) {
+                let l = &joint.limits;
+                let (q, v) = (self.state.q[j], qd[j]);
+                let over = |x: f64| if x > 1e-9 { x } else { 0.0 };
+                excess.velocity = excess.velocity.max(over(v.abs() - l.velocity));
+                let next = q + v * self.dt;
+                if l.lower <= q && q <= l.upper {
+                    excess.position = excess.position.max(over((l.lower - next).max(next - l.upper)));
+                }
+                let gave_way = c.braking.contains(&j) || c.outside.contains(&j) || c.released.contains(&j);
+                if let (Some(a), false) = (l.acceleration, gave_way || self.qp.locked()[j]) {
+                    let accel = (v - self.state.qd[j]).abs() / self.dt;
+                    excess.acceleration = excess.acceleration.max(over(accel - a));
+                }
+            }
+            let clearance = self.qp.clearance();
+            for (i, near) in clearance.near().iter().enumerate() {
+                if c.dampers.iter().any(|&(p, _)| p == near.pair) {
+                    continue;
+                }
+                let approach: f64 = -(0..n).map(|j| clearance.gradient[(i, j)] * qd[j]).sum::<f64>();
+                excess.damper = excess.damper.max((approach - clearance.damper(i) - 1e-9).max(0.0));
+            }
+            if !self.free.is_empty() && c.free_residual == 0.0 {
+                mass_matrix_into(m, &mut self.dynamics, &self.state.q, &mut self.mass);
+                bias_into(m, &mut self.dynamics, &self.state.q, &self.state.qd, &mut self.bias);
+                for &(j, damping) in &self.free {
+                    let inertial: Vec<f64> =
+                        (0..n).map(|k| self.mass[(j, k)] * (qd[k] - self.state.qd[k]) / self.dt).collect();
+                    let tau = inertial.iter().sum::<f64>() + self.bias[j] + damping * qd[j];
+                    let size = 1.0 + inertial.iter().map(|t| t.abs()).sum::<f64>() + self.bias[j].abs();
+                    excess.free_torque = excess.free_torque.max(((tau / size).abs() - 1e-9).max(0.0));
+                }
+            }
+        }
+        let outcome = Outcome {
+            status,
+            iterations,
+            micros,
+            conflict: c.any_released(),
+            clarabel: report.used_qp,
+            excess,
+            min_clearance: report.min_clearance,
+        };
+        // On along the answer (zero velocity after a failure).
+        for (pose, twist) in self.poses.iter_mut().zip(&self.twists) {
+            *pose = Se3::exp(&(twist * self.dt)) * *pose;
+        }
+        for t in &mut self.twists {
+            *t += Twist::from_fn(|_, _| self.wander * uniform(rng, -1.0, 1.0));
+        }
+        self.state.q = self.state.q.iter().zip(&qd).map(|(q, v)| q + v * self.dt).collect();
+        self.state.qd = qd;
+        self.step += 1;
+        outcome
+    }
+}
