@@ -1,32 +1,37 @@
 //! The equality-only hierarchy, solved densely in closed form: each level is
 //! a least-squares problem in the null space left by the levels above.
 //!
-//! x ← x + Z y with y = (A Z)⁺ (b − A x), then Z ← Z V₀ where V₀ spans the
-//! null space of A Z. With one level this is the minimum-norm J⁺b of the
-//! unified resolver. When its result satisfies every inequality it is also
-//! the exact optimum of the constrained hierarchy, and no QP is needed.
+//! x ← x + Z y with y = (A Z)⁺ (b − A x), then Z ← Z N where N spans the
+//! null space of A Z (of the rows the level keeps). With one level this is
+//! the minimum-norm J⁺b of the unified resolver. When its result satisfies
+//! every inequality it is also the exact optimum of the constrained
+//! hierarchy, and no QP is needed. Each level is one complete orthogonal
+//! decomposition (column-pivoted QR, `dense`), which gives both the
+//! least-squares step and the null space.
 
-use faer::diag::Diag;
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
-use faer::reborrow::ReborrowMut;
 use faer::{Mat, MatRef, Par};
+
+use super::dense::MinNormLeastSquares;
 
 pub(crate) struct EqualityCascade {
     n: usize,
-    /// Basis of the remaining null space, n × rank (first `rank` columns).
-    z: Mat<f64>,
-    z_next: Mat<f64>,
+    /// The null-space bases so far: `bases[0]` = I, and each push that
+    /// leaves fewer directions free writes the next (n × `ranks[i]`), so
+    /// the basis before every level stays readable; `top` is the current.
+    bases: Vec<Mat<f64>>,
+    ranks: Vec<usize>,
+    top: usize,
+    /// The rows of the last level factored, in the free directions (M Z).
     az: Mat<f64>,
-    u: Mat<f64>,
-    v: Mat<f64>,
-    s: Diag<f64>,
+    cod: MinNormLeastSquares,
+    /// A basis of the null space of M Z (r × (r − rank)).
+    null: Mat<f64>,
     r: Vec<f64>,
-    /// V Σ⁺ Uᵀ r, the step in the free directions.
+    /// (A Z)⁺ r, the step in the free directions.
     y: Vec<f64>,
-    rank: usize,
     rcond: f64,
-    mem: MemBuffer,
+    /// The rank of a last level whose null space is not taken yet.
+    pending: Option<usize>,
 }
 
 /// What one level of the cascade achieved.
@@ -37,36 +42,26 @@ pub(crate) struct CascadeLevel {
 }
 
 impl EqualityCascade {
-    pub fn new(n: usize, max_rows: usize, rcond: f64) -> Self {
-        let req = StackReq::any_of(
-            &(1..=max_rows.max(1))
-                .flat_map(|m| (1..=n).map(move |c| (m, c)))
-                .map(|(m, c)| {
-                    svd_scratch::<f64>(
-                        m,
-                        c,
-                        ComputeSvdVectors::Thin,
-                        ComputeSvdVectors::Full,
-                        Par::Seq,
-                        Default::default(),
-                    )
-                })
-                .collect::<Vec<_>>(),
-        );
-        let k = max_rows.min(n);
+    /// For `n` unknowns, levels of up to `max_rows` rows, and up to `depth`
+    /// pushes between resets.
+    pub fn new(n: usize, max_rows: usize, depth: usize, rcond: f64) -> Self {
+        let max_rows = max_rows.max(1);
+        let mut bases: Vec<Mat<f64>> = (0..=depth).map(|_| Mat::zeros(n, n)).collect();
+        bases[0] = Mat::identity(n, n);
+        let mut ranks = vec![0; depth + 1];
+        ranks[0] = n;
         let mut cascade = Self {
             n,
-            z: Mat::identity(n, n),
-            z_next: Mat::zeros(n, n),
+            bases,
+            ranks,
+            top: 0,
             az: Mat::zeros(max_rows, n),
-            u: Mat::zeros(max_rows, k),
-            v: Mat::zeros(n, n),
-            s: Diag::zeros(k),
+            cod: MinNormLeastSquares::new(max_rows, n),
+            null: Mat::zeros(n, n),
             r: vec![0.0; max_rows],
             y: vec![0.0; n],
-            rank: n,
             rcond,
-            mem: MemBuffer::new(req),
+            pending: None,
         };
         cascade.warm_up();
         cascade
@@ -77,8 +72,10 @@ impl EqualityCascade {
     /// must happen at set-up, not in a step.
     fn warm_up(&mut self) {
         let a = Mat::<f64>::zeros(self.az.nrows(), self.n);
-        let products =
-            [(self.az.as_mut(), a.as_ref(), self.z.as_ref()), (self.z_next.as_mut(), self.z.as_ref(), self.v.as_ref())];
+        let (first, rest) = self.bases.split_at_mut(1);
+        let products = [(self.az.as_mut(), a.as_ref(), first[0].as_ref())]
+            .into_iter()
+            .chain(rest.first_mut().map(|next| (next.as_mut(), first[0].as_ref(), self.null.as_ref())));
         for (out, left, right) in products {
             faer::linalg::matmul::matmul(out, faer::Accum::Replace, left, right, 1.0, Par::Seq);
         }
@@ -87,16 +84,23 @@ impl EqualityCascade {
     /// Starts a new hierarchy: x = 0, the whole space free.
     pub fn reset(&mut self, x: &mut [f64]) {
         x.fill(0.0);
-        self.z.fill(0.0);
-        for i in 0..self.n {
-            self.z[(i, i)] = 1.0;
-        }
-        self.rank = self.n;
+        self.top = 0;
+        self.pending = None;
     }
 
-    /// A basis of the directions the levels so far leave free (n × rank).
-    pub fn null_space(&self) -> MatRef<'_, f64> {
-        self.z.as_ref().submatrix(0, 0, self.n, self.rank)
+    /// Which basis is current: [`basis`](Self::basis) reads it later.
+    pub fn mark(&self) -> usize {
+        self.top
+    }
+
+    /// The basis current at `mark`: the directions the levels before it
+    /// leave free (n × rank).
+    pub fn basis(&self, mark: usize) -> MatRef<'_, f64> {
+        self.bases[mark].as_ref().submatrix(0, 0, self.n, self.ranks[mark])
+    }
+
+    fn rank(&self) -> usize {
+        self.ranks[self.top]
     }
 
     /// The last factored rows in the free directions before the push, M Z
@@ -114,6 +118,22 @@ impl EqualityCascade {
         Some(level)
     }
 
+    /// As [`push`](Self::push) for a last level, whose null space is often
+    /// not wanted: it is computed by [`finish`](Self::finish), which must
+    /// come before anything else factors.
+    pub fn push_last(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
+        let level = self.solve(a, b, x)?;
+        self.pending = Some(level.rank);
+        Some(level)
+    }
+
+    /// The null space of a [`push_last`](Self::push_last), now.
+    pub fn finish(&mut self) {
+        if let Some(rank) = self.pending.take() {
+            self.restrict_to_null(rank);
+        }
+    }
+
     /// As [`push`](Self::push), but the levels below keep only the rows
     /// `kept` (at their value now).
     pub fn push_keeping(
@@ -129,54 +149,33 @@ impl EqualityCascade {
         Some(level)
     }
 
-    /// The SVD of M Z into `u`, `s`, `v` (M is m × n, its rows in the free
-    /// directions); the rank, or `None` if the SVD did not converge.
+    /// Factors M Z (M is m × n, its rows in the free directions); the rank.
     fn factor(&mut self, m_rows: MatRef<'_, f64>) -> Option<usize> {
-        let (m, n, r) = (m_rows.nrows(), self.n, self.rank);
+        let (m, n, r) = (m_rows.nrows(), self.n, self.rank());
         if m == 0 || r == 0 {
-            self.v.as_mut().submatrix_mut(0, 0, r, r).fill(0.0);
-            for i in 0..r {
-                self.v[(i, i)] = 1.0;
-            }
+            self.cod.factor(0, r, self.rcond);
             return Some(0);
         }
         let mut az = self.az.as_mut().submatrix_mut(0, 0, m, r);
         faer::linalg::matmul::matmul(
-            az.rb_mut(),
+            az.as_mut(),
             faer::Accum::Replace,
             m_rows,
-            self.z.as_ref().submatrix(0, 0, n, r),
+            self.bases[self.top].as_ref().submatrix(0, 0, n, r),
             1.0,
             Par::Seq,
         );
-        let k = m.min(r);
-        let mut u = self.u.as_mut().submatrix_mut(0, 0, m, k);
-        let mut v = self.v.as_mut().submatrix_mut(0, 0, r, r);
-        let mut s = self.s.as_mut().column_vector_mut().subrows_mut(0, k);
-        // faer completes the null-space columns of a wide matrix's full V
-        // from what the buffer holds: stale columns from the last step give
-        // a basis that is not orthogonal to this level's rows.
-        v.fill(0.0);
-        let stack = MemStack::new(&mut self.mem);
-        svd(
-            az.as_ref(),
-            s.rb_mut().as_diagonal_mut(),
-            Some(u.rb_mut()),
-            Some(v.rb_mut()),
-            Par::Seq,
-            stack,
-            Default::default(),
-        )
-        .ok()?;
-        let sigma_max = (0..k).map(|i| s[i]).fold(0.0, f64::max);
-        let cut = self.rcond * sigma_max;
-        Some((0..k).filter(|&i| s[i] > cut && s[i] > 0.0).count())
+        if !az.as_ref().is_all_finite() {
+            return None;
+        }
+        self.cod.view_mut(m, r).copy_from(az.as_ref());
+        Some(self.cod.factor(m, r, self.rcond))
     }
 
-    /// x += Z (A Z)⁺ (b − A x); its SVD is left for the null space.
+    /// x += Z (A Z)⁺ (b − A x); the factorisation is left for the null space.
     fn solve(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
         let m = b.len();
-        let (n, r) = (self.n, self.rank);
+        let (n, r) = (self.n, self.rank());
         // Residual left to this level.
         for i in 0..m {
             let mut acc = b[i];
@@ -186,41 +185,43 @@ impl EqualityCascade {
             self.r[i] = acc;
         }
         let rank = self.factor(a)?;
-        if m == 0 || r == 0 {
+        if rank == 0 {
             return Some(CascadeLevel { rank: 0 });
         }
-        // x += Z (V Σ⁺ Uᵀ r) over the kept singular values: y first, so the
-        // cost is r² + n·r, not rank·n·r.
-        let y = &mut self.y[..r];
-        y.fill(0.0);
-        for i in 0..rank {
-            let c = (0..m).map(|row| self.u[(row, i)] * self.r[row]).sum::<f64>() / self.s[i];
-            for (l, yl) in y.iter_mut().enumerate() {
-                *yl += self.v[(l, i)] * c;
-            }
-        }
+        self.cod.solve_factored(&self.r[..m], &mut self.y[..r]);
+        let z = &self.bases[self.top];
         for (j, xj) in x.iter_mut().enumerate() {
-            *xj += (0..r).map(|l| self.z[(j, l)] * y[l]).sum::<f64>();
+            *xj += (0..r).map(|l| z[(j, l)] * self.y[l]).sum::<f64>();
         }
         Some(CascadeLevel { rank })
     }
 
-    /// Z ← Z V₀, V₀ the last `r − rank` columns of the last SVD's V: the
-    /// directions its rows leave free.
+    /// Z ← Z N, N the null space of the last factored rows: the
+    /// directions they leave free, as the next basis.
     fn restrict_to_null(&mut self, rank: usize) {
-        let (n, r) = (self.n, self.rank);
+        let (n, r) = (self.n, self.rank());
+        if rank == 0 {
+            return;
+        }
         let left = r - rank;
-        if left > 0 && rank > 0 {
+        let top = self.top;
+        assert!(top + 1 < self.bases.len(), "more pushes than the cascade was made for");
+        if left > 0 && top == 0 {
+            // Z is the identity: Z N is N.
+            self.cod.null_space(self.bases[1].as_mut().submatrix_mut(0, 0, n, left));
+        } else if left > 0 {
+            self.cod.null_space(self.null.as_mut().submatrix_mut(0, 0, r, left));
+            let (done, next) = self.bases.split_at_mut(top + 1);
             faer::linalg::matmul::matmul(
-                self.z_next.as_mut().submatrix_mut(0, 0, n, left),
+                next[0].as_mut().submatrix_mut(0, 0, n, left),
                 faer::Accum::Replace,
-                self.z.as_ref().submatrix(0, 0, n, r),
-                self.v.as_ref().submatrix(0, rank, r, left),
+                done[top].as_ref().submatrix(0, 0, n, r),
+                self.null.as_ref().submatrix(0, 0, r, left),
                 1.0,
                 Par::Seq,
             );
-            std::mem::swap(&mut self.z, &mut self.z_next);
         }
-        self.rank = left;
+        self.top = top + 1;
+        self.ranks[self.top] = left;
     }
 }

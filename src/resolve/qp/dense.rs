@@ -236,9 +236,10 @@ impl FaceBasis {
     }
 }
 
-/// Minimum-norm least squares min |C u − r| (then min |u|) for C of up to
-/// `rows` × `cols`, by a complete orthogonal decomposition: C P = Q R with
-/// column pivoting, rank k where |R_ii| > rcond |R_00|, then [R₁₁ R₁₂] = [T 0] Zᵀ.
+/// Minimum-norm least squares min |C u − r| (then min |u|), and the null
+/// space of C, for C of up to `rows` × `cols`, by a complete orthogonal
+/// decomposition: C P = Q R with column pivoting, rank k where |R_ii| >
+/// rcond |R_00|, then [R₁₁ R₁₂] = [T 0] Zᵀ by reflectors from the right.
 pub(crate) struct MinNormLeastSquares {
     ld: usize,
     /// C, overwritten by the factors.
@@ -248,8 +249,13 @@ pub(crate) struct MinNormLeastSquares {
     tau_z: Vec<f64>,
     norms: Vec<f64>,
     y: Vec<f64>,
+    /// T's diagonal.
     w: Vec<f64>,
     column: Vec<f64>,
+    /// The null space's rows while it is built (row-major).
+    block: Vec<f64>,
+    /// The factored shape and rank.
+    shape: (usize, usize, usize),
 }
 
 impl MinNormLeastSquares {
@@ -262,9 +268,11 @@ impl MinNormLeastSquares {
             tau_q: vec![0.0; cols.min(rows)],
             tau_z: vec![0.0; cols.min(rows)],
             norms: vec![0.0; cols],
-            y: vec![0.0; rows],
+            y: vec![0.0; rows.max(cols)],
             w: vec![0.0; cols],
             column: vec![0.0; rows.max(cols)],
+            block: vec![0.0; cols * cols],
+            shape: (0, 0, 0),
         }
     }
 
@@ -274,20 +282,29 @@ impl MinNormLeastSquares {
         &mut self.c[i + j * self.ld]
     }
 
+    /// C's rows × cols as a faer view, to write it by a matrix product.
+    pub fn view_mut(&mut self, rows: usize, cols: usize) -> faer::MatMut<'_, f64> {
+        let ld = self.ld;
+        faer::MatMut::from_column_major_slice_with_stride_mut(&mut self.c[..ld * cols], rows, cols, ld)
+    }
+
     /// Solves for the C written into rows × cols of [`at`](Self::at) and
     /// `rhs` (length rows); u (length cols) receives the solution. Returns
     /// the rank. C is destroyed.
     pub fn solve(&mut self, rows: usize, cols: usize, rhs: &[f64], rcond: f64, u: &mut [f64]) -> usize {
+        let rank = self.factor(rows, cols, rcond);
+        self.solve_factored(rhs, u);
+        rank
+    }
+
+    /// Factors the C written into rows × cols; returns its rank.
+    pub fn factor(&mut self, rows: usize, cols: usize, rcond: f64) -> usize {
         let ld = self.ld;
         assert!(rows <= ld && cols <= self.perm.len(), "C beyond the set-up size");
-        u[..cols].fill(0.0);
-        if rows == 0 || cols == 0 {
-            return 0;
-        }
-        let steps = rows.min(cols);
         for j in 0..cols {
             self.perm[j] = j;
         }
+        let steps = rows.min(cols);
         // Householder QR with column pivoting (largest remaining norm first).
         let mut k = 0;
         let mut r00 = 0.0;
@@ -311,23 +328,12 @@ impl MinNormLeastSquares {
             }
             let (tau, beta) = reflector(&mut self.c[i + i * ld..rows + i * ld]);
             self.tau_q[i] = tau;
-            // Apply to the columns to the right.
             for j in i + 1..cols {
                 let (head, tail) = self.c.split_at_mut(j * ld);
                 apply(tau, &head[i + 1 + i * ld..rows + i * ld], &mut tail[i..rows]);
             }
-            // Keep v's tail below the diagonal; R_ii = β.
-            self.column[i] = beta;
+            self.w[i] = beta; // R_ii; the column keeps v's tail below it
             k = i + 1;
-        }
-        for i in 0..k {
-            // Restore R's diagonal into a separate place: column[i] holds β_i.
-            self.w[i] = self.column[i];
-        }
-        // y = Qᵀ rhs, first k entries.
-        self.y[..rows].copy_from_slice(&rhs[..rows]);
-        for i in 0..k {
-            apply(self.tau_q[i], &self.c[i + 1 + i * ld..rows + i * ld], &mut self.y[i..rows]);
         }
         // [R₁₁ R₁₂] → [T 0] by reflectors from the right, row by row from the
         // bottom: row i's reflector mixes column i with columns k..cols.
@@ -359,16 +365,20 @@ impl MinNormLeastSquares {
                 }
             }
         }
-        // T w = y[..k], T upper triangular with diagonal w (the β's).
-        let t = &mut self.column[..cols];
-        t.fill(0.0);
-        for i in (0..k).rev() {
-            let s: f64 = (i + 1..k).map(|j| self.c[i + j * ld] * t[j]).sum();
-            t[i] = (self.y[i] - s) / self.w[i];
+        self.shape = (rows, cols, k);
+        k
+    }
+
+    /// t ← Z t in the pivoted coordinates: the row reflectors in reverse
+    /// order of their making.
+    fn apply_z(&self, t: &mut [f64]) {
+        let (_, cols, k) = self.shape;
+        let (ld, extra) = (self.ld, cols - k);
+        if extra == 0 {
+            return;
         }
-        // u' = Z [w; 0]: the row reflectors in reverse order of their making.
         for i in 0..k {
-            if extra == 0 || self.tau_z[i] == 0.0 {
+            if self.tau_z[i] == 0.0 {
                 continue;
             }
             let mut dot = t[i];
@@ -381,10 +391,84 @@ impl MinNormLeastSquares {
                 t[k + e] -= s * self.c[i + (k + e) * ld];
             }
         }
+    }
+
+    /// The minimum-norm least squares of the factored C for `rhs`, into `u`.
+    pub fn solve_factored(&mut self, rhs: &[f64], u: &mut [f64]) {
+        let (rows, cols, k) = self.shape;
+        let ld = self.ld;
+        u[..cols].fill(0.0);
+        if k == 0 {
+            return;
+        }
+        // y = Qᵀ rhs, first k entries.
+        self.y[..rows].copy_from_slice(&rhs[..rows]);
+        for i in 0..k {
+            apply(self.tau_q[i], &self.c[i + 1 + i * ld..rows + i * ld], &mut self.y[i..rows]);
+        }
+        // T t = y[..k], T upper triangular with diagonal w.
+        let mut t = std::mem::take(&mut self.column);
+        t[..cols].fill(0.0);
+        for i in (0..k).rev() {
+            let s: f64 = (i + 1..k).map(|j| self.c[i + j * ld] * t[j]).sum();
+            t[i] = (self.y[i] - s) / self.w[i];
+        }
+        self.apply_z(&mut t);
         for j in 0..cols {
             u[self.perm[j]] = t[j];
         }
-        k
+        self.column = t;
+    }
+
+    /// An orthonormal basis of the factored C's null space into the first
+    /// cols − rank columns of `out` (cols rows): Z [0; I] unpermuted, each
+    /// row reflector applied to the whole block at once (its rows are
+    /// contiguous in `block`).
+    pub fn null_space(&mut self, mut out: faer::MatMut<'_, f64>) {
+        let (_, cols, k) = self.shape;
+        let (ld, extra) = (self.ld, cols - k);
+        // Row-major cols × extra: rows 0..k start at zero, rows k.. at I.
+        let block = &mut self.block[..cols * extra];
+        block.fill(0.0);
+        for e in 0..extra {
+            block[(k + e) * extra + e] = 1.0;
+        }
+        let v = &mut self.column;
+        for i in 0..k {
+            let tau = self.tau_z[i];
+            if tau == 0.0 {
+                continue;
+            }
+            for (e, ve) in v[..extra].iter_mut().enumerate() {
+                *ve = self.c[i + (k + e) * ld];
+            }
+            // s = vᵀ N over the rows i and k.., then N −= τ v s.
+            let (head, tail) = block.split_at_mut(k * extra);
+            let row_i = &mut head[i * extra..(i + 1) * extra];
+            let s = &mut self.y[..extra];
+            s.copy_from_slice(row_i);
+            for (e, ve) in v[..extra].iter().enumerate() {
+                let row = &tail[e * extra..(e + 1) * extra];
+                for (sc, rc) in s.iter_mut().zip(row) {
+                    *sc += ve * rc;
+                }
+            }
+            for (r, sc) in row_i.iter_mut().zip(s.iter()) {
+                *r -= tau * sc;
+            }
+            for (e, ve) in v[..extra].iter().enumerate() {
+                let row = &mut tail[e * extra..(e + 1) * extra];
+                for (rc, sc) in row.iter_mut().zip(s.iter()) {
+                    *rc -= tau * ve * sc;
+                }
+            }
+        }
+        for j in 0..cols {
+            let row = &block[j * extra..(j + 1) * extra];
+            for (c, &b) in row.iter().enumerate() {
+                out[(self.perm[j], c)] = b;
+            }
+        }
     }
 }
 

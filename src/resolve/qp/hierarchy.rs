@@ -52,11 +52,14 @@ pub(crate) struct Solved {
 }
 
 pub(crate) struct Hierarchy {
+    /// The cascade alone, whose bases Z_k (the null space left before level
+    /// k, and after the last) the active-set method moves in.
     cascade: EqualityCascade,
-    /// Z_k, the null space left before level k, and after the last level
-    /// (its first `rank[k]` columns).
-    null: Vec<Mat<f64>>,
-    rank: Vec<usize>,
+    /// Where Z_k is in `cascade`, for k = 0 (after the free joints' rows)
+    /// to the number of levels.
+    marks: Vec<usize>,
+    /// The cascade in the last step's face.
+    in_face: EqualityCascade,
     /// Each level's A Z_k from the cascade (its first `rank[k]` columns),
     /// when the cascade factored A itself (not rows it keeps fewer of).
     projected: Vec<Mat<f64>>,
@@ -78,9 +81,9 @@ impl Hierarchy {
     pub fn new(n: usize, dampers: usize, free: usize, level_rows: &[usize], rcond: f64) -> Self {
         let max_rows = level_rows.iter().copied().max().unwrap_or(0);
         Self {
-            cascade: EqualityCascade::new(n, max_rows.max(n + dampers).max(free), rcond),
-            null: (0..=level_rows.len()).map(|_| Mat::zeros(n, n)).collect(),
-            rank: vec![0; level_rows.len() + 1],
+            cascade: EqualityCascade::new(n, max_rows.max(free), level_rows.len() + 1, rcond),
+            marks: vec![0; level_rows.len() + 1],
+            in_face: EqualityCascade::new(n, max_rows.max(n + dampers).max(free), level_rows.len() + 2, rcond),
             projected: level_rows.iter().map(|&m| Mat::zeros(m, n)).collect(),
             has_projected: vec![false; level_rows.len()],
             engine: ActiveSet::new(n + dampers, dampers, max_rows.max(free + dampers).max(n)),
@@ -111,6 +114,7 @@ impl Hierarchy {
         let n = hard.n();
         let rank1 = self.dense(hard, levels)?;
         if hard.holds(&self.x) {
+            // (The last level's null space was never needed.)
             hard.clamp(&mut self.x);
             out.copy_from_slice(&self.x);
             self.face.clear();
@@ -119,15 +123,18 @@ impl Hierarchy {
             }
             return Ok(Solved { rank1, unsolved: None });
         }
+        self.cascade.finish();
+        self.marks[levels.len()] = self.cascade.mark();
         self.start(hard, levels);
         let budget = active_set_budget(n, hard.dampers);
-        let free_null = basis(&self.null[0], self.rank[0]);
+        let free_null = self.cascade.basis(self.marks[0]);
         self.feasibility.reach(&mut self.engine, hard, free_null, &mut self.x, budget, rcond, conflicts)?;
         let mut unsolved = None;
         for (k, level) in levels.iter().enumerate() {
-            let r = self.rank[k];
+            let null = self.cascade.basis(self.marks[k]);
+            let r = null.ncols();
             let objective = Objective {
-                null: basis(&self.null[k], r),
+                null,
                 a: Some(level.scaled_a.as_ref()),
                 b: &level.scaled_b,
                 projected: self.has_projected[k].then(|| self.projected[k].as_ref().submatrix(0, 0, level.rows, r)),
@@ -148,7 +155,7 @@ impl Hierarchy {
             // every level.
             self.y.copy_from_slice(&self.x);
             let objective = Objective {
-                null: basis(&self.null[levels.len()], self.rank[levels.len()]),
+                null: self.cascade.basis(self.marks[levels.len()]),
                 a: None,
                 b: &self.zeros[..n],
                 projected: None,
@@ -173,9 +180,14 @@ impl Hierarchy {
         }
         let mut rank1 = 0;
         for (k, level) in levels.iter().enumerate() {
-            self.keep_basis(k);
-            let info = push(&mut self.cascade, level, &mut self.x).ok_or(Stop::Numerical)?;
-            let (m, r) = (level.rows, self.rank[k]);
+            self.marks[k] = self.cascade.mark();
+            // The last level's null space only when bounds bind (`finish`).
+            let info = match (&level.kept, k + 1 == levels.len()) {
+                (None, true) => self.cascade.push_last(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x),
+                _ => push(&mut self.cascade, level, &mut self.x),
+            }
+            .ok_or(Stop::Numerical)?;
+            let (m, r) = (level.rows, self.cascade.basis(self.marks[k]).ncols());
             self.has_projected[k] = level.kept.is_none();
             if self.has_projected[k] && m > 0 && r > 0 {
                 self.projected[k].as_mut().submatrix_mut(0, 0, m, r).copy_from(self.cascade.projected(m, r));
@@ -184,7 +196,7 @@ impl Hierarchy {
                 rank1 = info.rank;
             }
         }
-        self.keep_basis(levels.len());
+        self.marks[levels.len()] = self.cascade.mark();
         Ok(rank1)
     }
 
@@ -242,27 +254,15 @@ impl Hierarchy {
             self.face_b[i] = ineq.slack(c, &self.zeros[..n]);
         }
         let m = self.face.len();
-        let y = &mut self.y;
-        self.cascade.reset(y);
+        let (y, cascade) = (&mut self.y, &mut self.in_face);
+        cascade.reset(y);
         let free = &hard.free;
-        let mut ok = free.rows() == 0 || self.cascade.push(free.a.as_ref(), &free.b, y).is_some();
-        ok = ok && self.cascade.push(self.face_a.as_ref().subrows(0, m), &self.face_b[..m], y).is_some();
+        let mut ok = free.rows() == 0 || cascade.push(free.a.as_ref(), &free.b, y).is_some();
+        ok = ok && cascade.push(self.face_a.as_ref().subrows(0, m), &self.face_b[..m], y).is_some();
         for l in levels {
-            ok = ok && push(&mut self.cascade, l, y).is_some();
+            ok = ok && push(cascade, l, y).is_some();
         }
         ok
-    }
-
-    /// Keeps the cascade's current null space as Z_k.
-    fn keep_basis(&mut self, k: usize) {
-        let z = self.cascade.null_space();
-        let (n, r) = (z.nrows(), z.ncols());
-        self.rank[k] = r;
-        for c in 0..r {
-            for i in 0..n {
-                self.null[k][(i, c)] = z[(i, c)];
-            }
-        }
     }
 
     /// The constraints the answer sits on, for the next step's start.
@@ -295,12 +295,7 @@ fn constraint(hard: &Hard, held: Held) -> Constraint {
     }
 }
 
-/// The first `rank` columns of a kept basis.
-fn basis(z: &Mat<f64>, rank: usize) -> faer::MatRef<'_, f64> {
-    z.as_ref().submatrix(0, 0, z.nrows(), rank)
-}
-
-/// Pushes a level onto the cascade, the levels below keeping its kept rows.
+/// Pushes a level onto a cascade, the levels below keeping its kept rows.
 fn push(cascade: &mut EqualityCascade, level: &Level, x: &mut [f64]) -> Option<super::cascade::CascadeLevel> {
     match &level.kept {
         Some(kept) => cascade.push_keeping(level.scaled_a.as_ref(), &level.scaled_b, kept.as_ref(), x),
