@@ -137,7 +137,7 @@ fn bundled_file_loads_with_its_branches_frames_and_the_design_twists() {
         vec![("trunk", (0..6).collect()), ("branch2", (6..11).collect()), ("branch3", (11..16).collect())];
     assert_eq!(branches, expected);
 
-    // DESIGN.md, "The seed robot": (v, ω) per joint.
+    // The reconstruction of the paper's twist table: (v, ω) per joint.
     #[rustfmt::skip]
     let table: [[f64; 6]; 16] = [
         [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],

@@ -187,6 +187,47 @@ fn by_name(model: &Model, q: &[f64]) -> HashMap<String, f64> {
     model.joints().iter().zip(q).map(|(j, &x)| (j.name.clone(), x)).collect()
 }
 
+/// M(q) from the URDF alone: ½ q̇ᵀ M q̇ is the links' kinetic energy
+/// ½ m |ċ|² + ½ ωᵀ R I Rᵀ ω, with each link's velocity a central difference
+/// of its pose by [`urdf_fk`] along q̇, and M_ij follows by polarisation.
+fn urdf_mass_matrix(robot: &urdf_rs::Robot, model: &Model, q: &[f64]) -> DMatrix<f64> {
+    let h = 1e-6;
+    let poses = |qd: &[f64], t: f64| {
+        let moved: Vec<f64> = q.iter().zip(qd).map(|(x, v)| x + t * v).collect();
+        urdf_fk(robot, &by_name(model, &moved))
+    };
+    let at_q = poses(q, 0.0);
+    let energy = |qd: &[f64]| -> f64 {
+        let (plus, minus) = (poses(qd, h), poses(qd, -h));
+        let mut total = 0.0;
+        for link in &robot.links {
+            let i = &link.inertial;
+            let com = |poses: &HashMap<String, Matrix4<f64>>| poses[&link.name] * origin_matrix(&i.origin);
+            let (p, m, here) = (com(&plus), com(&minus), com(&at_q));
+            let v = (p.fixed_view::<3, 1>(0, 3) - m.fixed_view::<3, 1>(0, 3)) / (2.0 * h);
+            // R(q + hq̇) R(q − hq̇)ᵀ = exp(2h ω̂): its skew part is 2h ω̂ to O(h³).
+            let d = p.fixed_view::<3, 3>(0, 0) * m.fixed_view::<3, 3>(0, 0).transpose();
+            let w = Vector3::new(d[(2, 1)] - d[(1, 2)], d[(0, 2)] - d[(2, 0)], d[(1, 0)] - d[(0, 1)]) / (4.0 * h);
+            let t = &i.inertia;
+            let local = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+            let r = here.fixed_view::<3, 3>(0, 0);
+            total += 0.5 * i.mass.value * v.norm_squared() + 0.5 * w.dot(&(r * local * r.transpose() * w));
+        }
+        total
+    };
+    let n = q.len();
+    let unit = |k: usize| (0..n).map(|i| f64::from(i == k)).collect::<Vec<_>>();
+    let diagonal: Vec<f64> = (0..n).map(|k| energy(&unit(k))).collect();
+    DMatrix::from_fn(n, n, |i, j| {
+        if i == j {
+            2.0 * diagonal[i]
+        } else {
+            let both: Vec<f64> = (0..n).map(|k| f64::from(k == i || k == j)).collect();
+            energy(&both) - diagonal[i] - diagonal[j]
+        }
+    })
+}
+
 // ---------------------------------------------------------------- joint kinds against closed forms
 
 const REVOLUTE: &str = r#"<robot name="hinge">
@@ -1066,14 +1107,19 @@ fn a_zero_or_non_finite_axis_is_refused() {
 #[test]
 fn malformed_xml_is_refused_with_its_line_and_column() {
     let src = one_joint("").replace("<child link=\"a\"/>", "<child link=\"a\">");
-    // The XML parser places a syntax error, not a nesting error.
-    assert_eq!(refused(&src), "robot.urdf: malformed URDF: Elements not properly nested");
+    assert_eq!(
+        refused(&src),
+        "robot.urdf:9:10: malformed URDF: </joint> where </child> was expected (<child> is not closed)"
+    );
     let unquoted = one_joint("").replace("<link name=\"a\"/>", "<link name=a/>");
     assert_eq!(refused(&unquoted), "robot.urdf:3:14: malformed URDF: Attribute value not enclosed in ' or \"");
-    assert_eq!(refused("not xml at all"), "robot.urdf: malformed URDF: No elements found");
-    // Well-formed XML that is not URDF: urdf-rs names what is missing.
+    assert_eq!(
+        refused("not xml at all"),
+        "robot.urdf:1:1: malformed URDF: Unexpected characters outside the root element: n"
+    );
+    // Well-formed XML that is not URDF: urdf-rs names what is missing, at the element it is missing from.
     let no_velocity = one_joint("").replace(" velocity=\"1\"", "");
-    assert_eq!(refused(&no_velocity), "robot.urdf: malformed URDF: missing field `velocity`");
+    assert_eq!(refused(&no_velocity), "robot.urdf:8: malformed URDF: missing field `velocity`");
 }
 
 #[test]
@@ -1126,7 +1172,7 @@ fn limits_and_inertias_the_model_refuses_name_the_element() {
     );
     assert!(refused(&src).starts_with("robot.urdf:4: joint `j1`: principal moments"));
     let src = "<robot name=\"r\"><link name=\"base\"/></robot>";
-    assert_eq!(refused(src), "robot.urdf: the robot has no revolute, continuous or prismatic joint");
+    assert_eq!(refused(src), "robot.urdf:1: the robot has no revolute, continuous or prismatic joint");
 }
 
 #[test]
@@ -1312,9 +1358,11 @@ fn cli_ik_and_a_qp_step_on_the_dual_arm() {
 }
 
 #[test]
-fn cli_dyn_of_the_dual_arm_matches_the_library() {
+fn cli_dyn_of_the_dual_arm_is_the_kinetic_energy_of_its_links() {
     let json = cli_json(&["dyn", &dual_arm_path(), "--q", &numbers(&DUAL_Q), "--qd", &numbers(&[0.1; 15])]);
     let m = dual_arm().model;
+    let expected = urdf_mass_matrix(&urdf_rs::read_file(fixture("dual_arm.urdf")).unwrap(), &m, &DUAL_Q);
+    assert_relative_eq!(matrix(&json["mass_matrix"]), expected, epsilon = 1e-8);
     assert_relative_eq!(matrix(&json["mass_matrix"]), mass_matrix(&m, &DUAL_Q), epsilon = 1e-12);
     // No gravity unless a problem file gives it.
     assert!(json["gravity"].as_array().unwrap().iter().all(|g| g.as_f64() == Some(0.0)));

@@ -87,7 +87,7 @@ pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Ve
     for v in variants {
         prepared.push(prepare(problem, Some(&v.resolver)).map_err(|e| format!("variant `{}`: {e}", v.name))?);
     }
-    let cannot = |e: io::Error| format!("{}: cannot write the comparison: {e}", out.display());
+    let cannot = |e: io::Error| format!("cannot write the comparison: {e}");
     let mut runs = Vec::new();
     for (v, p) in variants.iter().zip(&mut prepared) {
         let log = p.play(problem, &mut |_, _| {});

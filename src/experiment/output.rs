@@ -1,9 +1,10 @@
 //! Writing a run: `trajectory.csv`, SVG plots and `summary.json`, each
 //! atomically (a temporary file renamed into place), so an interrupted run
-//! never leaves a half-written file behind.
+//! never leaves a half-written file behind, and a failed write (a full disk)
+//! leaves no temporary file either.
 
-use std::fmt::Write as _;
-use std::io;
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 use super::{Metrics, RunLog};
@@ -11,16 +12,42 @@ use crate::math::so3;
 use crate::model::Model;
 use crate::resolve::qp::World;
 
-/// Writes `content` to `path` by way of a temporary file beside it and a
-/// rename. The temporary name is unique to this process and moment, so
-/// shards on several machines sharing a folder never write the same one.
+/// An I/O error that names the file or folder it happened to.
+pub(crate) fn naming(path: &Path) -> impl Fn(io::Error) -> io::Error + Copy + '_ {
+    move |e| io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
+
+/// Writes `content` to `path` atomically (see [`write_atomically_with`]).
 pub(crate) fn write_atomically(path: &Path, content: &str) -> io::Result<()> {
+    write_atomically_with(path, |w| w.write_all(content.as_bytes()))
+}
+
+/// Writes `path` by way of a temporary file beside it, which `fill` writes
+/// through a buffer, and which is synced to disk and renamed into place, so
+/// `path` is whole or absent even after a crash. The temporary name is unique
+/// to this process and moment, so shards on several machines sharing a folder
+/// never write the same one, and it is created new: a link planted under that
+/// name is not followed. On any error the temporary file is removed, and the
+/// error names `path`.
+pub(crate) fn write_atomically_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> io::Result<()> {
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
     let name = path.file_name().map_or("out".into(), |n| n.to_string_lossy());
     let tmp = path.with_file_name(format!(".{name}.{}.{nanos}.tmp", std::process::id()));
-    std::fs::write(&tmp, content)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
+    let named = naming(path);
+    let file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(named)?;
+    let written = (|| {
+        let mut buffer = BufWriter::with_capacity(1 << 16, file);
+        fill(&mut buffer)?;
+        let file: File = buffer.into_inner().map_err(io::IntoInnerError::into_error)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    written.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
+        named(e)
     })
 }
 
@@ -35,54 +62,8 @@ pub fn write_run(
     world: &World,
     settings: serde_json::Value,
 ) -> io::Result<Metrics> {
-    std::fs::create_dir_all(dir)?;
-    let mut csv = String::from("t");
-    for j in model.joints() {
-        write!(csv, ",q_{}", j.name).ok();
-    }
-    for j in model.joints() {
-        write!(csv, ",qd_{}", j.name).ok();
-    }
-    // Where the model's base is (a base switch moves it), so that q says where
-    // every link is: position and rotation vector.
-    csv.push_str(",base_x,base_y,base_z,base_rx,base_ry,base_rz");
-    for f in &log.frames {
-        write!(csv, ",position_error_{f},orientation_error_{f}").ok();
-    }
-    for j in model.joints() {
-        write!(csv, ",tau_{}", j.name).ok();
-    }
-    for f in &log.frames {
-        write!(csv, ",manipulability_{f}").ok();
-    }
-    for g in &log.grasps {
-        let g = g.replace(' ', "_");
-        write!(csv, ",grasp_position_error_{g},grasp_orientation_error_{g}").ok();
-    }
-    csv.push_str(",min_clearance,status,detail,step_us\n");
-    for s in &log.steps {
-        write!(csv, "{}", s.t).ok();
-        for x in s.q.iter().chain(&s.qd) {
-            write!(csv, ",{x}").ok();
-        }
-        for x in s.base.translation.iter().chain(&so3::log(&s.base.rotation)) {
-            write!(csv, ",{x}").ok();
-        }
-        for (p, o) in s.position_error.iter().zip(&s.orientation_error) {
-            write!(csv, ",{p},{o}").ok();
-        }
-        for x in s.torque.iter().chain(&s.manipulability) {
-            write!(csv, ",{x}").ok();
-        }
-        for (p, o) in s.grasp_position_error.iter().zip(&s.grasp_orientation_error) {
-            write!(csv, ",{p},{o}").ok();
-        }
-        let clearance = if s.min_clearance.is_finite() { s.min_clearance.to_string() } else { String::new() };
-        // The detail says why a step was degraded or failed; it may hold commas.
-        let detail = if s.status.is_solved() { String::new() } else { format!("\"{}\"", s.status) };
-        writeln!(csv, ",{clearance},{},{detail},{:.1}", s.status.as_str(), s.step_us).ok();
-    }
-    write_atomically(&dir.join("trajectory.csv"), &csv)?;
+    std::fs::create_dir_all(dir).map_err(naming(dir))?;
+    write_atomically_with(&dir.join("trajectory.csv"), |csv| trajectory_csv(csv, model, log))?;
     for (name, svg) in super::plots::plots(model, log, world.settings.safety) {
         write_atomically(&dir.join(name), &svg)?;
     }
@@ -99,6 +80,57 @@ pub fn write_run(
     });
     write_atomically(&dir.join("summary.json"), &serde_json::to_string_pretty(&summary).expect("JSON serialises"))?;
     Ok(metrics)
+}
+
+/// `trajectory.csv`: a row per step, written as it goes.
+fn trajectory_csv(csv: &mut dyn Write, model: &Model, log: &RunLog) -> io::Result<()> {
+    write!(csv, "t")?;
+    for j in model.joints() {
+        write!(csv, ",q_{}", j.name)?;
+    }
+    for j in model.joints() {
+        write!(csv, ",qd_{}", j.name)?;
+    }
+    // Where the model's base is (a base switch moves it), so that q says where
+    // every link is: position and rotation vector.
+    write!(csv, ",base_x,base_y,base_z,base_rx,base_ry,base_rz")?;
+    for f in &log.frames {
+        write!(csv, ",position_error_{f},orientation_error_{f}")?;
+    }
+    for j in model.joints() {
+        write!(csv, ",tau_{}", j.name)?;
+    }
+    for f in &log.frames {
+        write!(csv, ",manipulability_{f}")?;
+    }
+    for g in &log.grasps {
+        let g = g.replace(' ', "_");
+        write!(csv, ",grasp_position_error_{g},grasp_orientation_error_{g}")?;
+    }
+    writeln!(csv, ",min_clearance,status,detail,step_us")?;
+    for s in &log.steps {
+        write!(csv, "{}", s.t)?;
+        for x in s.q.iter().chain(&s.qd) {
+            write!(csv, ",{x}")?;
+        }
+        for x in s.base.translation.iter().chain(&so3::log(&s.base.rotation)) {
+            write!(csv, ",{x}")?;
+        }
+        for (p, o) in s.position_error.iter().zip(&s.orientation_error) {
+            write!(csv, ",{p},{o}")?;
+        }
+        for x in s.torque.iter().chain(&s.manipulability) {
+            write!(csv, ",{x}")?;
+        }
+        for (p, o) in s.grasp_position_error.iter().zip(&s.grasp_orientation_error) {
+            write!(csv, ",{p},{o}")?;
+        }
+        let clearance = if s.min_clearance.is_finite() { s.min_clearance.to_string() } else { String::new() };
+        // The detail says why a step was degraded or failed; it may hold commas.
+        let detail = if s.status.is_solved() { String::new() } else { format!("\"{}\"", s.status) };
+        writeln!(csv, ",{clearance},{},{detail},{:.1}", s.status.as_str(), s.step_us)?;
+    }
+    Ok(())
 }
 
 /// The machine the run was on: cores and CPU model where the OS says.

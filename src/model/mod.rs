@@ -7,12 +7,15 @@
 //! exponentials along the path from the base.
 
 mod builder;
+pub mod input;
 pub mod reroot;
 pub mod spec;
 pub mod synthetic;
 pub mod urdf;
+mod urdf_outline;
 
 pub use builder::{FrameDef, JointDef, ModelBuilder, ModelError, Screw};
+pub use input::InputLimits;
 pub use reroot::{reroot, reroot_with_base, Rerooted};
 
 use nalgebra::{Matrix3, Vector3};

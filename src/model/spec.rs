@@ -16,7 +16,8 @@ use serde::Deserialize;
 use thiserror::Error;
 use toml::Spanned;
 
-use super::urdf::{load_urdf, UrdfError, UrdfOptions, UrdfRobot};
+use super::input::{read_text, InputLimits};
+use super::urdf::{load_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
 use super::{FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 use crate::experiment::Variant;
 use crate::geometry::Shape;
@@ -229,21 +230,40 @@ struct StartSpec {
 }
 
 /// Reads and validates a problem file, or imports a URDF (a file named
-/// `*.urdf`) with the default [`UrdfOptions`].
+/// `*.urdf`) with the default [`UrdfOptions`], within the default
+/// [`InputLimits`].
 pub fn load_problem(path: impl AsRef<Path>) -> Result<Problem, ProblemError> {
+    load_problem_with(path, &InputLimits::default())
+}
+
+/// [`load_problem`] within `limits`.
+pub fn load_problem_with(path: impl AsRef<Path>, limits: &InputLimits) -> Result<Problem, ProblemError> {
     let path = path.as_ref();
     if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf")) {
-        return load_urdf_problem(path, &UrdfOptions::default());
+        return load_urdf_problem_with(path, &UrdfOptions::default(), limits);
     }
-    let file = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|source| ProblemError::Io { file: file.clone(), source })?;
-    parse_problem(&src, path)
+    let src = read_problem_text(path, limits)?;
+    parse_problem_with(&src, path, limits)
+}
+
+/// The text of the problem file at `path`, within `limits`.
+pub(crate) fn read_problem_text(path: &Path, limits: &InputLimits) -> Result<String, ProblemError> {
+    read_text(path, limits.file_bytes).map_err(|source| ProblemError::Io { file: path.display().to_string(), source })
 }
 
 /// A URDF as a problem: its robot, no start, resolver, obstacles or scenario.
 pub fn load_urdf_problem(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Problem, ProblemError> {
+    load_urdf_problem_with(path, options, &InputLimits::default())
+}
+
+/// [`load_urdf_problem`] within `limits`.
+pub fn load_urdf_problem_with(
+    path: impl AsRef<Path>,
+    options: &UrdfOptions,
+    limits: &InputLimits,
+) -> Result<Problem, ProblemError> {
     let path = path.as_ref();
-    let robot = load_urdf(path, options)?;
+    let robot = load_urdf_with(path, options, limits)?;
     let tips = urdf_tips(&robot, options);
     Ok(Problem {
         path: path.to_path_buf(),
@@ -269,7 +289,13 @@ fn urdf_tips(robot: &UrdfRobot, options: &UrdfOptions) -> Vec<FrameId> {
 /// Parses and validates a problem file's text; `path` names it in errors
 /// and anchors relative includes.
 pub fn parse_problem(src: &str, path: &Path) -> Result<Problem, ProblemError> {
-    parse_nested(src, path, 0)
+    parse_problem_with(src, path, &InputLimits::default())
+}
+
+/// [`parse_problem`] within `limits`, which bound the includes and URDFs it
+/// reads and the model, bodies and scenario it builds.
+pub fn parse_problem_with(src: &str, path: &Path, limits: &InputLimits) -> Result<Problem, ProblemError> {
+    parse_nested(src, path, 0, limits)
 }
 
 /// How deep includes may nest.
@@ -277,7 +303,7 @@ const MAX_INCLUDES: usize = 8;
 
 type RobotParts = (Model, Vec<Branch>, Vec<(String, Shape)>, Vec<FrameId>);
 
-fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, ProblemError> {
+fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> Result<Problem, ProblemError> {
     let at = Locator { file: path.display().to_string(), src };
     let spec: ProblemSpec = {
         let de = toml::Deserializer::parse(src).map_err(|e| at.toml(e, String::new()))?;
@@ -298,15 +324,15 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
         }
         Some(include) => {
             let file = path.parent().unwrap_or(Path::new(".")).join(include.get_ref());
-            let src = std::fs::read_to_string(&file).map_err(|e| {
+            let src = read_text(&file, limits.file_bytes).map_err(|e| {
                 at.error(&include.span(), "include".into(), format!("cannot read {}: {e}", file.display()))
             })?;
-            Some(parse_nested(&src, &file, depth + 1)?)
+            Some(parse_nested(&src, &file, depth + 1, limits)?)
         }
         None => None,
     };
     let (model, branches, link_shapes, tips) = match (spec.robot, &base) {
-        (Some(robot), _) => build_robot(&at, path, robot)?,
+        (Some(robot), _) => build_robot(&at, path, robot, limits)?,
         (None, Some(b)) => (b.model.clone(), b.branches.clone(), Vec::new(), b.tips.clone()),
         (None, None) => {
             let msg = "missing: give a [robot] table or `include = \"robot.toml\"`".to_string();
@@ -368,6 +394,13 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
                 return Err(at.error(&span, field, msg));
             }
         };
+        if world.bodies.len() >= limits.bodies {
+            let msg = format!(
+                "more than {} bodies (link capsules and obstacles), the most a problem may have",
+                limits.bodies
+            );
+            return Err(at.error(&span, field, msg));
+        }
         world.bodies.push(Body { name: o.name.clone(), joint: None, shape });
     }
     if let Some(c) = spec.clearance {
@@ -395,7 +428,20 @@ fn parse_nested(src: &str, path: &Path, depth: usize) -> Result<Problem, Problem
         Some(sc) => {
             let (span, sc) = (sc.span(), sc.into_inner());
             let built = sc.build(&model, &start.poses);
-            Some(built.map_err(|(field, message, at_entry)| at.error(&at_entry.unwrap_or(span), field, message))?)
+            let built = built
+                .map_err(|(field, message, at_entry)| at.error(&at_entry.unwrap_or(span.clone()), field, message))?;
+            // A run keeps every step: refuse one too long to hold before it starts.
+            let steps = (built.duration() / built.dt).round() + 1.0;
+            let joint_steps = steps * model.nq() as f64;
+            if joint_steps > limits.joint_steps as f64 {
+                let msg = format!(
+                    "{steps} steps of {} joints make {joint_steps:.3e} joint-steps, more than the limit of {:.0e}",
+                    model.nq(),
+                    limits.joint_steps as f64
+                );
+                return Err(at.error(&span, "scenario.dt".into(), msg));
+            }
+            Some(built)
         }
         None => base.as_ref().and_then(|b| b.scenario.clone()),
     };
@@ -548,11 +594,16 @@ impl Locator<'_> {
 }
 
 /// The model, branches, link capsules and tips of a `[robot]` table.
-fn build_robot(at: &Locator<'_>, path: &Path, robot: Spanned<RobotSpec>) -> Result<RobotParts, ProblemError> {
+fn build_robot(
+    at: &Locator<'_>,
+    path: &Path,
+    robot: Spanned<RobotSpec>,
+    limits: &InputLimits,
+) -> Result<RobotParts, ProblemError> {
     let robot_span = robot.span();
     let robot = robot.into_inner();
     if robot.urdf.is_some() {
-        return urdf_robot(at, path, &robot_span, robot);
+        return urdf_robot(at, path, &robot_span, robot, limits);
     }
     for (key, given) in [("frames", robot.frames.is_some()), ("joint_order", robot.joint_order.is_some())] {
         if given {
@@ -570,6 +621,16 @@ fn build_robot(at: &Locator<'_>, path: &Path, robot: Spanned<RobotSpec>) -> Resu
     // Every joint's name, in file order, which is q order.
     let all: Vec<&str> =
         robot.branch.iter().flat_map(|b| &b.get_ref().joint).map(|j| j.get_ref().name.as_str()).collect();
+    // Each joint as (branch, index in it, span), to blame the first past the limit.
+    let mut written = robot
+        .branch
+        .iter()
+        .enumerate()
+        .flat_map(|(b, branch)| branch.get_ref().joint.iter().enumerate().map(move |(k, j)| (b, k, j.span())));
+    if let Some((b, k, span)) = written.nth(limits.joints) {
+        let msg = format!("{} joints, more than the {} a model may have", all.len(), limits.joints);
+        return Err(at.error(&span, format!("robot.branch[{b}].joint[{k}]"), msg));
+    }
     let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity));
     let mut branches = Vec::new();
     let mut link_shapes: Vec<(String, Shape)> = Vec::new();
@@ -603,6 +664,10 @@ fn build_robot(at: &Locator<'_>, path: &Path, robot: Spanned<RobotSpec>) -> Resu
             previous = Some(j.name.clone());
             builder = builder.joint(def);
         }
+    }
+    if let Some(past) = robot.frame.get(limits.frames) {
+        let msg = format!("{} frames, more than the {} a model may have", robot.frame.len(), limits.frames);
+        return Err(at.error(&past.span(), format!("robot.frame[{}]", limits.frames), msg));
     }
     for (k, frame) in robot.frame.iter().enumerate() {
         let f = frame.get_ref();
@@ -638,6 +703,7 @@ fn urdf_robot(
     path: &Path,
     span: &Range<usize>,
     robot: RobotSpec,
+    limits: &InputLimits,
 ) -> Result<RobotParts, ProblemError> {
     let urdf = robot.urdf.expect("called for a URDF robot");
     let written =
@@ -649,7 +715,7 @@ fn urdf_robot(
     let file = path.parent().unwrap_or(Path::new(".")).join(urdf);
     let options =
         UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity: Vector3::from(robot.gravity) };
-    let imported = load_urdf(&file, &options).map_err(|e| match e {
+    let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
         UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),
         other => at.error(span, "robot.urdf".into(), other.to_string()),
     })?;

@@ -26,10 +26,13 @@
 //!   is not supported.
 //! - `<gazebo>`, `<transmission>`, `<sensor>` and unknown elements are
 //!   ignored; mesh file names are kept in [`UrdfLink::meshes`], not loaded.
-//! - **Refused**, naming the element and its line: floating, planar and
-//!   spherical joints, a link with two parents, a joint whose parent or child
-//!   link is missing, a zero or non-finite axis or origin, a missing velocity
-//!   limit, more than one root link, a cycle, a repeated name, malformed XML.
+//! - **Refused**, in one line naming the file and the line of the element
+//!   at fault: floating, planar and spherical joints, a link with two
+//!   parents, a joint whose parent or child link is missing, a zero or
+//!   non-finite axis or origin, a missing velocity limit, more than one root
+//!   link, a cycle, a repeated name, more joints than [`InputLimits::joints`],
+//!   malformed XML (with its column), and whatever urdf-rs refuses (placed
+//!   by [`super::urdf_outline`] where urdf-rs gives no position).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -38,7 +41,9 @@ use nalgebra::{Matrix3, Vector3};
 use thiserror::Error;
 use urdf_rs::{Geometry, JointType};
 
+use super::input::{read_text, InputLimits};
 use super::spec::Branch;
+use super::urdf_outline::Outline;
 use super::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 use crate::math::{so3, Se3};
 
@@ -98,112 +103,127 @@ pub struct Mimic {
 pub enum UrdfError {
     #[error("{file}: cannot read: {source}")]
     Io { file: String, source: std::io::Error },
-    /// The URDF is at fault; the message names the element, `line` (and, for
-    /// malformed XML, `column`) places it when known.
-    #[error("{file}{}: {message}", place(.line, .column))]
-    Invalid { file: String, line: Option<usize>, column: Option<usize>, message: String },
+    /// The URDF is at fault: the message names the element, `line` places
+    /// it (the `<robot>` line for the robot as a whole), and `column` too for
+    /// malformed XML.
+    #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
+    Invalid { file: String, line: usize, column: Option<usize>, message: String },
     /// An import option (`joint_order`, `frames`, `gravity`) does not fit.
     #[error("{file}: {option}: {message}")]
     Option { file: String, option: &'static str, message: String },
 }
 
-fn place(line: &Option<usize>, column: &Option<usize>) -> String {
-    match (line, column) {
-        (Some(l), Some(c)) => format!(":{l}:{c}"),
-        (Some(l), None) => format!(":{l}"),
-        _ => String::new(),
-    }
+/// Reads and imports a URDF file within the default [`InputLimits`].
+pub fn load_urdf(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
+    load_urdf_with(path, options, &InputLimits::default())
 }
 
-/// Reads and imports a URDF file.
-pub fn load_urdf(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
+/// [`load_urdf`] within `limits`: a regular file of at most
+/// `limits.file_bytes`, with at most `limits.joints` moving joints.
+pub fn load_urdf_with(
+    path: impl AsRef<Path>,
+    options: &UrdfOptions,
+    limits: &InputLimits,
+) -> Result<UrdfRobot, UrdfError> {
     let path = path.as_ref();
-    let file = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|source| UrdfError::Io { file, source })?;
-    parse_urdf(&src, path, options)
+    let src = read_text(path, limits.file_bytes)
+        .map_err(|source| UrdfError::Io { file: path.display().to_string(), source })?;
+    parse_urdf_with(&src, path, options, limits)
 }
 
 /// Imports a URDF's text; `path` names it in errors.
 pub fn parse_urdf(src: &str, path: &Path, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
-    let at = Source { file: path.display().to_string(), src };
-    let robot = urdf_rs::read_from_string(src).map_err(|e| at.xml(&e.to_string()))?;
-    let tree = Tree::new(&at, &robot)?;
-    tree.import(&at, options)
+    parse_urdf_with(src, path, options, &InputLimits::default())
 }
 
-/// The URDF's text, to place errors by line.
-struct Source<'a> {
+/// [`parse_urdf`] with at most `limits.joints` moving joints.
+pub fn parse_urdf_with(
+    src: &str,
+    path: &Path,
+    options: &UrdfOptions,
+    limits: &InputLimits,
+) -> Result<UrdfRobot, UrdfError> {
+    let file = path.display().to_string();
+    // First the outline, which refuses malformed XML with its place (and
+    // nesting too deep for urdf-rs to read) before urdf-rs reads it.
+    let outline = Outline::parse(src).map_err(|e| {
+        let message = format!("malformed URDF: {}", e.message);
+        let xml_rs = UrdfError::Invalid { file: file.clone(), line: e.line, column: Some(e.column), message };
+        // urdf-rs's XML reader words some syntax errors better; take its
+        // message when it places one.
+        if e.too_large {
+            return xml_rs;
+        }
+        match urdf_rs::read_from_string(src) {
+            Err(other) if other.to_string().starts_with("Parse error") => {
+                let at = Source { file: file.clone(), outline: Outline::empty() };
+                at.urdf_rs(&other.to_string())
+            }
+            _ => xml_rs,
+        }
+    })?;
+    let at = Source { file, outline };
+    let robot = urdf_rs::read_from_string(src).map_err(|e| at.urdf_rs(&e.to_string()))?;
+    let tree = Tree::new(&at, &robot, limits)?;
+    tree.import(&at, options, limits)
+}
+
+/// The URDF's outline, to place errors by line.
+struct Source {
     file: String,
-    src: &'a str,
+    outline: Outline,
 }
 
-impl Source<'_> {
-    /// An error about `<tag name="name">`, at its line when it can be found.
+impl Source {
+    /// An error about `<tag name="name">`, at its line (the robot's when it
+    /// cannot be found).
     fn error(&self, tag: &str, name: &str, message: String) -> UrdfError {
-        let line = element_line(self.src, tag, name);
+        let line = self.outline.top(tag, name).map_or_else(|| self.outline.root_line(), |e| e.line);
         UrdfError::Invalid { file: self.file.clone(), line, column: None, message }
     }
 
+    /// An error about the robot as a whole, at its `<robot>` line.
     fn whole(&self, message: String) -> UrdfError {
-        UrdfError::Invalid { file: self.file.clone(), line: None, column: None, message }
+        UrdfError::Invalid { file: self.file.clone(), line: self.outline.root_line(), column: None, message }
     }
 
     fn option(&self, option: &'static str, message: String) -> UrdfError {
         UrdfError::Option { file: self.file.clone(), option, message }
     }
 
-    /// urdf-rs's error, with the line and column its XML parser reports
-    /// ("Parse error; Line: 3, Column: 7, Reason: ...") lifted to the front.
-    fn xml(&self, text: &str) -> UrdfError {
+    /// urdf-rs's refusal of a well-formed document, in one line, at the
+    /// line and column its XML parser reports ("Parse error; Line: 3,
+    /// Column: 7, Reason: ...") or else at the element it is about.
+    fn urdf_rs(&self, text: &str) -> UrdfError {
         let number = |key: &str| -> Option<usize> {
             let rest = &text[text.find(key)? + key.len()..];
             rest.trim_start().split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
         };
-        let (line, column) = (number("Line:"), number("Column:"));
+        let (line, column) = match (number("Line:"), number("Column:")) {
+            (Some(line), column) if text.starts_with("Parse error") => (line, column),
+            _ => (self.outline.locate(text), None),
+        };
         let reason = text.find("Reason:").map_or(text, |i| text[i + "Reason:".len()..].trim());
         // serde's wording for a field urdf-rs's types require.
         let reason = reason.strip_prefix("custom: ").unwrap_or(reason);
-        let message = format!("malformed URDF: {reason}");
-        UrdfError::Invalid { file: self.file.clone(), line, column: line.and(column), message }
+        let message = format!("malformed URDF: {}", in_words(reason));
+        UrdfError::Invalid { file: self.file.clone(), line, column, message }
     }
 }
 
-/// The line of the first `<tag ... name="name" ...>` in `src`. A joint must
-/// also have a `type`, which tells it from a `<transmission>`'s `<joint>`.
-fn element_line(src: &str, tag: &str, name: &str) -> Option<usize> {
-    let open = format!("<{tag}");
-    let mut from = 0;
-    while let Some(i) = src[from..].find(&open).map(|i| i + from) {
-        from = i + open.len();
-        let rest = &src[from..];
-        if !rest.starts_with(char::is_whitespace) {
-            continue;
+/// urdf-rs's wording on one line, and its reader's internal wording for an
+/// element that ends where another was expected put plainly.
+fn in_words(reason: &str) -> String {
+    let ended = reason.split_once("found EndElement(").and_then(|(_, rest)| rest.split_once(')')).map(|(tag, _)| tag);
+    match ended {
+        Some("geometry") => {
+            "<geometry> is empty: it needs one of <box>, <cylinder>, <capsule>, <sphere> or <mesh>".into()
         }
-        let head = &rest[..rest.find('>').unwrap_or(rest.len())];
-        let named = attribute(head, "name") == Some(name);
-        if named && (tag != "joint" || attribute(head, "type").is_some()) {
-            return Some(src[..i].matches('\n').count() + 1);
+        Some(tag) if reason.starts_with("Expected token") => {
+            format!("<{tag}> ends where an element or a value was expected")
         }
+        _ => reason.split_whitespace().collect::<Vec<_>>().join(" "),
     }
-    None
-}
-
-/// The value of `key="..."` (or `'...'`) in an element's opening tag.
-fn attribute<'a>(head: &'a str, key: &str) -> Option<&'a str> {
-    let mut from = 0;
-    while let Some(i) = head[from..].find(key).map(|i| i + from) {
-        from = i + key.len();
-        let preceded = head[..i].ends_with(char::is_whitespace);
-        let rest = head[from..].trim_start();
-        if let (true, Some(rest)) = (preceded, rest.strip_prefix('=')) {
-            let rest = rest.trim_start();
-            let quote = rest.chars().next()?;
-            if quote == '"' || quote == '\'' {
-                return rest[1..].split(quote).next();
-            }
-        }
-    }
-    None
 }
 
 /// The link tree of a URDF, checked: one root, one parent per link, every
@@ -221,7 +241,12 @@ struct Tree<'a> {
 }
 
 impl<'a> Tree<'a> {
-    fn new(at: &Source<'_>, robot: &'a urdf_rs::Robot) -> Result<Self, UrdfError> {
+    fn new(at: &Source, robot: &'a urdf_rs::Robot, limits: &InputLimits) -> Result<Self, UrdfError> {
+        if let Some(past) = robot.links.get(limits.frames) {
+            let message =
+                format!("{} links, more than the {} frames a model may have", robot.links.len(), limits.frames);
+            return Err(at.error("link", &past.name, format!("link `{}`: {message}", past.name)));
+        }
         let mut index: HashMap<&str, usize> = HashMap::new();
         for (i, link) in robot.links.iter().enumerate() {
             if index.insert(&link.name, i).is_some() {
@@ -232,9 +257,10 @@ impl<'a> Tree<'a> {
         let mut parent: Vec<Option<usize>> = vec![None; robot.links.len()];
         let mut children = vec![Vec::new(); robot.links.len()];
         let mut ends = Vec::with_capacity(robot.joints.len());
+        let mut names = std::collections::HashSet::new();
         for (j, joint) in robot.joints.iter().enumerate() {
             let fail = |message: String| at.error("joint", &joint.name, format!("joint `{}`: {message}", joint.name));
-            if robot.joints[..j].iter().any(|k| k.name == joint.name) {
+            if !names.insert(joint.name.as_str()) {
                 return Err(fail("the name is used twice".into()));
             }
             let unsupported = match joint.joint_type {
@@ -280,12 +306,14 @@ impl<'a> Tree<'a> {
         // Depth first, children in file order: a stack popped from the end
         // takes them reversed.
         let mut order = Vec::with_capacity(robot.links.len());
+        let mut reached = vec![false; robot.links.len()];
         let mut stack = vec![root];
         while let Some(l) = stack.pop() {
             order.push(l);
+            reached[l] = true;
             stack.extend(children[l].iter().rev().map(|&j| ends[j].1));
         }
-        if let Some(lost) = (0..robot.links.len()).find(|l| !order.contains(l)) {
+        if let Some(lost) = reached.iter().position(|r| !r) {
             let (name, root) = (&robot.links[lost].name, &robot.links[root].name);
             let message = format!("link `{name}` is not connected to the root link `{root}`; its joints form a cycle");
             return Err(at.error("link", name, message));
@@ -293,7 +321,7 @@ impl<'a> Tree<'a> {
         Ok(Self { robot, parent, children, ends, order })
     }
 
-    fn import(&self, at: &Source<'_>, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {
+    fn import(&self, at: &Source, options: &UrdfOptions, input: &InputLimits) -> Result<UrdfRobot, UrdfError> {
         let robot = self.robot;
         let n_links = robot.links.len();
         // Per link: pose at zero and the moving joint (index into robot.joints) that carries it.
@@ -316,6 +344,14 @@ impl<'a> Tree<'a> {
             };
         }
 
+        if let Some(&past) = moving.get(input.joints) {
+            let message = format!("{} moving joints, more than the {} a model may have", moving.len(), input.joints);
+            return Err(at.error(
+                "joint",
+                &robot.joints[past].name,
+                format!("joint `{}`: {message}", robot.joints[past].name),
+            ));
+        }
         let order = match &options.joint_order {
             None => moving.clone(),
             Some(names) => self.requested_order(at, &moving, &owner, names)?,
@@ -398,7 +434,7 @@ impl<'a> Tree<'a> {
     /// The moving joints in the order `names` gives, checked.
     fn requested_order(
         &self,
-        at: &Source<'_>,
+        at: &Source,
         moving: &[usize],
         owner: &[Option<usize>],
         names: &[String],
@@ -436,7 +472,7 @@ impl<'a> Tree<'a> {
     }
 
     /// The links named in `names`, checked.
-    fn requested_frames(&self, at: &Source<'_>, names: &[String]) -> Result<Vec<usize>, UrdfError> {
+    fn requested_frames(&self, at: &Source, names: &[String]) -> Result<Vec<usize>, UrdfError> {
         let links = &self.robot.links;
         let mut out: Vec<usize> = Vec::with_capacity(names.len());
         for name in names {
@@ -471,7 +507,7 @@ fn rotation_rpy(rpy: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// The joint's axis, given in its child link's frame, in the space frame.
-fn screw(at: &Source<'_>, joint: &urdf_rs::Joint, child: &Se3) -> Result<Screw, UrdfError> {
+fn screw(at: &Source, joint: &urdf_rs::Joint, child: &Se3) -> Result<Screw, UrdfError> {
     let fail = |what: &str| at.error("joint", &joint.name, format!("joint `{}`: {what}", joint.name));
     let axis = Vector3::from(joint.axis.xyz.0);
     if !axis.iter().all(|x| x.is_finite()) {
@@ -483,7 +519,7 @@ fn screw(at: &Source<'_>, joint: &urdf_rs::Joint, child: &Se3) -> Result<Screw, 
     Ok(Screw::Axis { axis: child.rotation * axis.normalize(), point: child.translation })
 }
 
-fn limits(at: &Source<'_>, joint: &urdf_rs::Joint) -> Result<Limits, UrdfError> {
+fn limits(at: &Source, joint: &urdf_rs::Joint) -> Result<Limits, UrdfError> {
     let l = &joint.limit;
     if !(l.velocity.is_finite() && l.velocity > 0.0) {
         let message = format!(
@@ -501,7 +537,7 @@ fn limits(at: &Source<'_>, joint: &urdf_rs::Joint) -> Result<Limits, UrdfError> 
 }
 
 /// A link's `<inertial>` in the space frame at the zero configuration.
-fn link_inertia(at: &Source<'_>, link: &urdf_rs::Link, pose: &Se3) -> Result<Inertia, UrdfError> {
+fn link_inertia(at: &Source, link: &urdf_rs::Link, pose: &Se3) -> Result<Inertia, UrdfError> {
     let fail = |what: String| at.error("link", &link.name, format!("link `{}`: {what}", link.name));
     let i = &link.inertial;
     let mass = i.mass.value;

@@ -49,3 +49,119 @@ pub fn trident(args: &[&str]) -> Output {
         stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
     }
 }
+
+/// A folder of its own under the system temp dir, removed on drop.
+pub struct Scratch(pub std::path::PathBuf);
+
+impl Scratch {
+    pub fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("trident-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        Scratch(dir)
+    }
+
+    /// Writes `text` to the file `name` in the folder.
+    pub fn file(&self, name: &str, text: &str) -> std::path::PathBuf {
+        let path = self.0.join(name);
+        std::fs::write(&path, text).expect("write a scratch file");
+        path
+    }
+
+    /// The folder's path as a string, joined with `name`.
+    pub fn path(&self, name: &str) -> String {
+        self.0.join(name).to_str().expect("a UTF-8 temp dir").to_string()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// How the tests run `trident` beyond its arguments.
+#[derive(Default)]
+pub struct Setting<'a> {
+    /// Kill it, and fail, after this many seconds (default 300), so a hang
+    /// cannot stall CI.
+    pub seconds: Option<u64>,
+    /// Where its standard output goes (default: a pipe the test reads).
+    pub stdout: Option<std::process::Stdio>,
+    /// Close the reading end of its standard output at once, as `| true` does.
+    pub closed_stdout: bool,
+    /// A shell line run first, in the same process (`ulimit`, `trap`).
+    pub shell: Option<&'a str>,
+    /// A command that runs `trident` (`setpriv` with its options).
+    pub under: &'a [&'a str],
+}
+
+/// Runs `trident` with `args` as `setting` says.
+pub fn trident_in(args: &[&str], setting: Setting<'_>) -> Output {
+    use std::process::{Command, Stdio};
+    let mut command = match setting.shell {
+        Some(line) => {
+            let mut c = Command::new("sh");
+            c.arg("-c").arg(format!("{line}; exec \"$0\" \"$@\"")).arg(env!("CARGO_BIN_EXE_trident"));
+            c
+        }
+        None => match setting.under {
+            [program, options @ ..] => {
+                let mut c = Command::new(program);
+                c.args(options).arg(env!("CARGO_BIN_EXE_trident"));
+                c
+            }
+            [] => Command::new(env!("CARGO_BIN_EXE_trident")),
+        },
+    };
+    command.args(args).stdin(Stdio::null()).stdout(setting.stdout.unwrap_or(Stdio::piped())).stderr(Stdio::piped());
+    let seconds = setting.seconds.unwrap_or(300);
+    let mut child = command.spawn().expect("trident starts");
+    if setting.closed_stdout {
+        drop(child.stdout.take());
+    }
+    let pid = child.id();
+    let (done, waited) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = done.send(child.wait_with_output());
+    });
+    let out = match waited.recv_timeout(std::time::Duration::from_secs(seconds)) {
+        Ok(out) => out.expect("trident ran"),
+        Err(_) => {
+            let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+            panic!("trident {args:?} took more than {seconds} s");
+        }
+    };
+    Output {
+        code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
+    }
+}
+
+/// Runs `trident` with `args` as `| true` does: the reader of its standard
+/// output has gone.
+pub fn trident_into_closed_pipe(args: &[&str]) -> Output {
+    trident_in(args, Setting { closed_stdout: true, ..Setting::default() })
+}
+
+/// Runs `trident` with `args` where no file can grow past `kib` KiB, as on
+/// a full disk: writes past it fail (EFBIG) instead of raising SIGXFSZ.
+pub fn trident_with_full_disk(args: &[&str], kib: u64) -> Output {
+    let line = format!("trap '' XFSZ; ulimit -f {}", kib * 2);
+    trident_in(args, Setting { shell: Some(&line), ..Setting::default() })
+}
+
+/// Checks that `out` is a refusal: exit status 2, nothing on standard
+/// output, one `trident: error: ...` line holding each of `words`.
+#[track_caller]
+pub fn assert_one_line_error(out: &Output, words: &[&str]) -> String {
+    assert_eq!(out.code, 2, "stdout: {}\nstderr: {}", out.stdout, out.stderr);
+    let lines: Vec<&str> = out.stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "expected one line on stderr, got\n{}", out.stderr);
+    let message = lines[0].strip_prefix("trident: error: ").unwrap_or_else(|| panic!("no prefix: {}", lines[0]));
+    for w in words {
+        assert!(message.contains(w), "{message:?} lacks {w:?}");
+    }
+    message.to_string()
+}
