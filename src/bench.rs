@@ -137,7 +137,7 @@ impl Clock {
 }
 
 /// Per-step times (µs) and what the steps returned.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct StepTimes {
     /// Steps timed (after the warm-up).
     pub steps: usize,
@@ -148,6 +148,19 @@ pub struct StepTimes {
     pub qp_steps: usize,
     pub degraded: usize,
     pub failed: usize,
+}
+
+impl StepTimes {
+    /// The median, p99 and max of `micros` (sorted here), with the counts;
+    /// all zero for no steps.
+    pub fn from_micros(micros: &mut [f64], qp_steps: usize, degraded: usize, failed: usize) -> Self {
+        if micros.is_empty() {
+            return Self::default();
+        }
+        micros.sort_by(f64::total_cmp);
+        let pick = |q: f64| micros[((micros.len() - 1) as f64 * q).round() as usize];
+        Self { steps: micros.len(), median: pick(0.5), p99: pick(0.99), max: pick(1.0), qp_steps, degraded, failed }
+    }
 }
 
 /// Runs `resolver` on each of `steps` in turn and times the steps after the
@@ -178,9 +191,7 @@ pub fn time_steps<R: Resolver + ?Sized>(
             failed += usize::from(matches!(status, Status::Failed(_)));
         }
     }
-    micros.sort_by(f64::total_cmp);
-    let pick = |q: f64| micros[((micros.len() - 1) as f64 * q).round() as usize];
-    StepTimes { steps: micros.len(), median: pick(0.5), p99: pick(0.99), max: pick(1.0), qp_steps, degraded, failed }
+    StepTimes::from_micros(&mut micros, qp_steps, degraded, failed)
 }
 
 /// The least-squares slope of ln y against ln x, one slope shared by every

@@ -244,6 +244,20 @@ fn step_wrist_with_a_target_is_solved() {
     assert_eq!((v["status"].as_str(), v["resolver"].as_str()), (Some("solved"), Some("wrist")));
     let qd = numbers(&v["qd"]);
     assert!(qd.len() == 16 && qd.iter().all(|x| x.is_finite()), "{qd:?}");
+
+    // The wrist angles are solved in closed form for the orientation after
+    // dt = 0.01 s: the target's, turned by ω dt = 1e-4 rad about z.
+    let seed: Vec<f64> = SEED.split(',').map(|x| x.parse().unwrap()).collect();
+    let next: Vec<String> = seed.iter().zip(&qd).map(|(q, v)| (q + v * 0.01).to_string()).collect();
+    let (s, c) = 1e-4f64.sin_cos();
+    let turn = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
+    let reached = fk_pose(&next.join(","), "E2");
+    for i in 0..3 {
+        for j in 0..3 {
+            let want: f64 = (0..3).map(|k| turn[i][k] * E2_START[k][j]).sum();
+            assert!((reached[i][j] - want).abs() < 1e-9, "rotation ({i}, {j}): {} vs {want}", reached[i][j]);
+        }
+    }
 }
 
 #[test]
@@ -410,13 +424,23 @@ fn step_qp_reports_levels_active_bounds_and_clearance() {
     let levels = v["levels"].as_array().expect("levels");
     assert_eq!(levels.len(), 1);
     assert_eq!(levels[0]["tasks"], serde_json::json!(["E2"]));
-    assert_eq!(levels[0]["task_residuals"]["E2"].as_f64(), levels[0]["residual"].as_f64());
+    // The task's residual is |J q̇ − V|∞, recomputed from fk's Jacobian; a
+    // one-task level's residual is its task's. Degraded: it is not zero.
+    let (twist_values, qd) = ([0.01, 0.0, 0.0, 0.0, 0.0, 0.1], numbers(&v["qd"]));
+    let jac = matrix(&json(&["fk", PROBLEM, "--q", SEED])["frames"]["E2"]["jacobian"]);
+    let worst = jac
+        .iter()
+        .zip(twist_values)
+        .map(|(row, want)| (row.iter().zip(&qd).map(|(a, b)| a * b).sum::<f64>() - want).abs())
+        .fold(0.0, f64::max);
+    let reported = levels[0]["task_residuals"]["E2"].as_f64().unwrap();
+    assert!(worst > 1e-3 && (reported - worst).abs() <= 1e-9 * worst, "reported {reported}, recomputed {worst}");
+    assert_eq!(levels[0]["residual"].as_f64(), Some(reported));
     // Bounds bind: the active-set method decides, without clarabel.
     assert_eq!(levels[0]["solver"].as_str(), Some("active set"), "{v}");
     assert_eq!(v["used_qp"].as_bool(), Some(false), "{v}");
     assert!(!v["active"].as_array().unwrap().is_empty(), "{v}");
     assert!(v["min_clearance"].as_f64().is_some_and(|d| d > 0.0), "the seed robot's links have capsules");
-    let qd = numbers(&v["qd"]);
     assert!(qd.iter().all(|x| x.abs() <= 0.02 + 1e-9), "acceleration bound broken: {qd:?}");
 
     // Already moving at the unified resolver's speed, nothing binds: solved, no QP.
@@ -440,4 +464,23 @@ fn dyn_prints_a_symmetric_mass_matrix_and_zero_gravity_in_orbit() {
     assert!(numbers(&v["gravity"]).iter().all(|&g| g == 0.0), "the seed robot works in orbit");
     assert!(numbers(&v["bias"]).iter().any(|&h| h != 0.0), "moving joints have Coriolis terms");
     assert_bad_input(&["dyn", PROBLEM, "--q", SEED, "--qd", "1,2"], &["--qd", "16"]);
+}
+
+#[test]
+fn campaign_runs_closed_loop_scenarios_and_finds_every_bound_held() {
+    let v = json(&["campaign", PROBLEM, "tree:16x2", "--scenarios", "2", "--steps", "20", "--seed", "7"]);
+    let robots = v["robots"].as_array().expect("robots");
+    assert_eq!(robots.len(), 2, "{v}");
+    assert_eq!((robots[0]["robot"].as_str(), robots[1]["robot"].as_str()), (Some("trinal16"), Some("tree 16x2")));
+    for r in robots {
+        assert_eq!((r["steps"].as_u64(), r["failed"].as_u64()), (Some(40), Some(0)), "{r}");
+        assert_eq!(r["times"]["steps"].as_u64(), Some(40), "{r}");
+        for (bound, excess) in r["excess"].as_object().expect("excess per bound") {
+            assert_eq!(excess.as_f64(), Some(0.0), "{bound} exceeded: {r}");
+        }
+        assert!(r["iterations_max"].as_u64().is_some_and(|k| k > 0), "the QP never ran: {r}");
+    }
+    // The seed robot has capsules and obstacles; its clearance is measured and kept.
+    assert!(robots[0]["min_clearance"].as_f64().is_some_and(|d| d > 0.0), "{v}");
+    assert!(robots[1]["min_clearance"].is_null());
 }

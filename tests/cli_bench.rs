@@ -49,11 +49,17 @@ fn the_scaling_json_has_times_shapes_and_exponents() {
     for (n, k) in [(16, 2), (32, 2), (32, 4)] {
         check_times(&row(n, k)["step_us"], 20);
     }
-    // Two sizes with 2 end effectors, one with 4.
+    // Two sizes with 2 end effectors, one with 4: the slope of ln(median)
+    // over ln(joints) through the two points, and pooled, the same (a count
+    // with one size has its own intercept and adds nothing to the slope).
+    let median = |n, k| row(n, k)["step_us"]["median"].as_f64().unwrap();
+    let slope = (median(32, 2) / median(16, 2)).ln() / 2f64.ln();
     let exponent = &v["exponent"];
-    assert!(exponent["per_effector_count"]["2"].as_f64().unwrap().is_finite());
+    let two = exponent["per_effector_count"]["2"].as_f64().unwrap();
+    assert!((two - slope).abs() <= 1e-12 * slope.abs().max(1.0), "exponent {two}, from the medians {slope}");
     assert_eq!(exponent["per_effector_count"].get("4"), None);
-    assert!(exponent["pooled"].as_f64().unwrap().is_finite());
+    let pooled = exponent["pooled"].as_f64().unwrap();
+    assert!((pooled - slope).abs() <= 1e-12 * slope.abs().max(1.0), "pooled {pooled}, from the medians {slope}");
 }
 
 #[test]

@@ -1,35 +1,22 @@
-//! Sweeps: the grid, resuming, sharding, the index and bad sweep tables.
+//! Sweeps: the grid, resuming, sharding, the index and bad sweep tables;
+//! and sweeps in bad environments (links out of the folder, a full disk, a
+//! copied case, a folder that cannot be written, a closed pipe).
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
+use common::{assert_one_line_error, Scratch};
 use trident::experiment::{index, run_sweep, Sweep, SweepOptions};
 use trident::ProblemError;
 
 const CABINET: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet.toml");
 
-/// A folder of its own under the system temp dir, removed on drop.
-struct Scratch(PathBuf);
-
 impl Scratch {
-    fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("trident-sweep-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        Scratch(dir)
-    }
-
     /// Writes a problem file that includes the cabinet task and adds `rest`.
     fn problem(&self, rest: &str) -> PathBuf {
-        let path = self.0.join("sweep.toml");
-        std::fs::write(&path, format!("include = {CABINET:?}\n{rest}")).expect("write problem");
-        path
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        self.file("sweep.toml", &format!("include = {CABINET:?}\n{rest}"))
     }
 }
 
@@ -149,7 +136,7 @@ fn shards_split_the_cases_and_the_index_gathers_them() {
     // `index` rebuilds the same table from the folders alone.
     let before = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     std::fs::remove_file(out.join("sweep.csv")).unwrap();
-    assert_eq!(index(&out).unwrap(), 4);
+    assert_eq!(index(&out).unwrap().rows, 4);
     assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), before);
 }
 
@@ -230,9 +217,8 @@ fn a_problem_without_a_sweep_has_none() {
 }
 
 fn trident(args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trident")).args(args).output().expect("trident runs");
-    let text = |b: Vec<u8>| String::from_utf8(b).expect("UTF-8 output");
-    (out.status.code().unwrap_or(-1), text(out.stdout), text(out.stderr))
+    let out = common::trident(args);
+    (out.code, out.stdout, out.stderr)
 }
 
 #[test]
@@ -264,4 +250,154 @@ fn the_command_line_runs_a_shard_and_rebuilds_the_index() {
             "{stderr}"
         );
     }
+}
+
+// ---------------------------------------------------------------- bad environments
+
+/// Every file name under `dir`, at any depth.
+fn every_file(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            out.extend(every_file(&path));
+        } else {
+            out.push(path.display().to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn a_case_folder_that_is_a_link_is_refused_not_followed() {
+    // A resume wrote run files into the folder a case's link pointed to.
+    let s = Scratch::new("sweep-link");
+    let sweep = load(&s.problem(&format!("{BASE}{GRID}")));
+    let out = s.0.join("out");
+    run_sweep(&sweep, &out, SweepOptions { shard: Some((1, 4)), jobs: Some(1) }).unwrap();
+    let elsewhere = s.0.join("elsewhere");
+    std::fs::create_dir(&elsewhere).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, sweep.case_dir(&out, 1)).unwrap();
+    let err = run_sweep(&sweep, &out, SweepOptions::default()).unwrap_err();
+    assert!(err.contains("case-001 is a symbolic link; a sweep writes only inside its folder"), "{err}");
+    assert!(every_file(&elsewhere).is_empty(), "nothing written through the link");
+    assert!(!sweep.case_dir(&out, 2).exists(), "nothing ran");
+
+    // A file in a case folder that is a link, such as a summary copied by
+    // linking: refused too, not read as the case's.
+    std::fs::remove_file(sweep.case_dir(&out, 1)).unwrap();
+    std::fs::create_dir(sweep.case_dir(&out, 1)).unwrap();
+    std::os::unix::fs::symlink(
+        sweep.case_dir(&out, 0).join("summary.json"),
+        sweep.case_dir(&out, 1).join("summary.json"),
+    )
+    .unwrap();
+    let err = run_sweep(&sweep, &out, SweepOptions::default()).unwrap_err();
+    assert!(err.contains("case-001/summary.json is a symbolic link"), "{err}");
+}
+
+#[test]
+fn a_full_disk_fails_each_case_in_a_line_and_leaves_no_temporary_file() {
+    // A full disk left a .trajectory.csv.*.tmp per run behind.
+    let s = Scratch::new("sweep-full");
+    let problem = s.problem(&format!("{BASE}{GRID}"));
+    let out = s.path("out");
+    let run = common::trident_with_full_disk(&["run", problem.to_str().unwrap(), "--out", &out, "--jobs", "1"], 8);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    let lines: Vec<&str> = run.stderr.lines().collect();
+    assert_eq!(lines.len(), 4, "a line per case: {}", run.stderr);
+    assert!(lines.iter().all(|l| l.starts_with("trident: case ") && l.contains("File too large")), "{}", run.stderr);
+    let files = every_file(Path::new(&out));
+    assert!(files.iter().all(|f| !f.ends_with(".tmp")), "{files:?}");
+    assert!(files.iter().all(|f| !f.ends_with("summary.json")), "no case is marked complete: {files:?}");
+}
+
+#[test]
+fn a_copied_case_folder_is_indexed_once_and_reported() {
+    // `trident index` listed a case twice when a case folder was copied.
+    let s = Scratch::new("sweep-copy");
+    let sweep = load(&s.problem(&format!("{BASE}{GRID}")));
+    let out = s.0.join("out");
+    run_sweep(&sweep, &out, SweepOptions::default()).unwrap();
+    let before = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    // Named to sort before the original, which still wins.
+    let copy = out.join("case-000 (copy of 1)");
+    assert!(std::process::Command::new("cp")
+        .arg("-r")
+        .arg(sweep.case_dir(&out, 1))
+        .arg(&copy)
+        .status()
+        .unwrap()
+        .success());
+    let (code, stdout, stderr) = trident(&["index", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stdout.starts_with("4 complete cases indexed"), "{stdout}");
+    assert_eq!(
+        stderr.trim(),
+        format!(
+            "trident: {} is not indexed: a copy of case 1 in {} (the same key values)",
+            copy.display(),
+            sweep.case_dir(&out, 1).display()
+        )
+    );
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), before, "the same table");
+
+    // A case folder of another sweep with the same number is not indexed with this one.
+    std::fs::remove_dir_all(&copy).unwrap();
+    let other = s.0.join("other");
+    let other_sweep = load(&s.problem(&format!("{BASE}{}", GRID.replace("[20.0, 50.0]", "[30.0, 50.0]"))));
+    run_sweep(&other_sweep, &other, SweepOptions { shard: Some((2, 4)), jobs: Some(1) }).unwrap();
+    std::fs::rename(other_sweep.case_dir(&other, 1), out.join("stray")).unwrap();
+    let (code, _, stderr) = trident(&["index", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("are both case 1, with other values") && stderr.contains("folders of two sweeps"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_sweep_folder_that_cannot_be_written_is_reported_with_its_cause() {
+    // A read-only sweep folder said "cannot write sweep.csv: No such file or directory".
+    let s = Scratch::new("sweep-readonly");
+    let problem = s.problem(&format!("{BASE}{GRID}"));
+    let problem = problem.to_str().unwrap();
+    let file = s.file("a-file", "");
+    let under_a_file = format!("{}/out", file.display());
+    let out = common::trident(&["run", problem, "--out", &under_a_file]);
+    let message = assert_one_line_error(&out, &["cannot create the sweep folder", "Not a directory"]);
+    assert!(!message.contains("No such file"), "{message}");
+
+    // A folder this user may not write (root may write anywhere: run as nobody).
+    let locked = s.0.join("locked");
+    std::fs::create_dir(&locked).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let nobody: &[&str] =
+        if is_root() { &["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"] } else { &[] };
+    let out = common::trident_in(
+        &["run", problem, "--out", locked.to_str().unwrap()],
+        common::Setting { under: nobody, ..common::Setting::default() },
+    );
+    assert_one_line_error(&out, &["cannot write in the sweep folder", "Permission denied"]);
+    assert!(every_file(&locked).is_empty(), "nothing written");
+}
+
+/// Whether the tests run as root, who must drop to `nobody` to meet a
+/// folder it may not write.
+fn is_root() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(2) == Some("0")))
+        .unwrap_or(false)
+}
+
+#[test]
+fn a_sweep_into_a_closed_pipe_finishes_quietly() {
+    // `trident run SWEEP | true` panicked.
+    let s = Scratch::new("sweep-pipe");
+    let problem = s.problem(&format!("{BASE}{GRID}"));
+    let out = common::trident_into_closed_pipe(&["run", problem.to_str().unwrap(), "--out", &s.path("out")]);
+    assert_eq!((out.code, out.stderr.as_str()), (0, ""));
+    assert_eq!(csv_rows(&s.0.join("out")).len(), 5, "a header and four cases");
 }

@@ -1,7 +1,12 @@
 //! The trident command line. Exit status: 0 on success, 1 when a step failed
-//! or the IK did not converge (the result is still printed), 2 on bad input,
-//! with one line on standard error saying what is wrong.
+//! or the IK did not converge (the result is still printed), 2 on bad input
+//! or output that cannot be written, with one line on standard error saying
+//! what is wrong. A closed standard output (a reader that has gone, as with
+//! `| head`) is not an error: printing stops quietly, the command finishes
+//! what it writes to files, and the status is what it would have been.
 
+use std::fmt;
+use std::io::{self, BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -17,8 +22,8 @@ use trident::kinematics::spatial_jacobian_into;
 use trident::model::spec::pose_from_rows;
 use trident::resolve::config::{ResolverKind, ResolverSpec};
 use trident::{
-    forward_kinematics, load_problem, solve_pose, FrameId, IkSettings, IkStatus, KinData, Model, PoseTarget, Problem,
-    QpResolver, Resolver, Se3, State, Status, StepResult, Target, Twist,
+    forward_kinematics, load_problem_with, solve_pose, FrameId, IkSettings, IkStatus, InputLimits, KinData, Model,
+    PoseTarget, Problem, QpResolver, Resolver, Se3, State, Status, StepResult, Target, Twist,
 };
 
 #[derive(Parser)]
@@ -26,6 +31,10 @@ use trident::{
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The largest problem file, include or URDF read, in MiB.
+    #[arg(long, global = true, default_value_t = InputLimits::default().file_bytes / trident::model::input::MIB,
+          value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
+    max_file_mib: u64,
 }
 
 #[derive(Subcommand)]
@@ -226,6 +235,78 @@ impl<E: std::fmt::Display> From<E> for Bad {
     }
 }
 
+/// Standard output through one buffer. The first write error is kept and
+/// every later write skipped, so a long output fails once and says so once,
+/// at the end, in `finish`.
+struct Output {
+    buffer: BufWriter<io::Stdout>,
+    error: Option<io::Error>,
+}
+
+/// A line of text on standard output.
+macro_rules! say {
+    ($stdout:expr, $($arg:tt)*) => { $stdout.line(format_args!($($arg)*)) };
+}
+
+impl Output {
+    fn new() -> Self {
+        Self { buffer: BufWriter::with_capacity(1 << 16, io::stdout()), error: None }
+    }
+
+    fn line(&mut self, args: fmt::Arguments<'_>) {
+        let _ = self.write_fmt(args).and_then(|()| self.write_all(b"\n"));
+    }
+
+    fn text(&mut self, text: &str) {
+        let _ = self.write_all(text.as_bytes());
+    }
+
+    /// `v` pretty-printed, written as it is serialised rather than built as
+    /// one string first.
+    fn json(&mut self, v: &Value) {
+        let _ =
+            serde_json::to_writer_pretty(&mut *self, v).map_err(io::Error::from).and_then(|()| self.write_all(b"\n"));
+    }
+
+    /// Writes what is buffered, before a long computation whose report it is.
+    fn show(&mut self) {
+        let _ = self.flush();
+    }
+
+    /// The reader has gone: a command whose product is this output can stop.
+    fn closed(&self) -> bool {
+        self.error.as_ref().is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+    }
+
+    /// Flushes; the write error to report, if any (a closed pipe is none).
+    fn finish(mut self) -> Option<io::Error> {
+        let _ = self.flush();
+        self.error.filter(|e| e.kind() != io::ErrorKind::BrokenPipe)
+    }
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if let Some(e) = &self.error {
+            return Err(e.kind().into());
+        }
+        self.buffer.write(buf).inspect_err(|e| self.error = Some(io::Error::new(e.kind(), e.to_string())))
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        if let Some(e) = &self.error {
+            return Err(e.kind().into());
+        }
+        self.buffer.flush().inspect_err(|e| self.error = Some(io::Error::new(e.kind(), e.to_string())))
+    }
+}
+
+/// One line on standard error. A standard error that cannot be written is
+/// ignored: there is nowhere left to say so.
+fn complain(args: fmt::Arguments<'_>) {
+    let _ = writeln!(io::stderr().lock(), "trident: {args}");
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -237,105 +318,120 @@ fn main() -> ExitCode {
             // clap's first line says what is wrong; the usage lines follow.
             let text = e.render().to_string();
             let line = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
-            eprintln!("trident: error: {line} (see trident --help)");
+            complain(format_args!("error: {line} (see trident --help)"));
             return ExitCode::from(2);
         }
     };
-    match run(cli.command) {
+    let limits = InputLimits { file_bytes: cli.max_file_mib * trident::model::input::MIB, ..InputLimits::default() };
+    let mut stdout = Output::new();
+    let code = match run(cli.command, &limits, &mut stdout) {
         Ok(code) => code,
         Err(Bad(msg)) => {
-            eprintln!("trident: error: {msg}");
+            complain(format_args!("error: {msg}"));
             ExitCode::from(2)
         }
+    };
+    match stdout.finish() {
+        Some(e) => {
+            complain(format_args!("error: cannot write standard output: {e}"));
+            ExitCode::from(2)
+        }
+        None => code,
     }
 }
 
-fn run(command: Command) -> Result<ExitCode, Bad> {
+fn run(command: Command, limits: &InputLimits, stdout: &mut Output) -> Result<ExitCode, Bad> {
+    let open = |path: &std::path::Path, joint_order: Option<String>| load(path, joint_order, limits);
     match command {
-        Command::Joints { problem, joint_order, json } => joints(&load(&problem, joint_order)?, json),
+        Command::Joints { problem, joint_order, json } => joints(stdout, &open(&problem, joint_order)?, json),
         Command::Fk { problem, q, frames, joint_order, json } => {
-            let p = load(&problem, joint_order)?;
+            let p = open(&problem, joint_order)?;
             let q = parse_numbers("--q", &q, Some(p.model.nq()))?;
             let frames = match frames.len() {
                 0 => p.tips.clone(),
                 _ => frames.iter().map(|f| p.model.find_frame(f)).collect::<Result<_, _>>()?,
             };
-            fk(&p.model, &q, &frames, json)
+            fk(stdout, &p.model, &q, &frames, json)
         }
         Command::Ik { problem, targets, q, joint_order, json } => {
-            let p = load(&problem, joint_order)?;
-            ik(&p, &targets, q.as_deref(), json)
+            let p = open(&problem, joint_order)?;
+            ik(stdout, &p, &targets, q.as_deref(), json)
         }
         Command::Run { problem, out, shard, jobs } => {
-            let p = load_problem(&problem)?;
+            let p = load_problem_with(&problem, limits)?;
             let out = out.unwrap_or_else(|| default_out(&problem));
-            match Sweep::load(&problem)? {
-                Some(sweep) => run_sweep_cli(&sweep, &out, SweepOptions { shard, jobs: jobs.map(usize::from) }),
+            match Sweep::load_with(&problem, limits)? {
+                Some(sweep) => run_sweep_cli(stdout, &sweep, &out, SweepOptions { shard, jobs: jobs.map(usize::from) }),
                 None if shard.is_some() => Err(Bad(format!("{}: --shard needs a [sweep]", problem.display()))),
-                None => run_problem(&p, &out),
+                None => run_problem(stdout, &p, &out),
             }
         }
         Command::Compare { problem, out } => {
-            let p = load_problem(&problem)?;
+            let p = load_problem_with(&problem, limits)?;
             let out = out.unwrap_or_else(|| default_out(&problem));
             let variants = if p.compare.is_empty() { default_variants(&p) } else { p.compare.clone() };
             let runs = trident::experiment::compare(&p, &variants, &out)?;
-            println!(
+            say!(
+                stdout,
                 "{} on {}: {} variants, written to {}\n",
                 p.model.name(),
                 problem.display(),
                 runs.len(),
                 out.display()
             );
-            print!("{}", trident::experiment::markdown(&runs));
+            stdout.text(&trident::experiment::markdown(&runs));
             Ok(ExitCode::SUCCESS)
         }
         Command::Index { dir } => {
-            let rows = trident::experiment::index(&dir).map_err(|e| Bad(format!("{}: {e}", dir.display())))?;
-            println!("{rows} complete cases indexed in {}", dir.join("sweep.csv").display());
-            Ok(ExitCode::SUCCESS)
+            let index = trident::experiment::index(&dir).map_err(|e| Bad(format!("index: {e}")))?;
+            say!(stdout, "{} complete cases indexed in {}", index.rows, dir.join("sweep.csv").display());
+            Ok(left_out(&index.left_out))
         }
         Command::Dyn { problem, q, qd, joint_order, json } => {
-            let p = load(&problem, joint_order)?;
+            let p = open(&problem, joint_order)?;
             let q = parse_numbers("--q", &q, Some(p.model.nq()))?;
             let qd = match qd {
                 Some(s) => parse_numbers("--qd", &s, Some(p.model.nq()))?,
                 None => vec![0.0; p.model.nq()],
             };
-            dynamics(&p.model, &q, &qd, json)
+            dynamics(stdout, &p.model, &q, &qd, json)
         }
         Command::Step { problem, q, qd, twists, targets, resolver, dt, joint_order, json } => {
-            let p = load(&problem, joint_order)?;
+            let p = open(&problem, joint_order)?;
             let input = StepInput { q: &q, qd: qd.as_deref(), twists: &twists, poses: &targets, dt: &dt };
-            step(&p, input, resolver, json)
+            step(stdout, &p, input, resolver, json)
         }
         Command::Campaign { robots, scenarios, steps, seed, clock, json } => {
-            campaign(robots, scenarios, steps, seed, clock.into(), json)
+            let size = CampaignSize { scenarios, steps, seed, clock: clock.into() };
+            campaign(stdout, robots, size, limits, json)
         }
         Command::BenchScaling { joints, effectors, steps, warmup, workloads, clock, json } => {
             if steps == 0 {
                 return Err(Bad("--steps must be at least 1".into()));
             }
+            let largest = if workloads { 16 } else { joints.iter().copied().max().unwrap_or(0) };
+            bench_size(largest, steps, warmup, limits)?;
             if workloads {
-                bench_workloads(steps, warmup, clock.into(), json)
+                bench_workloads(stdout, steps, warmup, clock.into(), json)
             } else {
-                bench_scaling(&joints, &effectors, steps, warmup, clock.into(), json)
+                bench_scaling(stdout, &joints, &effectors, steps, warmup, clock.into(), json)
             }
         }
     }
 }
 
 /// A problem file, or a URDF in the order `--joint-order` gives.
-fn load(path: &std::path::Path, joint_order: Option<String>) -> Result<Problem, Bad> {
-    let Some(order) = joint_order else { return Ok(load_problem(path)?) };
+fn load(path: &std::path::Path, joint_order: Option<String>, limits: &InputLimits) -> Result<Problem, Bad> {
+    let Some(order) = joint_order else { return Ok(load_problem_with(path, limits)?) };
     if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf")) {
         return Err(Bad("--joint-order applies to a .urdf file; a problem file gives `joint_order` in [robot]".into()));
     }
     let joint_order = Some(order.split(',').map(|s| s.trim().to_string()).collect());
-    Ok(trident::load_urdf_problem(path, &trident::UrdfOptions { joint_order, ..Default::default() })?)
+    let options = trident::UrdfOptions { joint_order, ..Default::default() };
+    Ok(trident::model::spec::load_urdf_problem_with(path, &options, limits)?)
 }
 
-fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
+fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, Bad> {
     let m = &p.model;
     if json {
         let joints: Vec<Value> = m
@@ -346,15 +442,16 @@ fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
                        "upper": j.limits.upper, "velocity": j.limits.velocity})
             })
             .collect();
-        print_json(&json!({"joints": joints, "frames": m.frame_names()}));
+        stdout.json(&json!({"joints": joints, "frames": m.frame_names()}));
     } else {
-        println!("{} — {} joints", m.name(), m.nq());
+        say!(stdout, "{} — {} joints", m.name(), m.nq());
         for b in &p.branches {
-            println!("{}:", b.name);
+            say!(stdout, "{}:", b.name);
             for &i in &b.joints {
                 let j = m.joint(i);
                 let l = &j.limits;
-                println!(
+                say!(
+                    stdout,
                     "  q[{i:>2}] {:<8} {:<9} [{:>7.3}, {:>7.3}]  |v| ≤ {}",
                     j.name,
                     j.kind.as_str(),
@@ -364,12 +461,12 @@ fn joints(p: &Problem, json: bool) -> Result<ExitCode, Bad> {
                 );
             }
         }
-        println!("frames: {}", m.frame_names().join(", "));
+        say!(stdout, "frames: {}", m.frame_names().join(", "));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn fk(m: &Model, q: &[f64], shown: &[FrameId], json: bool) -> Result<ExitCode, Bad> {
+fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bool) -> Result<ExitCode, Bad> {
     let mut data = KinData::new(m);
     forward_kinematics(m, &mut data, q);
     let finite = |g: &Se3| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite());
@@ -388,19 +485,19 @@ fn fk(m: &Model, q: &[f64], shown: &[FrameId], json: bool) -> Result<ExitCode, B
             frames.insert(frame.name.clone(), json!({"pose": rows, "jacobian": jrows}));
         } else {
             let p = data.frame_pose(f).translation;
-            println!("{:<4} position [{:.6}, {:.6}, {:.6}]", frame.name, p.x, p.y, p.z);
+            say!(stdout, "{:<4} position [{:.6}, {:.6}, {:.6}]", frame.name, p.x, p.y, p.z);
             for i in 0..3 {
-                println!("     rotation [{:>9.6} {:>9.6} {:>9.6}]", pose[(i, 0)], pose[(i, 1)], pose[(i, 2)]);
+                say!(stdout, "     rotation [{:>9.6} {:>9.6} {:>9.6}]", pose[(i, 0)], pose[(i, 1)], pose[(i, 2)]);
             }
         }
     }
     if json {
-        print_json(&json!({ "frames": frames }));
+        stdout.json(&json!({ "frames": frames }));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn ik(p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result<ExitCode, Bad> {
+fn ik(stdout: &mut Output, p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result<ExitCode, Bad> {
     let m = &p.model;
     let targets: Vec<PoseTarget> = if targets.is_empty() {
         if p.start.poses.is_empty() {
@@ -422,12 +519,12 @@ fn ik(p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result
     };
     let sol = solve_pose(m, &targets, &seed, &IkSettings::default());
     if json {
-        print_json(&json!({"q": sol.q, "status": sol.status.as_str(), "residual": sol.residual,
+        stdout.json(&json!({"q": sol.q, "status": sol.status.as_str(), "residual": finite_or_null(sol.residual),
                            "iterations": sol.iterations}));
     } else {
-        println!("status   {} after {} iterations", sol.status.as_str(), sol.iterations);
-        println!("residual {:.3e} (largest position m / orientation rad error)", sol.residual);
-        println!("q        {}", join(&sol.q));
+        say!(stdout, "status   {} after {} iterations", sol.status.as_str(), sol.iterations);
+        say!(stdout, "residual {} (largest position m / orientation rad error)", number(sol.residual));
+        say!(stdout, "q        {}", join(&sol.q));
     }
     Ok(if sol.status == IkStatus::Converged { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
@@ -441,7 +538,13 @@ struct StepInput<'a> {
     dt: &'a str,
 }
 
-fn step(p: &Problem, input: StepInput<'_>, kind: Option<ResolverArg>, json: bool) -> Result<ExitCode, Bad> {
+fn step(
+    stdout: &mut Output,
+    p: &Problem,
+    input: StepInput<'_>,
+    kind: Option<ResolverArg>,
+    json: bool,
+) -> Result<ExitCode, Bad> {
     let m = &p.model;
     let q = parse_numbers("--q", input.q, Some(m.nq()))?;
     let qd = match input.qd {
@@ -502,17 +605,18 @@ fn step(p: &Problem, input: StepInput<'_>, kind: Option<ResolverArg>, json: bool
         result.status
     };
     if json {
-        print_json(&Value::Object(out));
+        stdout.json(&Value::Object(out));
     } else {
-        println!("status   {}", out["detail"].as_str().unwrap_or_default());
-        println!("qd       {}", join(&qd_of(&out)));
+        say!(stdout, "status   {}", out["detail"].as_str().unwrap_or_default());
+        say!(stdout, "qd       {}", join(&qd_of(&out)));
         if let Some(levels) = out.get("levels").and_then(Value::as_array) {
             for (k, l) in levels.iter().enumerate() {
-                println!(
-                    "level {} {} residual {:.3e} ({})",
+                say!(
+                    stdout,
+                    "level {} {} residual {} ({})",
                     k + 1,
                     l["tasks"],
-                    l["residual"].as_f64().unwrap_or(f64::NAN),
+                    l["residual"].as_f64().map_or("null".into(), number),
                     l["solver"].as_str().unwrap_or_default()
                 );
             }
@@ -579,7 +683,7 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
 }
 
 /// Plays the scenario from the IK of the start poses and writes the run.
-fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
+fn run_problem(stdout: &mut Output, p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     let m = &p.model;
     let mut prepared = prepare(p, None)?;
     let scenario = prepared.scenario;
@@ -594,8 +698,9 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     });
     bar.finish_and_clear();
     let metrics = trident::experiment::write_run(out, m, &log, &p.world, prepared.settings(p))
-        .map_err(|e| Bad(format!("{}: cannot write the run: {e}", out.display())))?;
-    println!(
+        .map_err(|e| Bad(format!("cannot write the run: {e}")))?;
+    say!(
+        stdout,
         "{} with the {} resolver: {} steps of {} s, written to {}",
         m.name(),
         log.resolver,
@@ -603,13 +708,20 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
         scenario.dt,
         out.display()
     );
-    println!(
+    say!(
+        stdout,
         "{:<6} {:>12} {:>12} {:>12} {:>12} {:>10}",
-        "frame", "max pos m", "rms pos m", "max rot rad", "rms rot rad", "min manip"
+        "frame",
+        "max pos m",
+        "rms pos m",
+        "max rot rad",
+        "rms rot rad",
+        "min manip"
     );
     for (name, f) in &metrics.frames {
         let g = |k: &str| f[k].as_f64().unwrap_or(f64::NAN);
-        println!(
+        say!(
+            stdout,
             "{name:<6} {:>12.3e} {:>12.3e} {:>12.3e} {:>12.3e} {:>10.4}",
             g("max_position_error"),
             g("rms_position_error"),
@@ -621,7 +733,7 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
     for (name, g) in &metrics.grasps {
         let (p, o) = (g["max_position_error"].as_f64(), g["max_orientation_error"].as_f64());
         let (p, o) = (p.unwrap_or(f64::NAN), o.unwrap_or(f64::NAN));
-        println!("grasp {name}: held to {p:.3e} m and {o:.3e} rad at worst");
+        say!(stdout, "grasp {name}: held to {p:.3e} m and {o:.3e} rad at worst");
     }
     let line = |v: &Violations| {
         let (p, s, a) = (&v.position, &v.velocity, &v.acceleration);
@@ -630,32 +742,41 @@ fn run_problem(p: &Problem, out: &std::path::Path) -> Result<ExitCode, Bad> {
             p.count, p.worst, s.count, s.worst, a.count, a.worst
         )
     };
-    println!("limit violations: {}", line(&metrics.violations));
+    say!(stdout, "limit violations: {}", line(&metrics.violations));
     if let Some(free) = &metrics.free_joints {
-        println!("free joints past their limits (no actuator holds them): {}", line(free));
+        say!(stdout, "free joints past their limits (no actuator holds them): {}", line(free));
     }
-    println!(
-        "torque peak {:.3} rms {:.3}; min clearance {}; steps degraded {} failed {}; step time median {:.1} µs p99 {:.1} µs",
+    say!(
+        stdout,
+        "torque peak {:.3} rms {:.3}; min clearance {}; steps degraded {} failed {} clarabel {}; step time median {:.1} µs p99 {:.1} µs",
         metrics.torque.peak,
         metrics.torque.rms,
         metrics.min_clearance.map_or("none".into(), |d| format!("{d:.4} m")),
         metrics.steps.degraded,
         metrics.steps.failed,
+        metrics.steps.clarabel,
         metrics.step_time_us.median,
         metrics.step_time_us.p99
     );
     if let Some(why) = &log.stopped {
-        eprintln!("trident: the run stopped early: {why}");
+        complain(format_args!("the run stopped early: {why}"));
     }
     Ok(if metrics.steps.failed > 0 || log.stopped.is_some() { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 /// Runs the sweep's cases not yet complete and says what it did.
-fn run_sweep_cli(sweep: &Sweep, out: &std::path::Path, options: SweepOptions) -> Result<ExitCode, Bad> {
+fn run_sweep_cli(
+    stdout: &mut Output,
+    sweep: &Sweep,
+    out: &std::path::Path,
+    options: SweepOptions,
+) -> Result<ExitCode, Bad> {
     let shard = options.shard.map_or(String::new(), |(k, n)| format!(" (shard {k}/{n})"));
-    println!("sweep of {} cases{shard} into {}", sweep.len(), out.display());
+    say!(stdout, "sweep of {} cases{shard} into {}", sweep.len(), out.display());
+    stdout.show();
     let done = trident::experiment::run_sweep(sweep, out, options)?;
-    println!(
+    say!(
+        stdout,
         "{} cases: {} run, {} already complete, {} could not be written; {} complete cases in {}",
         done.cases,
         done.ran,
@@ -665,9 +786,22 @@ fn run_sweep_cli(sweep: &Sweep, out: &std::path::Path, options: SweepOptions) ->
         out.join("sweep.csv").display()
     );
     for (case, why) in &done.failed {
-        eprintln!("trident: case {case}: {why}");
+        complain(format_args!("case {case}: {why}"));
     }
-    Ok(if done.failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    let code = left_out(&done.left_out);
+    Ok(if done.failed.is_empty() { code } else { ExitCode::from(1) })
+}
+
+/// Reports the folders an index left out; exit status 1 if there are any.
+fn left_out(folders: &[(PathBuf, String)]) -> ExitCode {
+    for (folder, why) in folders {
+        complain(format_args!("{} is not indexed: {why}", folder.display()));
+    }
+    if folders.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }
 
 /// `runs/<problem file name>`.
@@ -687,7 +821,7 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     }
 }
 
-fn dynamics(m: &Model, q: &[f64], qd: &[f64], json: bool) -> Result<ExitCode, Bad> {
+fn dynamics(stdout: &mut Output, m: &Model, q: &[f64], qd: &[f64], json: bool) -> Result<ExitCode, Bad> {
     let n = m.nq();
     let mut data = DynData::new(m);
     let mut mass = DMatrix::zeros(n, n);
@@ -701,14 +835,14 @@ fn dynamics(m: &Model, q: &[f64], qd: &[f64], json: bool) -> Result<ExitCode, Ba
     }
     if json {
         let rows: Vec<Vec<f64>> = (0..n).map(|i| mass.row(i).iter().copied().collect()).collect();
-        print_json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity}));
+        stdout.json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity}));
     } else {
-        println!("mass matrix (kg m^2, kg m, kg):");
+        say!(stdout, "mass matrix (kg m^2, kg m, kg):");
         for i in 0..n {
-            println!("  {}", (0..n).map(|j| format!("{:>9.4}", mass[(i, j)])).collect::<Vec<_>>().join(" "));
+            say!(stdout, "  {}", (0..n).map(|j| format!("{:>9.4}", mass[(i, j)])).collect::<Vec<_>>().join(" "));
         }
-        println!("bias    {}", join(&bias));
-        println!("gravity {}", join(&gravity));
+        say!(stdout, "bias    {}", join(&bias));
+        say!(stdout, "gravity {}", join(&gravity));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -770,16 +904,39 @@ fn finite_or_null(x: f64) -> Value {
     }
 }
 
+/// A number in text as JSON has it: `null` when it is not finite.
+fn number(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3e}")
+    } else {
+        "null".into()
+    }
+}
+
 fn join(v: &[f64]) -> String {
     v.iter().map(|x| format!("{x:.6}")).collect::<Vec<_>>().join(",")
 }
 
-fn print_json(v: &Value) {
-    println!("{}", serde_json::to_string_pretty(v).expect("JSON values always serialise"));
+/// Refuses, before anything is built, a benchmark larger than a model may
+/// be or than its recorded loop can hold.
+fn bench_size(joints: usize, steps: usize, warmup: usize, limits: &InputLimits) -> Result<(), Bad> {
+    if joints > limits.joints {
+        return Err(Bad(format!("--joints {joints}: more than the {} joints a model may have", limits.joints)));
+    }
+    let joint_steps = (steps as f64 + warmup as f64) * joints as f64;
+    if joint_steps > limits.joint_steps as f64 {
+        return Err(Bad(format!(
+            "--steps {steps} and --warmup {warmup} on {joints} joints make {joint_steps:.3e} joint-steps to record, \
+             more than the limit of {:.0e}",
+            limits.joint_steps as f64
+        )));
+    }
+    Ok(())
 }
 
 /// The scaling table: the QP step on a synthetic tree per size.
 fn bench_scaling(
+    stdout: &mut Output,
     joints: &[usize],
     effectors: &[usize],
     steps: usize,
@@ -789,7 +946,43 @@ fn bench_scaling(
 ) -> Result<ExitCode, Bad> {
     use trident::bench;
     use trident::model::synthetic;
-    let rows = bench::scaling(joints, effectors, warmup, steps, clock);
+    if !json {
+        say!(
+            stdout,
+            "QP step on synthetic trees: level 1 tracks each end effector's pose (6 rows each), free motion; \
+             {steps} steps of {} s after {warmup} of warm-up",
+            bench::DT
+        );
+        say!(stdout, "{:>6} {:>9}  {:<12} {}", "joints", "effectors", "trunk+k×m", TIMES_HEADER);
+    }
+    // Size by size, each row shown as it is measured; a reader that has gone ends the work.
+    let mut rows = Vec::new();
+    'sizes: for &n in joints {
+        for &k in effectors {
+            if stdout.closed() {
+                break 'sizes;
+            }
+            let r = bench::scaling(&[n], &[k], warmup, steps, clock).remove(0);
+            if !json {
+                match (r.shape, r.times) {
+                    (Some(s), Some(t)) => {
+                        let shape = format!("{}+{}×{}", s.trunk, s.branches, s.joints_per_branch);
+                        say!(stdout, "{:>6} {:>9}  {shape:<12} {}", r.joints, r.effectors, times_row(&t));
+                    }
+                    _ => say!(
+                        stdout,
+                        "{:>6} {:>9}  skipped: fewer than {} joints per branch with a trunk of {}",
+                        r.joints,
+                        r.effectors,
+                        synthetic::MIN_BRANCH,
+                        synthetic::MIN_TRUNK
+                    ),
+                }
+                stdout.show();
+            }
+            rows.push(r);
+        }
+    }
     let (each, all) = bench::scaling_exponents(&rows);
     let failed = rows.iter().filter_map(|r| r.times).any(|t| t.failed > 0);
     if json {
@@ -803,51 +996,54 @@ fn bench_scaling(
             })
             .collect();
         let each: Map<String, Value> = each.iter().map(|(k, e)| (k.to_string(), json!(e))).collect();
-        print_json(&json!({"steps": steps, "warmup": warmup, "rows": rows,
+        stdout.json(&json!({"steps": steps, "warmup": warmup, "rows": rows,
                            "exponent": {"per_effector_count": each, "pooled": all}}));
     } else {
-        println!(
-            "QP step on synthetic trees: level 1 tracks each end effector's pose (6 rows each), free motion; \
-             {steps} steps of {} s after {warmup} of warm-up",
-            bench::DT
-        );
-        println!("{:>6} {:>9}  {:<12} {}", "joints", "effectors", "trunk+k×m", TIMES_HEADER);
-        for r in &rows {
-            match (r.shape, r.times) {
-                (Some(s), Some(t)) => {
-                    let shape = format!("{}+{}×{}", s.trunk, s.branches, s.joints_per_branch);
-                    println!("{:>6} {:>9}  {shape:<12} {}", r.joints, r.effectors, times_row(&t));
-                }
-                _ => println!(
-                    "{:>6} {:>9}  skipped: fewer than {} joints per branch with a trunk of {}",
-                    r.joints,
-                    r.effectors,
-                    synthetic::MIN_BRANCH,
-                    synthetic::MIN_TRUNK
-                ),
-            }
-        }
-        println!("exponent of the median step time in the number of joints (least squares, log-log):");
+        say!(stdout, "exponent of the median step time in the number of joints (least squares, log-log):");
         for (k, e) in &each {
-            println!("  {k:>2} end effectors: {e:.2}");
+            say!(stdout, "  {k:>2} end effectors: {e:.2}");
         }
         match all {
-            Some(e) => println!("  all counts (one slope, an intercept per count): {e:.2}"),
-            None => println!("  none: it needs two sizes with the same end-effector count"),
+            Some(e) => say!(stdout, "  all counts (one slope, an intercept per count): {e:.2}"),
+            None => say!(stdout, "  none: it needs two sizes with the same end-effector count"),
         }
     }
     Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 /// Every resolver on the seed robot, at the states of its regime's reference loop.
-fn bench_workloads(steps: usize, warmup: usize, clock: trident::bench::Clock, json: bool) -> Result<ExitCode, Bad> {
+fn bench_workloads(
+    stdout: &mut Output,
+    steps: usize,
+    warmup: usize,
+    clock: trident::bench::Clock,
+    json: bool,
+) -> Result<ExitCode, Bad> {
     use trident::bench::{self, StepTimes, Workload};
+    if !json {
+        say!(
+            stdout,
+            "every resolver on the seed robot at the states of each regime's reference loop \
+             (free: Eq. 7; binding: the QP tracking only); {steps} steps of {} s after {warmup} of warm-up",
+            bench::DT
+        );
+        say!(stdout, "{:<46} {}", "workload", TIMES_HEADER);
+    }
     let seed = bench::SeedBench::new();
     let mut timed: Vec<(Workload, StepTimes)> = Vec::new();
-    for regime in bench::Regime::ALL {
+    'regimes: for regime in bench::Regime::ALL {
         let loop_steps = seed.trajectory(regime, warmup + steps);
         for w in Workload::all().into_iter().filter(|w| w.regime == regime) {
-            timed.push((w, seed.time(w, &loop_steps, warmup, clock)));
+            // Each row shown as it is measured; a reader that has gone ends the work.
+            if stdout.closed() {
+                break 'regimes;
+            }
+            let t = seed.time(w, &loop_steps, warmup, clock);
+            if !json {
+                say!(stdout, "{:<46} {}", w.name(), times_row(&t));
+                stdout.show();
+            }
+            timed.push((w, t));
         }
     }
     let median = |w: Workload| timed.iter().find(|(v, _)| *v == w).map(|(_, t)| t.median);
@@ -856,32 +1052,29 @@ fn bench_workloads(steps: usize, warmup: usize, clock: trident::bench::Clock, js
     let failed = timed.iter().any(|(_, t)| t.failed > 0);
     if json {
         let rows: Vec<Value> = timed.iter().map(|(w, t)| json!({"workload": w.name(), "step_us": t})).collect();
-        print_json(&json!({"steps": steps, "warmup": warmup, "workloads": rows, "full_free_over_dense_dls": ratio}));
-    } else {
-        println!(
-            "every resolver on the seed robot at the states of each regime's reference loop \
-             (free: Eq. 7; binding: the QP tracking only); {steps} steps of {} s after {warmup} of warm-up",
-            bench::DT
-        );
-        println!("{:<46} {}", "workload", TIMES_HEADER);
-        for (w, t) in &timed {
-            println!("{:<46} {}", w.name(), times_row(t));
-        }
-        if let Some(r) = ratio {
-            println!("full QP workload (both tasks, 3 strict levels, limits, 4 obstacles), free: median {r:.1}× the dense DLS step's");
-        }
+        stdout.json(&json!({"steps": steps, "warmup": warmup, "workloads": rows, "full_free_over_dense_dls": ratio}));
+    } else if let Some(r) = ratio {
+        say!(stdout, "full QP workload (both tasks, 3 strict levels, limits, 4 obstacles), free: median {r:.1}× the dense DLS step's");
     }
     Ok(if failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
-fn campaign(
-    robots: Vec<String>,
+/// How much `trident campaign` runs, and what it times with.
+struct CampaignSize {
     scenarios: usize,
     steps: usize,
     seed: u64,
     clock: trident::bench::Clock,
+}
+
+fn campaign(
+    stdout: &mut Output,
+    robots: Vec<String>,
+    size: CampaignSize,
+    limits: &InputLimits,
     json: bool,
 ) -> Result<ExitCode, Bad> {
+    let CampaignSize { scenarios, steps, seed, clock } = size;
     use trident::experiment::campaign::{campaign, Robot};
     const DEFAULT: [&str; 5] =
         ["problems/trinal16.toml", "problems/cabinet_compare.toml", "problems/carry.toml", "tree:32x4", "tree:64x8"];
@@ -896,7 +1089,7 @@ fn campaign(
                 Robot::tree(joints, effectors)
                     .ok_or_else(|| Bad(format!("`{name}`: too few joints for a 6-joint branch per end effector")))?
             }
-            None => Robot::from_problem(&load_problem(name)?)?,
+            None => Robot::from_problem(&load_problem_with(std::path::Path::new(name), limits)?)?,
         };
         built.push(robot);
     }
@@ -912,10 +1105,11 @@ fn campaign(
     bar.finish_and_clear();
     let clean = reports.iter().all(|r| r.failed == 0 && r.excess.none());
     if json {
-        print_json(&json!({"scenarios": scenarios, "steps": steps, "seed": seed, "robots": reports}));
+        stdout.json(&json!({"scenarios": scenarios, "steps": steps, "seed": seed, "robots": reports}));
     } else {
-        println!("{scenarios} scenarios of {steps} steps per robot, seed {seed}");
-        println!(
+        say!(stdout, "{scenarios} scenarios of {steps} steps per robot, seed {seed}");
+        say!(
+            stdout,
             "{:<18} {:>6} {:>8} {:>6} {:>8} {:>9} {:>8} {:>10} {:>11} {:>10} {:>9} {:>9}",
             "robot",
             "joints",
@@ -931,11 +1125,11 @@ fn campaign(
             "max µs"
         );
         for r in &reports {
-            let e = &r.excess;
-            let worst =
-                [e.velocity, e.position, e.acceleration, e.damper, e.free_torque].into_iter().fold(0.0, f64::max);
-            println!(
-                "{:<18} {:>6} {:>8} {:>6} {:>8} {:>9} {:>8} {:>10.1e} {:>11} {:>10.1} {:>9.1} {:>9.1}",
+            let (_, worst) = r.excess.worst();
+            let worst = if worst == 0.0 { "0".to_string() } else { format!("{worst:.1e}") };
+            say!(
+                stdout,
+                "{:<18} {:>6} {:>8} {:>6} {:>8} {:>9} {:>8} {:>10} {:>11} {:>10.1} {:>9.1} {:>9.1}",
                 r.robot,
                 r.joints,
                 r.steps,
@@ -949,6 +1143,21 @@ fn campaign(
                 r.times.p99,
                 r.times.max
             );
+        }
+        for r in &reports {
+            for (kind, incident) in [("first failure", &r.first_failure), ("worst excess", &r.worst_excess)] {
+                if let Some(i) = incident {
+                    say!(
+                        stdout,
+                        "{}: {kind} in scenario {} at step {}: {} (alone: --scenarios 1 --steps {steps} --seed {})",
+                        r.robot,
+                        i.scenario,
+                        i.step,
+                        i.what,
+                        i.seed
+                    );
+                }
+            }
         }
     }
     Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(1) })

@@ -23,4 +23,4 @@ pub use runner::{
     run_scenario, run_scenario_switching, run_scenario_with, FreeSpan, ResolverFactory, RunLog, StepRecord,
 };
 pub use snapshots::snapshots;
-pub use sweep::{index, run_sweep, Case, Sweep, SweepOptions, SweepOutcome};
+pub use sweep::{index, run_sweep, Case, Index, Sweep, SweepOptions, SweepOutcome};

@@ -14,8 +14,13 @@
 //! written in this file, not only in one it includes.
 //! Cases are numbered with the last key varying fastest. A case folder is
 //! complete when its `summary.json` exists, because that file is written last.
+//!
+//! A sweep writes only inside its folder: a case folder or file that is a
+//! symbolic link is refused before anything runs, not followed, and the
+//! index reads none.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::OpenOptions;
 use std::io;
 use std::path::{Path, PathBuf};
 
@@ -25,10 +30,11 @@ use serde::Deserialize;
 use serde_json::{json, Map, Value as Json};
 use toml::{Spanned, Value};
 
-use super::output::{write_atomically, write_run};
+use super::output::{naming, write_atomically, write_run};
 use super::play::prepare;
 use super::table;
-use crate::model::spec::{error_at, parse_problem, Problem, ProblemError};
+use crate::model::input::InputLimits;
+use crate::model::spec::{error_at, parse_problem_with, read_problem_text, Problem, ProblemError};
 
 /// Grids larger than this are almost surely a mistake in the file.
 const MAX_CASES: usize = 100_000;
@@ -41,6 +47,8 @@ pub struct Sweep {
     /// The file without its `[sweep]` table.
     base: toml::Table,
     keys: Vec<SweepKey>,
+    /// What each case's problem may read and build.
+    limits: InputLimits,
 }
 
 #[derive(Clone, Debug)]
@@ -73,15 +81,23 @@ struct SweepOnly {
 impl Sweep {
     /// The sweep of the problem file at `path`, or `None` if it has none.
     pub fn load(path: &Path) -> Result<Option<Sweep>, ProblemError> {
-        let src = std::fs::read_to_string(path)
-            .map_err(|source| ProblemError::Io { file: path.display().to_string(), source })?;
-        Self::parse(&src, path)
+        Self::load_with(path, &InputLimits::default())
+    }
+
+    /// [`Sweep::load`], each case within `limits`.
+    pub fn load_with(path: &Path, limits: &InputLimits) -> Result<Option<Sweep>, ProblemError> {
+        Self::parse_with(&read_problem_text(path, limits)?, path, limits)
     }
 
     /// The sweep in `src`, the text of `path`. The file must be a valid
     /// problem on its own, and every case must be one too.
     pub fn parse(src: &str, path: &Path) -> Result<Option<Sweep>, ProblemError> {
-        parse_problem(src, path)?;
+        Self::parse_with(src, path, &InputLimits::default())
+    }
+
+    /// [`Sweep::parse`], each case within `limits`.
+    pub fn parse_with(src: &str, path: &Path, limits: &InputLimits) -> Result<Option<Sweep>, ProblemError> {
+        parse_problem_with(src, path, limits)?;
         let fail = |offset: usize, field: String, message: String| error_at(path, src, offset, field, message);
         let only: SweepOnly = toml::from_str(src).map_err(|e| fail(0, "sweep".into(), e.message().to_string()))?;
         let Some(table) = only.sweep else { return Ok(None) };
@@ -122,7 +138,7 @@ impl Sweep {
                 return Err(fail(k.offset, format!("sweep.\"{}\"", k.path), msg));
             }
         }
-        let sweep = Sweep { path: path.to_path_buf(), src: src.to_string(), base, keys };
+        let sweep = Sweep { path: path.to_path_buf(), src: src.to_string(), base, keys, limits: *limits };
         for index in 0..sweep.len() {
             sweep.problem(&sweep.case(index))?;
         }
@@ -163,7 +179,7 @@ impl Sweep {
             set(&mut root, path, value.clone()).map_err(|m| self.blame(k, value, m))?;
         }
         let text = toml::to_string(&root).expect("a TOML table serialises");
-        parse_problem(&text, &self.path).map_err(|e| match e {
+        parse_problem_with(&text, &self.path, &self.limits).map_err(|e| match e {
             ProblemError::Invalid { field, message, .. } => {
                 // Blame the key that sets the field, else the first key.
                 let key = self.keys.iter().zip(&case.params).find(|(k, _)| field.starts_with(k.path.as_str()));
@@ -249,6 +265,8 @@ pub struct SweepOutcome {
     pub failed: Vec<(usize, String)>,
     /// Complete cases now in `sweep.csv`, from every shard.
     pub indexed: usize,
+    /// Case folders the index left out, with why (see [`Index::left_out`]).
+    pub left_out: Vec<(PathBuf, String)>,
 }
 
 /// Runs the cases of `sweep` (of one shard) not yet complete in `out`, in
@@ -260,11 +278,17 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
         return Err(format!("shard {k}/{n}: K must be between 1 and N"));
     }
     let cases: Vec<Case> = (0..sweep.len()).filter(|i| i % n == k - 1).map(|i| sweep.case(i)).collect();
-    let mut todo = Vec::new();
+    let mut problems = Vec::new();
     for case in &cases {
         let problem = sweep.problem(case).map_err(|e| e.to_string())?;
         prepare(&problem, None).map_err(|e| format!("case {} ({}): {e}", case.index, case.params_json()))?;
+        problems.push(problem);
+    }
+    writable(out)?;
+    let mut todo = Vec::new();
+    for (case, problem) in cases.iter().zip(problems) {
         let dir = sweep.case_dir(out, case.index);
+        inside(&dir)?;
         match recorded_params(&dir) {
             Some(p) if p == case.params_json() => continue, // complete
             Some(p) => {
@@ -273,6 +297,9 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
             }
             None => todo.push((case, problem)),
         }
+    }
+    for (case, _) in &todo {
+        remove_temporaries(&sweep.case_dir(out, case.index));
     }
     let mut outcome = SweepOutcome { cases: cases.len(), skipped: cases.len() - todo.len(), ..Default::default() };
     let pool =
@@ -297,8 +324,65 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
             Err(e) => outcome.failed.push((index, e.to_string())),
         }
     }
-    outcome.indexed = index(out).map_err(|e| format!("{}: cannot write sweep.csv: {e}", out.display()))?;
+    let indexed = index(out).map_err(|e| format!("cannot write the index: {e}"))?;
+    (outcome.indexed, outcome.left_out) = (indexed.rows, indexed.left_out);
     Ok(outcome)
+}
+
+/// Refuses a case folder that would lead a sweep outside its folder: one
+/// that is a symbolic link or holds one, or that is not a folder.
+fn inside(dir: &Path) -> Result<(), String> {
+    let link = |path: &Path| format!("{} is a symbolic link; a sweep writes only inside its folder", path.display());
+    let meta = match std::fs::symlink_metadata(dir) {
+        Ok(meta) => meta,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(format!("{}: {e}", dir.display())),
+    };
+    if meta.file_type().is_symlink() {
+        return Err(link(dir));
+    }
+    if !meta.is_dir() {
+        let kind = crate::model::input::file_kind(&meta);
+        return Err(format!("{} is a {kind}, where the sweep keeps a case folder", dir.display()));
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for entry in entries {
+        let entry = entry.map_err(|e| format!("{}: {e}", dir.display()))?;
+        if entry.file_type().is_ok_and(|t| t.is_symlink()) {
+            return Err(link(&entry.path()));
+        }
+    }
+    Ok(())
+}
+
+/// Creates `out` and checks that files can be made in it, so a read-only or
+/// missing folder is reported, with its cause, before any case runs.
+fn writable(out: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create the sweep folder {}: {e}", out.display()))?;
+    // Unique to this process and moment, as shards on several machines share the folder.
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let probe = out.join(format!(".trident-probe.{}.{nanos}.tmp", std::process::id()));
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(|e| format!("cannot write in the sweep folder {}: {e}", out.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Removes the temporary files an interrupted attempt at a case left in its
+/// folder (a killed process cannot remove its own). A case folder is written
+/// only by the shard that owns the case, which is about to redo it.
+fn remove_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with('.') && name.ends_with(".tmp") && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 fn run_case(sweep: &Sweep, out: &Path, case: &Case, problem: &Problem) -> io::Result<()> {
@@ -313,25 +397,85 @@ fn run_case(sweep: &Sweep, out: &Path, case: &Case, problem: &Problem) -> io::Re
 /// The parameters a complete case folder records, or `None` if it is not
 /// complete.
 fn recorded_params(dir: &Path) -> Option<Json> {
-    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    let summary: Json = serde_json::from_str(&text).ok()?;
-    Some(summary["settings"]["sweep"]["params"].clone())
+    Some(summary(dir)?["settings"]["sweep"]["params"].clone())
+}
+
+/// The `summary.json` of a case folder, when it is a regular file (not a
+/// link) that reads.
+fn summary(dir: &Path) -> Option<Json> {
+    let path = dir.join("summary.json");
+    if !std::fs::symlink_metadata(&path).ok()?.is_file() {
+        return None;
+    }
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// What [`index`] found.
+#[derive(Debug, Default)]
+pub struct Index {
+    /// Cases in `sweep.csv`.
+    pub rows: usize,
+    /// Folders not indexed, with why: a copy of a case already indexed (the
+    /// same key values; the folder named for the case wins), or a symbolic
+    /// link, which the index does not follow.
+    pub left_out: Vec<(PathBuf, String)>,
 }
 
 /// Rebuilds `dir/sweep.csv` from the complete case folders in `dir`: a row
-/// per case (by number) with its parameters and every metric. Returns the
-/// number of rows.
-pub fn index(dir: &Path) -> io::Result<usize> {
+/// per case (by number) with its parameters and every metric. A case is
+/// known by its key values, so a copied case folder is left out, and two
+/// folders that give one case number different values (folders of two
+/// sweeps) are an error.
+pub fn index(dir: &Path) -> io::Result<Index> {
+    let named = naming(dir);
+    // Every complete case folder: its path, summary and case number.
+    let mut folders: Vec<(PathBuf, Json, u64)> = Vec::new();
+    let mut left_out = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(named)? {
+        let entry = entry.map_err(named)?;
+        let path = entry.path();
+        if entry.file_type().is_ok_and(|t| t.is_symlink()) {
+            if path.join("summary.json").exists() {
+                left_out.push((path, "a symbolic link, not followed".to_string()));
+            }
+            continue;
+        }
+        let summary = entry.file_type().is_ok_and(|t| t.is_dir()).then(|| summary(&path)).flatten();
+        if let Some(case) = summary.as_ref().and_then(|s| s["settings"]["sweep"]["case"].as_u64()) {
+            folders.push((path, summary.expect("read"), case));
+        }
+    }
+    // Folders named for their case first, then by name, so a copy never wins.
+    let own_name = |path: &Path, case: u64| {
+        let name = path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
+        name.strip_prefix("case-").and_then(|n| n.parse::<u64>().ok()) == Some(case)
+    };
+    folders.sort_by_cached_key(|(path, _, case)| (!own_name(path, *case), path.clone()));
     let mut rows: Vec<(u64, Map<String, Json>)> = Vec::new();
-    for entry in std::fs::read_dir(dir)? {
-        let path = entry?.path();
-        let Ok(text) = std::fs::read_to_string(path.join("summary.json")) else { continue };
-        let Ok(summary) = serde_json::from_str::<Json>(&text) else { continue };
-        let Some(case) = summary["settings"]["sweep"]["case"].as_u64() else { continue };
+    let mut by_values: HashMap<String, PathBuf> = HashMap::new();
+    let mut by_case: HashMap<u64, (PathBuf, String)> = HashMap::new();
+    for (path, summary, case) in folders {
+        let params = &summary["settings"]["sweep"]["params"];
+        let values = params.to_string();
+        if let Some(first) = by_values.get(&values) {
+            let why = format!("a copy of case {case} in {} (the same key values)", first.display());
+            left_out.push((path, why));
+            continue;
+        }
+        if let Some((other, theirs)) = by_case.get(&case) {
+            let message = format!(
+                "{} and {} are both case {case}, with other values ({values} and {theirs}): folders of two sweeps",
+                other.display(),
+                path.display()
+            );
+            return Err(io::Error::new(io::ErrorKind::InvalidData, message));
+        }
+        by_values.insert(values.clone(), path.clone());
+        by_case.insert(case, (path.clone(), values));
         let mut row = Map::new();
         row.insert("case".into(), json!(case));
         row.insert("folder".into(), json!(path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default()));
-        if let Some(params) = summary["settings"]["sweep"]["params"].as_object() {
+        if let Some(params) = params.as_object() {
             row.extend(params.clone());
         }
         table::flatten("", &summary["metrics"], &mut row);
@@ -339,7 +483,7 @@ pub fn index(dir: &Path) -> io::Result<usize> {
     }
     rows.sort_by_key(|(case, _)| *case);
     let rows: Vec<Map<String, Json>> = rows.into_iter().map(|(_, row)| row).collect();
-    let csv = table::csv(&rows);
-    write_atomically(&dir.join("sweep.csv"), &csv)?;
-    Ok(rows.len())
+    write_atomically(&dir.join("sweep.csv"), &table::csv(&rows))?;
+    left_out.sort();
+    Ok(Index { rows: rows.len(), left_out })
 }
