@@ -25,6 +25,25 @@ fn the_bundled_comparison_is_the_default_one() {
     }
 }
 
+#[test]
+fn the_solvers_comparison_pairs_each_variant_with_clarabel() {
+    use trident::QpSolver;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/solvers_compare.toml");
+    let p = load_problem(path).expect("the solvers' comparison loads");
+    let base = load_problem(COMPARE).unwrap();
+    // The cabinet comparison's scenario and obstacles, its own variants.
+    assert_eq!((p.world.bodies.len(), p.compare.len()), (base.world.bodies.len(), 4));
+    for pair in p.compare.chunks(2) {
+        let (exact, reference) = (&pair[0].resolver, &pair[1].resolver);
+        assert_eq!((exact.solver, reference.solver), (Some(QpSolver::ActiveSet), Some(QpSolver::Clarabel)));
+        assert_eq!(
+            exact.level, reference.level,
+            "`{}` and `{}` differ in more than the solver",
+            pair[0].name, pair[1].name
+        );
+    }
+}
+
 /// The comparison's variants on 1.5 s of it: E3 turns the bolt half a turn
 /// far faster than its last wrist joint can.
 fn short_problem(dir: &std::path::Path) -> PathBuf {

@@ -63,6 +63,7 @@ fn the_qp_run_tracks_both_frames_within_every_limit() {
     }
     assert_eq!(m["steps"]["total"], 181);
     assert_eq!((m["steps"]["degraded"].as_u64(), m["steps"]["failed"].as_u64()), (Some(0), Some(0)));
+    assert_eq!(m["steps"]["clarabel"].as_u64(), Some(0), "the active-set method needed its last resort");
     assert!(m["torque"]["rms"].as_f64().unwrap() > 0.0 && m["min_clearance"].as_f64().unwrap() > 0.0);
     assert!(m["step_time_us"]["median"].as_f64().unwrap() <= m["step_time_us"]["p99"].as_f64().unwrap());
     assert_eq!(summary["resolver"], "qp");
@@ -76,6 +77,37 @@ fn the_qp_run_tracks_both_frames_within_every_limit() {
     assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")));
 }
 
+/// The violations of each kind (position after integration, velocity,
+/// acceleration from the step before, from rest), counted here from
+/// trajectory.csv and the problem's limits, over steps × joints.
+fn recount(file: &Path, out: &Path, dt: f64) -> [usize; 3] {
+    let model = trident::load_problem(file).unwrap().model;
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: String| header.iter().position(|h| *h == name).unwrap();
+    let mut counts = [0; 3];
+    let mut before = vec![0.0; model.nq()];
+    for line in lines {
+        let row: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        for (j, joint) in model.joints().iter().enumerate() {
+            let (q, qd) = (row[column(format!("q_{}", joint.name))], row[column(format!("qd_{}", joint.name))]);
+            let l = &joint.limits;
+            let next = q + qd * dt;
+            let excess = [
+                (l.lower - next).max(next - l.upper),
+                qd.abs() - l.velocity,
+                l.acceleration.map_or(0.0, |a| (qd - before[j]).abs() / dt - a),
+            ];
+            for (count, e) in counts.iter_mut().zip(excess) {
+                *count += usize::from(e > 1e-9);
+            }
+            before[j] = qd;
+        }
+    }
+    counts
+}
+
 #[test]
 fn the_unified_run_completes_and_reports_its_violations() {
     let (file, out) = problem("unified", "[resolver]\nkind = \"unified\"\n");
@@ -84,11 +116,26 @@ fn the_unified_run_completes_and_reports_its_violations() {
     let summary = summary(&out);
     assert_eq!(summary["resolver"], "unified");
     // The scenario starts at rest and is smooth, so even the limit-blind
-    // pseudo-inverse stays inside here; what it would break is counted.
+    // pseudo-inverse stays inside here.
+    let m = &summary["metrics"];
     for kind in ["position", "velocity", "acceleration"] {
-        assert!(summary["metrics"]["violations"][kind]["count"].as_u64().is_some(), "{kind}");
+        assert_eq!(m["violations"][kind]["count"], 0, "{kind} violations: {}", m["violations"]);
     }
+    assert_eq!(recount(&file, &out, 0.01), [0, 0, 0]);
     assert_eq!(summary["metrics"]["steps"]["total"], 181);
+
+    // Ten times as far in the same time: what it breaks is counted, step by
+    // step and joint by joint, as the trajectory shows.
+    let text = std::fs::read_to_string(&file).unwrap().replace("by = [0.05, 0.0, 0.0]", "by = [0.5, 0.0, 0.0]");
+    std::fs::write(&file, text).unwrap();
+    let (code, stdout, stderr) = run(&file, &out);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let fast = self::summary(&out);
+    let m = &fast["metrics"];
+    let counts =
+        ["position", "velocity", "acceleration"].map(|k| m["violations"][k]["count"].as_u64().unwrap() as usize);
+    assert!(counts[1] > 0 && counts[2] > 0, "{}", m["violations"]);
+    assert_eq!(counts, recount(&file, &out, 0.01), "{}", m["violations"]);
 }
 
 #[test]
@@ -143,4 +190,15 @@ fn the_papers_cabinet_task_with_the_qp_is_tracked_to_1e_4_within_every_limit() {
             assert!(svg.contains(l), "{file} lacks {l}");
         }
     }
+}
+
+#[test]
+fn summary_counts_the_steps_clarabel_decided() {
+    // With `solver = "clarabel"` every step is clarabel's: the counter is not
+    // stuck at the 0 the active-set runs report.
+    let (file, out) = problem("clarabel", "[resolver]\nkind = \"qp\"\nsolver = \"clarabel\"\n");
+    let (code, stdout, stderr) = run(&file, &out);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let steps = &summary(&out)["metrics"]["steps"];
+    assert_eq!((steps["total"].as_u64(), steps["clarabel"].as_u64()), (Some(181), Some(181)), "{steps}");
 }

@@ -527,14 +527,15 @@ fn the_active_set_method_answers_what_clarabel_answers_where_bounds_bind() {
 /// The seed robot without acceleration bounds or capsules, tracking both
 /// tools and then minimising torque: the problem of the first reproducer
 /// of the solver's issue, written to a temporary file.
-fn torque_problem() -> std::path::PathBuf {
+fn torque_problem(extra: &str) -> std::path::PathBuf {
     let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
     let kept: Vec<&str> = seed.lines().filter(|l| !l.contains("acceleration") && !l.contains("capsule")).collect();
     let text = format!(
-        "{}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\", \"E3\"]\n[[resolver.level]]\ntasks = [\"torque\"]\n",
+        "{}\n[resolver]\nkind = \"qp\"\n{extra}\n[[resolver.level]]\ntasks = [\"E2\", \"E3\"]\n[[resolver.level]]\ntasks = [\"torque\"]\n",
         kept.join("\n")
     );
-    let path = std::env::temp_dir().join(format!("trident-torque-{}.toml", std::process::id()));
+    let name = format!("trident-torque-{}-{}.toml", std::process::id(), extra.len());
+    let path = std::env::temp_dir().join(name);
     std::fs::write(&path, text).unwrap();
     path
 }
@@ -546,28 +547,31 @@ fn torque_problem() -> std::path::PathBuf {
 /// solves both levels and the status says so.
 #[test]
 fn a_lower_level_is_solved_not_silently_dropped() {
-    let path = torque_problem();
-    let args = [
-        "step",
-        path.to_str().unwrap(),
-        "--q",
-        "0.363,-1.87,-2.64,-0.515,-1.88,-0.477,2.16,-1.19,-0.815,0.491,1.15,-0.674,0.424,-1.91,-0.933,-2.74",
-        "--qd",
-        "-0.0447,0.0156,-0.124,0.188,0.258,-0.143,-0.195,-0.235,-0.431,0.455,-0.459,-0.249,0.284,-0.486,-0.475,0.459",
-        "--twist",
-        "E2=0.142,0.0844,-0.146,0.0953,-0.0359,0.261",
-        "--twist",
-        "E3=0.185,-0.0475,-0.431,0.189,-0.00237,0.281",
-        "--resolver",
-        "qp",
-        "--dt",
-        "0.01",
-        "--json",
-    ];
-    let out = common::trident(&args);
-    std::fs::remove_file(&path).ok();
-    assert_eq!(out.code, 0, "{}", out.stderr);
-    let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let step = |extra: &str| {
+        let path = torque_problem(extra);
+        let args = [
+            "step",
+            path.to_str().unwrap(),
+            "--q",
+            "0.363,-1.87,-2.64,-0.515,-1.88,-0.477,2.16,-1.19,-0.815,0.491,1.15,-0.674,0.424,-1.91,-0.933,-2.74",
+            "--qd",
+            "-0.0447,0.0156,-0.124,0.188,0.258,-0.143,-0.195,-0.235,-0.431,0.455,-0.459,-0.249,0.284,-0.486,-0.475,0.459",
+            "--twist",
+            "E2=0.142,0.0844,-0.146,0.0953,-0.0359,0.261",
+            "--twist",
+            "E3=0.185,-0.0475,-0.431,0.189,-0.00237,0.281",
+            "--resolver",
+            "qp",
+            "--dt",
+            "0.01",
+            "--json",
+        ];
+        let out = common::trident(&args);
+        std::fs::remove_file(&path).ok();
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        serde_json::from_str::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let v = step("");
     assert_eq!(v["status"], "solved", "{v}");
     assert_eq!((v["used_qp"].as_bool(), v["failed_level"].as_u64()), (Some(false), None), "{v}");
     let levels = v["levels"].as_array().unwrap();
@@ -575,6 +579,14 @@ fn a_lower_level_is_solved_not_silently_dropped() {
     assert!(levels[0]["residual"].as_f64().unwrap() < 1e-9, "{v}");
     let torque = levels[1]["residual"].as_f64().unwrap();
     assert!(torque < 236.0, "torque residual {torque}: 236 is reachable within level 1");
+    // clarabel on every level (`solver = "clarabel"`), the reference: the
+    // exact hierarchy's torque is no worse than the banded one's.
+    let reference = step("solver = \"clarabel\"");
+    assert_eq!(reference["used_qp"].as_bool(), Some(true), "{reference}");
+    let levels = reference["levels"].as_array().unwrap();
+    assert!(levels.iter().all(|l| l["solver"].as_str().is_some_and(|s| s.contains("clarabel"))), "{reference}");
+    let banded = levels[1]["residual"].as_f64().unwrap();
+    assert!(torque <= banded * (1.0 + 1e-6), "active set {torque}, clarabel {banded}");
 }
 
 /// Regression (the solver issue's third reproducer): from rest with
@@ -720,4 +732,20 @@ fn problem_files_choose_the_form_of_a_gradient_objective() {
     assert_eq!(rows("{ objective = \"clearance\", form = \"full\" }"), Ok(16));
     let err = rows("{ objective = \"torque\", form = \"full\" }").unwrap_err();
     assert!(err.contains("`form` is for the gradient objectives"), "{err}");
+}
+
+/// Regression (scenario 8423 of the 10,000-scenario campaign on the seed
+/// robot): in the dampers' feasibility phase the face left the slacks' rows
+/// only rounding residue, whose rank was judged against itself; the step
+/// became non-finite, clarabel took over and failed level 1.
+#[test]
+fn a_campaign_scenario_whose_face_kept_only_rounding_is_solved() {
+    let problem = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
+    let args = ["campaign", problem, "--scenarios", "1", "--steps", "200", "--seed", "12918019501084677874", "--json"];
+    let out = common::trident(&args);
+    assert_eq!(out.code, 0, "{}{}", out.stdout, out.stderr);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let r = &v["robots"][0];
+    assert_eq!((r["failed"].as_u64(), r["clarabel"].as_u64()), (Some(0), Some(0)), "{r}");
+    assert!(r["conflicts"].as_u64().unwrap() > 0, "the scenario no longer reaches a conflict: {r}");
 }

@@ -295,6 +295,17 @@ fn position_ik_from_the_symmetric_zero_seed_still_converges() {
     let targets: Vec<PoseTarget> = p.start.pose_targets();
     let sol = solve_pose(&p.model, &targets, &[0.0; 16], &IkSettings::default());
     assert_eq!(sol.status, IkStatus::Converged, "residual {}", sol.residual);
+    // Converged means there: the forward kinematics of its answer reach both
+    // poses, within the joint limits.
+    let mut data = KinData::new(&p.model);
+    forward_kinematics(&p.model, &mut data, &sol.q);
+    for t in &targets {
+        let err = (data.frame_pose(t.frame).to_matrix() - t.pose.to_matrix()).amax();
+        assert!(err < 1e-9, "frame {}: pose off by {err}", t.frame);
+    }
+    for (x, j) in sol.q.iter().zip(p.model.joints()) {
+        assert!(j.limits.lower <= *x && *x <= j.limits.upper, "{} = {x} out of its limits", j.name);
+    }
 }
 
 #[test]

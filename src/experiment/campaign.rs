@@ -104,6 +104,30 @@ impl Excess {
     pub fn none(&self) -> bool {
         *self == Excess::default()
     }
+
+    /// The largest excess and the constraint it is over.
+    pub fn worst(&self) -> (&'static str, f64) {
+        [
+            ("velocity", self.velocity),
+            ("position", self.position),
+            ("acceleration", self.acceleration),
+            ("damper", self.damper),
+            ("free_torque", self.free_torque),
+        ]
+        .into_iter()
+        .fold(("none", 0.0), |w, e| if e.1 > w.1 { e } else { w })
+    }
+}
+
+/// A step worth a closer look, and how to run its scenario alone:
+/// `trident campaign ROBOT --scenarios 1 --steps STEPS --seed SEED`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Incident {
+    pub scenario: usize,
+    pub step: usize,
+    pub seed: u64,
+    /// The status of a failed step, or the constraint exceeded and by how much.
+    pub what: String,
 }
 
 /// What the campaign saw on one robot.
@@ -126,6 +150,9 @@ pub struct RobotReport {
     /// The smallest distance between watched bodies (m; `None` without any).
     pub min_clearance: Option<f64>,
     pub times: StepTimes,
+    /// The first failed step, and the step of the largest excess.
+    pub first_failure: Option<Incident>,
+    pub worst_excess: Option<Incident>,
 }
 
 /// Runs `scenarios` scenarios of `steps` steps on `robot`, seeded by `seed`;
@@ -152,15 +179,27 @@ pub fn campaign(
         iterations_max: 0,
         excess: Excess::default(),
         min_clearance: None,
-        times: StepTimes { steps: 0, median: 0.0, p99: 0.0, max: 0.0, qp_steps: 0, degraded: 0, failed: 0 },
+        times: StepTimes::default(),
+        first_failure: None,
+        worst_excess: None,
     };
     let mut micros = Vec::with_capacity(scenarios * steps);
     let mut closest = f64::INFINITY;
     for k in 0..scenarios {
-        let mut rng = SplitMix64(seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        // Scenario k of `seed` is scenario 0 of `alone`.
+        let alone = seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mut rng = SplitMix64(alone);
         let mut scenario = Scenario::random(robot, &mut rng, steps)?;
-        for _ in 0..steps {
+        for step in 0..steps {
             let outcome = scenario.step(robot, &mut rng, clock);
+            let incident = |what: String| Some(Incident { scenario: k, step, seed: alone, what });
+            if matches!(outcome.status, Status::Failed(_)) && report.first_failure.is_none() {
+                report.first_failure = incident(outcome.status.to_string());
+            }
+            let (over, by) = outcome.excess.worst();
+            if by > report.excess.worst().1 {
+                report.worst_excess = incident(format!("{over} exceeded by {by:.3e}"));
+            }
             micros.push(outcome.micros);
             report.steps += 1;
             report.failed += usize::from(matches!(outcome.status, Status::Failed(_)));
@@ -175,19 +214,7 @@ pub fn campaign(
         on_scenario(k + 1);
     }
     report.iterations_mean /= report.steps.max(1) as f64;
-    micros.sort_by(f64::total_cmp);
-    if !micros.is_empty() {
-        let pick = |q: f64| micros[((micros.len() - 1) as f64 * q).round() as usize];
-        report.times = StepTimes {
-            steps: micros.len(),
-            median: pick(0.5),
-            p99: pick(0.99),
-            max: pick(1.0),
-            qp_steps: report.clarabel,
-            degraded: report.degraded,
-            failed: report.failed,
-        };
-    }
+    report.times = StepTimes::from_micros(&mut micros, report.clarabel, report.degraded, report.failed);
     report.min_clearance = closest.is_finite().then_some(closest);
     Ok(report)
 }
@@ -289,6 +316,8 @@ impl Scenario {
         // Joints near a limit (within 0.05), the rest near the start; away
         // from obstacles.
         let mut q = robot.q_start.clone();
+        // Built once: its broad phase over the world is the set-up.
+        let mut clearance = crate::resolve::qp::Clearance::new(m, robot.world.clone());
         for attempt in 0.. {
             q = (0..n)
                 .map(|j| {
@@ -306,7 +335,6 @@ impl Scenario {
                 })
                 .collect();
             forward_kinematics(m, &mut kin, &q);
-            let mut clearance = crate::resolve::qp::Clearance::new(m, robot.world.clone());
             clearance.update(m, &kin);
             if clearance.min_distance() > robot.world.settings.safety || attempt == 50 {
                 break;

@@ -49,6 +49,8 @@ pub struct Steps {
     pub total: usize,
     pub degraded: usize,
     pub failed: usize,
+    /// Steps in which the QP needed clarabel, its last resort.
+    pub clarabel: usize,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -141,6 +143,7 @@ impl Metrics {
                 total: log.steps.len(),
                 degraded: log.steps.iter().filter(|s| matches!(s.status, Status::Degraded { .. })).count(),
                 failed: log.steps.iter().filter(|s| matches!(s.status, Status::Failed(_))).count(),
+                clarabel: log.steps.iter().filter(|s| s.clarabel).count(),
             },
             step_time_us: StepTime { median: pick(0.5), p99: pick(0.99) },
         }

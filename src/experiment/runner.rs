@@ -39,6 +39,8 @@ pub struct StepRecord {
     /// while the phase does not track it (the base, or idle).
     pub target: Vec<Option<Se3>>,
     pub status: Status,
+    /// Did the QP need clarabel, its last resort, in this step?
+    pub clarabel: bool,
     pub step_us: f64,
 }
 
@@ -313,7 +315,7 @@ fn run_phases(
         let result = resolver.step(m, &state, &targets, dt);
         let step_us = start.elapsed().as_secs_f64() * 1e6;
         let qd = result.qd.clone();
-        let status = result.status;
+        let (status, clarabel) = (result.status, result.info.clarabel);
         let qdd: Vec<f64> = qd.iter().zip(&state.qd).map(|(a, b)| (a - b) / dt).collect();
         // Forces at the state before the step, as the integration applies them.
         inverse_dynamics_into(m, &mut dynamics, &state.q, &state.qd, &qdd, &mut torque);
@@ -338,6 +340,7 @@ fn run_phases(
             base,
             target: desired,
             status,
+            clarabel,
             step_us,
         });
         state.q = state.q.iter().zip(&qd).map(|(q, v)| q + v * dt).collect();

@@ -31,7 +31,8 @@ use serde::Deserialize;
 
 use super::qp::{
     ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, LevelSpec, Manipulability,
-    MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, RelativeTask, Task, World,
+    MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, QpSolver, RelativeTask,
+    Task, World,
 };
 use super::{NullSpace, PinvSettings, Resolver, Unified, UnifiedSettings, WristPartitioned, WristSettings};
 use crate::model::{FrameId, Model};
@@ -82,7 +83,9 @@ pub struct ResolverSpec {
     pub max_iterations: Option<u32>,
     pub tolerance: Option<f64>,
     pub iterative_refinement: Option<bool>,
-    /// QP: try the last step's face before clarabel (default on).
+    /// QP: the active-set method (default) or clarabel for every level.
+    pub solver: Option<QpSolver>,
+    /// QP: start the active-set method from the last step's face (default on).
     pub warm_start: Option<bool>,
     /// QP: joints held still, as after an actuator fault.
     #[serde(default)]
@@ -142,8 +145,8 @@ pub struct FrameEntry {
 pub struct ObjectiveEntry {
     pub objective: String,
     pub gain: Option<f64>,
-    /// For a gradient objective: one row along the gradient (the default)
-    /// or one per joint.
+    /// For a gradient objective: what the levels below keep of it, the rate
+    /// along the gradient (the default) or every joint's velocity.
     pub form: Option<Form>,
 }
 
@@ -151,10 +154,10 @@ pub struct ObjectiveEntry {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Form {
-    /// ĝᵀθ̇ ≈ |g|: one row.
+    /// θ̇ ≈ g, and the levels below keep the rate along g reached, ĝᵀθ̇.
     #[default]
     Directional,
-    /// θ̇ ≈ g: a row per joint.
+    /// θ̇ ≈ g, and the levels below keep every joint's velocity reached.
     Full,
 }
 
@@ -177,6 +180,7 @@ impl ResolverSpec {
             max_iterations: None,
             tolerance: None,
             iterative_refinement: None,
+            solver: None,
             warm_start: None,
             locked: Vec::new(),
             level: Vec::new(),
@@ -277,6 +281,7 @@ impl ResolverSpec {
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
             tolerance: self.tolerance.unwrap_or(d.tolerance),
             iterative_refinement: self.iterative_refinement.unwrap_or(d.iterative_refinement),
+            solver: self.solver.unwrap_or(d.solver),
             warm_start: self.warm_start.unwrap_or(d.warm_start),
             ..d
         };

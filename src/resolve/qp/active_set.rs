@@ -121,8 +121,9 @@ pub(crate) struct ActiveSet {
     /// level's rows B = A Z attached (so B Q, whose last columns are B Y).
     face: FaceBasis,
     lstsq: MinNormLeastSquares,
-    /// B = A Z, row-major (rows × r).
+    /// B = A Z, row-major (rows × r), and its largest row norm.
     bz: Vec<f64>,
+    b_max: f64,
     res: Vec<f64>,
     column: Vec<f64>,
     u: Vec<f64>,
@@ -142,6 +143,7 @@ impl ActiveSet {
             vars,
             face: FaceBasis::new(vars, m),
             lstsq: MinNormLeastSquares::new(m, vars),
+            b_max: 0.0,
             bz: vec![0.0; m * vars],
             res: vec![0.0; m],
             column: vec![0.0; vars.max(1)],
@@ -182,10 +184,16 @@ impl ActiveSet {
 
     /// Keeps in W only the constraints `keep` says.
     pub fn retain_working(&mut self, keep: impl Fn(Constraint) -> bool) {
+        self.retain(|_, c| keep(c));
+    }
+
+    /// Keeps in W, in order, the constraints `keep` says (it may change the
+    /// rest of `self`); the others leave.
+    fn retain(&mut self, mut keep: impl FnMut(&mut Self, Constraint) -> bool) {
         let mut kept = 0;
         for w in 0..self.working.len() {
             let c = self.working[w];
-            if keep(c) {
+            if keep(self, c) {
                 self.working[kept] = c;
                 kept += 1;
             } else {
@@ -275,6 +283,7 @@ impl ActiveSet {
             }
             b_max = b_max.max(norm.sqrt());
         }
+        self.b_max = b_max;
         self.factor(ineq, level.null, m);
         let mut stalls = 0;
         let mut left: Option<Constraint> = None;
@@ -377,19 +386,10 @@ impl ActiveSet {
         let r = z.ncols();
         let bz = &self.bz;
         self.face.reset(r, m, |i, l| bz[i * r + l]);
-        let mut kept = 0;
-        for w in 0..self.working.len() {
-            let c = self.working[w];
-            self.normal_in(ineq, z, c);
-            if self.face.push(&self.column[..r], DEPENDENT) {
-                self.working[kept] = c;
-                kept += 1;
-            } else {
-                let i = self.index(c);
-                self.member[i] = false;
-            }
-        }
-        self.working.truncate(kept);
+        self.retain(|s, c| {
+            s.normal_in(ineq, z, c);
+            s.face.push(&s.column[..r], DEPENDENT)
+        });
     }
 
     /// p = Z Y u with u the minimum-norm least squares of (B Y) u = res,
@@ -407,7 +407,9 @@ impl ActiveSet {
                 *self.lstsq.at(i, c) = self.face.attached(i, k + c);
             }
         }
-        self.lstsq.solve(m, free, &self.res[..m], rcond, &mut self.u[..free]);
+        // The face's part of B = A Z is measured against B itself: what is
+        // left of it on a face where B has no reach is rounding, not rank.
+        self.lstsq.solve(m, free, &self.res[..m], rcond, self.b_max, &mut self.u[..free]);
         self.face.free_combination(&self.u[..free], &mut self.w);
         for (c, pc) in self.p[..nz].iter_mut().enumerate() {
             *pc = (0..r).map(|l| level.null[(c, l)] * self.w[l]).sum();

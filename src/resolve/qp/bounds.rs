@@ -69,11 +69,12 @@ pub(crate) fn joint_box(
                     upper[j] = ahi.min(hi);
                 } else if d_lo < 0.0 || d_hi < 0.0 {
                     // Outside: of the window the acceleration bound allows,
-                    // the speed nearest the way back.
+                    // the speed nearest the way back, [lo, hi]. The window
+                    // misses it, so its point nearest lo is nearest hi too.
                     if let Some(c) = conflicts.as_deref_mut() {
                         c.outside.push(j);
                     }
-                    let back = if hi < alo { alo } else { ahi }.clamp(-l.velocity, l.velocity);
+                    let back = lo.clamp(alo, ahi).clamp(-l.velocity, l.velocity);
                     lower[j] = back;
                     upper[j] = back;
                 } else {

@@ -290,15 +290,22 @@ impl MinNormLeastSquares {
 
     /// Solves for the C written into rows × cols of [`at`](Self::at) and
     /// `rhs` (length rows); u (length cols) receives the solution. Returns
-    /// the rank. C is destroyed.
-    pub fn solve(&mut self, rows: usize, cols: usize, rhs: &[f64], rcond: f64, u: &mut [f64]) -> usize {
-        let rank = self.factor(rows, cols, rcond);
+    /// the rank. C is destroyed. C is cut from a matrix of size `scale`:
+    /// pivots below rcond · max(|R_00|, scale) count as zero, so a C that
+    /// is rounding residue alone (all of it far below `scale`) has rank 0,
+    /// not the rank of its noise.
+    pub fn solve(&mut self, rows: usize, cols: usize, rhs: &[f64], rcond: f64, scale: f64, u: &mut [f64]) -> usize {
+        let rank = self.factor_at_scale(rows, cols, rcond, scale);
         self.solve_factored(rhs, u);
         rank
     }
 
     /// Factors the C written into rows × cols; returns its rank.
     pub fn factor(&mut self, rows: usize, cols: usize, rcond: f64) -> usize {
+        self.factor_at_scale(rows, cols, rcond, 0.0)
+    }
+
+    fn factor_at_scale(&mut self, rows: usize, cols: usize, rcond: f64, scale: f64) -> usize {
         let ld = self.ld;
         assert!(rows <= ld && cols <= self.perm.len(), "C beyond the set-up size");
         for j in 0..cols {
@@ -321,7 +328,7 @@ impl MinNormLeastSquares {
             }
             let norm = self.norms[best].sqrt();
             if i == 0 {
-                r00 = norm;
+                r00 = norm.max(scale);
             }
             if !(norm > rcond * r00 && norm > 0.0) {
                 break;
@@ -482,6 +489,28 @@ mod tests {
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
+    /// The regression of a campaign's failed step: on a face where the
+    /// level had no reach left, C was rounding residue (2.7e-129) and, its
+    /// rank judged against itself, gave a step of 1e124.
+    #[test]
+    fn rounding_residue_has_rank_zero_at_the_scale_of_its_matrix() {
+        let mut solver = MinNormLeastSquares::new(2, 2);
+        let write = |solver: &mut MinNormLeastSquares| {
+            *solver.at(0, 0) = 0.0;
+            *solver.at(1, 0) = -2.7e-129;
+            *solver.at(0, 1) = 0.0;
+            *solver.at(1, 1) = 0.0;
+        };
+        let (rhs, mut u) = ([-1e-4, -1e-4], [f64::NAN; 2]);
+        write(&mut solver);
+        assert_eq!(solver.solve(2, 2, &rhs, 1e-9, 1.0, &mut u), 0);
+        assert_eq!(u, [0.0, 0.0]);
+        // Judged against itself, the same C has rank 1.
+        write(&mut solver);
+        assert_eq!(solver.solve(2, 2, &rhs, 1e-9, 0.0, &mut u), 1);
+        assert!(u[0].abs() > 1e100);
+    }
+
     /// A rows × cols matrix of the given rank (a product of random factors)
     /// and an orthonormal basis of its row space.
     fn random_with_rows(rows: usize, cols: usize, rank: usize, seed: &mut u64) -> (DMatrix<f64>, DMatrix<f64>) {
@@ -508,7 +537,7 @@ mod tests {
                     }
                 }
                 let mut u = vec![0.0; cols];
-                let k = solver.solve(rows, cols, &rhs, 1e-10, &mut u);
+                let k = solver.solve(rows, cols, &rhs, 1e-10, 0.0, &mut u);
                 assert_eq!(k, rank, "{rows}×{cols} of rank {rank}");
                 // The minimum-norm least squares: the gradient Cᵀ(C u − r)
                 // vanishes and u lies in C's row space.

@@ -62,8 +62,10 @@ use free::FreeJoints;
 use hard::Hard;
 use hierarchy::Hierarchy;
 
-/// Which solver decides the levels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which solver decides the levels (`solver = "active_set"` or
+/// `"clarabel"` in a problem file's `[resolver]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum QpSolver {
     /// The closed-form cascade where no bound is in the way, else the
     /// active-set method, with clarabel as the last resort.
