@@ -590,12 +590,54 @@ fn wild_shape() -> impl Strategy<Value = Shape> {
     ]
 }
 
+/// Numbers of either sign up to 10 in magnitude, degenerate ones included:
+/// zeros, subnormals and tiny ones.
+fn degenerate() -> impl Strategy<Value = f64> {
+    use proptest::num::f64::{NEGATIVE, NORMAL, POSITIVE, SUBNORMAL, ZERO};
+    prop_oneof![
+        (NORMAL | SUBNORMAL | ZERO | POSITIVE | NEGATIVE).prop_map(|x: f64| if x.abs() > 10.0 { x % 10.0 } else { x }),
+        -1e-6..1e-6f64,
+        Just(0.0),
+        -10.0..10.0f64
+    ]
+}
+
+/// Shapes that meet the preconditions (radii and half extents ≥ 0, a
+/// rotation), degenerate ones among them: points, flat boxes, zero radii.
+fn degenerate_shape() -> impl Strategy<Value = Shape> {
+    let point = || (degenerate(), degenerate(), degenerate()).prop_map(|(x, y, z)| v(x, y, z));
+    prop_oneof![
+        (point(), degenerate()).prop_map(|(center, radius)| sphere(center, radius.abs())),
+        (point(), point(), degenerate()).prop_map(|(a, b, radius)| capsule(a, b, radius.abs())),
+        (point(), (-4.0..4.0f64, -4.0..4.0f64, -4.0..4.0f64), point())
+            .prop_map(|(p, (x, y, z), h)| cuboid(Se3::new(so3::exp(&v(x, y, z)), p), h.abs())),
+    ]
+}
+
 proptest! {
     #![proptest_config(config(2000))]
 
     #[test]
     fn finite_input_never_panics(a in wild_shape(), b in wild_shape()) {
+        // What comes back for broken preconditions is unspecified; a panic fails.
         let _ = proximity(&a, &b);
+    }
+
+    #[test]
+    fn degenerate_shapes_keep_the_documented_invariants(a in degenerate_shape(), b in degenerate_shape()) {
+        // point_b − point_a = distance · normal with a unit normal, to
+        // rounding relative to the shapes' size: a wrong sign or a normal off
+        // the witnesses' line moves the witnesses by about the distance.
+        let p = proximity(&a, &b);
+        let size = |s: &Shape| match *s {
+            Shape::Sphere { center, radius } => center.amax().max(radius),
+            Shape::Capsule { a, b, radius } => a.amax().max(b.amax()).max(radius),
+            Shape::Box { pose, half_extents } => pose.translation.amax().max(half_extents.amax()),
+        };
+        let scale = size(&a).max(size(&b)).max(1.0);
+        prop_assert!(p.distance.is_finite(), "{:?}", p);
+        prop_assert!((p.normal.norm() - 1.0).abs() < 1e-12, "{:?}", p);
+        prop_assert!((p.point_b - p.point_a - p.normal * p.distance).amax() < 1e-9 * scale, "{:?}", p);
     }
 }
 

@@ -437,23 +437,29 @@ proptest! {
     }
 }
 
-/// Below this manipulability the central difference of w is dominated by
-/// its curvature near the singularity, so the configuration is skipped.
-const MIN_MANIPULABILITY: f64 = 1e-3;
-
+/// The gradient of w against central differences of w² = det(J Jᵀ), a
+/// polynomial in the joint twists: smooth at and near singularities, where w
+/// itself has a square-root kink and its own differences lose every digit, so
+/// no configuration needs to be skipped. (∂w² = 2w ∂w.)
 fn check_manipulability_gradient(model: &Model, q: &[f64], f: FrameId) {
     let mut grad = vec![0.0; model.nq()];
     let w = manipulability_gradient_into(model, &kin(model, q), f, &mut grad);
     assert_relative_eq!(w, manipulability(model, &kin(model, q), f), max_relative = 1e-12);
-    if w < MIN_MANIPULABILITY {
-        return;
-    }
-    let scale = grad.iter().fold(w, |m, g| m.max(g.abs()));
-    for (k, &g) in grad.iter().enumerate() {
-        let plus = manipulability(model, &kin(model, &shifted(q, k, EPS)), f);
-        let minus = manipulability(model, &kin(model, &shifted(q, k, -EPS)), f);
-        let fd = (plus - minus) / (2.0 * EPS);
-        assert_relative_eq!(g, fd, epsilon = 1e-7 * scale, max_relative = 1e-6);
+    let squared = |q: &[f64]| manipulability(model, &kin(model, q), f).powi(2);
+    let fd: Vec<f64> =
+        (0..model.nq()).map(|k| (squared(&shifted(q, k, EPS)) - squared(&shifted(q, k, -EPS))) / (2.0 * EPS)).collect();
+    // The floor: det of a 6×6 with entries about tr(J Jᵀ)/6 rounds at
+    // ε (tr/6)⁶, divided by 2·EPS in the difference.
+    let data = kin(model, q);
+    let trace: f64 = model.supports(f).iter().map(|&j| data.joint_twist(j).norm_squared()).sum();
+    let floor = f64::EPSILON * (trace / 6.0).powi(6) / EPS;
+    let scale = fd.iter().fold(w * w, |m, d| m.max(d.abs()));
+    for (k, (&g, &d)) in grad.iter().zip(&fd).enumerate() {
+        assert!(
+            (2.0 * w * g - d).abs() <= 1e-7 * scale + floor,
+            "joint {k}: 2 w ∂w = {} against {d} (w = {w})",
+            2.0 * w * g
+        );
         if !model.supports(f).contains(&k) {
             assert_eq!(g, 0.0, "joint {k} is off the support of frame {f}");
         }
@@ -461,9 +467,78 @@ fn check_manipulability_gradient(model: &Model, q: &[f64], f: FrameId) {
 }
 
 #[test]
+fn the_manipulability_gradient_holds_close_to_a_wrist_singularity() {
+    // A 6R arm with a spherical wrist at (2, 0, 0.5): at zero pitch its first
+    // and third wrist axes coincide and w = 0; just off it w is tiny, where
+    // a check of w's own differences would have to skip.
+    let model = build(
+        vec![
+            revolute("base", None, [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+            revolute("shoulder", Some("base"), [0.0, 1.0, 0.0], [0.0, 0.0, 0.5]),
+            revolute("elbow", Some("shoulder"), [0.0, 1.0, 0.0], [1.0, 0.0, 0.5]),
+            revolute("roll", Some("elbow"), [1.0, 0.0, 0.0], [2.0, 0.0, 0.5]),
+            revolute("pitch", Some("roll"), [0.0, 1.0, 0.0], [2.0, 0.0, 0.5]),
+            revolute("yaw", Some("pitch"), [1.0, 0.0, 0.0], [2.0, 0.0, 0.5]),
+        ],
+        vec![frame("tool", Some("yaw"), at(2.3, 0.0, 0.5))],
+    )
+    .unwrap();
+    let tool = frame_id(&model, "tool");
+    for pitch in [1e-6, 1e-4, 1e-2] {
+        let q = [0.3, 0.2, 1.0, 0.4, pitch, -0.5];
+        let w = manipulability(&model, &kin(&model, &q), tool);
+        assert!(w > 0.0 && w < 100.0 * pitch, "w = {w} at pitch {pitch}");
+        check_manipulability_gradient(&model, &q, tool);
+    }
+}
+
+#[test]
+fn a_cartesian_arm_with_a_roll_pitch_yaw_wrist_has_manipulability_cos_pitch() {
+    // Slides along x, y, z, then rotations about x, y, z through the tool:
+    // J is block triangular with the slides' identity and the wrist's axes,
+    // so w = |det J| = |det[x, R_x y, R_x R_y z]| = |cos pitch| (gimbal lock).
+    let model = build(
+        vec![
+            prismatic("x", None, [1.0, 0.0, 0.0]),
+            prismatic("y", Some("x"), [0.0, 1.0, 0.0]),
+            prismatic("z", Some("y"), [0.0, 0.0, 1.0]),
+            revolute("roll", Some("z"), [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+            revolute("pitch", Some("roll"), [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]),
+            revolute("yaw", Some("pitch"), [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+        ],
+        vec![frame("tool", Some("yaw"), at(0.0, 0.0, 0.0))],
+    )
+    .unwrap();
+    let tool = frame_id(&model, "tool");
+    for q in [[0.0; 6], [0.3, -0.2, 0.5, 0.4, 1.2, -0.7], [1.0, 2.0, -1.0, -2.0, -0.3, 2.5]] {
+        let w = manipulability(&model, &kin(&model, &q), tool);
+        assert!((w - q[4].cos().abs()).abs() < 1e-14, "w = {w} at pitch {}", q[4]);
+    }
+}
+
+#[test]
+fn a_frames_prefix_carries_its_zero_pose_to_its_pose() {
+    // g(θ) = prefix · g(0), the identity for a frame on the base.
+    let model = build(
+        vec![revolute("a", None, [0.0, 0.0, 1.0], [0.5, 0.0, 0.0]), prismatic("b", Some("a"), [1.0, 0.0, 0.0])],
+        vec![frame("fixed", None, at(1.0, 2.0, 3.0)), frame("tip", Some("b"), at(2.0, 0.0, 0.0))],
+    )
+    .unwrap();
+    let data = kin(&model, &[0.7, 0.3]);
+    assert_eq!(data.frame_prefix(&model, 0), Se3::identity());
+    let tip = data.frame_prefix(&model, 1);
+    // Turned 0.7 about the axis through (0.5, 0, 0), after sliding 0.3 along x.
+    let (s, c) = 0.7f64.sin_cos();
+    let moved = Vector3::new(0.5 + 1.8 * c, 1.8 * s, 0.0);
+    assert!((tip.transform_point(&Vector3::new(2.0, 0.0, 0.0)) - moved).amax() < 1e-15, "{tip:?}");
+    assert!((data.frame_pose(1).translation - moved).amax() < 1e-15);
+}
+
+#[test]
 fn seed_stacked_jacobian_has_zero_blocks_between_branches() {
     let (e2, e3) = (frame_id(&SEED, "E2"), frame_id(&SEED, "E3"));
     let mut stacked = StackedJacobian::new(&SEED, &[e2, e3]);
+    assert_eq!(stacked.frames(), [e2, e3]);
     stacked.update(&kin(&SEED, &seed_configuration(&[0.3; 16])));
     for c in 0..6 {
         assert_eq!((block_rows(&stacked, c, 0), block_rows(&stacked, c, 1)), (6, 6), "trunk column {c}");
@@ -623,4 +698,64 @@ fn lower_limit_above_upper_is_refused() {
         "{err:?}"
     );
     assert!(err.to_string().contains("`elbow`"), "{err}");
+}
+
+#[test]
+fn each_joints_prefix_is_the_product_of_the_exponentials_up_to_it() {
+    // The two-branch tree: the trunk turns by t about z; the slide moves s
+    // along x after it; the tilt turns by r about the x axis through
+    // (0, 0, 1), which moves the origin to (0, sin r, 1 − cos r), then the
+    // trunk's turn carries that.
+    let model = two_branch_tree();
+    for [t, s, r] in [[0.0, 0.0, 0.0], [0.5, 0.3, -0.7], [-2.0, -1.2, 2.5], [PI, 0.8, PI / 2.0]] {
+        let data = kin(&model, &[t, s, r]);
+        let (st, ct) = t.sin_cos();
+        let want = [
+            (rot_z(t), Vector3::zeros()),
+            (rot_z(t), Vector3::new(s * ct, s * st, 0.0)),
+            (rot_z(t) * rot_x(r), Vector3::new(-st * r.sin(), ct * r.sin(), 1.0 - r.cos())),
+        ];
+        for (j, (rotation, translation)) in want.iter().enumerate() {
+            let g = data.joint_prefix(j);
+            assert_relative_eq!(g.rotation, *rotation, epsilon = 1e-12);
+            assert_relative_eq!(g.translation, *translation, epsilon = 1e-12);
+        }
+    }
+}
+
+#[test]
+fn the_manipulability_gradient_counts_as_singular_what_is_below_its_relative_tolerance() {
+    // Slides along x, y, z and rotations about x, y and the axis (1, 0, ε),
+    // all through the origin: at θ = 0, J = [e₁ e₂ e₃ e₄ e₅ t] with
+    // t = (0, 0, 0, 1, 0, ε), so w = |det J| = ε and tr(J Jᵀ) = 6 (to
+    // rounding, since |t| = 1 + ε²/2). The gradient treats
+    // det(J Jᵀ) ≤ (1e-14 · tr)⁶ as singular and writes zero; ε = 1e-42 is
+    // below that (ε² = 1e-84 against 4.7e-80), ε = 1e-12 far above it.
+    for (eps, singular) in [(1e-42, true), (1e-12, false)] {
+        let model = build(
+            vec![
+                prismatic("x", None, [1.0, 0.0, 0.0]),
+                prismatic("y", Some("x"), [0.0, 1.0, 0.0]),
+                prismatic("z", Some("y"), [0.0, 0.0, 1.0]),
+                revolute("roll", Some("z"), [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+                revolute("pitch", Some("roll"), [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]),
+                revolute("tilted", Some("pitch"), [1.0, 0.0, eps], [0.0, 0.0, 0.0]),
+            ],
+            vec![frame("tool", Some("tilted"), at(0.0, 0.0, 0.0))],
+        )
+        .unwrap();
+        let tool = frame_id(&model, "tool");
+        let data = kin(&model, &[0.0; 6]);
+        let w = manipulability(&model, &data, tool);
+        assert!((w - eps).abs() <= 1e-12 * eps, "w = {w:e}, want {eps:e}");
+        let mut grad = vec![f64::NAN; 6];
+        let got = manipulability_gradient_into(&model, &data, tool, &mut grad);
+        if singular {
+            assert_eq!(got, 0.0, "ε = {eps:e} counts as singular");
+            assert_eq!(grad, vec![0.0; 6]);
+        } else {
+            assert!((got - eps).abs() <= 1e-12 * eps, "ε = {eps:e}: {got:e}");
+            assert!(grad.iter().all(|g| g.is_finite()), "{grad:?}");
+        }
+    }
 }

@@ -197,6 +197,73 @@ mod tests {
         }
     }
 
+    /// Σ (−1)ⁿ θ²ⁿ/(2n + k)!: b = (1 − cos θ)/θ² for k = 2, c = (θ − sin θ)/θ³
+    /// for k = 3, summed far past where `exp` switches to its own series.
+    fn series(theta2: f64, k: u32) -> f64 {
+        let mut term = 1.0 / (1..=k).map(f64::from).product::<f64>();
+        let mut sum = 0.0;
+        for n in 0..12 {
+            sum += term;
+            term *= -theta2 / f64::from((2 * n + k + 1) * (2 * n + k + 2));
+        }
+        sum
+    }
+
+    /// d = (1 − (θ/2) cot(θ/2))/θ² = Σ |B₂ₙ| θ²ⁿ⁻²/(2n)!, from the Bernoulli
+    /// numbers B₂ … B₁₄.
+    fn inverse_jacobian_d(theta2: f64) -> f64 {
+        let bernoulli = [1.0 / 6.0, 1.0 / 30.0, 1.0 / 42.0, 1.0 / 30.0, 5.0 / 66.0, 691.0 / 2730.0, 7.0 / 6.0];
+        let (mut sum, mut factorial, mut power) = (0.0, 1.0, 1.0);
+        for (i, b) in bernoulli.iter().enumerate() {
+            let n = 2 * i as u32 + 2;
+            factorial *= f64::from((n - 1) * n);
+            sum += b * power / factorial;
+            power *= theta2;
+        }
+        sum
+    }
+
+    #[track_caller]
+    fn assert_relative(got: f64, want: f64, tol: f64, what: &str) {
+        assert!((got - want).abs() <= tol * want.abs(), "{what}: {got:e} against {want:e}");
+    }
+
+    #[test]
+    fn exp_and_log_keep_the_small_terms_of_the_left_jacobian() {
+        // With v = (1, 0, 0) and ω = (a, a, 0), |ω| = θ: exp's translation
+        // V v has p_z = −b a and p_y = c a² alone, and log's V⁻¹ p of p =
+        // (1, 0, 0) has v_y = d a² alone, so each is compared relative to
+        // itself. Where a formula of the code cancels (c above θ² = 1e-4, d
+        // above 1e-2) it keeps fewer digits, but of terms of size θ².
+        for theta in [1e-7, 9.9e-7, 1.01e-6, 1e-3, 9.9e-3, 1.01e-2, 0.0999, 0.1001, 0.3] {
+            let (t2, a) = (theta * theta, theta / std::f64::consts::SQRT_2);
+            let g = Se3::exp(&twist([1.0, 0.0, 0.0, a, a, 0.0]));
+            assert_relative(g.translation.z, -series(t2, 2) * a, 1e-14, &format!("b at θ = {theta}"));
+            let tol = if t2 < 1e-4 { 1e-14 } else { 1e-10 };
+            assert_relative(g.translation.y, series(t2, 3) * a * a, tol, &format!("c at θ = {theta}"));
+            let h = Se3::new(so3::exp(&Vector3::new(a, a, 0.0)), Vector3::x());
+            let tol = if t2 < 1e-2 { 1e-14 } else { 1e-10 };
+            assert_relative(h.log()[1], inverse_jacobian_d(t2) * a * a, tol, &format!("d at θ = {theta}"));
+        }
+    }
+
+    #[test]
+    fn a_pose_survives_its_matrix() {
+        let g = Se3::exp(&twist([0.3, -0.1, 0.2, 0.5, 0.2, -0.4]));
+        assert_eq!(Se3::from_matrix(&g.to_matrix()), g);
+        assert_eq!(g.to_matrix().fixed_view::<1, 4>(3, 0), Matrix4::identity().fixed_view::<1, 4>(3, 0));
+    }
+
+    #[test]
+    fn joint_exp_matches_general_exp_for_a_screw_with_pitch() {
+        // Murray–Li–Sastry (2.36) holds for any |ω| = 1; a pitch h adds h ω θ.
+        let w = Vector3::new(0.0, 0.6, 0.8);
+        let v = -w.cross(&Vector3::new(0.3, -1.0, 2.0)) + w * 0.25;
+        let xi = twist([v.x, v.y, v.z, w.x, w.y, w.z]);
+        let (a, b) = (Se3::exp_joint(&xi, 0.7), Se3::exp(&(xi * 0.7)));
+        assert_relative_eq!(a.to_matrix(), b.to_matrix(), epsilon = 1e-12);
+    }
+
     #[test]
     fn joint_exp_matches_general_exp() {
         let w = Vector3::new(0.0, 0.6, 0.8);
