@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs every fuzz target for SECONDS (default 60) each, from the seed
+# corpora: problems/ and tests/urdf/ for the problem-file parser and the URDF
+# importer, the empty input for the QP step. New inputs go to
+# ${CARGO_TARGET_DIR:-target}/fuzz-corpus/TARGET (kept between runs); a
+# crash stops the run, its input in tests/fuzz/artifacts/TARGET/.
+#
+# Stable Rust works without a sanitizer (`-s none`, as here: trident has no
+# unsafe code); with a nightly toolchain, `cargo +nightly fuzz run --fuzz-dir
+# tests/fuzz TARGET` adds AddressSanitizer.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+seconds=${1:-60}
+# CI sets CARGO_PROFILE_RELEASE_OPT_LEVEL=1 to spend less time building.
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --quiet
+corpus=${CARGO_TARGET_DIR:-target}/fuzz-corpus
+for target in problem_file urdf qp_step; do
+  case $target in
+    problem_file | urdf) seeds=(problems tests/urdf) ;;
+    qp_step) seeds=() ;;
+  esac
+  mkdir -p "$corpus/$target"
+  log=$corpus/$target.log
+  # 16 codegen units: the same CPU time as one (8 min here), but spread over the cores.
+  if ! cargo fuzz run --fuzz-dir tests/fuzz -s none --codegen-units 16 "$target" "$corpus/$target" "${seeds[@]}" -- \
+      -max_total_time="$seconds" -max_len=65536 -timeout=10 -print_final_stats=1 >"$log" 2>&1; then
+    tail -40 "$log" >&2
+    echo "fuzz $target: crashed; the input is in tests/fuzz/artifacts/$target/" >&2
+    exit 1
+  fi
+  runs=$(sed -n 's/^Done \([0-9]*\) runs in \([0-9]*\) second.*/\1 runs in \2 s/p' "$log")
+  echo "fuzz $target: $runs, no crash"
+done
