@@ -479,6 +479,18 @@ fn campaign_runs_closed_loop_scenarios_and_finds_every_bound_held() {
             assert_eq!(excess.as_f64(), Some(0.0), "{bound} exceeded: {r}");
         }
         assert!(r["iterations_max"].as_u64().is_some_and(|k| k > 0), "the QP never ran: {r}");
+        // The slowest step is the one the times' maximum comes from.
+        let slowest = &r["slowest"];
+        let max = r["times"]["max"].as_f64().expect("max step time");
+        assert_eq!(
+            slowest["what"].as_str().and_then(|w| w.split(' ').next()),
+            Some(format!("{max:.0}").as_str()),
+            "{r}"
+        );
+        assert!(
+            slowest["scenario"].as_u64().is_some_and(|k| k < 2) && slowest["step"].as_u64().is_some_and(|k| k < 20)
+        );
+        assert_eq!(r["first_clarabel"].is_null(), r["clarabel"].as_u64() == Some(0), "{r}");
     }
     // The seed robot has capsules and obstacles; its clearance is measured and kept.
     assert!(robots[0]["min_clearance"].as_f64().is_some_and(|d| d > 0.0), "{v}");

@@ -1145,7 +1145,13 @@ fn campaign(
             );
         }
         for r in &reports {
-            for (kind, incident) in [("first failure", &r.first_failure), ("worst excess", &r.worst_excess)] {
+            let incidents = [
+                ("first failure", &r.first_failure),
+                ("worst excess", &r.worst_excess),
+                ("first clarabel step", &r.first_clarabel),
+                ("slowest step", &r.slowest),
+            ];
+            for (kind, incident) in incidents {
                 if let Some(i) = incident {
                     say!(
                         stdout,

@@ -150,9 +150,12 @@ pub struct RobotReport {
     /// The smallest distance between watched bodies (m; `None` without any).
     pub min_clearance: Option<f64>,
     pub times: StepTimes,
-    /// The first failed step, and the step of the largest excess.
+    /// The first failed step, the step of the largest excess, the first
+    /// step that needed clarabel and the slowest step.
     pub first_failure: Option<Incident>,
     pub worst_excess: Option<Incident>,
+    pub first_clarabel: Option<Incident>,
+    pub slowest: Option<Incident>,
 }
 
 /// Runs `scenarios` scenarios of `steps` steps on `robot`, seeded by `seed`;
@@ -182,7 +185,10 @@ pub fn campaign(
         times: StepTimes::default(),
         first_failure: None,
         worst_excess: None,
+        first_clarabel: None,
+        slowest: None,
     };
+    let mut slowest = 0.0;
     let mut micros = Vec::with_capacity(scenarios * steps);
     let mut closest = f64::INFINITY;
     for k in 0..scenarios {
@@ -199,6 +205,14 @@ pub fn campaign(
             let (over, by) = outcome.excess.worst();
             if by > report.excess.worst().1 {
                 report.worst_excess = incident(format!("{over} exceeded by {by:.3e}"));
+            }
+            if outcome.clarabel && report.first_clarabel.is_none() {
+                report.first_clarabel = incident(format!("{} iterations, then clarabel", outcome.iterations));
+            }
+            if outcome.micros > slowest {
+                slowest = outcome.micros;
+                let how = if outcome.clarabel { ", then clarabel" } else { "" };
+                report.slowest = incident(format!("{:.0} µs, {} iterations{how}", outcome.micros, outcome.iterations));
             }
             micros.push(outcome.micros);
             report.steps += 1;
