@@ -3,7 +3,11 @@
 
 #![allow(dead_code)]
 
-use trident::{load_problem, solve_pose, FrameId, IkSettings, IkStatus, Model, PoseTarget, Problem};
+use nalgebra::Vector3;
+use trident::{
+    load_problem, solve_pose, FrameId, IkSettings, IkStatus, Inertia, JointDef, JointKind, Limits, Model, ModelBuilder,
+    PoseTarget, Problem, Screw,
+};
 
 pub fn seed_problem() -> Problem {
     load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).expect("bundled problem loads")
@@ -20,6 +24,34 @@ pub fn seed_robot_at_start() -> (Model, [FrameId; 2], Vec<f64>) {
     let e2 = p.model.frame_id("E2").unwrap();
     let e3 = p.model.frame_id("E3").unwrap();
     (p.model, [e2, e3], sol.q)
+}
+
+/// Position limits `lower`..`upper`, 1 rad/s, no acceleration bound.
+pub fn limits(lower: f64, upper: f64) -> Limits {
+    Limits { lower, upper, velocity: 1.0, acceleration: None }
+}
+
+/// Three massless hinges: j0 about z through the origin on the base; on it,
+/// j1 about y through (0.5, 0, 0) and j2 about z through (0, 0.5, 0), two
+/// branches neither of which carries the other.
+pub fn fork(limits: [Limits; 3]) -> Model {
+    let hinge = |name: &str, parent: Option<&str>, axis: Vector3<f64>, point: Vector3<f64>, limits: Limits| JointDef {
+        name: name.into(),
+        kind: JointKind::Revolute,
+        parent: parent.map(Into::into),
+        screw: Screw::Axis { axis, point },
+        limits,
+        inertia: Inertia::zero(),
+    };
+    [
+        hinge("j0", None, Vector3::z(), Vector3::zeros(), limits[0]),
+        hinge("j1", Some("j0"), Vector3::y(), Vector3::new(0.5, 0.0, 0.0), limits[1]),
+        hinge("j2", Some("j0"), Vector3::z(), Vector3::new(0.0, 0.5, 0.0), limits[2]),
+    ]
+    .into_iter()
+    .fold(ModelBuilder::new("fork"), ModelBuilder::joint)
+    .build()
+    .expect("valid model")
 }
 
 /// A deterministic stream of numbers in [-1, 1).
