@@ -285,19 +285,23 @@ impl Output {
     }
 }
 
-impl Write for Output {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+impl Output {
+    /// `op` on the buffer unless an earlier write failed; its error is kept.
+    fn guarded<T>(&mut self, op: impl FnOnce(&mut BufWriter<io::Stdout>) -> io::Result<T>) -> io::Result<T> {
         if let Some(e) = &self.error {
             return Err(e.kind().into());
         }
-        self.buffer.write(buf).inspect_err(|e| self.error = Some(io::Error::new(e.kind(), e.to_string())))
+        op(&mut self.buffer).inspect_err(|e| self.error = Some(io::Error::new(e.kind(), e.to_string())))
+    }
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.guarded(|b| b.write(buf))
     }
 
     fn flush(&mut self) -> io::Result<()> {
-        if let Some(e) = &self.error {
-            return Err(e.kind().into());
-        }
-        self.buffer.flush().inspect_err(|e| self.error = Some(io::Error::new(e.kind(), e.to_string())))
+        self.guarded(BufWriter::flush)
     }
 }
 

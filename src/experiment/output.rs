@@ -5,7 +5,7 @@
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::{Metrics, RunLog};
 use crate::math::so3;
@@ -15,6 +15,15 @@ use crate::resolve::qp::World;
 /// An I/O error that names the file or folder it happened to.
 pub(crate) fn naming(path: &Path) -> impl Fn(io::Error) -> io::Error + Copy + '_ {
     move |e| io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
+
+/// A temporary name beside `path`, `.NAME.PID.NANOS.tmp`: unique to this
+/// process and moment, and hidden. A sweep removes what a killed run left
+/// under such names.
+pub(crate) fn temporary_beside(path: &Path) -> PathBuf {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let name = path.file_name().map_or("out".into(), |n| n.to_string_lossy());
+    path.with_file_name(format!(".{name}.{}.{nanos}.tmp", std::process::id()))
 }
 
 /// Writes `content` to `path` atomically (see [`write_atomically_with`]).
@@ -33,9 +42,7 @@ pub(crate) fn write_atomically_with(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> io::Result<()>,
 ) -> io::Result<()> {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
-    let name = path.file_name().map_or("out".into(), |n| n.to_string_lossy());
-    let tmp = path.with_file_name(format!(".{name}.{}.{nanos}.tmp", std::process::id()));
+    let tmp = temporary_beside(path);
     let named = naming(path);
     let file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(named)?;
     let written = (|| {

@@ -30,7 +30,7 @@ use serde::Deserialize;
 use serde_json::{json, Map, Value as Json};
 use toml::{Spanned, Value};
 
-use super::output::{naming, write_atomically, write_run};
+use super::output::{naming, temporary_beside, write_atomically, write_run};
 use super::play::prepare;
 use super::table;
 use crate::model::input::InputLimits;
@@ -360,8 +360,7 @@ fn inside(dir: &Path) -> Result<(), String> {
 fn writable(out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create the sweep folder {}: {e}", out.display()))?;
     // Unique to this process and moment, as shards on several machines share the folder.
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
-    let probe = out.join(format!(".trident-probe.{}.{nanos}.tmp", std::process::id()));
+    let probe = temporary_beside(&out.join("trident-probe"));
     OpenOptions::new()
         .write(true)
         .create_new(true)
@@ -440,9 +439,11 @@ pub fn index(dir: &Path) -> io::Result<Index> {
             }
             continue;
         }
-        let summary = entry.file_type().is_ok_and(|t| t.is_dir()).then(|| summary(&path)).flatten();
-        if let Some(case) = summary.as_ref().and_then(|s| s["settings"]["sweep"]["case"].as_u64()) {
-            folders.push((path, summary.expect("read"), case));
+        let Some(summary) = entry.file_type().is_ok_and(|t| t.is_dir()).then(|| summary(&path)).flatten() else {
+            continue;
+        };
+        if let Some(case) = summary["settings"]["sweep"]["case"].as_u64() {
+            folders.push((path, summary, case));
         }
     }
     // Folders named for their case first, then by name, so a copy never wins.

@@ -60,8 +60,8 @@ pub(crate) fn read_text(path: &Path, limit: u64) -> io::Result<String> {
 }
 
 fn regular(meta: &Metadata, limit: u64) -> io::Result<()> {
-    let kind = file_kind(meta);
-    if kind != "regular file" {
+    if !meta.is_file() {
+        let kind = file_kind(meta);
         return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("it is a {kind}, not a regular file")));
     }
     if meta.len() > limit {
