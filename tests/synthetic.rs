@@ -182,3 +182,31 @@ fn the_exponent_fit_recovers_a_power_law() {
     assert!((e - 0.8).abs() < 1e-12, "{e}");
     assert_eq!(fit_exponent(&[vec![(16.0, 1.0)], vec![(32.0, 2.0)]]), None);
 }
+
+/// The free step of a tree, which the QP solves through the normal
+/// equations block by block, is the pseudo-inverse's answer: along the
+/// scaling loop, on trees of up to 128 joints and 16 end effectors, the QP's
+/// θ̇ equals the unified resolver's J⁺ẋ (from nalgebra's SVD) to 1e-9.
+#[test]
+fn the_free_step_on_every_tree_is_the_pseudo_inverse() {
+    use trident::{Resolver, State, Status, Target, Unified, UnifiedSettings};
+    for s in [shape(4, 2, 6), shape(8, 8, 7), shape(4, 4, 31), shape(16, 16, 7)] {
+        let m = tree(s, TREE_SEED);
+        let mut qp = scaling_qp(&m);
+        let motion = scaling_motion(&m);
+        let mut unified = Unified::new(&m, motion.frames(), UnifiedSettings::default());
+        let steps = trajectory(&m, &mut qp, &vec![0.0; m.nq()], &motion, 200);
+        for (state, targets) in steps.iter().step_by(10) {
+            // Velocities alone (no pose feedback), from the pseudo-inverse's
+            // own speed so that no acceleration bound binds.
+            let twists: Vec<Target> = targets.iter().map(|t| Target { pose: None, ..*t }).collect();
+            let b = unified.step(&m, &State::at_rest(state.q.clone()), &twists, 0.01).clone();
+            let a = qp.step(&m, &State { q: state.q.clone(), qd: b.qd.clone() }, &twists, 0.01);
+            assert_eq!(a.status, Status::Solved, "{s:?}");
+            let size = b.qd.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+            let diff = a.qd.iter().zip(&b.qd).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            assert!(diff <= 1e-9 * size, "{s:?}: QP and pseudo-inverse differ by {diff} of {size}");
+            assert!(!qp.report().used_qp, "{s:?}: nothing binds");
+        }
+    }
+}

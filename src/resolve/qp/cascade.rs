@@ -7,11 +7,25 @@
 //! every inequality it is also the exact optimum of the constrained
 //! hierarchy, and no QP is needed. Each level is one complete orthogonal
 //! decomposition (column-pivoted QR, `dense`), which gives both the
-//! least-squares step and the null space.
+//! least-squares step and the null space. A last level met from the whole
+//! space (Z = I) whose null space may not be wanted goes through its normal
+//! matrix instead (`normal`), which follows the rows' non-zeros; its
+//! decomposition is made only if the null space is asked for.
 
 use faer::{Mat, MatRef, Par};
 
 use super::dense::MinNormLeastSquares;
+use super::normal::NormalEquations;
+
+/// A last level whose null space is not taken yet.
+#[derive(Clone, Copy)]
+enum Pending {
+    /// Factored by the decomposition, of this rank.
+    Factored(usize),
+    /// Solved through the normal matrix: its `rows` in the free directions
+    /// are in `az`, not yet decomposed.
+    Unfactored { rows: usize },
+}
 
 pub(crate) struct EqualityCascade {
     n: usize,
@@ -24,14 +38,14 @@ pub(crate) struct EqualityCascade {
     /// The rows of the last level factored, in the free directions (M Z).
     az: Mat<f64>,
     cod: MinNormLeastSquares,
+    normal: NormalEquations,
     /// A basis of the null space of M Z (r × (r − rank)).
     null: Mat<f64>,
     r: Vec<f64>,
     /// (A Z)⁺ r, the step in the free directions.
     y: Vec<f64>,
     rcond: f64,
-    /// The rank of a last level whose null space is not taken yet.
-    pending: Option<usize>,
+    pending: Option<Pending>,
 }
 
 /// What one level of the cascade achieved.
@@ -57,6 +71,7 @@ impl EqualityCascade {
             top: 0,
             az: Mat::zeros(max_rows, n),
             cod: MinNormLeastSquares::new(max_rows, n),
+            normal: NormalEquations::new(max_rows, n),
             null: Mat::zeros(n, n),
             r: vec![0.0; max_rows],
             y: vec![0.0; n],
@@ -121,16 +136,38 @@ impl EqualityCascade {
     /// As [`push`](Self::push) for a last level, whose null space is often
     /// not wanted: it is computed by [`finish`](Self::finish), which must
     /// come before anything else factors.
-    pub fn push_last(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
+    /// `blocks` are the first rows of its tasks, whose columns the normal
+    /// equations exploit.
+    pub fn push_last(
+        &mut self,
+        a: MatRef<'_, f64>,
+        b: &[f64],
+        blocks: &[usize],
+        x: &mut [f64],
+    ) -> Option<CascadeLevel> {
+        let rows = b.len();
+        if self.top == 0 && self.normal.solve(a, b, blocks, x) {
+            // Z = I, so A Z is A: kept for `projected` and `finish`.
+            self.az.as_mut().submatrix_mut(0, 0, rows, self.n).copy_from(a);
+            self.pending = Some(Pending::Unfactored { rows });
+            return Some(CascadeLevel { rank: rows });
+        }
         let level = self.solve(a, b, x)?;
-        self.pending = Some(level.rank);
+        self.pending = Some(Pending::Factored(level.rank));
         Some(level)
     }
 
     /// The null space of a [`push_last`](Self::push_last), now.
     pub fn finish(&mut self) {
-        if let Some(rank) = self.pending.take() {
-            self.restrict_to_null(rank);
+        match self.pending.take() {
+            Some(Pending::Factored(rank)) => self.restrict_to_null(rank),
+            Some(Pending::Unfactored { rows }) => {
+                let r = self.rank();
+                self.cod.view_mut(rows, r).copy_from(self.az.as_ref().submatrix(0, 0, rows, r));
+                let rank = self.cod.factor(rows, r, self.rcond);
+                self.restrict_to_null(rank);
+            }
+            None => {}
         }
     }
 

@@ -183,7 +183,9 @@ impl Hierarchy {
             self.marks[k] = self.cascade.mark();
             // The last level's null space only when bounds bind (`finish`).
             let info = match (&level.kept, k + 1 == levels.len()) {
-                (None, true) => self.cascade.push_last(level.scaled_a.as_ref(), &level.scaled_b, &mut self.x),
+                (None, true) => {
+                    self.cascade.push_last(level.scaled_a.as_ref(), &level.scaled_b, &level.offsets, &mut self.x)
+                }
                 _ => push(&mut self.cascade, level, &mut self.x),
             }
             .ok_or(Stop::Numerical)?;

@@ -34,6 +34,7 @@ mod feasibility;
 mod free;
 mod hard;
 mod hierarchy;
+mod normal;
 mod report;
 mod tasks;
 mod tolerance;
@@ -283,6 +284,8 @@ pub struct QpResolver {
     locked: Vec<bool>,
     hierarchy: Hierarchy,
     x: Vec<f64>,
+    /// A level's rows times θ̇.
+    ax: Vec<f64>,
     /// clarabel's answer before it is checked.
     y: Vec<f64>,
     result: StepResult,
@@ -396,6 +399,7 @@ impl QpResolver {
             factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())),
             locked: vec![false; n],
             x: vec![0.0; n],
+            ax: vec![0.0; level_rows.iter().copied().max().unwrap_or(0)],
             y: vec![0.0; n],
             result: StepResult::new(n),
             report,
@@ -544,10 +548,12 @@ impl QpResolver {
                 }
             }
             for r in 0..level.rows {
-                let w = level.row_weight[r].sqrt();
-                level.scaled_b[r] = w * level.b[r];
-                for c in 0..model.nq() {
-                    level.scaled_a[(r, c)] = w * level.a[(r, c)];
+                level.scaled_b[r] = level.row_weight[r].sqrt() * level.b[r];
+            }
+            for c in 0..model.nq() {
+                let (from, to) = (level.a.col_as_slice(c), level.scaled_a.col_as_slice_mut(c));
+                for ((s, a), w) in to.iter_mut().zip(from).zip(&level.row_weight) {
+                    *s = w.sqrt() * a;
                 }
             }
         }
@@ -621,29 +627,22 @@ impl QpResolver {
 
     /// Residuals, the bounds and dampers the answer sits on, what gave way.
     fn summarise(&mut self) {
-        let n = self.result.qd.len();
         let qd = &self.result.qd;
         self.report.task_residuals.clear();
         for (k, level) in self.levels.iter().enumerate() {
+            let ax = &mut self.ax[..level.rows];
+            times(level.a.as_ref(), qd, ax);
             let mut worst = 0.0f64;
             for (t, &start) in level.offsets.iter().enumerate() {
                 let end = level.offsets.get(t + 1).copied().unwrap_or(level.rows);
-                let mut task_worst = 0.0f64;
-                for r in start..end {
-                    let ax: f64 = (0..n).map(|c| level.a[(r, c)] * qd[c]).sum();
-                    task_worst = task_worst.max((ax - level.b[r]).abs());
-                }
+                let task_worst = (start..end).map(|r| (ax[r] - level.b[r]).abs()).fold(0.0, f64::max);
                 self.report.task_residuals.push(task_worst);
                 worst = worst.max(task_worst);
             }
             self.report.levels[k].residual = worst;
-            self.report.levels[k].error = (0..level.rows)
-                .map(|r| {
-                    let ax: f64 = (0..n).map(|c| level.scaled_a[(r, c)] * qd[c]).sum();
-                    (ax - level.scaled_b[r]).powi(2)
-                })
-                .sum::<f64>()
-                .sqrt();
+            times(level.scaled_a.as_ref(), qd, ax);
+            self.report.levels[k].error =
+                ax.iter().zip(&level.scaled_b).map(|(ax, b)| (ax - b).powi(2)).sum::<f64>().sqrt();
         }
         let hard = &self.hard;
         for (j, &v) in qd.iter().enumerate() {
@@ -772,6 +771,16 @@ impl Resolver for QpResolver {
         };
         self.report.micros = start.elapsed().as_secs_f64() * 1e6;
         &self.result
+    }
+}
+
+/// out ← A x, column by column (A column-major).
+fn times(a: faer::MatRef<'_, f64>, x: &[f64], out: &mut [f64]) {
+    out.fill(0.0);
+    for (c, &xc) in x.iter().enumerate().filter(|(_, &xc)| xc != 0.0) {
+        for (o, a) in out.iter_mut().zip(a.col(c).iter()) {
+            *o += a * xc;
+        }
     }
 }
 

@@ -120,14 +120,10 @@ impl Task for FrameTask {
         };
         let g = ctx.kin.frame_pose(self.frame);
         let p = g.translation;
-        // Columns from the faer stacked Jacobian: this frame's 6-row block.
-        let Some(block) = ctx.stacked.frames().iter().position(|&f| f == self.frame) else { return };
-        let (symbolic, values) = ctx.stacked.matrix().parts();
-        let (col_ptr, row_idx) = (symbolic.col_ptr(), symbolic.row_idx());
-        for j in 0..ctx.model.nq() {
-            let range = col_ptr[j]..col_ptr[j + 1];
-            let Some(start) = range.clone().find(|&i| row_idx[i] == 6 * block) else { continue };
-            let tw = &values[start..start + 6];
+        // The spatial Jacobian's columns are the twists of the joints that
+        // support the frame; the others stay zero.
+        for &j in ctx.model.supports(self.frame) {
+            let tw = ctx.kin.joint_twist[j].as_slice();
             let w = nalgebra::Vector3::new(tw[3], tw[4], tw[5]);
             let point = nalgebra::Vector3::new(tw[0], tw[1], tw[2]) + w.cross(&p);
             for (r, &(k, is_point)) in self.rows.iter().enumerate() {

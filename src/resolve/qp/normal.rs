@@ -1,0 +1,521 @@
+//! The minimum-norm solution of a level of full row rank through its normal
+//! matrix: x = Aᵀ λ with (A Aᵀ) λ = b, on buffers sized once at set-up.
+//!
+//! A tree's task rows touch only the trunk and their own branch. With the
+//! rows in blocks (one per task) and the columns split into each block's
+//! private ones P and the shared ones S (the trunk's),
+//!
+//!   A Aᵀ = D + S Sᵀ = L_D (I + W Wᵀ) L_Dᵀ,  D = P Pᵀ = L_D L_Dᵀ block-diagonal, W = L_D⁻¹ S,
+//!
+//! and (I + W Wᵀ)⁻¹ = I − W (I + Wᵀ W)⁻¹ Wᵀ: one small Cholesky factor per
+//! block and one of the shared columns' t × t matrix (a Schur complement
+//! on the trunk), so the cost grows with the blocks, not with their square.
+//! A level that is one block, or whose blocks are not each of full rank on
+//! their own columns, is factored whole: A Aᵀ formed from A's non-zeros
+//! (Σ_c nnz(c)² products) and one Cholesky factor.
+//!
+//! The normal matrix squares A's condition number, so the path is taken
+//! only where an estimate of it is small, and x is refined against A itself
+//! (the corrected semi-normal equations) until the correction is rounding;
+//! where that fails the caller factors A by its complete orthogonal
+//! decomposition (`dense`).
+
+use faer::{ContiguousFwd, MatRef};
+
+/// Largest estimated condition number of A (or of a block's own columns)
+/// taken through its normal matrix: its square costs at most 10 of the 16
+/// digits, which the refinement recovers.
+const WELL_CONDITIONED: f64 = 1e5;
+
+/// Refinement rounds before the solution counts as not converged.
+const ROUNDS: usize = 3;
+
+/// A correction below this (relative to |x|) leaves an error below rounding,
+/// as each round shrinks the error by about ε κ² ≤ 1e-5: refinement stops.
+const CONVERGED: f64 = 1e-10;
+
+type Columns<'a> = MatRef<'a, f64, usize, usize, ContiguousFwd>;
+
+pub(crate) struct NormalEquations {
+    /// The largest A: rows × cols.
+    cap: usize,
+    cols: usize,
+    /// L_D, each block's factor on its diagonal, in the lower triangle
+    /// (row-major, row stride `cap`).
+    l: Vec<f64>,
+    /// 1 / L_ii.
+    inverse: Vec<f64>,
+    /// The blocks' row ranges: block k is rows ends[k − 1]..ends[k].
+    ends: Vec<usize>,
+    /// The block of each row.
+    block: Vec<usize>,
+    /// The shared columns (touching rows of more than one block).
+    shared: Vec<usize>,
+    /// W = L_D⁻¹ S, column-major (column stride `cap`).
+    w: Vec<f64>,
+    /// I + Wᵀ W, then its Cholesky factor (row-major, row stride `cols`),
+    /// and the reciprocals of its diagonal.
+    c: Vec<f64>,
+    c_inverse: Vec<f64>,
+    /// A's non-zeros as runs of consecutive rows [start, end), column by
+    /// column: column c's are `runs[first[c]..first[c + 1]]`.
+    runs: Vec<(usize, usize)>,
+    first: Vec<usize>,
+    lambda: Vec<f64>,
+    correction: Vec<f64>,
+    /// Wᵀ y, one entry per shared column.
+    shared_y: Vec<f64>,
+}
+
+impl NormalEquations {
+    /// For A of up to `rows` × `cols`.
+    pub fn new(rows: usize, cols: usize) -> Self {
+        let (cap, cols) = (rows.max(1), cols.max(1));
+        Self {
+            cap,
+            cols,
+            l: vec![0.0; cap * cap],
+            inverse: vec![0.0; cap],
+            ends: Vec::with_capacity(cap),
+            block: vec![0; cap],
+            shared: Vec::with_capacity(cols),
+            w: vec![0.0; cap * cols],
+            c: vec![0.0; cols * cols],
+            c_inverse: vec![0.0; cols],
+            runs: Vec::with_capacity(cols * cap.div_ceil(2)),
+            first: Vec::with_capacity(cols + 1),
+            lambda: vec![0.0; cap],
+            correction: vec![0.0; cols],
+            shared_y: vec![0.0; cols],
+        }
+    }
+
+    /// x ← x + Aᵀ λ with A (x + Aᵀ λ) = b, the least change to x that meets
+    /// every row; `blocks` are the first rows of A's blocks (its tasks).
+    /// False if A is not of full row rank, not well conditioned, not finite
+    /// or not stored by contiguous columns: then `x` is unchanged.
+    pub fn solve(&mut self, a: MatRef<'_, f64>, b: &[f64], blocks: &[usize], x: &mut [f64]) -> bool {
+        let (m, n) = (a.nrows(), a.ncols());
+        assert!(m <= self.cap && n <= self.cols, "A beyond the set-up size");
+        let Some(a) = a.try_as_col_major() else { return false };
+        if m == 0 || m > n || !self.gather(a) {
+            return false;
+        }
+        if self.split(a, blocks) && self.factor(a) && self.refine(a, b, x) {
+            return true;
+        }
+        self.whole(m);
+        self.factor(a) && self.refine(a, b, x)
+    }
+
+    /// The runs of A's non-zeros; false if A is not finite.
+    fn gather(&mut self, a: Columns<'_>) -> bool {
+        self.runs.clear();
+        self.first.clear();
+        for c in 0..a.ncols() {
+            self.first.push(self.runs.len());
+            let mut open = None;
+            for (i, &v) in a.col(c).as_slice().iter().enumerate() {
+                if !v.is_finite() {
+                    return false;
+                }
+                match (open, v != 0.0) {
+                    (None, true) => open = Some(i),
+                    (Some(start), false) => {
+                        self.runs.push((start, i));
+                        open = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(start) = open {
+                self.runs.push((start, a.nrows()));
+            }
+        }
+        self.first.push(self.runs.len());
+        true
+    }
+
+    /// The blocks from their first rows, and the columns they share; false
+    /// if that leaves nothing to gain (one block, or as many shared columns
+    /// as rows).
+    fn split(&mut self, a: Columns<'_>, blocks: &[usize]) -> bool {
+        let m = a.nrows();
+        self.ends.clear();
+        self.ends.extend(blocks.iter().skip(1).copied().filter(|&e| e > 0 && e < m));
+        self.ends.push(m);
+        let mut start = 0;
+        for (k, &end) in self.ends.iter().enumerate() {
+            self.block[start..end].fill(k);
+            start = end;
+        }
+        self.shared.clear();
+        for c in 0..a.ncols() {
+            let runs = &self.runs[self.first[c]..self.first[c + 1]];
+            if let (Some(&(from, _)), Some(&(_, to))) = (runs.first(), runs.last()) {
+                if self.block[from] != self.block[to - 1] {
+                    self.shared.push(c);
+                }
+            }
+        }
+        self.ends.len() > 1 && self.shared.len() < m
+    }
+
+    /// One block of all rows, no shared column.
+    fn whole(&mut self, m: usize) {
+        self.ends.clear();
+        self.ends.push(m);
+        self.block[..m].fill(0);
+        self.shared.clear();
+    }
+
+    /// L_D from the private columns, then W and the factor of I + Wᵀ W;
+    /// false if a block is not positive definite or not well conditioned.
+    fn factor(&mut self, a: Columns<'_>) -> bool {
+        let (m, cap) = (a.nrows(), self.cap);
+        let mut start = 0;
+        for &end in &self.ends {
+            for i in start..end {
+                self.l[i * cap + start..i * cap + i + 1].fill(0.0);
+            }
+            start = end;
+        }
+        let mut next_shared = self.shared.iter().peekable();
+        for c in 0..a.ncols() {
+            if next_shared.next_if_eq(&&c).is_some() {
+                continue;
+            }
+            // A private column's runs lie in one block: a_c a_cᵀ lands on
+            // its diagonal block.
+            let column = a.col(c).as_slice();
+            let runs = &self.runs[self.first[c]..self.first[c + 1]];
+            for &(from, to) in runs {
+                for i in from..to {
+                    let row = &mut self.l[i * cap..i * cap + i + 1];
+                    for &(from, to) in runs.iter().take_while(|&&(from, _)| from <= i) {
+                        let to = to.min(i + 1);
+                        for (g, a) in row[from..to].iter_mut().zip(&column[from..to]) {
+                            *g += column[i] * a;
+                        }
+                    }
+                }
+            }
+        }
+        let mut start = 0;
+        for &end in &self.ends {
+            if !cholesky(&mut self.l, cap, start, end, &mut self.inverse) {
+                return false;
+            }
+            if condition(&self.l, cap, start, end, &self.inverse, &mut self.lambda) > WELL_CONDITIONED {
+                return false;
+            }
+            start = end;
+        }
+        let t = self.shared.len();
+        for (p, &c) in self.shared.iter().enumerate() {
+            let w = &mut self.w[p * cap..p * cap + m];
+            w.copy_from_slice(&a.col(c).as_slice()[..m]);
+            forward(&self.l, cap, &self.ends, &self.inverse, w);
+        }
+        let cols = self.cols;
+        for p in 0..t {
+            for q in 0..=p {
+                let dot = dot(&self.w[p * cap..p * cap + m], &self.w[q * cap..q * cap + m]);
+                self.c[p * cols + q] = dot + if p == q { 1.0 } else { 0.0 };
+            }
+        }
+        cholesky(&mut self.c, cols, 0, t, &mut self.c_inverse)
+    }
+
+    /// λ ← (A Aᵀ)⁻¹ λ = L_D⁻ᵀ (I − W (I + Wᵀ W)⁻¹ Wᵀ) L_D⁻¹ λ.
+    fn apply(&mut self, m: usize) {
+        let (cap, t) = (self.cap, self.shared.len());
+        let y = &mut self.lambda[..m];
+        forward(&self.l, cap, &self.ends, &self.inverse, y);
+        if t > 0 {
+            let v = &mut self.shared_y[..t];
+            for (p, vp) in v.iter_mut().enumerate() {
+                *vp = dot(&self.w[p * cap..p * cap + m], y);
+            }
+            lower_solve(&self.c, self.cols, 0, t, &self.c_inverse, v);
+            upper_solve(&self.c, self.cols, 0, t, &self.c_inverse, v);
+            for (p, &vp) in v.iter().enumerate() {
+                for (yi, wi) in y.iter_mut().zip(&self.w[p * cap..p * cap + m]) {
+                    *yi -= wi * vp;
+                }
+            }
+        }
+        let mut start = 0;
+        for &end in &self.ends {
+            upper_solve(&self.l, cap, start, end, &self.inverse, &mut y[start..end]);
+            start = end;
+        }
+    }
+
+    /// x + Aᵀ λ refined against A until the correction is rounding; false
+    /// (x unchanged) if it does not converge.
+    fn refine(&mut self, a: Columns<'_>, b: &[f64], x: &mut [f64]) -> bool {
+        let (m, n) = (a.nrows(), a.ncols());
+        self.correction[..n].fill(0.0);
+        for _ in 0..ROUNDS {
+            // r = b − A (x + correction), then correction += Aᵀ (A Aᵀ)⁻¹ r.
+            self.lambda[..m].copy_from_slice(&b[..m]);
+            for (c, (xc, dc)) in x.iter().zip(&self.correction[..n]).enumerate() {
+                let v = xc + dc;
+                let column = a.col(c).as_slice();
+                for &(start, end) in &self.runs[self.first[c]..self.first[c + 1]] {
+                    for (r, a) in self.lambda[start..end].iter_mut().zip(&column[start..end]) {
+                        *r -= a * v;
+                    }
+                }
+            }
+            self.apply(m);
+            let (mut step, mut size) = (0.0f64, 0.0f64);
+            for (c, xc) in x.iter().enumerate() {
+                let column = a.col(c).as_slice();
+                let d: f64 = self.runs[self.first[c]..self.first[c + 1]]
+                    .iter()
+                    .map(|&(start, end)| dot(&column[start..end], &self.lambda[start..end]))
+                    .sum();
+                self.correction[c] += d;
+                step = step.max(d.abs());
+                size = size.max((xc + self.correction[c]).abs());
+            }
+            if !(step.is_finite() && size.is_finite()) {
+                return false;
+            }
+            if step <= CONVERGED * size {
+                for (xc, dc) in x.iter_mut().zip(&self.correction[..n]) {
+                    *xc += dc;
+                }
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// The Cholesky factor of rows and columns start..end of the row-major
+/// lower triangle `l` (row stride `stride`), in place, with the reciprocals
+/// of its diagonal into `inverse`; false if a pivot is not positive or is
+/// rounding next to the largest diagonal entry.
+fn cholesky(l: &mut [f64], stride: usize, start: usize, end: usize, inverse: &mut [f64]) -> bool {
+    let mut largest = 0.0f64;
+    for i in start..end {
+        let (above, row) = l.split_at_mut(i * stride);
+        let row = &mut row[start..=i];
+        let k = i - start;
+        for j in 0..k {
+            let lj = &above[(start + j) * stride + start..(start + j) * stride + start + j];
+            row[j] = (row[j] - dot(&row[..j], lj)) * inverse[start + j];
+        }
+        largest = largest.max(row[k]);
+        let pivot = row[k] - dot(&row[..k], &row[..k]);
+        // Below the relative size of rounding the normal matrix says nothing.
+        if pivot.is_nan() || pivot <= f64::EPSILON * largest * (end - start) as f64 {
+            return false;
+        }
+        row[k] = pivot.sqrt();
+        inverse[i] = 1.0 / row[k];
+    }
+    true
+}
+
+/// An estimate of cond∞ of the factor on rows start..end, |L|∞ |L⁻¹|∞,
+/// which is the condition number of its rows of A to a factor of their
+/// count: L y = e with each e_i = ±1 chosen to make y grow (LINPACK's
+/// estimator), |L⁻¹|∞ ≥ |y|∞. `y` is scratch.
+fn condition(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) -> f64 {
+    let (mut norm, mut inverse_norm) = (0.0f64, 0.0f64);
+    let y = &mut y[start..end];
+    for (k, i) in (start..end).enumerate() {
+        let row = &l[i * stride + start..i * stride + i + 1];
+        norm = norm.max(row.iter().map(|v| v.abs()).sum());
+        let s = dot(&row[..k], &y[..k]);
+        let e = if s > 0.0 { -1.0 } else { 1.0 };
+        y[k] = (e - s) * inverse[i];
+        inverse_norm = inverse_norm.max(y[k].abs());
+    }
+    norm * inverse_norm
+}
+
+/// y ← L_D⁻¹ y, block by block.
+fn forward(l: &[f64], stride: usize, ends: &[usize], inverse: &[f64], y: &mut [f64]) {
+    let mut start = 0;
+    for &end in ends {
+        lower_solve(l, stride, start, end, inverse, &mut y[start..end]);
+        start = end;
+    }
+}
+
+/// y ← L⁻¹ y for the factor on rows start..end (y has their length).
+fn lower_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) {
+    for (k, i) in (start..end).enumerate() {
+        y[k] = (y[k] - dot(&l[i * stride + start..i * stride + i], &y[..k])) * inverse[i];
+    }
+}
+
+/// y ← L⁻ᵀ y for the factor on rows start..end (y has their length).
+fn upper_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) {
+    for (k, i) in (start..end).enumerate().rev() {
+        y[k] *= inverse[i];
+        let yk = y[k];
+        for (yj, lij) in y[..k].iter_mut().zip(&l[i * stride + start..i * stride + i]) {
+            *yj -= lij * yk;
+        }
+    }
+}
+
+/// aᵀ b, in four independent sums so that the products pipeline.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
+    let mut sums = [0.0; 4];
+    for (x, y) in a4.zip(b4) {
+        for k in 0..4 {
+            sums[k] += x[k] * y[k];
+        }
+    }
+    (sums[0] + sums[1]) + (sums[2] + sums[3]) + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resolve::qp::dense::MinNormLeastSquares;
+    use faer::Mat;
+
+    /// A deterministic pseudo-random number in [−1, 1).
+    fn noise(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// Rows of a tree: a trunk of `trunk` joints, and `branches` blocks of
+    /// 6 rows that touch the trunk and their own `branch` joints.
+    fn tree(trunk: usize, branches: usize, branch: usize, seed: &mut u64) -> Mat<f64> {
+        let n = trunk + branches * branch;
+        let mut a = Mat::zeros(6 * branches, n);
+        for k in 0..branches {
+            for i in 6 * k..6 * k + 6 {
+                for c in (0..trunk).chain(trunk + k * branch..trunk + (k + 1) * branch) {
+                    a[(i, c)] = noise(seed);
+                }
+            }
+        }
+        a
+    }
+
+    fn by_cod(a: &Mat<f64>, b: &[f64]) -> (Vec<f64>, usize) {
+        let (m, n) = (a.nrows(), a.ncols());
+        let mut cod = MinNormLeastSquares::new(m, n);
+        cod.view_mut(m, n).copy_from(a);
+        let mut x = vec![0.0; n];
+        let rank = cod.solve(m, n, b, 1e-9, 0.0, &mut x);
+        (x, rank)
+    }
+
+    #[test]
+    fn agrees_with_the_complete_orthogonal_decomposition_on_trees() {
+        let mut seed = 7;
+        // (12, 4, 3): branches of 3 joints, too few for a block on its own.
+        for (trunk, branches, branch) in [(4, 2, 6), (8, 8, 7), (4, 4, 15), (16, 16, 7), (0, 1, 6), (12, 4, 3)] {
+            let a = tree(trunk, branches, branch, &mut seed);
+            let b: Vec<f64> = (0..a.nrows()).map(|_| noise(&mut seed)).collect();
+            let (expected, rank) = by_cod(&a, &b);
+            assert_eq!(rank, a.nrows());
+            let mut normal = NormalEquations::new(a.nrows() + 3, a.ncols() + 2);
+            let tasks: Vec<usize> = (0..branches).map(|k| 6 * k).collect();
+            // By blocks, whole, and with blocks of no private rank (2 and 3
+            // tasks per branch block: their rows share every column).
+            let halves: Vec<usize> = (0..2 * branches).map(|k| 3 * k).collect();
+            for blocks in [&tasks[..], &[0], &halves[..]] {
+                let mut x = vec![0.0; a.ncols()];
+                assert!(normal.solve(a.as_ref(), &b, blocks, &mut x));
+                // Branches of 6 joints or more are blocks of their own.
+                let by_branch = blocks.len() == branches && branches > 1 && branch >= 6;
+                assert_eq!(normal.ends.len() > 1, by_branch, "{trunk}+{branches}×{branch}, {} blocks", blocks.len());
+                let size = expected.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                for (got, want) in x.iter().zip(&expected) {
+                    assert!((got - want).abs() <= 1e-12 * size, "{trunk}+{branches}×{branch}: {got} vs {want}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn adds_the_least_change_to_a_start() {
+        // From x₀, the least |Δx| with A (x₀ + Δx) = b: Δx = A⁺ (b − A x₀).
+        let mut seed = 11;
+        let a = tree(3, 2, 6, &mut seed);
+        let (m, n) = (a.nrows(), a.ncols());
+        let start: Vec<f64> = (0..n).map(|_| noise(&mut seed)).collect();
+        let b: Vec<f64> = (0..m).map(|_| noise(&mut seed)).collect();
+        let left: Vec<f64> = (0..m).map(|i| b[i] - (0..n).map(|c| a[(i, c)] * start[c]).sum::<f64>()).collect();
+        let (delta, _) = by_cod(&a, &left);
+        let mut x = start.clone();
+        assert!(NormalEquations::new(m, n).solve(a.as_ref(), &b, &[0, 6], &mut x));
+        for c in 0..n {
+            assert!((x[c] - start[c] - delta[c]).abs() <= 1e-13, "joint {c}");
+        }
+    }
+
+    #[test]
+    fn refuses_what_it_cannot_solve_accurately() {
+        let mut seed = 3;
+        let mut normal = NormalEquations::new(12, 16);
+        let b: Vec<f64> = (0..12).map(|_| noise(&mut seed)).collect();
+        let untouched = |normal: &mut NormalEquations, a: &Mat<f64>| {
+            let mut x = vec![0.5; a.ncols()];
+            let solved = normal.solve(a.as_ref(), &b[..a.nrows()], &[0, 6], &mut x);
+            assert!(x.iter().all(|&v| v == 0.5), "x changed");
+            solved
+        };
+        // Dependent rows: row 5 is row 4.
+        let mut a = tree(4, 2, 6, &mut seed);
+        for c in 0..16 {
+            a[(5, c)] = a[(4, c)];
+        }
+        assert!(!untouched(&mut normal, &a));
+        // Nearly dependent, beyond what the normal matrix resolves.
+        for c in 0..16 {
+            a[(5, c)] = a[(4, c)] * (1.0 + 1e-7 * noise(&mut seed));
+        }
+        assert!(!untouched(&mut normal, &a));
+        // More rows than unknowns, a zero row, a NaN.
+        assert!(!untouched(&mut normal, &Mat::from_fn(12, 10, |_, _| noise(&mut seed))));
+        let mut a = tree(4, 2, 6, &mut seed);
+        a.row_mut(3).fill(0.0);
+        assert!(!untouched(&mut normal, &a));
+        a[(3, 2)] = f64::NAN;
+        assert!(!untouched(&mut normal, &a));
+        // Nothing to solve.
+        assert!(!untouched(&mut normal, &Mat::zeros(0, 16)));
+    }
+
+    #[test]
+    fn the_estimate_bounds_the_condition_from_below_within_a_factor_of_rows() {
+        // diag(1, …, 1, s): cond = 1/s.
+        for s in [1.0, 1e-2, 1e-4] {
+            let a = Mat::from_fn(6, 8, |i, c| {
+                if i == c {
+                    if i == 5 {
+                        s
+                    } else {
+                        1.0
+                    }
+                } else {
+                    0.0
+                }
+            });
+            let mut normal = NormalEquations::new(6, 8);
+            let a = a.as_ref().try_as_col_major().unwrap();
+            assert!(normal.gather(a));
+            normal.whole(6);
+            assert!(normal.factor(a));
+            let estimate = condition(&normal.l, 6, 0, 6, &normal.inverse, &mut [0.0; 6]);
+            assert!(estimate >= 1.0 / s * (1.0 - 1e-12) && estimate <= 6.0 / s, "{s}: {estimate}");
+        }
+    }
+}
