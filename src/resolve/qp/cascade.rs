@@ -194,14 +194,19 @@ impl EqualityCascade {
             return Some(0);
         }
         let mut az = self.az.as_mut().submatrix_mut(0, 0, m, r);
-        faer::linalg::matmul::matmul(
-            az.as_mut(),
-            faer::Accum::Replace,
-            m_rows,
-            self.bases[self.top].as_ref().submatrix(0, 0, n, r),
-            1.0,
-            Par::Seq,
-        );
+        if self.top == 0 {
+            // Z = I.
+            az.copy_from(m_rows);
+        } else {
+            faer::linalg::matmul::matmul(
+                az.as_mut(),
+                faer::Accum::Replace,
+                m_rows,
+                self.bases[self.top].as_ref().submatrix(0, 0, n, r),
+                1.0,
+                Par::Seq,
+            );
+        }
         if !az.as_ref().is_all_finite() {
             return None;
         }
@@ -212,23 +217,28 @@ impl EqualityCascade {
     /// x += Z (A Z)⁺ (b − A x); the factorisation is left for the null space.
     fn solve(&mut self, a: MatRef<'_, f64>, b: &[f64], x: &mut [f64]) -> Option<CascadeLevel> {
         let m = b.len();
-        let (n, r) = (self.n, self.rank());
-        // Residual left to this level.
-        for i in 0..m {
-            let mut acc = b[i];
-            for j in 0..n {
-                acc -= a[(i, j)] * x[j];
+        let r = self.rank();
+        // Residual left to this level, column by column.
+        self.r[..m].copy_from_slice(b);
+        for (j, &xj) in x.iter().enumerate().filter(|(_, &xj)| xj != 0.0) {
+            for (ri, aij) in self.r[..m].iter_mut().zip(a.col(j).iter()) {
+                *ri -= aij * xj;
             }
-            self.r[i] = acc;
         }
         let rank = self.factor(a)?;
         if rank == 0 {
             return Some(CascadeLevel { rank: 0 });
         }
         self.cod.solve_factored(&self.r[..m], &mut self.y[..r]);
-        let z = &self.bases[self.top];
-        for (j, xj) in x.iter_mut().enumerate() {
-            *xj += (0..r).map(|l| z[(j, l)] * self.y[l]).sum::<f64>();
+        // x += Z y, column by column.
+        for (l, &yl) in self.y[..r].iter().enumerate() {
+            if self.top == 0 {
+                x[l] += yl;
+                continue;
+            }
+            for (xj, zj) in x.iter_mut().zip(self.bases[self.top].col_as_slice(l)) {
+                *xj += zj * yl;
+            }
         }
         Some(CascadeLevel { rank })
     }

@@ -24,13 +24,27 @@ fn reflector(x: &mut [f64]) -> (f64, f64) {
     ((beta - alpha) / beta, beta)
 }
 
+/// aᵀ b, in four independent sums so that the products pipeline.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
+    let mut sums = [0.0; 4];
+    for (x, y) in a4.zip(b4) {
+        for k in 0..4 {
+            sums[k] += x[k] * y[k];
+        }
+    }
+    (sums[0] + sums[1]) + (sums[2] + sums[3]) + tail
+}
+
 /// y ← (I − τ v vᵀ) y for v = (1, tail).
 #[inline]
 fn apply(tau: f64, tail: &[f64], y: &mut [f64]) {
     if tau == 0.0 {
         return;
     }
-    let dot = y[0] + tail.iter().zip(&y[1..]).map(|(a, b)| a * b).sum::<f64>();
+    let dot = y[0] + dot(tail, &y[1..]);
     let s = tau * dot;
     y[0] -= s;
     for (yi, vi) in y[1..].iter_mut().zip(tail) {
@@ -236,6 +250,10 @@ impl FaceBasis {
     }
 }
 
+/// A downdated squared column norm below this fraction of its last
+/// computed value has lost half its digits: it is computed again.
+const DOWNDATE: f64 = 1.5e-8;
+
 /// Minimum-norm least squares min |C u − r| (then min |u|), and the null
 /// space of C, for C of up to `rows` × `cols`, by a complete orthogonal
 /// decomposition: C P = Q R with column pivoting, rank k where |R_ii| >
@@ -247,7 +265,10 @@ pub(crate) struct MinNormLeastSquares {
     perm: Vec<usize>,
     tau_q: Vec<f64>,
     tau_z: Vec<f64>,
+    /// Each column's squared norm below the rows factored so far, and at
+    /// its last computation.
     norms: Vec<f64>,
+    first_norms: Vec<f64>,
     y: Vec<f64>,
     /// T's diagonal.
     w: Vec<f64>,
@@ -268,6 +289,7 @@ impl MinNormLeastSquares {
             tau_q: vec![0.0; cols.min(rows)],
             tau_z: vec![0.0; cols.min(rows)],
             norms: vec![0.0; cols],
+            first_norms: vec![0.0; cols],
             y: vec![0.0; rows.max(cols)],
             w: vec![0.0; cols],
             column: vec![0.0; rows.max(cols)],
@@ -312,12 +334,26 @@ impl MinNormLeastSquares {
             self.perm[j] = j;
         }
         let steps = rows.min(cols);
-        // Householder QR with column pivoting (largest remaining norm first).
+        let squares = |c: &[f64], i: usize, j: usize| dot(&c[i + j * ld..rows + j * ld], &c[i + j * ld..rows + j * ld]);
+        for j in 0..cols {
+            self.norms[j] = squares(&self.c, 0, j);
+            self.first_norms[j] = self.norms[j];
+        }
+        // Householder QR with column pivoting (largest remaining norm first;
+        // the norms downdated row by row, recomputed where cancellation
+        // would leave too few digits, as LAPACK's dgeqp3 does).
         let mut k = 0;
         let mut r00 = 0.0;
         for i in 0..steps {
-            for j in i..cols {
-                self.norms[j] = self.c[i + j * ld..rows + j * ld].iter().map(|v| v * v).sum::<f64>();
+            if i > 0 {
+                for j in i..cols {
+                    let r = self.c[i - 1 + j * ld];
+                    self.norms[j] -= r * r;
+                    if self.norms[j] <= DOWNDATE * self.first_norms[j] {
+                        self.norms[j] = squares(&self.c, i, j);
+                        self.first_norms[j] = self.norms[j];
+                    }
+                }
             }
             let best = (i..cols).max_by(|&a, &b| self.norms[a].total_cmp(&self.norms[b])).unwrap_or(i);
             if best != i {
@@ -325,8 +361,11 @@ impl MinNormLeastSquares {
                     self.c.swap(r + i * ld, r + best * ld);
                 }
                 self.perm.swap(i, best);
+                self.norms.swap(i, best);
+                self.first_norms.swap(i, best);
             }
-            let norm = self.norms[best].sqrt();
+            // The rank decision on the column's own norm, not a downdated one.
+            let norm = squares(&self.c, i, i).sqrt();
             if i == 0 {
                 r00 = norm.max(scale);
             }

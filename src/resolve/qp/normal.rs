@@ -22,6 +22,8 @@
 
 use faer::{ContiguousFwd, MatRef};
 
+use super::dense::dot;
+
 /// Largest estimated condition number of A (or of a block's own columns)
 /// taken through its normal matrix: its square costs at most 10 of the 16
 /// digits, which the refinement recovers.
@@ -364,20 +366,6 @@ fn upper_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f6
             *yj -= lij * yk;
         }
     }
-}
-
-/// aᵀ b, in four independent sums so that the products pipeline.
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
-    let mut sums = [0.0; 4];
-    for (x, y) in a4.zip(b4) {
-        for k in 0..4 {
-            sums[k] += x[k] * y[k];
-        }
-    }
-    (sums[0] + sums[1]) + (sums[2] + sums[3]) + tail
 }
 
 #[cfg(test)]
