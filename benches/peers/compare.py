@@ -80,6 +80,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 sys.path.insert(0, str(HERE))
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 from tree_urdf import tree_urdf  # noqa: E402
 
 DT = 0.01
