@@ -44,7 +44,9 @@ Run (from the repository root, with the venv of mink, daqp and numpy):
 It prints, per robot, each library's median and p99 step time (the median
 over the runs, and their range), the ratio mink/trident of the medians of
 each pair (min, median, max over the pairs) and of the p99s, both sides'
-largest tracking error and limit excess, and the machine (cores, CPU, load
+largest tracking error and limit excess (worst over the runs), the steps
+trident reports degraded or failed and those where mink's QP found no
+solution (all runs together), and the machine (cores, CPU, load
 average before and after). Run folders stay in --work (default a new folder
 under /tmp).
 
@@ -363,7 +365,7 @@ def report(name, robot, pairs, steps):
         f"start: stacked Jacobian sigma_min {s['sigma_min']:.3g} (max {s['sigma_max']:.3g}), "
         f"closest limit {s['closest_limit']:.3g}; trident/MuJoCo FK gap {robot['fk_gap']:.1e}",
         "",
-        "| | median µs | p99 µs | max pos err m | max rot err rad | limit excess pos / vel | bad steps |",
+        "| | median µs | p99 µs | max pos err m | max rot err rad | limit excess pos / vel | degraded+failed, all runs |",
         "|---|---|---|---|---|---|---|",
     ]
     for label, runs in (("trident", tr), ("mink + daqp", mk)):
