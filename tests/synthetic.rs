@@ -210,3 +210,62 @@ fn the_free_step_on_every_tree_is_the_pseudo_inverse() {
         }
     }
 }
+
+/// Below tracking, a goal for every joint (here least acceleration, rows
+/// θ̇ ≈ θ̇_prev) is met by the point of the tracking solutions nearest it,
+/// t + J⁺(ẋ − J t) with t = θ̇_prev, from nalgebra's SVD; so is least
+/// velocity (t = 0: J⁺ẋ). The QP gets there without a null-space basis.
+#[test]
+fn a_joint_goal_below_tracking_is_the_nearest_tracking_solution() {
+    use trident::resolve::qp::{FrameAxes, FrameTask, MinAcceleration, MinVelocity, Task};
+    use trident::{LevelSpec, QpResolver, QpSettings, Resolver, State, Status, Target};
+    for s in [shape(4, 2, 6), shape(8, 8, 7), shape(4, 4, 15)] {
+        let m = tree(s, TREE_SEED);
+        let n = m.nq();
+        let frames: Vec<usize> = (0..m.frames().len()).collect();
+        let tracking = || {
+            LevelSpec::new(
+                frames
+                    .iter()
+                    .map(|&f| Box::new(FrameTask::new(&m, f, FrameAxes::Full, 10.0)) as Box<dyn Task>)
+                    .collect(),
+            )
+        };
+        let mut rng = Lcg(17);
+        let q = random_q(&m, &mut rng);
+        let j = {
+            let mut data = KinData::new(&m);
+            forward_kinematics(&m, &mut data, &q);
+            let mut out = DMatrix::zeros(6 * frames.len(), n);
+            let mut jf = Matrix6xX::zeros(n);
+            for (k, &f) in frames.iter().enumerate() {
+                spatial_jacobian_into(&m, &data, f, &mut jf);
+                out.view_mut((6 * k, 0), (6, n)).copy_from(&jf);
+            }
+            out
+        };
+        let pinv = j.clone().pseudo_inverse(1e-12).unwrap();
+        let targets: Vec<Target> = frames
+            .iter()
+            .map(|&f| Target { frame: f, twist: nalgebra::Vector6::from_fn(|_, _| 0.05 * rng.next()), pose: None })
+            .collect();
+        let xd =
+            nalgebra::DVector::from_iterator(6 * frames.len(), targets.iter().flat_map(|t| t.twist.iter().copied()));
+        for acceleration in [true, false] {
+            let lower: Box<dyn Task> = if acceleration { Box::new(MinAcceleration) } else { Box::new(MinVelocity) };
+            let mut qp =
+                QpResolver::new(&m, vec![tracking(), LevelSpec::new(vec![lower])], QpSettings::default()).unwrap();
+            // Moving already at the pseudo-inverse's speed plus a little, so
+            // that no acceleration bound binds.
+            let qd: Vec<f64> = (&pinv * &xd).iter().map(|v| v + 1e-3 * rng.next()).collect();
+            let t = nalgebra::DVector::from_iterator(n, qd.iter().map(|&v| if acceleration { v } else { 0.0 }));
+            let want = &t + &pinv * (&xd - &j * &t);
+            let got = qp.step(&m, &State { q: q.clone(), qd }, &targets, 0.01);
+            assert_eq!(got.status, Status::Solved, "{s:?}");
+            let size = want.amax();
+            let diff = got.qd.iter().zip(want.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(diff <= 1e-9 * size, "{s:?}, acceleration {acceleration}: off by {diff} of {size}");
+            assert!(!qp.report().used_qp);
+        }
+    }
+}

@@ -157,6 +157,14 @@ impl EqualityCascade {
         Some(level)
     }
 
+    /// The least change to `x` that meets A x = b, through the normal
+    /// equations alone (`blocks` as for [`push_last`](Self::push_last));
+    /// false, x unchanged, where they decline. The bases are not touched:
+    /// a [`reset`](Self::reset) comes before the next push.
+    pub fn nearest(&mut self, a: MatRef<'_, f64>, b: &[f64], blocks: &[usize], x: &mut [f64]) -> bool {
+        self.normal.solve(a, b, blocks, x)
+    }
+
     /// The null space of a [`push_last`](Self::push_last), now.
     pub fn finish(&mut self) {
         match self.pending.take() {

@@ -112,7 +112,11 @@ impl Hierarchy {
         out: &mut [f64],
     ) -> Result<Solved, Stop> {
         let n = hard.n();
-        let rank1 = self.dense(hard, levels)?;
+        let nearest = self.nearest_in_level_1(hard, levels);
+        let rank1 = match nearest {
+            Some(rank1) if hard.holds(&self.x) => rank1,
+            _ => self.dense(hard, levels)?,
+        };
         if hard.holds(&self.x) {
             // (The last level's null space was never needed.)
             hard.clamp(&mut self.x);
@@ -168,6 +172,29 @@ impl Hierarchy {
         out.copy_from_slice(&self.x);
         self.keep_face(hard);
         Ok(Solved { rank1, unsolved })
+    }
+
+    /// Level 2 a goal for every joint (rows c·I: least velocity, a posture,
+    /// centring), kept whole, below a level 1 of full row rank, with no
+    /// free joint: the hierarchy's answer is the point of level 1's
+    /// solutions nearest that goal t, x = t + A⁺(b − A t) (the cascade's
+    /// x₁ + Z Zᵀ(t − x₁)), and level 2 leaves nothing free below it. One
+    /// solve of the normal equations from t, with no null-space basis; the
+    /// rank of level 1, or `None` where this does not apply or the normal
+    /// equations decline.
+    fn nearest_in_level_1(&mut self, hard: &Hard, levels: &[Level]) -> Option<usize> {
+        let [first, second, ..] = levels else { return None };
+        // (A level that keeps fewer rows than it minimises, a directional
+        // objective, leaves freedom below it.)
+        if hard.free.rows() > 0 || first.kept.is_some() || second.kept.is_some() {
+            return None;
+        }
+        let c = identity_scale(second.scaled_a.as_ref())?;
+        for (xj, bj) in self.x.iter_mut().zip(&second.scaled_b) {
+            *xj = bj / c;
+        }
+        let a = first.scaled_a.as_ref();
+        self.cascade.nearest(a, &first.scaled_b, &first.offsets, &mut self.x).then_some(first.rows)
     }
 
     /// The equality cascade into `x`, keeping each level's null space; the
@@ -288,6 +315,15 @@ impl Hierarchy {
     }
 }
 
+/// c if `a` is c·I with c > 0 (square, every diagonal entry c, nothing
+/// else).
+fn identity_scale(a: faer::MatRef<'_, f64>) -> Option<f64> {
+    let n = a.nrows();
+    let c = if n > 0 && n == a.ncols() { a[(0, 0)] } else { return None };
+    let identity = (0..n).all(|j| a.col(j).iter().enumerate().all(|(i, &v)| v == if i == j { c } else { 0.0 }));
+    (c > 0.0 && identity).then_some(c)
+}
+
 /// The step's constraint of a held one (its damper in use).
 fn constraint(hard: &Hard, held: Held) -> Constraint {
     match held {
@@ -302,5 +338,31 @@ fn push(cascade: &mut EqualityCascade, level: &Level, x: &mut [f64]) -> Option<s
     match &level.kept {
         Some(kept) => cascade.push_keeping(level.scaled_a.as_ref(), &level.scaled_b, kept.as_ref(), x),
         None => cascade.push(level.scaled_a.as_ref(), &level.scaled_b, x),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::identity_scale;
+    use faer::Mat;
+
+    #[test]
+    fn identity_scale_accepts_only_a_positive_multiple_of_the_identity() {
+        let scaled = |c: f64, n: usize| Mat::from_fn(n, n, |i, j| if i == j { c } else { 0.0 });
+        assert_eq!(identity_scale(scaled(2.5, 4).as_ref()), Some(2.5));
+        assert_eq!(identity_scale(scaled(1.0, 1).as_ref()), Some(1.0));
+        assert_eq!(identity_scale(scaled(0.0, 3).as_ref()), None);
+        assert_eq!(identity_scale(scaled(-1.0, 3).as_ref()), None);
+        assert_eq!(identity_scale(Mat::<f64>::zeros(0, 0).as_ref()), None);
+        assert_eq!(identity_scale(Mat::from_fn(3, 4, |i, j| f64::from(u8::from(i == j))).as_ref()), None);
+        let mut uneven = scaled(1.0, 3);
+        uneven[(2, 2)] = 2.0;
+        assert_eq!(identity_scale(uneven.as_ref()), None, "a diagonal of different weights");
+        let mut off = scaled(1.0, 3);
+        off[(0, 2)] = 1e-300;
+        assert_eq!(identity_scale(off.as_ref()), None, "an entry off the diagonal");
+        let mut locked = scaled(1.0, 3);
+        locked[(1, 1)] = 0.0;
+        assert_eq!(identity_scale(locked.as_ref()), None, "a locked joint's zero column");
     }
 }

@@ -195,6 +195,8 @@ struct Level {
     offsets: Vec<usize>,
     rows: usize,
     row_weight: Vec<f64>,
+    /// √ of each row's weight, the factor of its scaled row.
+    row_scale: Vec<f64>,
     a: Mat<f64>,
     b: Vec<f64>,
     /// The rows scaled by √w, as the level minimises them.
@@ -355,6 +357,7 @@ impl QpResolver {
                 tasks,
                 offsets,
                 rows,
+                row_scale: row_weight.iter().map(|w| w.sqrt()).collect(),
                 row_weight,
                 a: Mat::zeros(rows, n),
                 b: vec![0.0; rows],
@@ -548,12 +551,12 @@ impl QpResolver {
                 }
             }
             for r in 0..level.rows {
-                level.scaled_b[r] = level.row_weight[r].sqrt() * level.b[r];
+                level.scaled_b[r] = level.row_scale[r] * level.b[r];
             }
             for c in 0..model.nq() {
                 let (from, to) = (level.a.col_as_slice(c), level.scaled_a.col_as_slice_mut(c));
-                for ((s, a), w) in to.iter_mut().zip(from).zip(&level.row_weight) {
-                    *s = w.sqrt() * a;
+                for ((s, a), w) in to.iter_mut().zip(from).zip(&level.row_scale) {
+                    *s = w * a;
                 }
             }
         }
