@@ -39,6 +39,7 @@ pub(crate) struct EqualityCascade {
     az: Mat<f64>,
     cod: MinNormLeastSquares,
     normal: NormalEquations,
+    normal_rows: usize,
     /// A basis of the null space of M Z (r × (r − rank)).
     null: Mat<f64>,
     r: Vec<f64>,
@@ -57,8 +58,9 @@ pub(crate) struct CascadeLevel {
 
 impl EqualityCascade {
     /// For `n` unknowns, levels of up to `max_rows` rows, and up to `depth`
-    /// pushes between resets.
-    pub fn new(n: usize, max_rows: usize, depth: usize, rcond: f64) -> Self {
+    /// pushes between resets; last levels of up to `normal_rows` rows may go
+    /// through the normal equations (0: none does).
+    pub fn new(n: usize, max_rows: usize, normal_rows: usize, depth: usize, rcond: f64) -> Self {
         let max_rows = max_rows.max(1);
         let mut bases: Vec<Mat<f64>> = (0..=depth).map(|_| Mat::zeros(n, n)).collect();
         bases[0] = Mat::identity(n, n);
@@ -71,7 +73,8 @@ impl EqualityCascade {
             top: 0,
             az: Mat::zeros(max_rows, n),
             cod: MinNormLeastSquares::new(max_rows, n),
-            normal: NormalEquations::new(max_rows, n),
+            normal: NormalEquations::new(normal_rows, n),
+            normal_rows,
             null: Mat::zeros(n, n),
             r: vec![0.0; max_rows],
             y: vec![0.0; n],
@@ -146,7 +149,7 @@ impl EqualityCascade {
         x: &mut [f64],
     ) -> Option<CascadeLevel> {
         let rows = b.len();
-        if self.top == 0 && self.normal.solve(a, b, blocks, x) {
+        if self.top == 0 && rows <= self.normal_rows && self.normal.solve(a, b, blocks, x) {
             // Z = I, so A Z is A: kept for `projected` and `finish`.
             self.az.as_mut().submatrix_mut(0, 0, rows, self.n).copy_from(a);
             self.pending = Some(Pending::Unfactored { rows });
@@ -162,7 +165,7 @@ impl EqualityCascade {
     /// false, x unchanged, where they decline. The bases are not touched:
     /// a [`reset`](Self::reset) comes before the next push.
     pub fn nearest(&mut self, a: MatRef<'_, f64>, b: &[f64], blocks: &[usize], x: &mut [f64]) -> bool {
-        self.normal.solve(a, b, blocks, x)
+        b.len() <= self.normal_rows && self.normal.solve(a, b, blocks, x)
     }
 
     /// The null space of a [`push_last`](Self::push_last), now.

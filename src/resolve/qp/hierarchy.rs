@@ -81,9 +81,9 @@ impl Hierarchy {
     pub fn new(n: usize, dampers: usize, free: usize, level_rows: &[usize], rcond: f64) -> Self {
         let max_rows = level_rows.iter().copied().max().unwrap_or(0);
         Self {
-            cascade: EqualityCascade::new(n, max_rows.max(free), level_rows.len() + 1, rcond),
+            cascade: EqualityCascade::new(n, max_rows.max(free), max_rows, level_rows.len() + 1, rcond),
             marks: vec![0; level_rows.len() + 1],
-            in_face: EqualityCascade::new(n, max_rows.max(n + dampers).max(free), level_rows.len() + 2, rcond),
+            in_face: EqualityCascade::new(n, max_rows.max(n + dampers).max(free), 0, level_rows.len() + 2, rcond),
             projected: level_rows.iter().map(|&m| Mat::zeros(m, n)).collect(),
             has_projected: vec![false; level_rows.len()],
             engine: ActiveSet::new(n + dampers, dampers, max_rows.max(free + dampers).max(n)),

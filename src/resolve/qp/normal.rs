@@ -55,8 +55,8 @@ pub(crate) struct NormalEquations {
     shared: Vec<usize>,
     /// W = L_D⁻¹ S, column-major (column stride `cap`).
     w: Vec<f64>,
-    /// I + Wᵀ W, then its Cholesky factor (row-major, row stride `cols`),
-    /// and the reciprocals of its diagonal.
+    /// I + Wᵀ W, then its Cholesky factor (row-major, row stride `cap`:
+    /// fewer shared columns than rows), and the reciprocals of its diagonal.
     c: Vec<f64>,
     c_inverse: Vec<f64>,
     /// A's non-zeros as runs of consecutive rows [start, end), column by
@@ -81,14 +81,14 @@ impl NormalEquations {
             ends: Vec::with_capacity(cap),
             block: vec![0; cap],
             shared: Vec::with_capacity(cols),
-            w: vec![0.0; cap * cols],
-            c: vec![0.0; cols * cols],
-            c_inverse: vec![0.0; cols],
+            w: vec![0.0; cap * cap],
+            c: vec![0.0; cap * cap],
+            c_inverse: vec![0.0; cap],
             runs: Vec::with_capacity(cols * cap.div_ceil(2)),
             first: Vec::with_capacity(cols + 1),
             lambda: vec![0.0; cap],
             correction: vec![0.0; cols],
-            shared_y: vec![0.0; cols],
+            shared_y: vec![0.0; cap],
         }
     }
 
@@ -219,14 +219,13 @@ impl NormalEquations {
             w.copy_from_slice(&a.col(c).as_slice()[..m]);
             forward(&self.l, cap, &self.ends, &self.inverse, w);
         }
-        let cols = self.cols;
         for p in 0..t {
             for q in 0..=p {
                 let dot = dot(&self.w[p * cap..p * cap + m], &self.w[q * cap..q * cap + m]);
-                self.c[p * cols + q] = dot + if p == q { 1.0 } else { 0.0 };
+                self.c[p * cap + q] = dot + if p == q { 1.0 } else { 0.0 };
             }
         }
-        cholesky(&mut self.c, cols, 0, t, &mut self.c_inverse)
+        cholesky(&mut self.c, cap, 0, t, &mut self.c_inverse)
     }
 
     /// λ ← (A Aᵀ)⁻¹ λ = L_D⁻ᵀ (I − W (I + Wᵀ W)⁻¹ Wᵀ) L_D⁻¹ λ.
@@ -239,8 +238,8 @@ impl NormalEquations {
             for (p, vp) in v.iter_mut().enumerate() {
                 *vp = dot(&self.w[p * cap..p * cap + m], y);
             }
-            lower_solve(&self.c, self.cols, 0, t, &self.c_inverse, v);
-            upper_solve(&self.c, self.cols, 0, t, &self.c_inverse, v);
+            lower_solve(&self.c, cap, 0, t, &self.c_inverse, v);
+            upper_solve(&self.c, cap, 0, t, &self.c_inverse, v);
             for (p, &vp) in v.iter().enumerate() {
                 for (yi, wi) in y.iter_mut().zip(&self.w[p * cap..p * cap + m]) {
                     *yi -= wi * vp;
