@@ -125,6 +125,8 @@ pub(crate) struct ActiveSet {
     bz: Vec<f64>,
     b_max: f64,
     res: Vec<f64>,
+    /// Σ_c |a_ic x_c| per row, the size of what `res` sums.
+    terms: Vec<f64>,
     column: Vec<f64>,
     u: Vec<f64>,
     w: Vec<f64>,
@@ -146,6 +148,7 @@ impl ActiveSet {
             b_max: 0.0,
             bz: vec![0.0; m * vars],
             res: vec![0.0; m],
+            terms: vec![0.0; m],
             column: vec![0.0; vars.max(1)],
             u: vec![0.0; vars.max(1)],
             w: vec![0.0; vars.max(1)],
@@ -366,16 +369,32 @@ impl ActiveSet {
 
     /// res = b − A x; returns the size of the terms it sums.
     fn residual(&mut self, level: &Objective<'_>, x: &[f64]) -> f64 {
-        let mut scale = 0.0f64;
-        for i in 0..level.b.len() {
-            let (ax, size) = match level.a {
-                Some(a) => {
-                    (0..x.len()).fold((0.0, 0.0), |(s, t), c| (s + a[(i, c)] * x[c], t + (a[(i, c)] * x[c]).abs()))
+        let m = level.b.len();
+        let (res, terms) = (&mut self.res[..m], &mut self.terms[..m]);
+        match level.a {
+            // Column by column: A is column-major.
+            Some(a) => {
+                res.fill(0.0);
+                terms.fill(0.0);
+                for (c, &xc) in x.iter().enumerate().filter(|(_, &xc)| xc != 0.0) {
+                    for ((r, t), aic) in res.iter_mut().zip(terms.iter_mut()).zip(a.col(c).iter()) {
+                        let term = aic * xc;
+                        *r += term;
+                        *t += term.abs();
+                    }
                 }
-                None => (x[i], x[i].abs()),
-            };
-            self.res[i] = level.b[i] - ax;
-            scale = scale.max(size + level.b[i].abs());
+            }
+            None => {
+                res.copy_from_slice(&x[..m]);
+                for (t, xi) in terms.iter_mut().zip(&x[..m]) {
+                    *t = xi.abs();
+                }
+            }
+        }
+        let mut scale = 0.0f64;
+        for ((r, t), b) in res.iter_mut().zip(terms.iter()).zip(level.b) {
+            *r = b - *r;
+            scale = scale.max(t + b.abs());
         }
         scale
     }

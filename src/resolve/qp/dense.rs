@@ -138,7 +138,7 @@ impl FaceBasis {
     pub fn apply_qt(&mut self, y: &mut [f64]) {
         let (dim, cap) = (self.dim, self.cap);
         for c in 0..dim {
-            self.scratch[c] = (0..dim).map(|i| self.q[c * cap + i] * y[i]).sum();
+            self.scratch[c] = dot(&self.q[c * cap..c * cap + dim], &y[..dim]);
         }
         y[..dim].copy_from_slice(&self.scratch[..dim]);
     }
@@ -177,13 +177,19 @@ impl FaceBasis {
         // Q (and of the attached matrix) times H.
         let tail = &y[k + 1..dim];
         if tau != 0.0 {
-            for i in 0..dim {
-                let dot =
-                    self.q[k * cap + i] + (1..dim - k).map(|c| self.q[(k + c) * cap + i] * tail[c - 1]).sum::<f64>();
-                let s = tau * dot;
-                self.q[k * cap + i] -= s;
-                for c in 1..dim - k {
-                    self.q[(k + c) * cap + i] -= s * tail[c - 1];
+            // s = Q[:, k..] v, then Q[:, k..] −= τ s vᵀ, column by column.
+            let s = &mut self.scratch[..dim];
+            s.copy_from_slice(&self.q[k * cap..k * cap + dim]);
+            for (c, &vc) in tail.iter().enumerate() {
+                let column = &self.q[(k + 1 + c) * cap..(k + 1 + c) * cap + dim];
+                for (si, qi) in s.iter_mut().zip(column) {
+                    *si += vc * qi;
+                }
+            }
+            for (c, vc) in std::iter::once(&1.0).chain(tail).enumerate() {
+                let column = &mut self.q[(k + c) * cap..(k + c) * cap + dim];
+                for (qi, si) in column.iter_mut().zip(s.iter()) {
+                    *qi -= tau * vc * si;
                 }
             }
             for i in 0..self.rows {
