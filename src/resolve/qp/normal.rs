@@ -279,11 +279,13 @@ impl NormalEquations {
                     .map(|&(start, end)| dot(&column[start..end], &self.lambda[start..end]))
                     .sum();
                 self.correction[c] += d;
+                let next = xc + self.correction[c];
+                // (f64::max would drop a NaN: test each value.)
+                if !(d.is_finite() && next.is_finite()) {
+                    return false;
+                }
                 step = step.max(d.abs());
-                size = size.max((xc + self.correction[c]).abs());
-            }
-            if !(step.is_finite() && size.is_finite()) {
-                return false;
+                size = size.max(next.abs());
             }
             if step <= CONVERGED * size {
                 for (xc, dc) in x.iter_mut().zip(&self.correction[..n]) {
