@@ -601,7 +601,6 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "bug: f64::max drops NaN, so refine's finiteness test never sees a NaN correction"]
     fn a_right_hand_side_or_start_that_is_not_finite_is_refused_untouched() {
         let mut seed = 29;
         let a = tree(4, 2, 6, &mut seed);
