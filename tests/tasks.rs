@@ -97,6 +97,21 @@ fn target_near(step: &Step, frame: FrameId, offset: Twist, twist: Twist) -> Targ
     Target { frame, twist, pose: Some(Se3::exp(&offset) * *step.kin.frame_pose(frame)) }
 }
 
+/// A target off `frame`'s pose and moving.
+fn moving_target(step: &Step, frame: FrameId) -> Target {
+    target_near(
+        step,
+        frame,
+        Twist::new(0.02, -0.01, 0.03, 0.05, -0.04, 0.02),
+        Twist::new(0.1, 0.2, -0.3, 0.4, -0.5, 0.6),
+    )
+}
+
+/// Another, different from [`moving_target`] in every component.
+fn other_target(step: &Step, frame: FrameId) -> Target {
+    target_near(step, frame, Twist::new(-0.03, 0.02, 0.01, 0.1, 0.0, -0.2), Twist::new(-1.0, 0.5, 0.25, 0.0, 1.0, -0.5))
+}
+
 fn fork_step() -> Step {
     let model = fork([limits(-1.0, 1.0); 3]);
     Step::new(model, vec![0.0; 3], &[])
@@ -137,18 +152,8 @@ fn frame_task_full_rows_are_the_spatial_jacobian_and_the_reference_twist() {
     for stacked in [&["E2", "E3"][..], &["E3", "W2", "E2"]] {
         let mut step = seed_step(stacked);
         let (e2, e3) = (step.model.frame_id("E2").unwrap(), step.model.frame_id("E3").unwrap());
-        let wanted = target_near(
-            &step,
-            e2,
-            Twist::new(0.02, -0.01, 0.03, 0.05, -0.04, 0.02),
-            Twist::new(0.1, 0.2, -0.3, 0.4, -0.5, 0.6),
-        );
-        let other = target_near(
-            &step,
-            e3,
-            Twist::new(-0.03, 0.02, 0.01, 0.1, 0.0, -0.2),
-            Twist::new(-1.0, 0.5, 0.25, 0.0, 1.0, -0.5),
-        );
+        let wanted = moving_target(&step, e2);
+        let other = other_target(&step, e3);
         step.targets = vec![other, wanted];
         let mut task = FrameTask::new(&step.model, e2, FrameAxes::Full, 10.0);
         let (a, b) = step.write(&mut task, 0.0);
@@ -190,12 +195,7 @@ fn frame_task_axes_rows_are_point_and_angular_velocity() {
     let (n, gain) = (step.model.nq(), 4.0);
     let axes = FrameAxes::Axes { position: [true, false, true], orientation: [true, false, true] };
     let mut task = FrameTask::new(&step.model, e2, axes, gain);
-    let target = target_near(
-        &step,
-        e2,
-        Twist::new(0.02, -0.01, 0.03, 0.05, -0.04, 0.02),
-        Twist::new(0.1, 0.2, -0.3, 0.4, -0.5, 0.6),
-    );
+    let target = moving_target(&step, e2);
     let (mut point, mut spatial) = (Matrix3xX::zeros(n), Matrix6xX::zeros(n));
     point_jacobian_into(&step.model, &step.kin, e2, &mut point);
     spatial_jacobian_into(&step.model, &step.kin, e2, &mut spatial);
@@ -246,18 +246,8 @@ fn frame_task_without_its_target_writes_nothing() {
 fn relative_task_follows_both_targets() {
     let mut step = seed_step(&[]);
     let (e2, e3) = (step.model.frame_id("E2").unwrap(), step.model.frame_id("E3").unwrap());
-    let own = target_near(
-        &step,
-        e3,
-        Twist::new(0.02, -0.01, 0.03, 0.05, -0.04, 0.02),
-        Twist::new(0.1, 0.2, -0.3, 0.4, -0.5, 0.6),
-    );
-    let reference = target_near(
-        &step,
-        e2,
-        Twist::new(-0.03, 0.02, 0.01, 0.1, 0.0, -0.2),
-        Twist::new(-1.0, 0.5, 0.25, 0.0, 1.0, -0.5),
-    );
+    let own = moving_target(&step, e3);
+    let reference = other_target(&step, e2);
     // The reference's target first: finding by the wrong frame swaps them.
     step.targets = vec![reference, own];
     let gain = 10.0;

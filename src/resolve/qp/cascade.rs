@@ -22,9 +22,8 @@ use super::normal::NormalEquations;
 enum Pending {
     /// Factored by the decomposition, of this rank.
     Factored(usize),
-    /// Solved through the normal matrix: its `rows` in the free directions
-    /// are in `az`, not yet decomposed.
-    Unfactored { rows: usize },
+    /// Solved through the normal matrix (at Z = I), not yet decomposed.
+    Unfactored,
 }
 
 pub(crate) struct EqualityCascade {
@@ -122,7 +121,9 @@ impl EqualityCascade {
     }
 
     /// The last factored rows in the free directions before the push, M Z
-    /// (`m` × `r`): after a [`push`](Self::push), the level's A Z.
+    /// (`m` × `r`): after a [`push`](Self::push), the level's A Z (not after
+    /// a [`push_last`](Self::push_last) that went through the normal
+    /// equations, which factors nothing).
     pub fn projected(&self, m: usize, r: usize) -> MatRef<'_, f64> {
         self.az.as_ref().submatrix(0, 0, m, r)
     }
@@ -150,9 +151,7 @@ impl EqualityCascade {
     ) -> Option<CascadeLevel> {
         let rows = b.len();
         if self.top == 0 && rows <= self.normal_rows && self.normal.solve(a, b, blocks, x) {
-            // Z = I, so A Z is A: kept for `projected` and `finish`.
-            self.az.as_mut().submatrix_mut(0, 0, rows, self.n).copy_from(a);
-            self.pending = Some(Pending::Unfactored { rows });
+            self.pending = Some(Pending::Unfactored);
             return Some(CascadeLevel { rank: rows });
         }
         let level = self.solve(a, b, x)?;
@@ -168,13 +167,15 @@ impl EqualityCascade {
         b.len() <= self.normal_rows && self.normal.solve(a, b, blocks, x)
     }
 
-    /// The null space of a [`push_last`](Self::push_last), now.
-    pub fn finish(&mut self) {
+    /// The null space of a [`push_last`](Self::push_last) of the rows
+    /// `last`, now (`last` is read only if they went through the normal
+    /// equations, at Z = I).
+    pub fn finish(&mut self, last: MatRef<'_, f64>) {
         match self.pending.take() {
             Some(Pending::Factored(rank)) => self.restrict_to_null(rank),
-            Some(Pending::Unfactored { rows }) => {
-                let r = self.rank();
-                self.cod.view_mut(rows, r).copy_from(self.az.as_ref().submatrix(0, 0, rows, r));
+            Some(Pending::Unfactored) => {
+                let (rows, r) = (last.nrows(), self.rank());
+                self.cod.view_mut(rows, r).copy_from(last);
                 let rank = self.cod.factor(rows, r, self.rcond);
                 self.restrict_to_null(rank);
             }

@@ -61,7 +61,8 @@ pub(crate) struct Hierarchy {
     /// The cascade in the last step's face.
     in_face: EqualityCascade,
     /// Each level's A Z_k from the cascade (its first `rank[k]` columns),
-    /// when the cascade factored A itself (not rows it keeps fewer of).
+    /// when the cascade factored A itself (not rows it keeps fewer of) and
+    /// Z_k is not the identity (where A Z_k is A).
     projected: Vec<Mat<f64>>,
     has_projected: Vec<bool>,
     engine: ActiveSet,
@@ -112,12 +113,15 @@ impl Hierarchy {
         out: &mut [f64],
     ) -> Result<Solved, Stop> {
         let n = hard.n();
-        let nearest = self.nearest_in_level_1(hard, levels);
-        let rank1 = match nearest {
-            Some(rank1) if hard.holds(&self.x) => rank1,
-            _ => self.dense(hard, levels)?,
+        let nearest = self.nearest_in_level_1(hard, levels).filter(|_| hard.holds(&self.x));
+        let (rank1, holds) = match nearest {
+            Some(rank1) => (rank1, true),
+            None => {
+                let rank1 = self.dense(hard, levels)?;
+                (rank1, hard.holds(&self.x))
+            }
         };
-        if hard.holds(&self.x) {
+        if holds {
             // (The last level's null space was never needed.)
             hard.clamp(&mut self.x);
             out.copy_from_slice(&self.x);
@@ -127,7 +131,9 @@ impl Hierarchy {
             }
             return Ok(Solved { rank1, unsolved: None });
         }
-        self.cascade.finish();
+        if let Some(last) = levels.last() {
+            self.cascade.finish(last.scaled_a.as_ref());
+        }
         self.marks[levels.len()] = self.cascade.mark();
         self.start(hard, levels);
         let budget = active_set_budget(n, hard.dampers);
@@ -141,7 +147,12 @@ impl Hierarchy {
                 null,
                 a: Some(level.scaled_a.as_ref()),
                 b: &level.scaled_b,
-                projected: self.has_projected[k].then(|| self.projected[k].as_ref().submatrix(0, 0, level.rows, r)),
+                projected: match (self.has_projected[k], self.marks[k]) {
+                    (false, _) => None,
+                    // Z = I: A Z is A.
+                    (true, 0) => Some(level.scaled_a.as_ref()),
+                    (true, _) => Some(self.projected[k].as_ref().submatrix(0, 0, level.rows, r)),
+                },
             };
             match self.engine.solve(&hard.inequalities(), &objective, &mut self.x, budget, rcond) {
                 Ok(iterations) => {
@@ -218,7 +229,7 @@ impl Hierarchy {
             .ok_or(Stop::Numerical)?;
             let (m, r) = (level.rows, self.cascade.basis(self.marks[k]).ncols());
             self.has_projected[k] = level.kept.is_none();
-            if self.has_projected[k] && m > 0 && r > 0 {
+            if self.has_projected[k] && self.marks[k] != 0 && m > 0 && r > 0 {
                 self.projected[k].as_mut().submatrix_mut(0, 0, m, r).copy_from(self.cascade.projected(m, r));
             }
             if k == 0 {

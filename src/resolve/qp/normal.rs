@@ -49,7 +49,7 @@ pub(crate) struct NormalEquations {
     inverse: Vec<f64>,
     /// The blocks' row ranges: block k is rows ends[k − 1]..ends[k].
     ends: Vec<usize>,
-    /// The block of each row.
+    /// The block of each row (set by `split`).
     block: Vec<usize>,
     /// The shared columns (touching rows of more than one block).
     shared: Vec<usize>,
@@ -167,7 +167,6 @@ impl NormalEquations {
     fn whole(&mut self, m: usize) {
         self.ends.clear();
         self.ends.push(m);
-        self.block[..m].fill(0);
         self.shared.clear();
     }
 
@@ -246,11 +245,7 @@ impl NormalEquations {
                 }
             }
         }
-        let mut start = 0;
-        for &end in &self.ends {
-            upper_solve(&self.l, cap, start, end, &self.inverse, &mut y[start..end]);
-            start = end;
-        }
+        backward(&self.l, cap, &self.ends, &self.inverse, y);
     }
 
     /// x + Aᵀ λ refined against A until the correction is rounding; false
@@ -347,6 +342,15 @@ fn forward(l: &[f64], stride: usize, ends: &[usize], inverse: &[f64], y: &mut [f
     let mut start = 0;
     for &end in ends {
         lower_solve(l, stride, start, end, inverse, &mut y[start..end]);
+        start = end;
+    }
+}
+
+/// y ← L_D⁻ᵀ y, block by block.
+fn backward(l: &[f64], stride: usize, ends: &[usize], inverse: &[f64], y: &mut [f64]) {
+    let mut start = 0;
+    for &end in ends {
+        upper_solve(l, stride, start, end, inverse, &mut y[start..end]);
         start = end;
     }
 }
