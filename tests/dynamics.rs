@@ -13,7 +13,8 @@ use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::RngSeed;
 use trident::dynamics::{
-    bias_into, gravity_into, inverse_dynamics_into, mass_matrix_into, moved_spatial_inertia, spatial_inertia, DynData,
+    bias_into, gravity_into, inverse_dynamics_into, mass_matrix_and_bias_into, mass_matrix_into, moved_spatial_inertia,
+    spatial_inertia, DynData,
 };
 use trident::math::{adjoint, so3};
 use trident::{
@@ -223,6 +224,23 @@ fn potential_energy(model: &Model, q: &[f64]) -> f64 {
 }
 
 // ---------------------------------------------------------------- checks
+
+/// The one-pass M and h equal the separate calls exactly, from a workspace
+/// last used at another configuration (so nothing stale survives).
+fn check_one_pass_is_the_two_calls(model: &Model, q: &[f64], qd: &[f64]) {
+    let n = model.nq();
+    let mut data = DynData::new(model);
+    let (mut m, mut h) = (DMatrix::zeros(n, n), vec![0.0; n]);
+    let elsewhere: Vec<f64> = q.iter().map(|x| x + 0.3).collect();
+    mass_matrix_and_bias_into(model, &mut data, &elsewhere, qd, &mut m, &mut h);
+    mass_matrix_and_bias_into(model, &mut data, q, qd, &mut m, &mut h);
+    assert_eq!(m, mass_matrix(model, q));
+    assert_eq!(DVector::from_vec(h), bias(model, q, qd));
+    let fresh = kin(model, q);
+    for j in 0..n {
+        assert_eq!(data.kinematics().joint_twist(j), fresh.joint_twist(j));
+    }
+}
 
 fn check_symmetric_positive_definite(model: &Model, q: &[f64]) {
     let m = mass_matrix(model, q);
@@ -508,6 +526,11 @@ proptest! {
     }
 
     #[test]
+    fn seed_one_pass_is_the_two_calls((q, qd, _qdd) in seed_state()) {
+        check_one_pass_is_the_two_calls(&SEED_ON_EARTH, &q, &qd);
+    }
+
+    #[test]
     fn seed_bias_at_rest_is_gravity((q, qd, _qdd) in seed_state()) {
         check_bias_at_rest_is_gravity(&SEED_ON_EARTH, &q, &qd);
     }
@@ -547,6 +570,11 @@ proptest! {
     #[test]
     fn random_tree_mass_matrix_is_the_sum_over_links(tree in random_tree()) {
         check_mass_matrix_is_sum_over_links(&tree.model, &tree.q);
+    }
+
+    #[test]
+    fn random_tree_one_pass_is_the_two_calls(tree in random_tree()) {
+        check_one_pass_is_the_two_calls(&tree.model, &tree.q, &tree.qd);
     }
 
     #[test]

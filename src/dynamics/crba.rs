@@ -2,8 +2,7 @@
 
 use nalgebra::DMatrix;
 
-use super::{moved_spatial_inertia, DynData};
-use crate::kinematics::forward_kinematics;
+use super::{place_links, DynData};
 use crate::model::Model;
 
 /// Writes the joint-space mass matrix M(q) into `m` (nq × nq), so that the
@@ -27,12 +26,15 @@ pub fn mass_matrix_into(model: &Model, data: &mut DynData, q: &[f64], m: &mut DM
     let n = model.nq();
     assert_eq!(q.len(), n, "q has {} entries, the model {} joints", q.len(), n);
     assert_eq!(m.shape(), (n, n), "the mass matrix must be {n} × {n}");
-    forward_kinematics(model, &mut data.kin, q);
+    place_links(model, data, q);
+    composite_rigid_body(model, data, m);
+}
+
+/// CRBA on the links `place_links` left in `data`.
+pub(super) fn composite_rigid_body(model: &Model, data: &mut DynData, m: &mut DMatrix<f64>) {
+    let n = model.nq();
     let joints = model.joints();
-    for (j, joint) in joints.iter().enumerate() {
-        data.inertia[j] = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
-        data.composite[j] = data.inertia[j];
-    }
+    data.composite[..n].copy_from_slice(&data.inertia[..n]);
     // Children after parents: a reverse sweep completes each subtree before
     // it is added to its parent.
     for j in (0..n).rev() {

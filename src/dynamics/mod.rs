@@ -10,8 +10,9 @@
 //! transform between parent and child: subtree quantities simply add.
 //!
 //! The algorithms run [`forward_kinematics`](crate::forward_kinematics) on
-//! the [`KinData`] inside [`DynData`] themselves, so each call needs only q.
-//! Nothing here allocates after [`DynData::new`].
+//! the [`KinData`] inside [`DynData`] themselves, so each call needs only q;
+//! [`mass_matrix_and_bias_into`] runs it once for both. Nothing here
+//! allocates after [`DynData::new`].
 //!
 //! # Example
 //! ```
@@ -47,9 +48,9 @@ mod rnea;
 pub use crba::mass_matrix_into;
 pub use rnea::{bias_into, gravity_into, inverse_dynamics_into};
 
-use nalgebra::{Matrix3, Matrix6, Vector6};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Vector6};
 
-use crate::kinematics::KinData;
+use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::{so3, Se3, Twist};
 use crate::model::{Inertia, JointId, Model};
 
@@ -95,6 +96,46 @@ impl DynData {
     pub fn link_inertia(&self, j: JointId) -> &Matrix6<f64> {
         &self.inertia[j]
     }
+}
+
+/// Writes M(q) into `m` and the bias forces h(q, q̇) into `bias`, as
+/// [`mass_matrix_into`] and [`bias_into`] do, from one forward-kinematics
+/// pass and one placing of the link inertias: what a controller needs every
+/// step.
+///
+/// # Panics
+/// As those two functions.
+#[track_caller]
+pub fn mass_matrix_and_bias_into(
+    model: &Model,
+    data: &mut DynData,
+    q: &[f64],
+    qd: &[f64],
+    m: &mut DMatrix<f64>,
+    bias: &mut [f64],
+) {
+    let n = model.nq();
+    check_len(model, q, "q");
+    check_len(model, qd, "qd");
+    check_len(model, bias, "bias");
+    assert_eq!(m.shape(), (n, n), "the mass matrix must be {n} × {n}");
+    place_links(model, data, q);
+    crba::composite_rigid_body(model, data, m);
+    rnea::newton_euler(model, data, Some(qd), None, bias);
+}
+
+/// Forward kinematics at `q`, then each link's spatial inertia where it now
+/// is: what both algorithms start from.
+fn place_links(model: &Model, data: &mut DynData, q: &[f64]) {
+    forward_kinematics(model, &mut data.kin, q);
+    for (j, joint) in model.joints().iter().enumerate() {
+        data.inertia[j] = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
+    }
+}
+
+#[track_caller]
+fn check_len(model: &Model, x: &[f64], what: &str) {
+    assert_eq!(x.len(), model.nq(), "{what} has {} entries, the model {} joints", x.len(), model.nq());
 }
 
 /// The 6×6 spatial inertia, (v, ω) order, of a body with the given inertia

@@ -1,7 +1,6 @@
 //! Inverse dynamics by the recursive Newton–Euler algorithm.
 
-use super::{ad_transpose, moved_spatial_inertia, DynData};
-use crate::kinematics::forward_kinematics;
+use super::{ad_transpose, check_len, place_links, DynData};
 use crate::math::{bracket, Twist};
 use crate::model::Model;
 
@@ -29,7 +28,8 @@ pub fn inverse_dynamics_into(model: &Model, data: &mut DynData, q: &[f64], qd: &
     check_len(model, qd, "qd");
     check_len(model, qdd, "qdd");
     check_len(model, tau, "tau");
-    newton_euler(model, data, q, Some(qd), Some(qdd), tau);
+    place_links(model, data, q);
+    newton_euler(model, data, Some(qd), Some(qdd), tau);
 }
 
 /// Writes the bias forces h(q, q̇) = C(q, q̇) q̇ + g(q) into `out`: the
@@ -44,7 +44,8 @@ pub fn bias_into(model: &Model, data: &mut DynData, q: &[f64], qd: &[f64], out: 
     check_len(model, q, "q");
     check_len(model, qd, "qd");
     check_len(model, out, "out");
-    newton_euler(model, data, q, Some(qd), None, out);
+    place_links(model, data, q);
+    newton_euler(model, data, Some(qd), None, out);
 }
 
 /// Writes the gravity torques g(q) into `out`: the torques that hold the
@@ -58,25 +59,20 @@ pub fn bias_into(model: &Model, data: &mut DynData, q: &[f64], qd: &[f64], out: 
 pub fn gravity_into(model: &Model, data: &mut DynData, q: &[f64], out: &mut [f64]) {
     check_len(model, q, "q");
     check_len(model, out, "out");
-    newton_euler(model, data, q, None, None, out);
+    place_links(model, data, q);
+    newton_euler(model, data, None, None, out);
 }
 
-#[track_caller]
-fn check_len(model: &Model, x: &[f64], what: &str) {
-    assert_eq!(x.len(), model.nq(), "{what} has {} entries, the model {} joints", x.len(), model.nq());
-}
-
-/// RNEA; `None` stands for a zero velocity or acceleration, so the bias and
-/// gravity terms need no zero-filled buffer.
-fn newton_euler(
+/// RNEA on the links `place_links` left in `data`; `None` stands for a zero
+/// velocity or acceleration, so the bias and gravity terms need no
+/// zero-filled buffer.
+pub(super) fn newton_euler(
     model: &Model,
     data: &mut DynData,
-    q: &[f64],
     qd: Option<&[f64]>,
     qdd: Option<&[f64]>,
     tau: &mut [f64],
 ) {
-    forward_kinematics(model, &mut data.kin, q);
     let g = model.gravity();
     let base_acceleration = Twist::new(-g.x, -g.y, -g.z, 0.0, 0.0, 0.0);
     let joints = model.joints();
@@ -92,8 +88,7 @@ fn newton_euler(
         if let Some(qdd) = qdd {
             a += s * qdd[j];
         }
-        let inertia = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
-        data.inertia[j] = inertia;
+        let inertia = data.inertia[j];
         data.velocity[j] = v;
         data.acceleration[j] = a;
         data.wrench[j] = inertia * a - ad_transpose(&v, &(inertia * v));

@@ -55,8 +55,8 @@ use nalgebra::DMatrix;
 use thiserror::Error;
 
 use super::{check_inputs, Failure, Resolver, Shortfall, State, Status, StepResult, Target};
-use crate::dynamics::{bias_into, mass_matrix_into, DynData};
-use crate::kinematics::{forward_kinematics, KinData, StackedJacobian};
+use crate::dynamics::{mass_matrix_and_bias_into, DynData};
+use crate::kinematics::{forward_kinematics, StackedJacobian};
 use crate::model::{FrameId, JointId, Model};
 use fallback::{Layout, LevelQp, Row};
 use free::FreeJoints;
@@ -274,8 +274,9 @@ pub struct QpResolver {
     frames: Vec<FrameId>,
     settings: QpSettings,
     needs: Needs,
-    kin: KinData,
     stacked: StackedJacobian,
+    /// Also holds the step's kinematics, so that one forward pass serves the
+    /// tasks and the dynamics.
     dynamics: DynData,
     mass: DMatrix<f64>,
     bias: Vec<f64>,
@@ -394,7 +395,6 @@ impl QpResolver {
             hard,
             settings,
             needs,
-            kin: KinData::new(model),
             dynamics: DynData::new(model),
             mass: DMatrix::zeros(n, n),
             bias: vec![0.0; n],
@@ -510,7 +510,7 @@ impl QpResolver {
     fn write_tasks(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) {
         let ctx = TaskContext {
             model,
-            kin: &self.kin,
+            kin: &self.dynamics.kin,
             stacked: &self.stacked,
             q: &state.q,
             qd_prev: &state.qd,
@@ -695,15 +695,15 @@ impl Resolver for QpResolver {
         if let Err(why) = check_inputs(model, state, targets, &self.frames, dt) {
             return self.result.fail(why);
         }
-        forward_kinematics(model, &mut self.kin, &state.q);
-        self.stacked.update(&self.kin);
-        self.clearance.update(model, &self.kin);
+        if self.needs.dynamics || self.hard.free.any() {
+            mass_matrix_and_bias_into(model, &mut self.dynamics, &state.q, &state.qd, &mut self.mass, &mut self.bias);
+        } else {
+            forward_kinematics(model, &mut self.dynamics.kin, &state.q);
+        }
+        self.stacked.update(&self.dynamics.kin);
+        self.clearance.update(model, &self.dynamics.kin);
         self.report.min_clearance = self.clearance.min_distance();
         self.report.dampers_dropped = self.clearance.dropped();
-        if self.needs.dynamics || self.hard.free.any() {
-            mass_matrix_into(model, &mut self.dynamics, &state.q, &mut self.mass);
-            bias_into(model, &mut self.dynamics, &state.q, &state.qd, &mut self.bias);
-        }
         if self.needs.mass_factor && !factor_in_place(&self.mass, &mut self.mass_factor, &mut self.factor_mem) {
             return self.result.fail(Failure::Numerical);
         }
