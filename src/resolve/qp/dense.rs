@@ -11,12 +11,13 @@
 /// `x` (overwritten by v[1..]); returns (τ, β) with H x = β e₁.
 fn reflector(x: &mut [f64]) -> (f64, f64) {
     let alpha = x[0];
-    let tail = x[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
-    if tail == 0.0 {
+    let tail2 = dot(&x[1..], &x[1..]);
+    if tail2 == 0.0 {
         return (0.0, alpha);
     }
-    let beta = -alpha.signum() * alpha.hypot(tail);
-    let beta = if beta == 0.0 { -tail } else { beta };
+    // (|x| without hypot's overflow guard, which the sum of squares of the
+    // tail does not have either: the matrices here are far from overflow.)
+    let beta = -alpha.signum() * (alpha * alpha + tail2).sqrt();
     let scale = 1.0 / (alpha - beta);
     for v in &mut x[1..] {
         *v *= scale;
@@ -380,9 +381,10 @@ impl MinNormLeastSquares {
             }
             let (tau, beta) = reflector(&mut self.c[i + i * ld..rows + i * ld]);
             self.tau_q[i] = tau;
-            for j in i + 1..cols {
-                let (head, tail) = self.c.split_at_mut(j * ld);
-                apply(tau, &head[i + 1 + i * ld..rows + i * ld], &mut tail[i..rows]);
+            let (pivot, rest) = self.c[i * ld..cols * ld].split_at_mut(ld);
+            let v = &pivot[i + 1..rows];
+            for column in rest.chunks_exact_mut(ld) {
+                apply(tau, v, &mut column[i..rows]);
             }
             self.w[i] = beta; // R_ii; the column keeps v's tail below it
             k = i + 1;
@@ -403,16 +405,27 @@ impl MinNormLeastSquares {
                 for e in 0..extra {
                     self.c[i + (k + e) * ld] = x[1 + e];
                 }
-                // Rows above i: the same columns.
-                for r in 0..i {
-                    let mut dot = self.c[r + i * ld];
-                    for e in 0..extra {
-                        dot += self.c[r + (k + e) * ld] * self.c[i + (k + e) * ld];
+                // Rows above i, the same columns, by whole column pieces:
+                // s = C[..i, i] + Σ_e v_e C[..i, k + e], then each column
+                // loses its share of τ s.
+                let s = &mut self.y[..i];
+                s.copy_from_slice(&self.c[i * ld..i * ld + i]);
+                for (e, &ve) in x[1..].iter().enumerate() {
+                    let col = &self.c[(k + e) * ld..(k + e) * ld + i];
+                    for (sr, cr) in s.iter_mut().zip(col) {
+                        *sr += ve * cr;
                     }
-                    let s = tau * dot;
-                    self.c[r + i * ld] -= s;
-                    for e in 0..extra {
-                        self.c[r + (k + e) * ld] -= s * self.c[i + (k + e) * ld];
+                }
+                for sr in s.iter_mut() {
+                    *sr *= tau;
+                }
+                for (cr, sr) in self.c[i * ld..i * ld + i].iter_mut().zip(s.iter()) {
+                    *cr -= sr;
+                }
+                for (e, &ve) in x[1..].iter().enumerate() {
+                    let col = &mut self.c[(k + e) * ld..(k + e) * ld + i];
+                    for (cr, sr) in col.iter_mut().zip(s.iter()) {
+                        *cr -= sr * ve;
                     }
                 }
             }

@@ -643,9 +643,11 @@ impl QpResolver {
                 worst = worst.max(task_worst);
             }
             self.report.levels[k].residual = worst;
-            times(level.scaled_a.as_ref(), qd, ax);
-            self.report.levels[k].error =
-                ax.iter().zip(&level.scaled_b).map(|(ax, b)| (ax - b).powi(2)).sum::<f64>().sqrt();
+            // The weighted error from the same product: √w (A x − b).
+            self.report.levels[k].error = (ax.iter().zip(&level.b).zip(&level.row_scale))
+                .map(|((ax, b), w)| (w * (ax - b)).powi(2))
+                .sum::<f64>()
+                .sqrt();
         }
         let hard = &self.hard;
         for (j, &v) in qd.iter().enumerate() {
