@@ -24,7 +24,7 @@ pub use model::{
     ModelError, Screw,
 };
 pub use resolve::{
-    solve_pose, IkSettings, IkSolution, IkStatus, LevelSpec, Mode, NullSpace, PinvSettings, PoseTarget, QpError,
-    QpResolver, QpSettings, QpSolver, Resolver, Shortfall, State, Status, StepInfo, StepResult, Target, Unified,
-    UnifiedSettings, WristPartitioned, WristSettings,
+    solve_pose, IkSettings, IkSolution, IkStatus, LevelSpec, Mode, NamedStatus, NullSpace, PinvSettings, PoseTarget,
+    QpError, QpResolver, QpSettings, QpSolver, Resolver, Shortfall, State, Status, StepInfo, StepResult, Target,
+    Unified, UnifiedSettings, WristPartitioned, WristSettings,
 };

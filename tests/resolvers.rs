@@ -320,3 +320,36 @@ fn position_ik_reports_an_unreachable_pose() {
     let nan = PoseTarget { frame: e2, pose: Se3::from_translation(Vector3::new(f64::NAN, 0.0, 0.0)) };
     assert_eq!(solve_pose(&p.model, &[nan], &[0.0; 16], &settings).status, IkStatus::InvalidInput);
 }
+
+#[test]
+fn a_status_names_its_frame_even_where_one_name_is_a_prefix_of_another_index() {
+    // Thirteen frames f0 … f12 on one joint: frame #12 must not be read as
+    // frame #1 followed by a 2.
+    let mut src = String::from(
+        "[robot]\nname = \"thirteen\"\n[[robot.branch]]\nname = \"b\"\n[[robot.branch.joint]]\nname = \"j\"\n\
+         kind = \"revolute\"\naxis = [0, 0, 1]\npoint = [0, 0, 0]\nlower = -3\nupper = 3\nvelocity = 1\n",
+    );
+    for i in 0..13 {
+        src += &format!("[[robot.frame]]\nname = \"f{i}\"\njoint = \"j\"\nposition = [0, 0, {}]\n", i as f64 + 1.0);
+    }
+    let model = trident::parse_problem(&src, std::path::Path::new("thirteen.toml")).unwrap().model;
+    let twelve = model.frame_id("f12").unwrap();
+    let cases = [
+        (Failure::DuplicateTarget { frame: twelve }, "failed: frame `f12` has two targets"),
+        (Failure::NonFiniteTarget { frame: twelve }, "failed: target of frame `f12` is not finite"),
+        (Failure::UnknownTarget { frame: twelve }, "failed: frame `f12` is not a task of this resolver"),
+        (Failure::MissingPose { frame: twelve }, "failed: frame `f12` needs a target pose"),
+        (Failure::WristSingular { frame: twelve }, "failed: the wrist of frame `f12` is singular"),
+        (Failure::WristUnreachable { frame: twelve }, "failed: no wrist angles reach the orientation of frame `f12`"),
+    ];
+    for (why, words) in cases {
+        let status = Status::Failed(why);
+        assert_eq!(status.named(&model).to_string(), words);
+        assert_eq!(status.to_string(), words.replace("frame `f12`", "frame #12"));
+    }
+    // An index the model does not have keeps its number.
+    assert_eq!(
+        Status::Failed(Failure::MissingPose { frame: 40 }).named(&model).to_string(),
+        "failed: frame #40 needs a target pose"
+    );
+}

@@ -636,7 +636,7 @@ fn qd_of(out: &Map<String, Value>) -> Vec<f64> {
 fn step_json(m: &Model, out: &mut Map<String, Value>, resolver: &str, result: &StepResult) {
     out.insert("qd".into(), json!(result.qd));
     out.insert("status".into(), json!(result.status.as_str()));
-    out.insert("detail".into(), json!(describe(m, &result.status)));
+    out.insert("detail".into(), json!(result.status.named(m).to_string()));
     out.insert("residual".into(), finite_or_null(result.residual));
     out.insert("resolver".into(), json!(resolver));
 }
@@ -857,15 +857,6 @@ fn target_entry(targets: &mut Vec<Target>, frame: FrameId) -> usize {
         targets.push(Target { frame, twist: Twist::zeros(), pose: None });
         targets.len() - 1
     })
-}
-
-/// The status in words, with frame names instead of indices.
-fn describe(m: &Model, status: &Status) -> String {
-    let mut s = status.to_string();
-    for (i, f) in m.frames().iter().enumerate() {
-        s = s.replace(&format!("frame #{i}"), &format!("frame `{}`", f.name));
-    }
-    s
 }
 
 fn split_frame<'a>(flag: &str, arg: &'a str) -> Result<(&'a str, &'a str), Bad> {

@@ -200,7 +200,7 @@ pub fn campaign(
             let outcome = scenario.step(robot, &mut rng, clock);
             let incident = |what: String| Some(Incident { scenario: k, step, seed: alone, what });
             if matches!(outcome.status, Status::Failed(_)) && report.first_failure.is_none() {
-                report.first_failure = incident(outcome.status.to_string());
+                report.first_failure = incident(outcome.status.named(&robot.model).to_string());
             }
             let (over, by) = outcome.excess.worst();
             if by > report.excess.worst().1 {

@@ -141,8 +141,39 @@ impl Status {
     }
 }
 
+/// Frames by index: `frame #3`.
 impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.write(f, &|f, frame| write!(f, "frame #{frame}"))
+    }
+}
+
+/// A [`Status`] in words with the model's frame names, from
+/// [`Status::named`].
+pub struct NamedStatus<'a> {
+    status: &'a Status,
+    model: &'a Model,
+}
+
+impl fmt::Display for NamedStatus<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.status.write(f, &|f, frame| match self.model.frames().get(frame) {
+            Some(named) => write!(f, "frame `{}`", named.name),
+            None => write!(f, "frame #{frame}"),
+        })
+    }
+}
+
+type FrameWords<'f> = dyn Fn(&mut fmt::Formatter<'_>, FrameId) -> fmt::Result + 'f;
+
+impl Status {
+    /// The status in words, naming frames as `model` does (`frame `E2``)
+    /// where [`Display`](fmt::Display) gives their index.
+    pub fn named<'a>(&'a self, model: &'a Model) -> NamedStatus<'a> {
+        NamedStatus { status: self, model }
+    }
+
+    fn write(&self, f: &mut fmt::Formatter<'_>, frame: &FrameWords<'_>) -> fmt::Result {
         match self {
             Status::Solved => write!(f, "solved"),
             Status::Degraded { level, residual, cause } => {
@@ -179,13 +210,34 @@ impl fmt::Display for Status {
                 Failure::StateLength { q, qd, joints } => {
                     write!(f, "failed: q has {q} and q̇ {qd} entries; the model has {joints} joints")
                 }
-                Failure::DuplicateTarget { frame } => write!(f, "failed: frame #{frame} has two targets"),
-                Failure::NonFiniteTarget { frame } => write!(f, "failed: target of frame #{frame} is not finite"),
-                Failure::UnknownTarget { frame } => write!(f, "failed: frame #{frame} is not a task of this resolver"),
-                Failure::MissingPose { frame } => write!(f, "failed: frame #{frame} needs a target pose"),
-                Failure::WristSingular { frame } => write!(f, "failed: the wrist of frame #{frame} is singular"),
-                Failure::WristUnreachable { frame } => {
-                    write!(f, "failed: no wrist angles reach the orientation of frame #{frame}")
+                Failure::DuplicateTarget { frame: i } => {
+                    write!(f, "failed: ")?;
+                    frame(f, *i)?;
+                    write!(f, " has two targets")
+                }
+                Failure::NonFiniteTarget { frame: i } => {
+                    write!(f, "failed: target of ")?;
+                    frame(f, *i)?;
+                    write!(f, " is not finite")
+                }
+                Failure::UnknownTarget { frame: i } => {
+                    write!(f, "failed: ")?;
+                    frame(f, *i)?;
+                    write!(f, " is not a task of this resolver")
+                }
+                Failure::MissingPose { frame: i } => {
+                    write!(f, "failed: ")?;
+                    frame(f, *i)?;
+                    write!(f, " needs a target pose")
+                }
+                Failure::WristSingular { frame: i } => {
+                    write!(f, "failed: the wrist of ")?;
+                    frame(f, *i)?;
+                    write!(f, " is singular")
+                }
+                Failure::WristUnreachable { frame: i } => {
+                    write!(f, "failed: no wrist angles reach the orientation of ")?;
+                    frame(f, *i)
                 }
                 Failure::Numerical => write!(f, "failed: numerical breakdown"),
                 Failure::Solver => write!(f, "failed: the QP solver found no solution for level 1"),
