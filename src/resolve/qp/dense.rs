@@ -654,4 +654,45 @@ mod tests {
             check(&mut face, &held);
         }
     }
+
+    #[test]
+    fn a_pivot_of_exactly_rcond_times_the_first_counts_as_zero() {
+        // diag(1, 0.5): rank 2 where |R_11| = 0.5 > rcond |R_00|, 1 at rcond = 0.5.
+        let mut solver = MinNormLeastSquares::new(2, 2);
+        for (rcond, rank) in [(0.25, 2), (0.5, 1)] {
+            for (i, j, v) in [(0, 0, 1.0), (1, 0, 0.0), (0, 1, 0.0), (1, 1, 0.5)] {
+                *solver.at(i, j) = v;
+            }
+            assert_eq!(solver.factor(2, 2, rcond), rank, "rcond {rcond}");
+        }
+    }
+
+    #[test]
+    fn each_pivot_is_the_largest_column_left_though_most_of_its_norm_is_gone() {
+        // Four columns 1e6 (1 + k/8) u + 1e-4 v_k, nearly parallel, and one
+        // 1e-3 w. After the first pivot the other three keep 1e-4 of their
+        // 1e6, below the rounding of a downdated square (ε 1e12 ≈ 1e-4): it
+        // is computed again, and w comes next. Column pivoting's property,
+        // |R_ii| ≥ |R_{i.., j}| for every later j, then holds at each step
+        // (R has absolute errors ≈ ε 1e6 = 2e-10).
+        let mut seed = 41;
+        let (rows, cols) = (8, 5);
+        let u = DMatrix::from_fn(rows, 1, |_, _| lcg(&mut seed));
+        let c = DMatrix::from_fn(rows, cols, |_, _| lcg(&mut seed));
+        let c = DMatrix::from_fn(rows, cols, |i, j| match j {
+            4 => 1e-3 * c[(i, j)],
+            _ => 1e6 * (1.0 + j as f64 / 8.0) * u[i] + 1e-4 * c[(i, j)],
+        });
+        let mut solver = MinNormLeastSquares::new(rows, cols);
+        solver.view_mut(rows, cols).copy_from(faer::Mat::from_fn(rows, cols, |i, j| c[(i, j)]));
+        assert_eq!(solver.factor(rows, cols, 1e-12), cols);
+        // Full column rank: no reflector from the right, R is in place.
+        let r = |i: usize, j: usize| if i == j { solver.w[i] } else { solver.c[i + j * rows] };
+        for i in 0..cols {
+            for j in i + 1..cols {
+                let left = (i..=j).map(|l| r(l, j).powi(2)).sum::<f64>().sqrt();
+                assert!(left <= r(i, i).abs() + 1e-8, "step {i}: column {j} keeps {left:e} > |R_ii| = {:e}", r(i, i).abs());
+            }
+        }
+    }
 }
