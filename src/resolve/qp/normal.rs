@@ -620,8 +620,8 @@ mod tests {
     #[test]
     fn refinement_recovers_the_digits_the_normal_matrix_loses() {
         // A = U Σ Vᵀ with singular values 1 to 1e-4: the normal matrix alone
-        // is accurate to about ε κ² = 2e-8, the refined answer to ε κ = 2e-12
-        // as the orthogonal decomposition's.
+        // leaves errors up to ε κ² = 2e-8 (here 2e-9); refined, x is within
+        // a few ε κ = 2e-12 of the orthogonal decomposition's (here 6e-14).
         let mut seed = 31;
         let random = |rows, cols, seed: &mut u64| nalgebra::DMatrix::from_fn(rows, cols, |_, _| noise(seed));
         let u = random(6, 6, &mut seed).qr().q();
@@ -632,7 +632,7 @@ mod tests {
         let b: Vec<f64> = (0..6).map(|_| noise(&mut seed)).collect();
         let mut x = vec![0.0; 10];
         assert!(NormalEquations::new(6, 10).solve(a.as_ref(), &b, &[0], &mut x));
-        assert_close(&x, &by_cod(&a, &b).0, 1e-10, "κ = 1e4");
+        assert_close(&x, &by_cod(&a, &b).0, 1e-11, "κ = 1e4");
     }
 
     #[test]
