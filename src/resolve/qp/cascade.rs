@@ -272,3 +272,49 @@ impl EqualityCascade {
         self.ranks[self.top] = left;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn random(rows: usize, cols: usize, seed: &mut u64) -> DMatrix<f64> {
+        DMatrix::from_fn(rows, cols, |_, _| {
+            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+    }
+
+    fn faer(m: &DMatrix<f64>) -> Mat<f64> {
+        Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
+    }
+
+    #[test]
+    fn two_levels_are_the_pseudo_inverse_hierarchy() {
+        // x₁ = A₁⁺ b₁, then x = x₁ + (A₂ P)⁺ (b₂ − A₂ x₁) with P = I − A₁⁺ A₁
+        // the projector on A₁'s null space (nalgebra's SVD). The second
+        // level has 6 rows on the 5 directions left: a least-squares step.
+        let mut seed = 43;
+        let (a1, b1, a2, b2) = (random(3, 8, &mut seed), random(3, 1, &mut seed), random(6, 8, &mut seed), random(6, 1, &mut seed));
+        let pinv = |m: &DMatrix<f64>| m.clone().pseudo_inverse(1e-12).unwrap();
+        let x1 = pinv(&a1) * &b1;
+        let p = DMatrix::identity(8, 8) - pinv(&a1) * &a1;
+        let want: DVector<f64> = (&x1 + pinv(&(&a2 * &p)) * (&b2 - &a2 * &x1)).column(0).into();
+        let size = want.amax();
+        for last in [false, true] {
+            let mut cascade = EqualityCascade::new(8, 6, 2, 1e-10);
+            let mut x = vec![0.0; 8];
+            cascade.reset(&mut x);
+            assert_eq!(cascade.push(faer(&a1).as_ref(), b1.as_slice(), &mut x), Some(CascadeLevel { rank: 3 }));
+            let level = if last {
+                cascade.push_last(faer(&a2).as_ref(), b2.as_slice(), &[0], &mut x)
+            } else {
+                cascade.push(faer(&a2).as_ref(), b2.as_slice(), &mut x)
+            };
+            assert_eq!(level, Some(CascadeLevel { rank: 5 }), "last: {last}");
+            for (c, (got, want)) in x.iter().zip(want.iter()).enumerate() {
+                assert!((got - want).abs() <= 1e-12 * size, "last: {last}, joint {c}: {got} vs {want}");
+            }
+        }
+    }
+}
