@@ -295,7 +295,8 @@ mod tests {
         // the projector on A₁'s null space (nalgebra's SVD). The second
         // level has 6 rows on the 5 directions left: a least-squares step.
         let mut seed = 43;
-        let (a1, b1, a2, b2) = (random(3, 8, &mut seed), random(3, 1, &mut seed), random(6, 8, &mut seed), random(6, 1, &mut seed));
+        let (a1, b1) = (random(3, 8, &mut seed), random(3, 1, &mut seed));
+        let (a2, b2) = (random(6, 8, &mut seed), random(6, 1, &mut seed));
         let pinv = |m: &DMatrix<f64>| m.clone().pseudo_inverse(1e-12).unwrap();
         let x1 = pinv(&a1) * &b1;
         let p = DMatrix::identity(8, 8) - pinv(&a1) * &a1;

@@ -690,8 +690,8 @@ mod tests {
         let r = |i: usize, j: usize| if i == j { solver.w[i] } else { solver.c[i + j * rows] };
         for i in 0..cols {
             for j in i + 1..cols {
-                let left = (i..=j).map(|l| r(l, j).powi(2)).sum::<f64>().sqrt();
-                assert!(left <= r(i, i).abs() + 1e-8, "step {i}: column {j} keeps {left:e} > |R_ii| = {:e}", r(i, i).abs());
+                let (left, pivot) = ((i..=j).map(|l| r(l, j).powi(2)).sum::<f64>().sqrt(), r(i, i).abs());
+                assert!(left <= pivot + 1e-8, "step {i}: column {j} keeps {left:e} > |R_ii| = {pivot:e}");
             }
         }
     }
