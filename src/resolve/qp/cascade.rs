@@ -315,7 +315,7 @@ mod tests {
         let want: DVector<f64> = (&x1 + pinv(&(&a2 * &p)) * (&b2 - &a2 * &x1)).column(0).into();
         let size = want.amax();
         for last in [false, true] {
-            let mut cascade = EqualityCascade::new(8, 6, 2, 1e-10);
+            let mut cascade = EqualityCascade::new(8, 6, 6, 2, 1e-10);
             let mut x = vec![0.0; 8];
             cascade.reset(&mut x);
             assert_eq!(cascade.push(faer(&a1).as_ref(), b1.as_slice(), &mut x), Some(CascadeLevel { rank: 3 }));
