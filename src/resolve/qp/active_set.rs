@@ -24,11 +24,23 @@
 //! leaves), which cannot cycle; and a budget sized by the caller to the
 //! problem ends any run that numerics would drag out. Factorisations are
 //! recomputed on the current face by Householder reflectors and a complete
-//! orthogonal decomposition: no normal equations.
+//! orthogonal decomposition.
+//!
+//! One face needs none of that: at Z = I with only bounds in W, the face is
+//! the free joints' coordinates, and while those columns of A keep its row
+//! rank the face's optimum meets every row, so each step is the minimum-norm
+//! solution of A_F p = res, which the normal equations give (`normal`,
+//! following the tree's blocks, gated by their condition estimate). No
+//! multiplier is needed until the rows are met, and there every one is
+//! zero. The iterates are the method's own; where the shortcut does not
+//! apply (a row joins W, the free columns lose rank) the method goes on
+//! from the same point and working set.
 
-use faer::MatRef;
+use faer::{Mat, MatRef};
 
-use super::dense::{FaceBasis, MinNormLeastSquares};
+use super::column_qr::ColumnQr;
+use super::dense::{dot, FaceBasis, MinNormLeastSquares};
+use super::normal::NormalEquations;
 
 /// An inequality of a level's problem.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -84,6 +96,9 @@ pub(crate) struct Objective<'a> {
     pub a: Option<MatRef<'a, f64>>,
     pub b: &'a [f64],
     pub projected: Option<MatRef<'a, f64>>,
+    /// Some where Z = I: the first rows of A's blocks (its tasks), for the
+    /// normal equations on the free joints' columns.
+    pub blocks: Option<&'a [usize]>,
 }
 
 /// Why a level was not solved.
@@ -132,6 +147,18 @@ pub(crate) struct ActiveSet {
     w: Vec<f64>,
     p: Vec<f64>,
     row_norm: Vec<f64>,
+    /// A with the columns of W's bounds zeroed, and its normal equations.
+    free_a: Mat<f64>,
+    normal: NormalEquations,
+    qr: ColumnQr,
+}
+
+/// Where a level's iterations stand: how many were done, the degenerate
+/// steps in a row, and the constraint that just left W.
+struct Run {
+    done: usize,
+    stalls: usize,
+    left: Option<Constraint>,
 }
 
 impl ActiveSet {
@@ -154,6 +181,9 @@ impl ActiveSet {
             w: vec![0.0; vars.max(1)],
             p: vec![0.0; vars.max(1)],
             row_norm: vec![0.0; rows],
+            free_a: Mat::zeros(objective, vars),
+            normal: NormalEquations::new(objective, vars),
+            qr: ColumnQr::new(objective, vars),
         }
     }
 
@@ -287,10 +317,15 @@ impl ActiveSet {
             b_max = b_max.max(norm.sqrt());
         }
         self.b_max = b_max;
+        let mut run = Run { done: 0, stalls: 0, left: None };
+        if let (Some(blocks), Some(a)) = (level.blocks, level.a) {
+            if let Some(solved) = self.on_free_joints(ineq, level, a, blocks, x, budget, &mut run) {
+                return solved;
+            }
+        }
         self.factor(ineq, level.null, m);
-        let mut stalls = 0;
-        let mut left: Option<Constraint> = None;
-        for iteration in 1..=budget {
+        let Run { done, mut stalls, mut left } = run;
+        for iteration in done + 1..=budget {
             let scale = self.residual(level, x);
             if !scale.is_finite() {
                 return Err(Stop::Numerical);
@@ -365,6 +400,154 @@ impl ActiveSet {
             self.leave(w);
         }
         Err(Stop::Budget)
+    }
+
+    /// The method on a face of bounds alone at Z = I (see the module's
+    /// doc): the face's step from the free joints' columns A_F, through the
+    /// normal equations where they outnumber the rows (the step then meets
+    /// every row), else by their QR factorisation, updated as joints join
+    /// and leave; the multipliers are the gradient's entries. The level's
+    /// result where it ends, `None` where it hands `x`, W and `run` on to
+    /// the method: a row joined W, or A_F lost rank.
+    #[allow(clippy::too_many_arguments)]
+    fn on_free_joints(
+        &mut self,
+        ineq: &Inequalities<'_>,
+        level: &Objective<'_>,
+        a: MatRef<'_, f64>,
+        blocks: &[usize],
+        x: &mut [f64],
+        budget: usize,
+        run: &mut Run,
+    ) -> Option<Result<usize, Stop>> {
+        let (m, nz) = (level.b.len(), x.len());
+        debug_assert!(level.null.ncols() == nz, "the shortcut is for Z = I");
+        if self.working.iter().any(|c| matches!(c, Constraint::Row(_))) {
+            return None;
+        }
+        // Of a joint's two bounds in W the first stays, as in the method's
+        // face, where the second is dependent on it.
+        self.p[..nz].fill(0.0);
+        self.retain(|s, c| match c {
+            Constraint::Upper(j) | Constraint::Lower(j) => std::mem::replace(&mut s.p[j], 1.0) == 0.0,
+            Constraint::Row(_) => true,
+        });
+        // Is the QR factorisation that of the free joints' columns?
+        let mut factored = false;
+        while run.done < budget {
+            if self.working.iter().any(|c| matches!(c, Constraint::Row(_))) {
+                return None;
+            }
+            let scale = self.residual(level, x);
+            if !scale.is_finite() {
+                return Some(Err(Stop::Numerical));
+            }
+            let free = (0..nz).filter(|&j| !self.member[2 * j] && !self.member[2 * j + 1]).count();
+            self.p[..nz].fill(0.0);
+            if free > m {
+                factored = false;
+                if !self.normal_step(a, m, nz, blocks) {
+                    return None;
+                }
+            } else {
+                if !factored {
+                    self.qr.clear(m);
+                    for j in (0..nz).filter(|&j| !self.member[2 * j] && !self.member[2 * j + 1]) {
+                        self.qr.insert(a.col(j).try_as_col_major()?.as_slice(), j);
+                    }
+                    factored = true;
+                }
+                if !self.qr.full_rank() {
+                    return None;
+                }
+                let y = &mut self.u[..free];
+                self.qr.solve(&self.res[..m], y);
+                for (&j, &yj) in self.qr.columns.iter().zip(y.iter()) {
+                    self.p[j] = yj;
+                }
+            }
+            run.done += 1;
+            let unorm = self.p[..nz].iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !unorm.is_finite() {
+                return Some(Err(Stop::Numerical));
+            }
+            let xmax = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if unorm > NO_STEP * (1.0 + xmax) {
+                let (alpha, blocking) = self.ratio_test(ineq, x, unorm, run.stalls >= STALLS, run.left);
+                for (xj, pj) in x.iter_mut().zip(&self.p[..nz]) {
+                    *xj += alpha * pj;
+                }
+                run.left = None;
+                if let Some(c) = blocking {
+                    if let Constraint::Upper(j) | Constraint::Lower(j) = c {
+                        x[j] = if c == Constraint::Upper(j) { ineq.upper[j] } else { ineq.lower[j] };
+                        if let Some(k) = self.qr.columns.iter().position(|&v| v == j).filter(|_| factored) {
+                            self.qr.remove(k);
+                        }
+                    }
+                    self.mark(c);
+                    run.stalls = if alpha == 0.0 { run.stalls + 1 } else { 0 };
+                    continue;
+                }
+                run.stalls = 0;
+                self.residual(level, x);
+            }
+            // The multipliers: Aᵀ res = Σ μ_i n_i with n = ±e_j, as the
+            // method's (B Q)ᵀ res at Z = I, whose norm is |Aᵀ res|.
+            let res = &self.res[..m];
+            let g = &mut self.w[..nz];
+            for (j, gj) in g.iter_mut().enumerate() {
+                *gj = dot(a.col(j).try_as_col_major()?.as_slice(), res);
+            }
+            let h_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if h_norm <= ROUNDING * scale * self.b_max * (m as f64).sqrt() || self.working.is_empty() {
+                return Some(Ok(run.done));
+            }
+            let bland = run.stalls >= STALLS;
+            let mut leaving: Option<(usize, f64)> = None;
+            for (w, &c) in self.working.iter().enumerate() {
+                let mu = match c {
+                    Constraint::Upper(j) if !ineq.fixed(j) => g[j],
+                    Constraint::Lower(j) if !ineq.fixed(j) => -g[j],
+                    _ => continue,
+                };
+                let better = match leaving {
+                    None => true,
+                    Some((v, best)) => {
+                        if bland {
+                            c < self.working[v]
+                        } else {
+                            mu < best
+                        }
+                    }
+                };
+                if mu < -MULTIPLIER * h_norm && better {
+                    leaving = Some((w, mu));
+                }
+            }
+            let Some((w, _)) = leaving else { return Some(Ok(run.done)) };
+            let c = self.working.remove(w);
+            let i = self.index(c);
+            self.member[i] = false;
+            run.left = Some(c);
+            if let (Constraint::Upper(j) | Constraint::Lower(j), true) = (c, factored) {
+                factored = self.qr.insert(a.col(j).try_as_col_major()?.as_slice(), j);
+            }
+        }
+        Some(Err(Stop::Budget))
+    }
+
+    /// p = A_Fᵀ λ with A_F p = res (A_F: A with W's columns zeroed) by the
+    /// normal equations; false where they decline.
+    fn normal_step(&mut self, a: MatRef<'_, f64>, m: usize, nz: usize, blocks: &[usize]) -> bool {
+        let mut free_a = self.free_a.as_mut().submatrix_mut(0, 0, m, nz);
+        free_a.copy_from(a);
+        for &c in &self.working {
+            if let Constraint::Upper(j) | Constraint::Lower(j) = c {
+                free_a.as_mut().col_mut(j).fill(0.0);
+            }
+        }
+        self.normal.solve(free_a.as_ref(), &self.res[..m], blocks, &mut self.p[..nz])
     }
 
     /// res = b − A x; returns the size of the terms it sums.
@@ -485,5 +668,81 @@ impl ActiveSet {
             }
         }
         (best_alpha, best.map(|(c, _)| c))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use faer::Mat;
+
+    use super::*;
+
+    fn noise(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// A level of a tree (a trunk and blocks of 6 rows on it and their own
+    /// branch) and a box around 0 that the unconstrained optimum breaks.
+    fn tree_level(trunk: usize, branches: usize, branch: usize, seed: &mut u64) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
+        let n = trunk + branches * branch;
+        let mut a = Mat::zeros(6 * branches, n);
+        for k in 0..branches {
+            for i in 6 * k..6 * k + 6 {
+                for c in (0..trunk).chain(trunk + k * branch..trunk + (k + 1) * branch) {
+                    a[(i, c)] = noise(seed);
+                }
+            }
+        }
+        let b = (0..6 * branches).map(|_| 3.0 * noise(seed)).collect();
+        let bound = (0..n).map(|_| 0.1 + 0.4 * noise(seed).abs()).collect();
+        (a, b, bound)
+    }
+
+    #[test]
+    fn the_face_of_bounds_at_z_identity_gives_the_methods_own_answer() {
+        // Each level twice from x = 0 and no working set: with its blocks
+        // (the shortcut: normal equations, then the updated QR of the free
+        // columns) and without (the face basis and the orthogonal
+        // decomposition throughout). Trees from joints to spare (every box
+        // met) to too few (the rows met only in part, the face's columns
+        // dependent within a branch).
+        let mut seed = 11;
+        let mut taken = 0;
+        for (trunk, branches, branch, cases) in [(4, 2, 6, 40), (8, 4, 7, 25), (8, 8, 7, 10), (2, 3, 4, 40)] {
+            let n = trunk + branches * branch;
+            let m = 6 * branches;
+            let eye = Mat::<f64>::identity(n, n);
+            let no_rows = Mat::<f64>::zeros(0, n);
+            let blocks: Vec<usize> = (0..branches).map(|k| 6 * k).collect();
+            for case in 0..cases {
+                let (a, b, bound) = tree_level(trunk, branches, branch, &mut seed);
+                let lower: Vec<f64> = bound.iter().map(|v| -v).collect();
+                let ineq = Inequalities { lower: &lower, upper: &bound, rows: no_rows.as_ref(), bounds: &[] };
+                let mut answers = Vec::new();
+                for with_blocks in [true, false] {
+                    let level = Objective {
+                        null: eye.as_ref(),
+                        a: Some(a.as_ref()),
+                        b: &b,
+                        projected: Some(a.as_ref()),
+                        blocks: with_blocks.then_some(&blocks[..]),
+                    };
+                    let mut engine = ActiveSet::new(n, 0, m);
+                    let mut x = vec![0.0; n];
+                    engine.solve(&ineq, &level, &mut x, 10 * n, 1e-10).expect("solved");
+                    let f: f64 = (0..m).map(|i| ((0..n).map(|c| a[(i, c)] * x[c]).sum::<f64>() - b[i]).powi(2)).sum();
+                    answers.push((x, f));
+                }
+                let ((fast, f_fast), (method, f_method)) = (&answers[0], &answers[1]);
+                for (j, (&u, &v)) in fast.iter().zip(method).enumerate() {
+                    assert!(lower[j] <= u && u <= bound[j], "{trunk}/{branches}/{branch} case {case}: x_{j} = {u} out");
+                    assert!((u - v).abs() <= 1e-9, "{trunk}/{branches}/{branch} case {case}: x_{j} {u} vs {v}");
+                }
+                assert!((f_fast - f_method).abs() <= 1e-9 * (1.0 + f_method), "{f_fast} vs {f_method}");
+                taken += 1;
+            }
+        }
+        assert_eq!(taken, 115);
     }
 }

@@ -160,6 +160,7 @@ impl Feasibility {
             a: Some(free.a.as_ref()),
             b: &free.b,
             projected: None,
+            blocks: None,
         };
         engine.solve(&ineq, &objective, x, budget, rcond)?;
         Ok(free_residual(hard, x))
@@ -227,6 +228,7 @@ impl Feasibility {
             a: Some(self.a.as_ref().submatrix(0, 0, v, vars)),
             b: &self.b[..v],
             projected: None,
+            blocks: None,
         };
         engine.solve(&ineq, &objective, &mut self.z[..vars], budget, rcond)?;
         engine.retain_working(|c| !matches!(c, Constraint::Upper(j) | Constraint::Lower(j) if j >= n));

@@ -153,6 +153,7 @@ impl Hierarchy {
                     (true, 0) => Some(level.scaled_a.as_ref()),
                     (true, _) => Some(self.projected[k].as_ref().submatrix(0, 0, level.rows, r)),
                 },
+                blocks: (self.marks[k] == 0).then_some(&level.offsets[..]),
             };
             match self.engine.solve(&hard.inequalities(), &objective, &mut self.x, budget, rcond) {
                 Ok(iterations) => {
@@ -174,6 +175,7 @@ impl Hierarchy {
                 a: None,
                 b: &self.zeros[..n],
                 projected: None,
+                blocks: None,
             };
             if self.engine.solve(&hard.inequalities(), &objective, &mut self.y, budget, rcond).is_ok() {
                 self.x.copy_from_slice(&self.y);
