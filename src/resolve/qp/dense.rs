@@ -675,6 +675,20 @@ mod tests {
     }
 
     #[test]
+    fn a_column_nearly_along_the_first_axis_is_reflected_without_cancellation() {
+        // [2 0; 2e-9 1] x = (2, 1), x = (1, 1 − 2e-9): the first pivot's
+        // reflector of (2, 2e-9) must take β of the sign opposite to 2, else
+        // α − β = 2 − √(4 + 4e-18) is 0 and the 2e-9 is lost.
+        let mut solver = MinNormLeastSquares::new(2, 2);
+        for (i, j, v) in [(0, 0, 2.0), (1, 0, 2e-9), (0, 1, 0.0), (1, 1, 1.0)] {
+            *solver.at(i, j) = v;
+        }
+        let mut x = [0.0; 2];
+        assert_eq!(solver.solve(2, 2, &[2.0, 1.0], 1e-12, 0.0, &mut x), 2);
+        assert!((x[0] - 1.0).abs() <= 1e-15 && (x[1] - (1.0 - 2e-9)).abs() <= 1e-15, "{x:?}");
+    }
+
+    #[test]
     fn a_pivot_of_exactly_rcond_times_the_first_counts_as_zero() {
         // diag(1, 0.5): rank 2 where |R_11| = 0.5 > rcond |R_00|, 1 at rcond = 0.5.
         let mut solver = MinNormLeastSquares::new(2, 2);
