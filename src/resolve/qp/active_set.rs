@@ -27,14 +27,16 @@
 //! orthogonal decomposition.
 //!
 //! One face needs none of that: at Z = I with only bounds in W, the face is
-//! the free joints' coordinates, and while those columns of A keep its row
-//! rank the face's optimum meets every row, so each step is the minimum-norm
-//! solution of A_F p = res, which the normal equations give (`normal`,
-//! following the tree's blocks, gated by their condition estimate). No
-//! multiplier is needed until the rows are met, and there every one is
-//! zero. The iterates are the method's own; where the shortcut does not
-//! apply (a row joins W, the free columns lose rank) the method goes on
-//! from the same point and working set.
+//! the coordinates of the joints not at a bound (F), its step the least
+//! squares of A's columns A_F, and each multiplier an entry of the gradient
+//! Aᵀ res. Where F outnumbers the rows, A_F p = res is met by the
+//! minimum-norm p of the normal equations (`normal`, following the tree's
+//! blocks, gated by their condition estimate); else A_F's QR factorisation
+//! (`column_qr`) is kept from one iteration to the next, each joining or
+//! leaving joint one update by rotations instead of a new decomposition.
+//! The iterates are the method's own; where this does not apply (a row
+//! joins W, A_F loses rank) the method goes on from the same point and
+//! working set.
 
 use faer::{Mat, MatRef};
 
