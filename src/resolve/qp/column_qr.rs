@@ -198,6 +198,12 @@ mod tests {
     }
 
     #[test]
+    #[should_panic(expected = "more rows than set up for")]
+    fn more_rows_than_set_up_for_are_refused() {
+        ColumnQr::new(3, 3).clear(4);
+    }
+
+    #[test]
     fn a_column_in_the_span_of_the_others_is_not_of_full_rank() {
         let mut seed = 9;
         let m = 6;
