@@ -3,7 +3,7 @@
 //! `trident::bench` (free motion, velocity limits binding, a joint at its
 //! position limit). Run: `cargo bench --bench qp`.
 //!
-//! Workloads: both frame tasks, then 0, 1 or 3 strict secondary levels
+//! Workloads: both frame tasks, then 0, 1, 2 or 3 strict secondary levels
 //! (torque, manipulability, joint centring); with 3 levels, 0, 4 or 16
 //! obstacles near the tools. The full workload (tasks, 3 levels, limits,
 //! 4 obstacles) runs free and binding. `trident bench-scaling --workloads`

@@ -293,7 +293,7 @@ impl Workload {
     }
 
     /// Every workload the benches and `trident bench-scaling --workloads`
-    /// time: each resolver free and binding; the QP with 0, 1 and 3
+    /// time: each resolver free and binding; the QP with 0, 1, 2 and 3
     /// secondary levels, and with 0, 4 and 16 obstacles.
     pub fn all() -> Vec<Workload> {
         let mut out = Vec::new();
@@ -303,6 +303,7 @@ impl Workload {
         let qp = |secondary, obstacles, regime| Workload { method: Method::Qp { secondary, obstacles }, regime };
         out.push(qp(0, 0, Regime::Free));
         out.push(qp(1, 0, Regime::Free));
+        out.push(qp(2, 0, Regime::Free));
         out.extend(Regime::ALL.map(|regime| qp(3, 0, regime)));
         out.extend(Regime::ALL.map(Workload::full));
         out.push(qp(3, 16, Regime::Free));

@@ -73,6 +73,7 @@ fn the_workloads_cover_each_resolver_free_and_binding() {
         "wrist/trinal16/position_limits_bind",
         "qp/tasks_only/free",
         "qp/1_level/free",
+        "qp/2_levels/free",
         "qp/3_levels/free",
         "qp/3_levels/16_obstacles",
         "qp/3_levels/4_obstacles",
@@ -81,7 +82,7 @@ fn the_workloads_cover_each_resolver_free_and_binding() {
     ] {
         assert!(names.contains(&name), "{name} missing from {names:?}");
     }
-    assert_eq!(names.len(), 18);
+    assert_eq!(names.len(), 19);
     for r in rows {
         let t = &r["step_us"];
         let f = |k: &str| t[k].as_f64().unwrap();
