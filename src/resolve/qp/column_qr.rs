@@ -95,13 +95,14 @@ impl ColumnQr {
 
     /// Removes R's column `k` (of A's column `columns[k]`).
     pub fn remove(&mut self, k: usize) {
-        let (m, f) = (self.m, self.columns.len());
+        let m = self.m;
         self.columns.remove(k);
-        self.r.copy_within((k + 1) * m..f * m, k * m);
+        let left = self.columns.len();
+        self.r.copy_within((k + 1) * m..(left + 1) * m, k * m);
         // Column j (from k on) has one entry below the diagonal, at j + 1.
-        for j in k..f - 1 {
+        for j in k..left {
             let (c, s) = givens(self.r[j * m + j], self.r[j * m + j + 1]);
-            for l in j..f - 1 {
+            for l in j..left {
                 let (a, b) = (self.r[l * m + j], self.r[l * m + j + 1]);
                 self.r[l * m + j] = c * a + s * b;
                 self.r[l * m + j + 1] = c * b - s * a;
