@@ -198,6 +198,44 @@ mod tests {
         }
     }
 
+    /// R (n × n) with 1 on the diagonal and `above(i, j)` above it, by its
+    /// columns from Q = I (which they leave as it is).
+    fn triangle(n: usize, above: impl Fn(usize, usize) -> f64) -> ColumnQr {
+        let mut qr = ColumnQr::new(n, n);
+        qr.clear(n);
+        for j in 0..n {
+            let column: Vec<f64> = (0..n)
+                .map(|i| {
+                    if i == j {
+                        1.0
+                    } else if i < j {
+                        above(i, j)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            qr.insert(&column, j);
+        }
+        qr
+    }
+
+    #[test]
+    fn the_condition_estimate_follows_the_growth_of_the_inverse() {
+        // R = I − strictly upper ones has cond₁ = n 2^(n−1) (2e8 at n = 24);
+        // with the signs alternating, D R D (D = diag(±1)), the same. The
+        // estimate finds it only by choosing each e_k = ±1 against the sum
+        // so far: e_k = 1 throughout gives 6.7e7 on the second, e_k = −1
+        // where s = 0 (not s > 0) or (e + s) for (e − s) give 24 on the
+        // first. At n = 22 the same matrices are within 1e8 (4.6e7).
+        let minus = |_: usize, _: usize| -1.0;
+        let alternating = |i: usize, j: usize| if (i + j) % 2 == 0 { -1.0 } else { 1.0 };
+        assert!(!triangle(24, minus).full_rank());
+        assert!(!triangle(24, alternating).full_rank());
+        assert!(triangle(22, minus).full_rank());
+        assert!(triangle(22, alternating).full_rank());
+    }
+
     #[test]
     #[should_panic(expected = "more rows than set up for")]
     fn more_rows_than_set_up_for_are_refused() {
