@@ -166,6 +166,13 @@ impl fmt::Display for NamedStatus<'_> {
 
 type FrameWords<'f> = dyn Fn(&mut fmt::Formatter<'_>, FrameId) -> fmt::Result + 'f;
 
+/// `before`, the frame in words, `after`.
+fn framed(f: &mut fmt::Formatter<'_>, frame: &FrameWords<'_>, before: &str, i: FrameId, after: &str) -> fmt::Result {
+    f.write_str(before)?;
+    frame(f, i)?;
+    f.write_str(after)
+}
+
 impl Status {
     /// The status in words, naming frames as `model` does (`frame `E2``)
     /// where [`Display`](fmt::Display) gives their index.
@@ -210,34 +217,15 @@ impl Status {
                 Failure::StateLength { q, qd, joints } => {
                     write!(f, "failed: q has {q} and q̇ {qd} entries; the model has {joints} joints")
                 }
-                Failure::DuplicateTarget { frame: i } => {
-                    write!(f, "failed: ")?;
-                    frame(f, *i)?;
-                    write!(f, " has two targets")
-                }
-                Failure::NonFiniteTarget { frame: i } => {
-                    write!(f, "failed: target of ")?;
-                    frame(f, *i)?;
-                    write!(f, " is not finite")
-                }
+                Failure::DuplicateTarget { frame: i } => framed(f, frame, "failed: ", *i, " has two targets"),
+                Failure::NonFiniteTarget { frame: i } => framed(f, frame, "failed: target of ", *i, " is not finite"),
                 Failure::UnknownTarget { frame: i } => {
-                    write!(f, "failed: ")?;
-                    frame(f, *i)?;
-                    write!(f, " is not a task of this resolver")
+                    framed(f, frame, "failed: ", *i, " is not a task of this resolver")
                 }
-                Failure::MissingPose { frame: i } => {
-                    write!(f, "failed: ")?;
-                    frame(f, *i)?;
-                    write!(f, " needs a target pose")
-                }
-                Failure::WristSingular { frame: i } => {
-                    write!(f, "failed: the wrist of ")?;
-                    frame(f, *i)?;
-                    write!(f, " is singular")
-                }
+                Failure::MissingPose { frame: i } => framed(f, frame, "failed: ", *i, " needs a target pose"),
+                Failure::WristSingular { frame: i } => framed(f, frame, "failed: the wrist of ", *i, " is singular"),
                 Failure::WristUnreachable { frame: i } => {
-                    write!(f, "failed: no wrist angles reach the orientation of ")?;
-                    frame(f, *i)
+                    framed(f, frame, "failed: no wrist angles reach the orientation of ", *i, "")
                 }
                 Failure::Numerical => write!(f, "failed: numerical breakdown"),
                 Failure::Solver => write!(f, "failed: the QP solver found no solution for level 1"),

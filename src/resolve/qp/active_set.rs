@@ -32,15 +32,15 @@
 //! Aᵀ res. Where F outnumbers the rows, A_F p = res is met by the
 //! minimum-norm p of the normal equations (`normal`, following the tree's
 //! blocks, gated by their condition estimate); else A_F's QR factorisation
-//! (`column_qr`) is kept from one iteration to the next, each joining or
-//! leaving joint one update by rotations instead of a new decomposition.
+//! is kept from one iteration to the next (a second `FaceBasis`, of A's
+//! columns), each joining or leaving joint one update instead of a new
+//! decomposition.
 //! The iterates are the method's own; where this does not apply (a row
 //! joins W, A_F loses rank) the method goes on from the same point and
 //! working set.
 
 use faer::{Mat, MatRef};
 
-use super::column_qr::ColumnQr;
 use super::dense::{dot, FaceBasis, MinNormLeastSquares};
 use super::normal::NormalEquations;
 
@@ -127,6 +127,10 @@ const MULTIPLIER: f64 = 1e-10;
 const ROUNDING: f64 = 1e-13;
 /// Degenerate steps in a row before Bland's rule takes over.
 const STALLS: usize = 2;
+/// Largest condition estimate of the free joints' columns taken as of full
+/// rank on the bounds' face: beyond it the method's complete orthogonal
+/// decomposition decides the rank.
+const FULL_RANK: f64 = 1e8;
 
 pub(crate) struct ActiveSet {
     /// W, in the order constraints joined.
@@ -152,7 +156,11 @@ pub(crate) struct ActiveSet {
     /// A with the columns of W's bounds zeroed, and its normal equations.
     free_a: Mat<f64>,
     normal: NormalEquations,
-    qr: ColumnQr,
+    /// The QR factorisation of the free joints' columns of A, the joint of
+    /// each, and the right-hand side it is applied to.
+    free_qr: FaceBasis,
+    free_columns: Vec<usize>,
+    rhs: Vec<f64>,
 }
 
 /// Where a level's iterations stand: how many were done, the degenerate
@@ -185,7 +193,9 @@ impl ActiveSet {
             row_norm: vec![0.0; rows],
             free_a: Mat::zeros(objective, vars),
             normal: NormalEquations::new(objective, vars),
-            qr: ColumnQr::new(objective, vars),
+            free_qr: FaceBasis::new(objective, 0),
+            free_columns: Vec::with_capacity(vars),
+            rhs: vec![0.0; objective.max(1)],
         }
     }
 
@@ -372,32 +382,9 @@ impl ActiveSet {
                 return Ok(iteration);
             }
             self.face.solve_r(h);
-            let bland = stalls >= STALLS;
-            let mut leaving: Option<(usize, f64)> = None;
-            for (w, &c) in self.working.iter().enumerate() {
-                if let Constraint::Upper(j) | Constraint::Lower(j) = c {
-                    if ineq.fixed(j) {
-                        continue;
-                    }
-                }
-                let mu = self.column[w] * self.face.norm(w);
-                if mu < -MULTIPLIER * h_norm {
-                    let better = match leaving {
-                        None => true,
-                        Some((v, best)) => {
-                            if bland {
-                                c < self.working[v]
-                            } else {
-                                mu < best
-                            }
-                        }
-                    };
-                    if better {
-                        leaving = Some((w, mu));
-                    }
-                }
-            }
-            let Some((w, _)) = leaving else { return Ok(iteration) };
+            let (column, face) = (&self.column, &self.face);
+            let leaving = self.leaving(ineq, h_norm, stalls >= STALLS, |w, _| column[w] * face.norm(w));
+            let Some(w) = leaving else { return Ok(iteration) };
             left = Some(self.working[w]);
             self.leave(w);
         }
@@ -453,18 +440,25 @@ impl ActiveSet {
                 }
             } else {
                 if !factored {
-                    self.qr.clear(m);
+                    self.free_qr.reset(m, 0, |_, _| 0.0);
+                    self.free_columns.clear();
                     for j in (0..nz).filter(|&j| !self.member[2 * j] && !self.member[2 * j + 1]) {
-                        self.qr.insert(a.col(j).try_as_col_major()?.as_slice(), j);
+                        if !self.free_qr.push(a.col(j).try_as_col_major()?.as_slice(), DEPENDENT) {
+                            return None;
+                        }
+                        self.free_columns.push(j);
                     }
                     factored = true;
                 }
-                if !self.qr.full_rank() {
+                if self.free_qr.condition() > FULL_RANK {
                     return None;
                 }
-                let y = &mut self.u[..free];
-                self.qr.solve(&self.res[..m], y);
-                for (&j, &yj) in self.qr.columns.iter().zip(y.iter()) {
+                // y = R⁻¹ (Qᵀ res)[..free].
+                let y = &mut self.rhs[..m];
+                y.copy_from_slice(&self.res[..m]);
+                self.free_qr.apply_qt(y);
+                self.free_qr.solve_r(y);
+                for (&j, &yj) in self.free_columns.iter().zip(y.iter()) {
                     self.p[j] = yj;
                 }
             }
@@ -483,8 +477,9 @@ impl ActiveSet {
                 if let Some(c) = blocking {
                     if let Constraint::Upper(j) | Constraint::Lower(j) = c {
                         x[j] = if c == Constraint::Upper(j) { ineq.upper[j] } else { ineq.lower[j] };
-                        if let Some(k) = self.qr.columns.iter().position(|&v| v == j).filter(|_| factored) {
-                            self.qr.remove(k);
+                        if let Some(k) = self.free_columns.iter().position(|&v| v == j).filter(|_| factored) {
+                            self.free_qr.remove(k);
+                            self.free_columns.remove(k);
                         }
                     }
                     self.mark(c);
@@ -501,18 +496,52 @@ impl ActiveSet {
             for (j, gj) in g.iter_mut().enumerate() {
                 *gj = dot(a.col(j).try_as_col_major()?.as_slice(), res);
             }
-            let h_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let h_norm = self.w[..nz].iter().map(|v| v * v).sum::<f64>().sqrt();
             if h_norm <= ROUNDING * scale * self.b_max * (m as f64).sqrt() || self.working.is_empty() {
                 return Some(Ok(run.done));
             }
-            let bland = run.stalls >= STALLS;
-            let mut leaving: Option<(usize, f64)> = None;
-            for (w, &c) in self.working.iter().enumerate() {
-                let mu = match c {
-                    Constraint::Upper(j) if !ineq.fixed(j) => g[j],
-                    Constraint::Lower(j) if !ineq.fixed(j) => -g[j],
-                    _ => continue,
-                };
+            let g = &self.w[..nz];
+            let leaving = self.leaving(ineq, h_norm, run.stalls >= STALLS, |_, c| match c {
+                Constraint::Upper(j) => g[j],
+                Constraint::Lower(j) => -g[j],
+                Constraint::Row(_) => f64::INFINITY, // (none is in W here)
+            });
+            let Some(w) = leaving else { return Some(Ok(run.done)) };
+            let c = self.working.remove(w);
+            let i = self.index(c);
+            self.member[i] = false;
+            run.left = Some(c);
+            if let (Constraint::Upper(j) | Constraint::Lower(j), true) = (c, factored) {
+                // (Refused where no direction is left or the column is
+                // dependent: the next iteration factors again or hands on.)
+                factored = self.free_qr.push(a.col(j).try_as_col_major()?.as_slice(), DEPENDENT);
+                if factored {
+                    self.free_columns.push(j);
+                }
+            }
+        }
+        Some(Err(Stop::Budget))
+    }
+
+    /// The constraint of W to leave: the most negative multiplier
+    /// `mu(w, c)` below −MULTIPLIER · |h| (with `bland`, the first such in
+    /// the constraints' order); fixed joints' bounds never leave.
+    fn leaving(
+        &self,
+        ineq: &Inequalities<'_>,
+        h_norm: f64,
+        bland: bool,
+        mu: impl Fn(usize, Constraint) -> f64,
+    ) -> Option<usize> {
+        let mut leaving: Option<(usize, f64)> = None;
+        for (w, &c) in self.working.iter().enumerate() {
+            if let Constraint::Upper(j) | Constraint::Lower(j) = c {
+                if ineq.fixed(j) {
+                    continue;
+                }
+            }
+            let mu = mu(w, c);
+            if mu < -MULTIPLIER * h_norm {
                 let better = match leaving {
                     None => true,
                     Some((v, best)) => {
@@ -523,20 +552,12 @@ impl ActiveSet {
                         }
                     }
                 };
-                if mu < -MULTIPLIER * h_norm && better {
+                if better {
                     leaving = Some((w, mu));
                 }
             }
-            let Some((w, _)) = leaving else { return Some(Ok(run.done)) };
-            let c = self.working.remove(w);
-            let i = self.index(c);
-            self.member[i] = false;
-            run.left = Some(c);
-            if let (Constraint::Upper(j) | Constraint::Lower(j), true) = (c, factored) {
-                factored = self.qr.insert(a.col(j).try_as_col_major()?.as_slice(), j);
-            }
         }
-        Some(Err(Stop::Budget))
+        leaving.map(|(w, _)| w)
     }
 
     /// p = A_Fᵀ λ with A_F p = res (A_F: A with W's columns zeroed) by the
@@ -677,25 +698,15 @@ impl ActiveSet {
 mod tests {
     use faer::Mat;
 
+    use super::super::normal::tests::{noise, tree};
     use super::*;
 
-    fn noise(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-
-    /// A level of a tree (a trunk and blocks of 6 rows on it and their own
-    /// branch) and a box around 0 that the unconstrained optimum breaks.
+    /// A level of a tree (`normal`'s: a trunk and blocks of 6 rows on it and
+    /// their own branch) and a box around 0 that the unconstrained optimum
+    /// breaks.
     fn tree_level(trunk: usize, branches: usize, branch: usize, seed: &mut u64) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
         let n = trunk + branches * branch;
-        let mut a = Mat::zeros(6 * branches, n);
-        for k in 0..branches {
-            for i in 6 * k..6 * k + 6 {
-                for c in (0..trunk).chain(trunk + k * branch..trunk + (k + 1) * branch) {
-                    a[(i, c)] = noise(seed);
-                }
-            }
-        }
+        let a = tree(trunk, branches, branch, seed);
         let b = (0..6 * branches).map(|_| 3.0 * noise(seed)).collect();
         let bound = (0..n).map(|_| 0.1 + 0.4 * noise(seed).abs()).collect();
         (a, b, bound)
@@ -704,7 +715,7 @@ mod tests {
     #[test]
     fn the_face_of_bounds_at_z_identity_gives_the_methods_own_answer() {
         // Each level twice from x = 0 and no working set: with its blocks
-        // (the shortcut: normal equations, then the updated QR of the free
+        // (the shortcut: normal equations, then the kept QR of the free
         // columns) and without (the face basis and the orthogonal
         // decomposition throughout). Trees from joints to spare (every box
         // met) to too few (the rows met only in part, the face's columns

@@ -39,6 +39,24 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (sums[0] + sums[1]) + (sums[2] + sums[3]) + tail
 }
 
+/// An estimate of cond∞ of the factor on rows start..end, |L|∞ |L⁻¹|∞,
+/// which is the condition number of its rows of A to a factor of their
+/// count: L y = e with each e_i = ±1 chosen to make y grow (LINPACK's
+/// estimator), |L⁻¹|∞ ≥ |y|∞. `y` is scratch.
+pub(crate) fn condition(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) -> f64 {
+    let (mut norm, mut inverse_norm) = (0.0f64, 0.0f64);
+    let y = &mut y[start..end];
+    for (k, i) in (start..end).enumerate() {
+        let row = &l[i * stride + start..i * stride + i + 1];
+        norm = norm.max(row.iter().map(|v| v.abs()).sum());
+        let s = dot(&row[..k], &y[..k]);
+        let e = if s > 0.0 { -1.0 } else { 1.0 };
+        y[k] = (e - s) * inverse[i];
+        inverse_norm = inverse_norm.max(y[k].abs());
+    }
+    norm * inverse_norm
+}
+
 /// y ← (I − τ v vᵀ) y for v = (1, tail).
 #[inline]
 fn apply(tau: f64, tail: &[f64], y: &mut [f64]) {
@@ -245,6 +263,16 @@ impl FaceBasis {
             }
         }
         self.k -= 1;
+    }
+
+    /// The condition estimate of R (`condition` on Rᵀ, whose rows are R's
+    /// columns): how far from dependent the accepted columns are together.
+    pub fn condition(&mut self) -> f64 {
+        let (k, cap) = (self.k, self.cap);
+        for i in 0..k {
+            self.pushed[i] = 1.0 / self.r[i * cap + i];
+        }
+        condition(&self.r, cap, 0, k, &self.pushed, &mut self.scratch)
     }
 
     /// Solves R μ = y[..k] in place (the first k entries of `y`).
@@ -540,7 +568,7 @@ impl MinNormLeastSquares {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::DMatrix;
+    use nalgebra::{DMatrix, DVector};
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -727,5 +755,112 @@ mod tests {
                 assert!(left <= pivot + 1e-8, "step {i}: column {j} keeps {left:e} > |R_ii| = {pivot:e}");
             }
         }
+    }
+
+    /// The least squares of A's columns `cols` for r, by nalgebra's SVD.
+    fn least_squares(a: &DMatrix<f64>, cols: &[usize], r: &DVector<f64>) -> DVector<f64> {
+        let af = DMatrix::from_fn(a.nrows(), cols.len(), |i, j| a[(i, cols[j])]);
+        af.svd(true, true).solve(r, 1e-14).unwrap()
+    }
+
+    #[test]
+    fn a_basis_of_a_matrix_columns_gives_their_least_squares_through_joins_and_leaves() {
+        // The active set's face of bounds: the basis of A's free columns,
+        // y = R⁻¹ (Qᵀ r)[..k].
+        let mut seed = 5;
+        let (m, n) = (7, 12);
+        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut seed));
+        let r = DVector::from_fn(m, |_, _| lcg(&mut seed));
+        let mut qr = FaceBasis::new(m, 0);
+        qr.reset(m, 0, |_, _| 0.0);
+        let mut cols: Vec<usize> = Vec::new();
+        // Joins up to m columns (the m + 1st is refused), then leaves from
+        // the front, the middle and the back, then joins again.
+        let mut changes: Vec<(bool, usize)> = (0..8).map(|c| (true, c)).collect();
+        changes.extend([(false, 0), (false, 3), (false, 4), (true, 9), (true, 11), (false, 1), (true, 2)]);
+        for (join, c) in changes {
+            if join {
+                let column: Vec<f64> = a.column(c).iter().copied().collect();
+                let room = cols.len() < m;
+                assert_eq!(qr.push(&column, 1e-9), room, "join {c}");
+                if room {
+                    cols.push(c);
+                }
+            } else {
+                qr.remove(c);
+                cols.remove(c);
+            }
+            let mut y = r.as_slice().to_vec();
+            qr.apply_qt(&mut y);
+            qr.solve_r(&mut y);
+            let want = least_squares(&a, &cols, &r);
+            for (got, want) in y.iter().zip(want.iter()) {
+                assert!((got - want).abs() <= 1e-12 * (1.0 + want.abs()), "columns {cols:?}: {got} vs {want}");
+            }
+            assert!(qr.condition() <= 1e8);
+            // Q stays orthogonal.
+            let q = DMatrix::from_column_slice(m, m, &qr.q[..m * m]);
+            assert!((q.transpose() * &q - DMatrix::identity(m, m)).amax() <= 1e-14);
+        }
+    }
+
+    /// R (n × n) with 1 on the diagonal and `above(i, j)` above it, by its
+    /// columns from Q = I (which they leave as it is).
+    fn triangle(n: usize, above: impl Fn(usize, usize) -> f64) -> FaceBasis {
+        let mut qr = FaceBasis::new(n, 0);
+        qr.reset(n, 0, |_, _| 0.0);
+        for j in 0..n {
+            let column: Vec<f64> = (0..n)
+                .map(|i| {
+                    if i == j {
+                        1.0
+                    } else if i < j {
+                        above(i, j)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            assert!(qr.push(&column, 1e-9));
+        }
+        qr
+    }
+
+    #[test]
+    fn the_condition_estimate_follows_the_growth_of_the_inverse() {
+        // R = I − strictly upper ones has cond₁ = n 2^(n−1) (2e8 at n = 24);
+        // with the signs alternating, D R D (D = diag(±1)), the same. The
+        // estimate finds it only by choosing each e_k = ±1 against the sum
+        // so far: e_k = 1 throughout gives 6.7e7 on the second, e_k = −1
+        // where s = 0 (not s > 0) or (e + s) for (e − s) give 24 on the
+        // first. At n = 22 the same matrices are within 1e8 (4.6e7).
+        let minus = |_: usize, _: usize| -1.0;
+        let alternating = |i: usize, j: usize| if (i + j) % 2 == 0 { -1.0 } else { 1.0 };
+        assert!(triangle(24, minus).condition() > 1e8);
+        assert!(triangle(24, alternating).condition() > 1e8);
+        assert!(triangle(22, minus).condition() <= 1e8);
+        assert!(triangle(22, alternating).condition() <= 1e8);
+    }
+
+    #[test]
+    #[should_panic(expected = "beyond the set-up size")]
+    fn more_rows_than_set_up_for_are_refused() {
+        FaceBasis::new(3, 0).reset(4, 0, |_, _| 0.0);
+    }
+
+    #[test]
+    fn a_column_in_the_span_of_the_others_is_refused() {
+        let mut seed = 9;
+        let m = 6;
+        let a = DMatrix::from_fn(m, 3, |_, _| lcg(&mut seed));
+        let mut qr = FaceBasis::new(m, 0);
+        qr.reset(m, 0, |_, _| 0.0);
+        for c in 0..3 {
+            let column: Vec<f64> = a.column(c).iter().copied().collect();
+            assert!(qr.push(&column, 1e-9));
+        }
+        assert!(qr.condition() <= 1e8);
+        let sum: Vec<f64> = (0..m).map(|i| a[(i, 0)] - 2.0 * a[(i, 2)] + 1e-12 * a[(i, 1)]).collect();
+        assert!(!qr.push(&sum, 1e-9));
     }
 }

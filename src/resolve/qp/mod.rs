@@ -28,7 +28,6 @@ mod active_set;
 mod bounds;
 mod cascade;
 pub mod clearance;
-mod column_qr;
 mod dense;
 mod fallback;
 mod feasibility;

@@ -22,7 +22,7 @@
 
 use faer::{ContiguousFwd, MatRef};
 
-use super::dense::dot;
+use super::dense::{condition, dot};
 
 /// Largest estimated condition number of A (or of a block's own columns)
 /// taken through its normal matrix: its square costs at most 10 of the 16
@@ -319,24 +319,6 @@ fn cholesky(l: &mut [f64], stride: usize, start: usize, end: usize, inverse: &mu
     true
 }
 
-/// An estimate of cond∞ of the factor on rows start..end, |L|∞ |L⁻¹|∞,
-/// which is the condition number of its rows of A to a factor of their
-/// count: L y = e with each e_i = ±1 chosen to make y grow (LINPACK's
-/// estimator), |L⁻¹|∞ ≥ |y|∞. `y` is scratch.
-fn condition(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) -> f64 {
-    let (mut norm, mut inverse_norm) = (0.0f64, 0.0f64);
-    let y = &mut y[start..end];
-    for (k, i) in (start..end).enumerate() {
-        let row = &l[i * stride + start..i * stride + i + 1];
-        norm = norm.max(row.iter().map(|v| v.abs()).sum());
-        let s = dot(&row[..k], &y[..k]);
-        let e = if s > 0.0 { -1.0 } else { 1.0 };
-        y[k] = (e - s) * inverse[i];
-        inverse_norm = inverse_norm.max(y[k].abs());
-    }
-    norm * inverse_norm
-}
-
 /// y ← L_D⁻¹ y, block by block.
 fn forward(l: &[f64], stride: usize, ends: &[usize], inverse: &[f64], y: &mut [f64]) {
     let mut start = 0;
@@ -374,20 +356,20 @@ fn upper_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f6
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::resolve::qp::dense::MinNormLeastSquares;
     use faer::Mat;
 
     /// A deterministic pseudo-random number in [−1, 1).
-    fn noise(seed: &mut u64) -> f64 {
+    pub(crate) fn noise(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
     /// Rows of a tree: a trunk of `trunk` joints, and `branches` blocks of
     /// 6 rows that touch the trunk and their own `branch` joints.
-    fn tree(trunk: usize, branches: usize, branch: usize, seed: &mut u64) -> Mat<f64> {
+    pub(crate) fn tree(trunk: usize, branches: usize, branch: usize, seed: &mut u64) -> Mat<f64> {
         let n = trunk + branches * branch;
         let mut a = Mat::zeros(6 * branches, n);
         for k in 0..branches {
