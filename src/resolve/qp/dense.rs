@@ -840,6 +840,11 @@ mod tests {
         assert!(triangle(24, alternating).condition() > 1e8);
         assert!(triangle(22, minus).condition() <= 1e8);
         assert!(triangle(22, alternating).condition() <= 1e8);
+        // And it divides by R's diagonal: diag(1, 1e-9) has cond 1e9.
+        let mut qr = FaceBasis::new(2, 0);
+        qr.reset(2, 0, |_, _| 0.0);
+        assert!(qr.push(&[1.0, 0.0], 1e-9) && qr.push(&[0.0, 1e-9], 1e-9));
+        assert!((qr.condition() - 1e9).abs() <= 1.0, "{}", qr.condition());
     }
 
     #[test]
