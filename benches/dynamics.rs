@@ -7,8 +7,8 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DMatrix;
-use trident::bench::{Regime, SeedBench};
 use trident::dynamics::{bias_into, mass_matrix_into, DynData};
+use trident::experiment::bench::{Regime, SeedBench};
 
 fn dynamics(c: &mut Criterion) {
     let seed = SeedBench::new();

@@ -1,6 +1,6 @@
 //! One step of the QP resolver on the seed robot, next to the dense damped
 //! least-squares step of the same size, at the bench states of
-//! `trident::bench` (free motion, velocity limits binding, a joint at its
+//! `trident::experiment::bench` (free motion, velocity limits binding, a joint at its
 //! position limit). Run: `cargo bench --bench qp`.
 //!
 //! Workloads: both frame tasks, then 0, 1, 2 or 3 strict secondary levels
@@ -12,7 +12,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use trident::bench::{Method, Regime, SeedBench, Workload, DT};
+use trident::experiment::bench::{Method, Regime, SeedBench, Workload, DT};
 use trident::Resolver;
 
 fn qp(c: &mut Criterion) {

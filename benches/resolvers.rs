@@ -1,12 +1,12 @@
 //! One step of the paper's two resolvers on the seed robot, both end
 //! effectors tracked, free and with limits binding (the workloads of
-//! `trident::bench`), and position IK to the paper's initial poses.
+//! `trident::experiment::bench`), and position IK to the paper's initial poses.
 //! Run: `cargo bench --bench resolvers`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use trident::bench::{Method, Regime, SeedBench, Workload, DT};
+use trident::experiment::bench::{Method, Regime, SeedBench, Workload, DT};
 use trident::{load_problem, solve_pose, IkSettings, PoseTarget};
 
 fn resolvers(c: &mut Criterion) {

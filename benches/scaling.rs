@@ -8,7 +8,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use trident::bench::{scaling_motion, scaling_qp, trajectory, DT, TREE_SEED};
+use trident::experiment::bench::{scaling_motion, scaling_qp, trajectory, DT, TREE_SEED};
 use trident::model::synthetic::{tree, TreeShape};
 use trident::Resolver;
 

@@ -2,16 +2,23 @@
 
 use thiserror::Error;
 
-use crate::model::spec::ProblemError;
-use crate::model::urdf::UrdfError;
 use crate::model::ModelError;
+#[cfg(feature = "problem")]
+use crate::problem::{urdf::UrdfError, ProblemError};
+use crate::resolve::{QpError, ResolverError};
 
 #[derive(Debug, Error)]
 pub enum Error {
     #[error(transparent)]
     Model(#[from] ModelError),
     #[error(transparent)]
+    Qp(#[from] QpError),
+    #[error(transparent)]
+    Resolver(#[from] ResolverError),
+    #[cfg(feature = "problem")]
+    #[error(transparent)]
     Problem(#[from] ProblemError),
+    #[cfg(feature = "problem")]
     #[error(transparent)]
     Urdf(#[from] UrdfError),
 }

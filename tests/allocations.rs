@@ -1,6 +1,8 @@
 //! Nothing on the per-step path allocates once its workspace is made: a
 //! counting global allocator proves it.
 
+#![cfg(feature = "cli")]
+
 mod common;
 mod counting;
 
@@ -147,8 +149,9 @@ fn qp_steps_do_not_allocate() {
 fn a_qp_among_twenty_thousand_obstacles_stays_small() {
     use counting::peak_bytes;
     use nalgebra::Vector3;
+    use trident::geometry::Body;
     use trident::geometry::Shape;
-    use trident::resolve::qp::{Body, FrameAxes, FrameTask, MinVelocity, Task};
+    use trident::resolve::qp::{FrameAxes, FrameTask, MinVelocity, Task};
     use trident::{forward_kinematics, KinData, LevelSpec, QpResolver, QpSettings};
     let problem = common::seed_problem();
     let (model, frames, q) = seed_robot_at_start();

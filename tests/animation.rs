@@ -2,6 +2,8 @@
 //! where a number is not finite, written by `trident run`, and loading and
 //! drawing its first frame in a real headless browser.
 
+#![cfg(feature = "cli")]
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -10,8 +12,8 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use serde_json::Value;
 use trident::experiment::{animation, prepare, run_scenario, RunLog};
+use trident::geometry::Body;
 use trident::geometry::Shape;
-use trident::resolve::qp::Body;
 use trident::{load_problem, solve_pose, IkSettings, IkStatus, Problem, Unified, UnifiedSettings};
 
 /// Tricky on purpose: the page must neither end its script early nor run it.

@@ -3,8 +3,11 @@
 //! form, in the binding ones bounds bind and the active-set method decides, the obstacles are within the dampers'
 //! influence, and no resolver fails.
 
-use trident::bench::{Method, Regime, SeedBench, Workload, DT};
-use trident::resolve::qp::{ClearanceSettings, LevelOutcome};
+#![cfg(feature = "experiment")]
+
+use trident::experiment::bench::{Method, Regime, SeedBench, Workload, DT};
+use trident::geometry::ClearanceSettings;
+use trident::resolve::qp::LevelOutcome;
 use trident::{Resolver, Status};
 
 #[test]

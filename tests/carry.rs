@@ -1,13 +1,16 @@
 //! Cooperative carrying: the relative task's rows against finite
 //! differences, carried targets, and the grasp held through carry.toml.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::{seed_robot_at_start, Lcg};
 use faer::Mat;
 use nalgebra::DMatrix;
 use trident::experiment::{prepare, Metrics};
-use trident::resolve::qp::{Clearance, RelativeTask, Task, TaskContext, World};
+use trident::geometry::{Clearance, World};
+use trident::resolve::qp::{RelativeTask, Task, TaskContext};
 use trident::{forward_kinematics, load_problem, KinData, Se3, StackedJacobian, Target, Twist};
 
 const CARRY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/carry.toml");

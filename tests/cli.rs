@@ -3,6 +3,8 @@
 //! nothing on stdout. Exit status 1 means a step failed or the IK did not converge,
 //! with the result still printed.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::trident;

@@ -1,6 +1,8 @@
 //! `trident bench-scaling`: a tiny run of the scaling table and of the seed
 //! robot's workloads, their shapes in text and JSON, and bad input.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::trident;

@@ -1,6 +1,8 @@
 //! `trident compare`: the default variants, the table and its files, and bad
 //! `[[compare]]` entries.
 
+#![cfg(feature = "cli")]
+
 use std::path::PathBuf;
 
 use trident::experiment::{compare, default_variants};

@@ -3,12 +3,14 @@
 //! (the nearest, up to the capacity), the distance gradients against finite
 //! differences, and the damper bound against its formula.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::{fork, limits};
 use nalgebra::Vector3;
 use trident::geometry::{proximity, Shape};
-use trident::resolve::qp::{Body, Clearance, ClearanceSettings, World};
+use trident::geometry::{Body, Clearance, ClearanceSettings, World};
 use trident::{forward_kinematics, KinData, Model};
 
 const SETTINGS: ClearanceSettings = ClearanceSettings { influence: 0.625, safety: 0.125, speed: 0.25, max_dampers: 16 };

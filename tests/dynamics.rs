@@ -3,6 +3,8 @@
 //! differences of M(q) and the potential energy, and against each other
 //! (CRBA is the q̈-Jacobian of RNEA), on the seed robot and on random trees.
 
+#![cfg(feature = "problem")]
+
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 

@@ -10,15 +10,17 @@
 //! active-set logic, and the QP's answer must equal it: every level's error,
 //! and θ̇ itself (the least-norm tie-break makes it unique).
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::Lcg;
 use faer::{Mat, MatRef};
 use nalgebra::{Matrix3, Vector3};
 use trident::geometry::Shape;
+use trident::geometry::{Body, ClearanceSettings, World};
 use trident::resolve::qp::{
-    Body, ClearanceSettings, Directional, FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, PostureTask,
-    QpProblem, Task, World,
+    Directional, FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, PostureTask, QpProblem, Task,
 };
 use trident::{
     forward_kinematics, FrameDef, Inertia, JointDef, JointKind, KinData, LevelSpec, Limits, Mode, Model, ModelBuilder,

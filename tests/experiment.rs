@@ -1,6 +1,8 @@
 //! `trident run`: a scenario played with a resolver, written as
 //! trajectory.csv and summary.json.
 
+#![cfg(feature = "cli")]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -1,6 +1,8 @@
 //! Actuator faults in scenarios: a joint locked, or let swing freely,
 //! part-way through a run.
 
+#![cfg(feature = "experiment")]
+
 use trident::experiment::prepare;
 use trident::scenario::FaultMode;
 use trident::{load_problem, parse_problem};

@@ -10,15 +10,18 @@
 //!
 //! `HIERARCHY_CASES=k` runs k times as many cases (a heavier campaign).
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::Lcg;
 use nalgebra::DMatrix;
-use trident::bench::SeedBench;
 use trident::dynamics::{bias_into, mass_matrix_into, DynData};
+use trident::experiment::bench::SeedBench;
+use trident::geometry::World;
 use trident::resolve::qp::{
     ClearanceObjective, FrameAxes, FrameTask, JointCentering, LevelOutcome, Manipulability, MinAcceleration,
-    MinKineticEnergy, MinTorque, MinVelocity, PostureTask, QpReport, RelativeTask, Task, World,
+    MinKineticEnergy, MinTorque, MinVelocity, PostureTask, QpReport, RelativeTask, Task,
 };
 use trident::{
     forward_kinematics, JointId, KinData, LevelSpec, Mode, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3,

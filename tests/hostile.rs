@@ -4,6 +4,8 @@
 //! and the text `ik` residual. None may panic, hang or abort: each is one
 //! line and an exit status, or a quiet end. (Sweeps: `tests/sweep.rs`.)
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use std::io::Read;

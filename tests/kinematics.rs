@@ -1,6 +1,8 @@
 //! Kinematics checked against hand-computed closed forms and against finite
 //! differences on the group, on the seed robot and on random trees.
 
+#![cfg(feature = "problem")]
+
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 

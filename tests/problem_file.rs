@@ -4,6 +4,8 @@
 //! Most cases are one edit of the bundled `problems/trinal16.toml`; the expected line is
 //! found in the edited text, so the tests survive edits elsewhere in the file.
 
+#![cfg(feature = "problem")]
+
 use std::path::Path;
 
 use trident::{parse_problem, JointKind, Problem, ProblemError, Twist};

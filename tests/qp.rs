@@ -1,5 +1,7 @@
 //! The QP resolver: hard limits, strict priorities and secondary goals.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::{seed_robot_at_start, Lcg};
@@ -293,7 +295,7 @@ fn a_locked_joint_never_moves_and_the_task_is_still_tracked() {
 fn clearance_keeps_a_branch_driven_at_an_obstacle_outside_the_safety_distance() {
     use nalgebra::Vector3;
     use trident::geometry::Shape;
-    use trident::resolve::qp::{Body, ClearanceSettings, World};
+    use trident::geometry::{Body, ClearanceSettings, World};
     let (model, frames, q0) = seed_robot_at_start();
     let mut data = KinData::new(&model);
     forward_kinematics(&model, &mut data, &q0);
@@ -475,7 +477,7 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
 
 #[test]
 fn the_active_set_method_answers_what_clarabel_answers_where_bounds_bind() {
-    use trident::bench::{Regime, SeedBench, DT};
+    use trident::experiment::bench::{Regime, SeedBench, DT};
     use trident::resolve::qp::LevelOutcome;
     let seed = SeedBench::new();
     let m = &seed.model;
@@ -724,7 +726,7 @@ fn problem_files_choose_the_form_of_a_gradient_objective() {
         );
         let p = trident::parse_problem(&text, "form.toml".as_ref()).map_err(|e| e.to_string())?;
         let frames = [p.model.frame_id("E2").unwrap()];
-        let qp = p.resolver.unwrap().build_qp(&p.model, &frames, &p.world)?;
+        let qp = p.resolver.unwrap().build_qp(&p.model, &frames, &p.world).map_err(|e| e.to_string())?;
         Ok::<_, String>(qp.problem().levels[1].kept.nrows())
     };
     assert_eq!(rows("\"manipulability\""), Ok(1));
@@ -732,6 +734,52 @@ fn problem_files_choose_the_form_of_a_gradient_objective() {
     assert_eq!(rows("{ objective = \"clearance\", form = \"full\" }"), Ok(16));
     let err = rows("{ objective = \"torque\", form = \"full\" }").unwrap_err();
     assert!(err.contains("`form` is for the gradient objectives"), "{err}");
+}
+
+/// `posture` in a problem file: towards `q`, or without `q` towards the
+/// configuration of the first step. Alone at level 1, with every joint far
+/// from its bounds, the step is θ̇ = K (q_ref − q).
+#[test]
+fn problem_files_give_a_posture_towards_q_or_towards_the_start() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let (_, _, q0) = seed_robot_at_start();
+    let build = |task: &str| {
+        let text = format!("{seed}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [{task}]\n");
+        let p = trident::parse_problem(&text, "posture.toml".as_ref()).map_err(|e| e.to_string())?;
+        let qp = p.resolver.unwrap().build_qp(&p.model, &[], &p.world).map_err(|e| e.to_string())?;
+        Ok::<_, String>((p.model, qp))
+    };
+    let step = |model: &Model, qp: &mut QpResolver, q: &[f64]| {
+        let r = qp.step(model, &State { q: q.to_vec(), qd: vec![0.0; q.len()] }, &[], 0.01);
+        assert_eq!(r.status, Status::Solved);
+        r.qd.clone()
+    };
+    // Small offsets, so that no velocity or acceleration bound binds.
+    let offset: Vec<f64> = (0..q0.len()).map(|j| 1e-4 * (j as f64 - 7.5)).collect();
+    let moved: Vec<f64> = q0.iter().zip(&offset).map(|(q, d)| q + d).collect();
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", ");
+
+    let (model, mut qp) =
+        build(&format!("{{ objective = \"posture\", gain = 2.0, form = \"full\", q = [{}] }}", list(&moved))).unwrap();
+    let qd = step(&model, &mut qp, &q0);
+    for j in 0..q0.len() {
+        assert!((qd[j] - 2.0 * offset[j]).abs() < 1e-12, "joint {j}: {} for {}", qd[j], 2.0 * offset[j]);
+    }
+
+    let (model, mut qp) = build("{ objective = \"posture\", gain = 2.0, form = \"full\" }").unwrap();
+    assert!(step(&model, &mut qp, &q0).iter().all(|v| v.abs() < 1e-12), "the first step holds its posture");
+    let qd = step(&model, &mut qp, &moved);
+    for j in 0..q0.len() {
+        assert!((qd[j] + 2.0 * offset[j]).abs() < 1e-12, "joint {j}: {} for {}", qd[j], -2.0 * offset[j]);
+    }
+
+    let refused = |task: &str| build(task).err().expect("refused");
+    let e = refused("{ objective = \"posture\", q = [0.0, 1.0] }");
+    assert!(e.contains("resolver.level[0].tasks[0]") && e.contains("`q` has 2 values; the robot has 16 joints"), "{e}");
+    let e = refused(&format!("{{ objective = \"joint_centering\", q = [{}] }}", list(&q0)));
+    assert!(e.contains("`q` is for `posture`, not `joint_centering`"), "{e}");
+    let e = refused(&format!("{{ objective = \"posture\", q = [nan, {}] }}", list(&q0[1..])));
+    assert!(e.contains("`q` must be finite, got NaN"), "{e}");
 }
 
 /// Regression (scenario 8423 of the 10,000-scenario campaign on the seed

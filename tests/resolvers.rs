@@ -1,5 +1,7 @@
 //! The paper's two resolvers and position IK on the seed robot.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::{seed_problem, seed_robot_at_start, Lcg};

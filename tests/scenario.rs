@@ -5,7 +5,7 @@ use std::f64::consts::FRAC_PI_2;
 
 use nalgebra::{Matrix3, Vector3};
 use trident::math::so3;
-use trident::scenario::{Motion, TimeScaling, Trajectory};
+use trident::scenario::{Motion, SegmentError, TimeScaling, Trajectory};
 use trident::{Se3, Twist};
 
 fn start() -> Se3 {
@@ -142,7 +142,8 @@ fn a_screw_advances_and_turns_and_a_move_to_a_pose_arrives() {
 fn a_segment_needs_a_finite_positive_duration() {
     for d in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let err = Trajectory::new(start()).then(Motion::Hold, d, TimeScaling::Quintic).unwrap_err();
-        assert!(err.contains("duration"), "{err}");
+        assert!(matches!(err, SegmentError::Duration(x) if x.to_bits() == d.to_bits()), "{err:?}");
+        assert!(err.to_string().contains("duration must be finite and positive"), "{err}");
     }
 }
 

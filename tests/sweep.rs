@@ -2,6 +2,8 @@
 //! and sweeps in bad environments (links out of the folder, a full disk, a
 //! copied case, a folder that cannot be written, a closed pipe).
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use std::path::{Path, PathBuf};

@@ -2,9 +2,11 @@
 //! deterministic models, frames at the branch tips, full-rank tasks, and a
 //! free-motion loop that the dense cascade alone solves.
 
+#![cfg(feature = "cli")]
+
 use nalgebra::{DMatrix, Matrix6xX};
-use trident::bench::{fit_exponent, scaling_motion, scaling_qp, time_steps, trajectory, TREE_SEED};
 use trident::dynamics::{mass_matrix_into, DynData};
+use trident::experiment::bench::{fit_exponent, scaling_motion, scaling_qp, time_steps, trajectory, TREE_SEED};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::synthetic::{tree, TreeShape};
 use trident::{forward_kinematics, JointKind, KinData, Model};
@@ -167,7 +169,7 @@ fn the_scaling_loop_tracks_every_end_effector_in_free_motion() {
         let q0 = vec![0.0; m.nq()];
         // Out to the turn-around, through the peak speed.
         let steps = trajectory(&m, &mut qp, &q0, &scaling_motion(&m), 200);
-        let t = time_steps(&m, &mut qp, &steps, 0, trident::bench::Clock::Wall);
+        let t = time_steps(&m, &mut qp, &steps, 0, trident::experiment::bench::Clock::Wall);
         assert_eq!((t.failed, t.degraded, t.qp_steps), (0, 0, 0), "{s:?}");
         assert!(t.median > 0.0 && t.median <= t.p99 && t.p99 <= t.max);
     }

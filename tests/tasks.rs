@@ -2,18 +2,19 @@
 //! closed form it stands for (frame Jacobians and reference twists, M/dt and
 //! Lᵀ, each goal's formula), with its name, row count, pattern and needs.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::{fork, limits, seed_problem, Lcg};
 use faer::Mat;
 use nalgebra::{DMatrix, Matrix3xX, Matrix6xX, Vector3};
-use trident::geometry::Shape;
+use trident::geometry::{Body, Clearance, ClearanceSettings, Shape, World};
 use trident::kinematics::{manipulability, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into};
 use trident::math::so3;
 use trident::resolve::qp::{
-    Body, Clearance, ClearanceObjective, ClearanceSettings, Directional, FrameAxes, FrameTask, JointCentering,
-    JointGoal, Manipulability, MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask,
-    RelativeTask, Task, TaskContext, World,
+    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, Manipulability, MinAcceleration,
+    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, Task, TaskContext,
 };
 use trident::{forward_kinematics, FrameId, KinData, Model, Se3, StackedJacobian, Target, Twist};
 

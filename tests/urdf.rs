@@ -5,6 +5,8 @@
 //! own rotations), case by case for its errors, and end to end through the
 //! command line on a dual-arm robot.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use std::collections::HashMap;
@@ -16,7 +18,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Matrix6xX, Rotation3, Transla
 use serde_json::Value;
 use trident::dynamics::{gravity_into, inverse_dynamics_into, mass_matrix_into, DynData};
 use trident::kinematics::spatial_jacobian_into;
-use trident::model::urdf::Mimic;
+use trident::problem::urdf::Mimic;
 use trident::{
     forward_kinematics, load_problem, parse_problem, parse_urdf, JointKind, KinData, Limits, Model, Problem, Se3,
     Twist, UrdfError, UrdfOptions, UrdfRobot,

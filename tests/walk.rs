@@ -1,6 +1,8 @@
 //! Walking by base switching: re-rooting keeps every frame where it is, maps
 //! q and q̇ joint by joint, and `problems/walk.toml` walks within its limits.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use std::sync::OnceLock;

@@ -19,8 +19,8 @@ use nalgebra::DMatrix;
 use trident::dynamics::{bias_into, gravity_into, mass_matrix_into, DynData};
 use trident::experiment::{default_variants, prepare, Sweep, SweepOptions, Violations};
 use trident::kinematics::spatial_jacobian_into;
-use trident::model::spec::pose_from_rows;
-use trident::resolve::config::{ResolverKind, ResolverSpec};
+use trident::problem::pose_from_rows;
+use trident::problem::resolver::{ResolverKind, ResolverSpec};
 use trident::{
     forward_kinematics, load_problem_with, solve_pose, FrameId, IkSettings, IkStatus, InputLimits, KinData, Model,
     PoseTarget, Problem, QpResolver, Resolver, Se3, State, Status, StepResult, Target, Twist,
@@ -32,7 +32,7 @@ struct Cli {
     #[command(subcommand)]
     command: Command,
     /// The largest problem file, include or URDF read, in MiB.
-    #[arg(long, global = true, default_value_t = InputLimits::default().file_bytes / trident::model::input::MIB,
+    #[arg(long, global = true, default_value_t = InputLimits::default().file_bytes / trident::problem::input::MIB,
           value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
     max_file_mib: u64,
 }
@@ -207,11 +207,11 @@ enum ClockArg {
     Cpu,
 }
 
-impl From<ClockArg> for trident::bench::Clock {
+impl From<ClockArg> for trident::experiment::bench::Clock {
     fn from(c: ClockArg) -> Self {
         match c {
-            ClockArg::Wall => trident::bench::Clock::Wall,
-            ClockArg::Cpu => trident::bench::Clock::Cpu,
+            ClockArg::Wall => trident::experiment::bench::Clock::Wall,
+            ClockArg::Cpu => trident::experiment::bench::Clock::Cpu,
         }
     }
 }
@@ -326,7 +326,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let limits = InputLimits { file_bytes: cli.max_file_mib * trident::model::input::MIB, ..InputLimits::default() };
+    let limits = InputLimits { file_bytes: cli.max_file_mib * trident::problem::input::MIB, ..InputLimits::default() };
     let mut stdout = Output::new();
     let code = match run(cli.command, &limits, &mut stdout) {
         Ok(code) => code,
@@ -432,7 +432,7 @@ fn load(path: &std::path::Path, joint_order: Option<String>, limits: &InputLimit
     }
     let joint_order = Some(order.split(',').map(|s| s.trim().to_string()).collect());
     let options = trident::UrdfOptions { joint_order, ..Default::default() };
-    Ok(trident::model::spec::load_urdf_problem_with(path, &options, limits)?)
+    Ok(trident::problem::load_urdf_problem_with(path, &options, limits)?)
 }
 
 fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, Bad> {
@@ -936,10 +936,10 @@ fn bench_scaling(
     effectors: &[usize],
     steps: usize,
     warmup: usize,
-    clock: trident::bench::Clock,
+    clock: trident::experiment::bench::Clock,
     json: bool,
 ) -> Result<ExitCode, Bad> {
-    use trident::bench;
+    use trident::experiment::bench;
     use trident::model::synthetic;
     if !json {
         say!(
@@ -1011,10 +1011,10 @@ fn bench_workloads(
     stdout: &mut Output,
     steps: usize,
     warmup: usize,
-    clock: trident::bench::Clock,
+    clock: trident::experiment::bench::Clock,
     json: bool,
 ) -> Result<ExitCode, Bad> {
-    use trident::bench::{self, StepTimes, Workload};
+    use trident::experiment::bench::{self, StepTimes, Workload};
     if !json {
         say!(
             stdout,
@@ -1059,7 +1059,7 @@ struct CampaignSize {
     scenarios: usize,
     steps: usize,
     seed: u64,
-    clock: trident::bench::Clock,
+    clock: trident::experiment::bench::Clock,
 }
 
 fn campaign(
@@ -1166,6 +1166,6 @@ fn campaign(
 
 const TIMES_HEADER: &str = " median µs     p99 µs     max µs  clarabel  degraded  failed";
 
-fn times_row(t: &trident::bench::StepTimes) -> String {
+fn times_row(t: &trident::experiment::bench::StepTimes) -> String {
     format!("{:>10.1} {:>10.1} {:>10.1} {:>9} {:>9} {:>7}", t.median, t.p99, t.max, t.qp_steps, t.degraded, t.failed)
 }

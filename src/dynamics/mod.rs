@@ -9,7 +9,7 @@
 //! dual to (v, ω) so that power is Fᵀ V. Working in one frame means no
 //! transform between parent and child: subtree quantities simply add.
 //!
-//! The algorithms run [`forward_kinematics`](crate::forward_kinematics) on
+//! The algorithms run [`forward_kinematics`] on
 //! the [`KinData`] inside [`DynData`] themselves, so each call needs only q;
 //! [`mass_matrix_and_bias_into`] runs it once for both. Nothing here
 //! allocates after [`DynData::new`].

@@ -33,9 +33,9 @@ use serde_json::{json, Value};
 
 use super::RunLog;
 use crate::geometry::Shape;
+use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::{FrameId, Model};
-use crate::resolve::qp::World;
 use crate::resolve::Status;
 
 /// At most this many frames per second of run time and this many frames in

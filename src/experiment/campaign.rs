@@ -13,14 +13,15 @@
 
 use serde::Serialize;
 
-use crate::bench::{Clock, StepTimes};
 use crate::dynamics::{bias_into, mass_matrix_into, DynData};
+use crate::experiment::bench::{Clock, StepTimes};
+use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
-use crate::model::spec::Problem;
 use crate::model::synthetic::{tree, SplitMix64, TreeShape};
 use crate::model::{FrameId, Model};
-use crate::resolve::config::{Form, LevelEntry, ModeSpec, ObjectiveEntry, ResolverKind, ResolverSpec, TaskEntry};
-use crate::resolve::qp::{QpResolver, World};
+use crate::problem::resolver::{Form, LevelEntry, ModeSpec, ObjectiveEntry, ResolverKind, ResolverSpec, TaskEntry};
+use crate::problem::Problem;
+use crate::resolve::qp::QpResolver;
 use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver, State, Status, Target};
 use crate::{Se3, Twist};
 
@@ -61,7 +62,7 @@ impl Robot {
     /// (see [`TreeShape::for_size`]), tracking every end effector, from the
     /// zero configuration.
     pub fn tree(joints: usize, effectors: usize) -> Option<Self> {
-        let model = tree(TreeShape::for_size(joints, effectors)?, crate::bench::TREE_SEED);
+        let model = tree(TreeShape::for_size(joints, effectors)?, crate::experiment::bench::TREE_SEED);
         let frames: Vec<FrameId> = (0..model.frames().len()).collect();
         Some(Self {
             name: format!("tree {joints}x{effectors}"),
@@ -283,7 +284,7 @@ fn index(rng: &mut SplitMix64, n: usize) -> usize {
 /// A goal below the robot's own levels.
 fn random_goal(rng: &mut SplitMix64, world: &World) -> TaskEntry {
     let objective = |name: &str, gain: f64, form: Option<Form>| {
-        TaskEntry::Objective(ObjectiveEntry { objective: name.into(), gain: Some(gain), form })
+        TaskEntry::Objective(ObjectiveEntry { objective: name.into(), gain: Some(gain), form, q: None })
     };
     let form = |rng: &mut SplitMix64| Some(if chance(rng, 0.5) { Form::Directional } else { Form::Full });
     let choices = if world.bodies.is_empty() { 7 } else { 8 };
@@ -325,13 +326,13 @@ impl Scenario {
             spec.mode = Some(ModeSpec::Weighted);
             spec.level[0].get_mut().weight = Some(10f64.powf(uniform(rng, 1.0, 4.0)));
         }
-        let mut qp = spec.build_qp(m, &robot.frames, &robot.world)?;
+        let mut qp = spec.build_qp(m, &robot.frames, &robot.world).map_err(|e| e.to_string())?;
         let mut kin = KinData::new(m);
         // Joints near a limit (within 0.05), the rest near the start; away
         // from obstacles.
         let mut q = robot.q_start.clone();
         // Built once: its broad phase over the world is the set-up.
-        let mut clearance = crate::resolve::qp::Clearance::new(m, robot.world.clone());
+        let mut clearance = crate::geometry::Clearance::new(m, robot.world.clone());
         for attempt in 0.. {
             q = (0..n)
                 .map(|j| {

@@ -23,15 +23,8 @@ use super::output::{write_atomically, write_run};
 use super::play::prepare;
 use super::plots::{chart, Series};
 use super::{table, Metrics, RunLog};
-use crate::model::spec::Problem;
-use crate::resolve::config::{LevelEntry, ModeSpec, ResolverKind, ResolverSpec, TaskEntry};
-
-/// A named resolver configuration to compare.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Variant {
-    pub name: String,
-    pub resolver: ResolverSpec,
-}
+use crate::problem::resolver::{LevelEntry, ModeSpec, ResolverKind, ResolverSpec, TaskEntry};
+use crate::problem::{Problem, Variant};
 
 /// The default comparison on `problem`'s scenario, at its `[resolver]` gain:
 /// the paper's two methods, the QP tracking only, the QP with each secondary

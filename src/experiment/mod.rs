@@ -3,6 +3,7 @@
 //! a grid of such cases.
 
 mod animation;
+pub mod bench;
 pub mod campaign;
 mod compare;
 mod metrics;
@@ -15,7 +16,7 @@ mod sweep;
 mod table;
 
 pub use animation::animation;
-pub use compare::{compare, default_variants, markdown, Variant, VariantRun};
+pub use compare::{compare, default_variants, markdown, VariantRun};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
 pub use play::{prepare, Prepared};

@@ -8,9 +8,9 @@ use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::{Metrics, RunLog};
+use crate::geometry::World;
 use crate::math::so3;
 use crate::model::Model;
-use crate::resolve::qp::World;
 
 /// An I/O error that names the file or folder it happened to.
 pub(crate) fn naming(path: &Path) -> impl Fn(io::Error) -> io::Error + Copy + '_ {

@@ -4,10 +4,10 @@
 use serde_json::{json, Value};
 
 use super::runner::{run_scenario_switching, run_scenario_with, RunLog};
-use crate::model::spec::Problem;
 use crate::model::FrameId;
 use crate::model::Model;
-use crate::resolve::config::{FrameEntry, ResolverKind, ResolverSpec, TaskEntry};
+use crate::problem::resolver::{FrameEntry, ResolverKind, ResolverSpec, TaskEntry};
+use crate::problem::Problem;
 use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver};
 use crate::scenario::Scenario;
 
@@ -76,7 +76,9 @@ impl Prepared<'_> {
             );
         }
         let spec = self.spec.clone();
-        let mut build = |m: &Model, frames: &[FrameId], world: &_| phase_spec(&spec, m, frames).build(m, frames, world);
+        let mut build = |m: &Model, frames: &[FrameId], world: &_| {
+            phase_spec(&spec, m, frames).build(m, frames, world).map_err(|e| e.to_string())
+        };
         let (model, world) = (&problem.model, &problem.world);
         run_scenario_switching(model, self.scenario, world, self.resolver.as_mut(), &mut build, &self.q0, on_step)
     }

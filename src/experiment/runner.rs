@@ -4,11 +4,11 @@
 use std::time::Instant;
 
 use crate::dynamics::{inverse_dynamics_into, DynData};
+use crate::geometry::{Clearance, World};
 use crate::kinematics::{forward_kinematics, manipulability, KinData};
 use crate::math::{so3, Se3};
 use crate::model::{reroot_with_base, FrameId, Inertia, Model};
-use crate::resolve::qp::{Clearance, World};
-use crate::resolve::{Resolver, State, Status, Target};
+use crate::resolve::{Resolver, ResolverError, State, Status, Target};
 use crate::scenario::{Fault, FaultMode, Scenario, Trajectory};
 
 /// What one step did, at time `t` (the state before the step).
@@ -115,7 +115,7 @@ pub fn run_scenario_with(
 }
 
 /// Runs a scenario with base switches. At each switch the model is re-rooted
-/// at the configuration reached ([`reroot`]), q and q̇ carried over unchanged
+/// at the configuration reached ([`reroot`](crate::model::reroot())), q and q̇ carried over unchanged
 /// joint by joint (so q̇_prev still bounds the acceleration), and `build`
 /// makes the next phase's resolver; `resolver` plays the first phase. The log
 /// keeps `model`'s joint order, each step says where `model`'s base link is
@@ -355,10 +355,9 @@ fn trajectories_targets(trajectories: &[(FrameId, Trajectory)]) -> Vec<Target> {
 }
 
 /// Applies `fault` to `resolver`, for the joint that is `joint` in `model`.
-fn apply(resolver: &mut dyn Resolver, model: &Model, fault: &Fault, joint: usize) -> Result<(), String> {
+fn apply(resolver: &mut dyn Resolver, model: &Model, fault: &Fault, joint: usize) -> Result<(), ResolverError> {
     match fault.mode {
-        FaultMode::Lock if resolver.lock_joint(joint) => Ok(()),
-        FaultMode::Lock => Err(format!("the {} resolver cannot lock a joint", resolver.name())),
+        FaultMode::Lock => resolver.lock_joint(joint),
         FaultMode::Free { damping } => resolver.release_joint(model, joint, damping),
     }
 }

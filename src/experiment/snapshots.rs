@@ -8,10 +8,10 @@ use plotters::prelude::*;
 
 use super::RunLog;
 use crate::geometry::Shape;
+use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::Se3;
 use crate::model::Model;
-use crate::resolve::qp::World;
 
 /// The three views: which world axes go right and up.
 const VIEWS: [(&str, usize, usize); 3] = [("front (y–z)", 1, 2), ("side (x–z)", 0, 2), ("top (x–y)", 0, 1)];

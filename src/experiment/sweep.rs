@@ -33,8 +33,8 @@ use toml::{Spanned, Value};
 use super::output::{naming, temporary_beside, write_atomically, write_run};
 use super::play::prepare;
 use super::table;
-use crate::model::input::InputLimits;
-use crate::model::spec::{error_at, parse_problem_with, read_problem_text, Problem, ProblemError};
+use crate::problem::input::InputLimits;
+use crate::problem::{error_at, parse_problem_with, read_problem_text, Problem, ProblemError};
 
 /// Grids larger than this are almost surely a mistake in the file.
 const MAX_CASES: usize = 100_000;
@@ -342,7 +342,7 @@ fn inside(dir: &Path) -> Result<(), String> {
         return Err(link(dir));
     }
     if !meta.is_dir() {
-        let kind = crate::model::input::file_kind(&meta);
+        let kind = crate::problem::input::file_kind(&meta);
         return Err(format!("{} is a {kind}, where the sweep keeps a case folder", dir.display()));
     }
     let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;

@@ -31,6 +31,7 @@
 
 mod box_box;
 mod bvh;
+mod clearance;
 mod direction;
 mod oriented_box;
 mod proximity;
@@ -38,5 +39,6 @@ mod segment;
 mod shape;
 
 pub use bvh::{Aabb, Bvh};
+pub use clearance::{Body, Clearance, ClearanceSettings, Near, World};
 pub use proximity::{proximity, Proximity};
 pub use shape::Shape;

@@ -7,19 +7,13 @@
 //! exponentials along the path from the base.
 
 mod builder;
-pub mod input;
 pub mod reroot;
-pub mod spec;
 pub mod synthetic;
-pub mod urdf;
-mod urdf_outline;
 
 pub use builder::{FrameDef, JointDef, ModelBuilder, ModelError, Screw};
-pub use input::InputLimits;
 pub use reroot::{reroot, reroot_with_base, Rerooted};
 
 use nalgebra::{Matrix3, Vector3};
-use serde::{Deserialize, Serialize};
 
 use crate::math::{Se3, Twist};
 
@@ -28,8 +22,8 @@ pub type JointId = usize;
 /// Index of a frame in the model.
 pub type FrameId = usize;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum JointKind {
     Revolute,
     Prismatic,
@@ -92,7 +86,8 @@ pub struct Frame {
 }
 
 /// An immutable robot model. Make one with [`ModelBuilder`], from a problem
-/// file with [`spec::load_problem`] or from a URDF with [`urdf::load_urdf`].
+/// file with `load_problem` or from a URDF with `load_urdf` (feature
+/// `problem`).
 #[derive(Clone, Debug)]
 pub struct Model {
     pub(crate) name: String,

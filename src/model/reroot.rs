@@ -14,9 +14,9 @@
 //! permutation.
 
 use super::{Frame, FrameId, Inertia, Joint, JointId, Model, ModelError};
+use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::Se3;
-use crate::resolve::qp::World;
 
 /// A model re-rooted at a frame's link, and how its joints relate to the
 /// input model's.

@@ -7,7 +7,6 @@
 //!   centres by pseudo-inverse, wrist angles in closed form.
 //! - [`solve_pose`]: position-level IK for waypoints.
 
-pub mod config;
 mod ik;
 mod nullspace;
 mod pinv;
@@ -21,9 +20,11 @@ pub use nullspace::NullSpace;
 pub use pinv::{PinvInfo, PinvSettings};
 pub use qp::{LevelSpec, Mode, QpError, QpResolver, QpSettings, QpSolver};
 pub use unified::{Unified, UnifiedSettings};
-pub use wrist::{WristPartitioned, WristSettings};
+pub use wrist::{NotAWrist, WristPartitioned, WristSettings};
 
 use std::fmt;
+
+use thiserror::Error;
 
 use crate::math::{Se3, Twist};
 use crate::model::{FrameId, JointId, Model};
@@ -278,17 +279,28 @@ pub trait Resolver {
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult;
 
     /// Holds joint `j` still from the next step on, as after an actuator
-    /// fault; false if this resolver cannot (only the QP can).
-    fn lock_joint(&mut self, _j: JointId) -> bool {
-        false
+    /// fault; an error if this resolver cannot (only the QP can).
+    fn lock_joint(&mut self, _j: JointId) -> Result<(), ResolverError> {
+        Err(ResolverError::Unsupported { resolver: self.name(), what: "lock a joint" })
     }
 
     /// Lets joint `j` swing freely from the next step on, with viscous
     /// `damping`, as after an actuator fault that leaves it limp; an error if
     /// this resolver cannot (only the QP can).
-    fn release_joint(&mut self, _model: &Model, _j: JointId, _damping: f64) -> Result<(), String> {
-        Err(format!("the {} resolver cannot let a joint swing freely; the QP resolver can", self.name()))
+    fn release_joint(&mut self, _model: &Model, _j: JointId, _damping: f64) -> Result<(), ResolverError> {
+        Err(ResolverError::Unsupported { resolver: self.name(), what: "let a joint swing freely" })
     }
+}
+
+/// Why a resolver could not be built or changed.
+#[derive(Debug, Error)]
+pub enum ResolverError {
+    #[error(transparent)]
+    Qp(#[from] QpError),
+    #[error(transparent)]
+    NotAWrist(#[from] NotAWrist),
+    #[error("the {resolver} resolver cannot {what}; the QP resolver can")]
+    Unsupported { resolver: &'static str, what: &'static str },
 }
 
 /// Checks the inputs every resolver needs; `frames` are its task frames.

@@ -9,6 +9,7 @@
 //!    left to them after the arm has moved (Eqs. 13–15), nearest solution.
 
 use nalgebra::Vector3;
+use thiserror::Error;
 
 use super::pinv::{pinv_status, PseudoInverse};
 use super::spherical::{SphericalWrist, WristError};
@@ -67,7 +68,7 @@ pub struct WristPartitioned {
 impl WristPartitioned {
     /// Set up for `frames`, each at the end of a branch whose last three
     /// joints form a spherical wrist. The error says which frame does not.
-    pub fn new(model: &Model, frames: &[FrameId], settings: WristSettings) -> Result<Self, String> {
+    pub fn new(model: &Model, frames: &[FrameId], settings: WristSettings) -> Result<Self, NotAWrist> {
         let n = model.nq();
         let mut branches = Vec::new();
         let mut is_wrist = vec![false; n];
@@ -105,11 +106,26 @@ impl WristPartitioned {
     }
 }
 
-fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, String> {
-    let name = &model.frame(frame).name;
+/// Why a frame's branch does not end in a spherical wrist.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum NotAWrist {
+    #[error("frame `{frame}`: fewer than three joints support it, so it has no wrist")]
+    TooFewJoints { frame: String },
+    #[error("frame `{frame}`: wrist joint `{joint}` is not revolute")]
+    NotRevolute { frame: String, joint: String },
+    #[error("frame `{frame}`: the wrist axes are parallel")]
+    ParallelAxes { frame: String },
+    #[error("frame `{frame}`: the last three axes do not meet in one point (axis of `{joint}` is {offset:.3e} m off)")]
+    AxesApart { frame: String, joint: String, offset: f64 },
+    #[error("frame `{frame}`: adjacent wrist axes are parallel, not a spherical wrist")]
+    AdjacentParallel { frame: String },
+}
+
+fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, NotAWrist> {
+    let name = || model.frame(frame).name.clone();
     let path = model.supports(frame);
     if path.len() < 3 {
-        return Err(format!("frame `{name}`: fewer than three joints support it, so it has no wrist"));
+        return Err(NotAWrist::TooFewJoints { frame: name() });
     }
     let wrist = [path[path.len() - 3], path[path.len() - 2], path[path.len() - 1]];
     let mut axes = [Vector3::zeros(); 3];
@@ -117,7 +133,7 @@ fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, String> {
     for (k, &j) in wrist.iter().enumerate() {
         let joint = model.joint(j);
         if joint.kind != JointKind::Revolute {
-            return Err(format!("frame `{name}`: wrist joint `{}` is not revolute", joint.name));
+            return Err(NotAWrist::NotRevolute { frame: name(), joint: joint.name.clone() });
         }
         let v = joint.twist.fixed_rows::<3>(0).into_owned();
         let w = joint.twist.fixed_rows::<3>(3).into_owned();
@@ -132,18 +148,14 @@ fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, String> {
         a += proj;
         rhs += proj * points[k];
     }
-    let centre0 = a.lu().solve(&rhs).ok_or_else(|| format!("frame `{name}`: the wrist axes are parallel"))?;
+    let centre0 = a.lu().solve(&rhs).ok_or_else(|| NotAWrist::ParallelAxes { frame: name() })?;
     for k in 0..3 {
         let d = (centre0 - points[k]).cross(&axes[k]).norm();
         if d > 1e-9 {
-            return Err(format!(
-                "frame `{name}`: the last three axes do not meet in one point (axis of `{}` is {d:.3e} m off)",
-                model.joint(wrist[k]).name
-            ));
+            return Err(NotAWrist::AxesApart { frame: name(), joint: model.joint(wrist[k]).name.clone(), offset: d });
         }
     }
-    let solver = SphericalWrist::new(axes)
-        .ok_or_else(|| format!("frame `{name}`: adjacent wrist axes are parallel, not a spherical wrist"))?;
+    let solver = SphericalWrist::new(axes).ok_or_else(|| NotAWrist::AdjacentParallel { frame: name() })?;
     let g0 = &model.frame(frame).pose0;
     let carrier = model.joint(wrist[0]).parent;
     Ok(Branch { frame, wrist, carrier, centre0, centre_in_frame: g0.inverse().transform_point(&centre0), solver })

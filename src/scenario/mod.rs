@@ -12,9 +12,56 @@
 mod phases;
 mod primitives;
 mod scaling;
-pub mod spec;
 
 pub use phases::Switch;
-pub use primitives::{Motion, Segment, Trajectory};
+pub use primitives::{Motion, Segment, SegmentError, Trajectory};
 pub use scaling::TimeScaling;
-pub use spec::{Fault, FaultMode, Grasp, Scenario, ScenarioSpec};
+
+use crate::math::Se3;
+use crate::model::{FrameId, JointId};
+
+/// A joint's actuator failing at time `at` (s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fault {
+    pub joint: JointId,
+    pub at: f64,
+    pub mode: FaultMode,
+}
+
+/// What a failed actuator does to its joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FaultMode {
+    /// It brakes and holds the joint still.
+    Lock,
+    /// It goes limp: no torque but viscous `damping` acts on the joint.
+    Free { damping: f64 },
+}
+
+/// A scenario ready to run: the period and each frame's trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub dt: f64,
+    pub trajectories: Vec<(FrameId, Trajectory)>,
+    /// In time order.
+    pub faults: Vec<Fault>,
+    pub grasps: Vec<Grasp>,
+    /// Base switches, in time order (empty: the base never changes).
+    pub switches: Vec<Switch>,
+}
+
+/// A frame carried rigidly by another: its pose in the carrier's frame stays
+/// `relative` (from their start poses).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grasp {
+    pub frame: FrameId,
+    pub carrier: FrameId,
+    pub relative: Se3,
+}
+
+impl Scenario {
+    /// The time at which the last trajectory ends.
+    pub fn duration(&self) -> f64 {
+        let phases = self.switches.iter().map(Switch::end_time);
+        self.trajectories.iter().map(|(_, t)| t.duration()).chain(phases).fold(0.0, f64::max)
+    }
+}

@@ -1,6 +1,6 @@
 //! Base switches: the phases of a walking scenario.
 
-use super::{Motion, TimeScaling, Trajectory};
+use super::{Motion, SegmentError, TimeScaling, Trajectory};
 use crate::math::Se3;
 use crate::model::FrameId;
 
@@ -23,7 +23,7 @@ impl Switch {
     /// The trajectories of the phase, from the poses `pose_of(frame)` at the
     /// switch; their time 0 is `at`.
     /// Fails only if a motion is not finite from that pose.
-    pub fn trajectories(&self, pose_of: impl Fn(FrameId) -> Se3) -> Result<Vec<(FrameId, Trajectory)>, String> {
+    pub fn trajectories(&self, pose_of: impl Fn(FrameId) -> Se3) -> Result<Vec<(FrameId, Trajectory)>, SegmentError> {
         self.frames
             .iter()
             .map(|(frame, segments)| {

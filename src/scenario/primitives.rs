@@ -1,6 +1,7 @@
 //! Primitive motions, segments and the chained trajectory of one frame.
 
 use nalgebra::Vector3;
+use thiserror::Error;
 
 use super::TimeScaling;
 use crate::math::{Se3, Twist};
@@ -75,6 +76,15 @@ pub struct Trajectory {
     segments: Vec<Segment>,
 }
 
+/// Why a segment cannot be appended.
+#[derive(Clone, Copy, Debug, PartialEq, Error)]
+pub enum SegmentError {
+    #[error("a segment's duration must be finite and positive, got {0}")]
+    Duration(f64),
+    #[error("the motion has a non-finite value")]
+    NotFinite,
+}
+
 impl Trajectory {
     /// An empty trajectory holding `start`.
     pub fn new(start: Se3) -> Self {
@@ -83,14 +93,14 @@ impl Trajectory {
 
     /// Appends `motion` over `duration` (s, > 0, finite), starting where the
     /// trajectory ends.
-    pub fn then(mut self, motion: Motion, duration: f64, scaling: TimeScaling) -> Result<Self, String> {
+    pub fn then(mut self, motion: Motion, duration: f64, scaling: TimeScaling) -> Result<Self, SegmentError> {
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(format!("a segment's duration must be finite and positive, got {duration}"));
+            return Err(SegmentError::Duration(duration));
         }
         let start = self.end_pose();
         let screw = motion.screw(&start);
         if !screw.iter().all(|x| x.is_finite()) {
-            return Err("the motion has a non-finite value".into());
+            return Err(SegmentError::NotFinite);
         }
         let start_time = self.duration();
         self.segments.push(Segment { start_time, duration, start, screw, scaling });

@@ -1,9 +1,7 @@
 //! Time scalings s(τ) from 0 to 1 over a duration T.
 
-use serde::Deserialize;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum TimeScaling {
     /// s = 10u³ − 15u⁴ + 6u⁵ (u = τ/T): zero velocity and acceleration at
     /// both ends, so twists and their rates are continuous across segments.

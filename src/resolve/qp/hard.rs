@@ -7,9 +7,9 @@
 use faer::Mat;
 
 use super::active_set::{Constraint, Inequalities};
-use super::clearance::Clearance;
 use super::free::FreeJoints;
 use super::tolerance::FEASIBLE;
+use crate::geometry::Clearance;
 
 pub(crate) struct Hard {
     /// The box the step keeps: `box_tight`, widened to `box_wide` for the

@@ -6,9 +6,9 @@
 //! Strict mode solves the levels lexicographically: each level's optimum
 //! within the optimum set of the levels above, then the least |θ̇|; weighted
 //! mode merges all tasks into one level for comparison. Hard constraints
-//! hold at every level: the joint box of [`bounds`] (velocity, position after
+//! hold at every level: the joint box of `bounds` (velocity, position after
 //! integration, acceleration, locked joints), the clearance dampers of the
-//! pairs in influence ([`clearance`]) and the rows of joints a fault let go
+//! pairs in influence ([`Clearance`]) and the rows of joints a fault let go
 //! (`free`).
 //!
 //! How a step is solved (`hierarchy`):
@@ -22,12 +22,11 @@
 //!   place, only for the levels the budget did not reach.
 //!
 //! The rows of the hard constraints are written once per step (`hard`); each
-//! level's are written by its tasks ([`tasks`]).
+//! level's are written by its tasks ([`Task`]).
 
 mod active_set;
 mod bounds;
 mod cascade;
-pub mod clearance;
 mod dense;
 mod fallback;
 mod feasibility;
@@ -39,11 +38,11 @@ mod report;
 mod tasks;
 mod tolerance;
 
-pub use clearance::{Body, Clearance, ClearanceSettings, Near, World};
+use crate::geometry::{Clearance, World};
 pub use report::{ActiveBound, ActiveClearance, Conflicts, LevelOutcome, LevelReport, QpReport};
 pub use tasks::{
     ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, Manipulability, MinAcceleration,
-    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, Task, TaskContext,
+    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, StartPosture, Task, TaskContext,
 };
 
 use std::time::Instant;
@@ -54,7 +53,7 @@ use faer::{Mat, Par};
 use nalgebra::DMatrix;
 use thiserror::Error;
 
-use super::{check_inputs, Failure, Resolver, Shortfall, State, Status, StepResult, Target};
+use super::{check_inputs, Failure, Resolver, ResolverError, Shortfall, State, Status, StepResult, Target};
 use crate::dynamics::{mass_matrix_and_bias_into, DynData};
 use crate::kinematics::{forward_kinematics, StackedJacobian};
 use crate::model::{FrameId, JointId, Model};
@@ -65,8 +64,8 @@ use hierarchy::Hierarchy;
 
 /// Which solver decides the levels (`solver = "active_set"` or
 /// `"clarabel"` in a problem file's `[resolver]`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum QpSolver {
     /// The closed-form cascade where no bound is in the way, else the
     /// active-set method, with clarabel as the last resort.
@@ -676,13 +675,13 @@ impl Resolver for QpResolver {
         "qp"
     }
 
-    fn lock_joint(&mut self, j: JointId) -> bool {
+    fn lock_joint(&mut self, j: JointId) -> Result<(), ResolverError> {
         self.lock(j);
-        true
+        Ok(())
     }
 
-    fn release_joint(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), String> {
-        self.release(model, j, damping).map_err(|e| e.to_string())
+    fn release_joint(&mut self, model: &Model, j: JointId, damping: f64) -> Result<(), ResolverError> {
+        Ok(self.release(model, j, damping)?)
     }
 
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {

@@ -108,7 +108,7 @@ pub struct QpReport {
     /// The smallest distance between watched bodies this step (m; ∞ with none).
     pub min_clearance: f64,
     /// Pairs within influence that found no room among the dampers (see
-    /// [`ClearanceSettings::max_dampers`](super::ClearanceSettings::max_dampers)).
+    /// [`ClearanceSettings::max_dampers`](crate::geometry::ClearanceSettings::max_dampers)).
     pub dampers_dropped: usize,
     pub conflicts: Conflicts,
     /// |A θ̇ − b|∞ of each task, levels in order and tasks in order within

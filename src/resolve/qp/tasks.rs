@@ -229,6 +229,20 @@ pub struct PostureTask {
     pub gain: f64,
 }
 
+/// θ̇ ≈ K (q₀ − q) with q₀ the configuration of its first step: hold the
+/// posture a run starts from.
+pub struct StartPosture {
+    q0: Vec<f64>,
+    started: bool,
+    pub gain: f64,
+}
+
+impl StartPosture {
+    pub fn new(model: &Model, gain: f64) -> Self {
+        Self { q0: vec![0.0; model.nq()], started: false, gain }
+    }
+}
+
 /// θ̇ ≈ −K (q − mid): move joints toward the middle of their ranges.
 pub struct JointCentering {
     pub gain: f64,
@@ -361,6 +375,18 @@ impl PostureTask {
     }
 }
 
+impl StartPosture {
+    fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
+        if !self.started {
+            self.q0.copy_from_slice(ctx.q);
+            self.started = true;
+        }
+        for ((bj, r), q) in b.iter_mut().zip(&self.q0).zip(ctx.q) {
+            *bj = self.gain * (r - q);
+        }
+    }
+}
+
 impl JointCentering {
     fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         for (j, joint) in ctx.model.joints().iter().enumerate() {
@@ -426,6 +452,7 @@ impl ClearanceObjective {
 
 per_joint_task!(ClearanceObjective, "clearance");
 per_joint_task!(PostureTask, "posture");
+per_joint_task!(StartPosture, "posture");
 per_joint_task!(JointCentering, "joint_centering");
 per_joint_task!(MinVelocity, "min_velocity");
 per_joint_task!(MinAcceleration, "min_acceleration");

@@ -8,7 +8,7 @@
 use std::sync::OnceLock;
 
 use libfuzzer_sys::fuzz_target;
-use trident::bench::SeedBench;
+use trident::experiment::bench::SeedBench;
 use trident::{Mode, QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist};
 
 fn seed() -> &'static SeedBench {

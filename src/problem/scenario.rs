@@ -41,10 +41,10 @@
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use super::{Motion, Switch, TimeScaling, Trajectory};
+use super::{pose_from_rows, FieldError};
 use crate::math::Se3;
-use crate::model::spec::pose_from_rows;
-use crate::model::{FrameId, JointId, Model};
+use crate::model::{FrameId, Model};
+use crate::scenario::{Fault, FaultMode, Grasp, Motion, Scenario, Switch, TimeScaling, Trajectory};
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -89,23 +89,6 @@ pub enum FaultModeSpec {
     Free,
 }
 
-/// A joint's actuator failing at time `at` (s).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Fault {
-    pub joint: JointId,
-    pub at: f64,
-    pub mode: FaultMode,
-}
-
-/// What a failed actuator does to its joint.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum FaultMode {
-    /// It brakes and holds the joint still.
-    Lock,
-    /// It goes limp: no torque but viscous `damping` acts on the joint.
-    Free { damping: f64 },
-}
-
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameTrajectorySpec {
@@ -142,49 +125,18 @@ pub enum MotionKind {
     To,
 }
 
-/// A scenario ready to run: the period and each frame's trajectory.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Scenario {
-    pub dt: f64,
-    pub trajectories: Vec<(FrameId, Trajectory)>,
-    /// In time order.
-    pub faults: Vec<Fault>,
-    pub grasps: Vec<Grasp>,
-    /// Base switches, in time order (empty: the base never changes).
-    pub switches: Vec<Switch>,
-}
-
-/// A frame carried rigidly by another: its pose in the carrier's frame stays
-/// `relative` (from their start poses).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Grasp {
-    pub frame: FrameId,
-    pub carrier: FrameId,
-    pub relative: Se3,
-}
-
-impl Scenario {
-    /// The time at which the last trajectory ends.
-    pub fn duration(&self) -> f64 {
-        let phases = self.switches.iter().map(Switch::end_time);
-        self.trajectories.iter().map(|(_, t)| t.duration()).chain(phases).fold(0.0, f64::max)
-    }
-}
-
-/// A scenario error: the field, the message, and the frame entry it is in.
-pub type ScenarioError = (String, String, Option<std::ops::Range<usize>>);
-
 impl ScenarioSpec {
     /// Builds the trajectories, each from its frame's start pose in `starts`.
-    pub fn build(&self, model: &Model, starts: &[(FrameId, Se3)]) -> Result<Scenario, ScenarioError> {
+    pub fn build(&self, model: &Model, starts: &[(FrameId, Se3)]) -> Result<Scenario, FieldError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(("scenario.dt".into(), format!("must be finite and positive, got {}", self.dt), None));
+            return Err(FieldError::new("scenario.dt", format!("must be finite and positive, got {}", self.dt), None));
         }
         let mut trajectories: Vec<(FrameId, Trajectory)> = Vec::new();
         let mut grasps = Vec::new();
         for (k, entry) in self.frame.iter().enumerate() {
             let (span, entry) = (Some(entry.span()), entry.get_ref());
-            let err = |field: String, msg: String| (format!("scenario.frame[{k}].{field}"), msg, span.clone());
+            let err =
+                |field: String, msg: String| FieldError::new(format!("scenario.frame[{k}].{field}"), msg, span.clone());
             let frame = model.find_frame(&entry.frame).map_err(|e| err("frame".into(), e.to_string()))?;
             if trajectories.iter().any(|(f, _)| *f == frame) {
                 return Err(err("frame".into(), format!("frame `{}` has two trajectories", entry.frame)));
@@ -237,23 +189,23 @@ impl ScenarioSpec {
             let joint = model.joint_id(&f.joint).ok_or_else(|| {
                 let known: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
                 let msg = format!("no joint `{}`; joints are {}", f.joint, known.join(", "));
-                (format!("scenario.fault[{k}].joint"), msg, span.clone())
+                FieldError::new(format!("scenario.fault[{k}].joint"), msg, span.clone())
             })?;
             if !(f.at.is_finite() && f.at >= 0.0) {
                 let msg = format!("must be a finite time ≥ 0 s, got {}", f.at);
-                return Err((format!("scenario.fault[{k}].at"), msg, span));
+                return Err(FieldError::new(format!("scenario.fault[{k}].at"), msg, span));
             }
             let mode = match (f.mode, f.damping) {
                 (FaultModeSpec::Lock, None) => FaultMode::Lock,
                 (FaultModeSpec::Lock, Some(_)) => {
                     let msg = "damping is for a joint that swings freely: add mode = \"free\"".to_string();
-                    return Err((format!("scenario.fault[{k}].damping"), msg, span));
+                    return Err(FieldError::new(format!("scenario.fault[{k}].damping"), msg, span));
                 }
                 (FaultModeSpec::Free, damping) => {
                     let damping = damping.unwrap_or(0.0);
                     if !(damping.is_finite() && damping >= 0.0) {
                         let msg = format!("must be finite and ≥ 0, got {damping}");
-                        return Err((format!("scenario.fault[{k}].damping"), msg, span));
+                        return Err(FieldError::new(format!("scenario.fault[{k}].damping"), msg, span));
                     }
                     FaultMode::Free { damping }
                 }
@@ -264,7 +216,9 @@ impl ScenarioSpec {
         let mut switches: Vec<Switch> = Vec::new();
         for (k, switch) in self.switch.iter().enumerate() {
             let (span, sw) = (Some(switch.span()), switch.get_ref());
-            let err = |field: String, msg: String| (format!("scenario.switch[{k}].{field}"), msg, span.clone());
+            let err = |field: String, msg: String| {
+                FieldError::new(format!("scenario.switch[{k}].{field}"), msg, span.clone())
+            };
             let after = switches.last().map_or(0.0, |s| s.at);
             if !(sw.at.is_finite() && sw.at > after) {
                 return Err(err("at".into(), format!("must be a finite time after {after} s, got {}", sw.at)));
@@ -295,18 +249,18 @@ impl ScenarioSpec {
 fn chain(
     traj: Trajectory,
     segments: &[(Motion, f64, TimeScaling)],
-    err: &dyn Fn(String, String) -> ScenarioError,
-) -> Result<Trajectory, ScenarioError> {
+    err: &dyn Fn(String, String) -> FieldError,
+) -> Result<Trajectory, FieldError> {
     segments.iter().enumerate().try_fold(traj, |traj, (i, &(motion, d, s))| {
-        traj.then(motion, d, s).map_err(|m| err(format!("segments[{i}].duration"), m))
+        traj.then(motion, d, s).map_err(|m| err(format!("segments[{i}].duration"), m.to_string()))
     })
 }
 
 /// The motions of a frame's segments, checked.
 fn segments(
     entry: &FrameTrajectorySpec,
-    err: &dyn Fn(String, String) -> ScenarioError,
-) -> Result<Vec<(Motion, f64, TimeScaling)>, ScenarioError> {
+    err: &dyn Fn(String, String) -> FieldError,
+) -> Result<Vec<(Motion, f64, TimeScaling)>, FieldError> {
     let mut out = Vec::with_capacity(entry.segments.len());
     for (i, seg) in entry.segments.iter().enumerate() {
         let field = |name: &str| format!("segments[{i}].{name}");

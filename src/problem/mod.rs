@@ -7,6 +7,14 @@
 //! `parent` to describe a general tree. Joint order in the file is joint order
 //! in q. See `problems/trinal16.toml` for every key.
 
+pub mod input;
+pub mod resolver;
+pub mod scenario;
+pub mod urdf;
+mod urdf_outline;
+
+pub use input::InputLimits;
+
 use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -16,16 +24,17 @@ use serde::Deserialize;
 use thiserror::Error;
 use toml::Spanned;
 
-use super::input::{read_text, InputLimits};
-use super::urdf::{load_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
-use super::{FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
-use crate::experiment::Variant;
-use crate::geometry::Shape;
+use crate::geometry::{Body, ClearanceSettings, Shape, World};
 use crate::math::{so3, Se3, Twist};
-use crate::resolve::config::ResolverSpec;
-use crate::resolve::qp::{Body, ClearanceSettings, World};
+use crate::model::{
+    FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
+};
 use crate::resolve::PoseTarget;
-use crate::scenario::{Scenario, ScenarioSpec};
+use crate::scenario::Scenario;
+use input::read_text;
+use resolver::ResolverSpec;
+use scenario::ScenarioSpec;
+use urdf::{load_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -58,6 +67,30 @@ pub struct Problem {
     /// written in the file; of a URDF robot, the links no joint hangs from
     /// (or every link its `frames` lists).
     pub tips: Vec<FrameId>,
+}
+
+/// A value of a problem file that is wrong: the field
+/// (`resolver.level[1].tasks[0]`), what is wrong, and where the table it is
+/// in is written, when that is narrower than the section's.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[error("{field}: {message}")]
+pub struct FieldError {
+    pub field: String,
+    pub message: String,
+    pub span: Option<Range<usize>>,
+}
+
+impl FieldError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>, span: Option<Range<usize>>) -> Self {
+        Self { field: field.into(), message: message.into(), span }
+    }
+}
+
+/// A named resolver configuration to compare.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub name: String,
+    pub resolver: ResolverSpec,
 }
 
 /// A named chain of joints, as written in the problem file.
@@ -367,8 +400,7 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
     let resolver = match spec.resolver {
         Some(r) => {
             let (span, r) = (r.span(), r.into_inner());
-            r.check(&model)
-                .map_err(|(field, message, at_level)| at.error(&at_level.unwrap_or(span), field, message))?;
+            r.check(&model).map_err(|e| at.error(&e.span.unwrap_or(span), e.field, e.message))?;
             Some(r)
         }
         None => base.as_ref().and_then(|b| b.resolver.clone()),
@@ -428,8 +460,7 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
         Some(sc) => {
             let (span, sc) = (sc.span(), sc.into_inner());
             let built = sc.build(&model, &start.poses);
-            let built = built
-                .map_err(|(field, message, at_entry)| at.error(&at_entry.unwrap_or(span.clone()), field, message))?;
+            let built = built.map_err(|e| at.error(&e.span.unwrap_or(span.clone()), e.field, e.message))?;
             // A run keeps every step: refuse one too long to hold before it starts.
             let steps = (built.duration() / built.dt).round() + 1.0;
             let joint_steps = steps * model.nq() as f64;
@@ -452,9 +483,7 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
         if compare.iter().any(|c: &Variant| c.name == v.name) {
             return Err(at.error(&span, field("name"), format!("a second variant named `{}`", v.name)));
         }
-        v.resolver
-            .check(&model)
-            .map_err(|(f, message, at_level)| at.error(&at_level.unwrap_or(span), field(&f), message))?;
+        v.resolver.check(&model).map_err(|e| at.error(&e.span.unwrap_or(span), field(&e.field), e.message))?;
         compare.push(Variant { name: v.name, resolver: v.resolver });
     }
     if compare.is_empty() {

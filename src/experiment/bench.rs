@@ -17,13 +17,11 @@ use std::time::Instant;
 use nalgebra::{Matrix6xX, Vector3};
 use serde::Serialize;
 
-use crate::geometry::Shape;
+use crate::geometry::{Body, ClearanceSettings, Shape, World};
 use crate::kinematics::spatial_jacobian_into;
 use crate::model::synthetic::{tree, TreeShape};
 use crate::model::FrameId;
-use crate::resolve::qp::{
-    Body, ClearanceSettings, FrameAxes, FrameTask, JointCentering, Manipulability, MinTorque, Task, World,
-};
+use crate::resolve::qp::{FrameAxes, FrameTask, JointCentering, Manipulability, MinTorque, Task};
 use crate::{
     forward_kinematics, parse_problem, solve_pose, IkSettings, IkStatus, KinData, LevelSpec, Model, PinvSettings,
     QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned,
@@ -325,7 +323,7 @@ const GAIN: f64 = 10.0;
 
 impl SeedBench {
     pub fn new() -> Self {
-        let src = include_str!("../problems/trinal16.toml");
+        let src = include_str!("../../problems/trinal16.toml");
         let p = parse_problem(src, "problems/trinal16.toml".as_ref()).expect("the bundled problem loads");
         let seed = p.start.seed.clone().expect("the bundled problem has a seed");
         let ik = solve_pose(&p.model, &p.start.pose_targets(), &seed, &IkSettings::default());

@@ -29,13 +29,30 @@
 
 use serde::Deserialize;
 
-use super::qp::{
-    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, LevelSpec, Manipulability,
-    MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, QpResolver, QpSettings, QpSolver, RelativeTask,
-    Task, World,
-};
-use super::{NullSpace, PinvSettings, Resolver, Unified, UnifiedSettings, WristPartitioned, WristSettings};
+use thiserror::Error;
+
+use super::FieldError;
+use crate::geometry::World;
 use crate::model::{FrameId, Model};
+use crate::resolve::qp::{
+    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, LevelSpec, Manipulability,
+    MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, PostureTask, QpResolver, QpSettings, QpSolver,
+    RelativeTask, StartPosture, Task,
+};
+use crate::resolve::{
+    NullSpace, PinvSettings, Resolver, ResolverError, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+};
+
+/// Why a resolver spec could not build its resolver: a value of the spec
+/// (checked against another model than [`ResolverSpec::check`]'s), or the
+/// resolver itself.
+#[derive(Debug, Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Field(#[from] FieldError),
+    #[error(transparent)]
+    Resolver(#[from] ResolverError),
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -139,7 +156,9 @@ pub struct FrameEntry {
     pub gain: Option<f64>,
 }
 
-/// `{ objective = "joint_centering", gain = .., form = .. }`
+/// `{ objective = "joint_centering", gain = .., form = .. }`, or
+/// `{ objective = "posture", q = [..] }` towards a configuration (without
+/// `q`, the posture of the first step).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectiveEntry {
@@ -148,6 +167,8 @@ pub struct ObjectiveEntry {
     /// For a gradient objective: what the levels below keep of it, the rate
     /// along the gradient (the default) or every joint's velocity.
     pub form: Option<Form>,
+    /// For `posture`: the configuration to move towards, one value per joint.
+    pub q: Option<Vec<f64>>,
 }
 
 /// How a gradient objective asks for its step g.
@@ -162,7 +183,7 @@ pub enum Form {
 }
 
 const OBJECTIVES: &str =
-    "torque, kinetic_energy, manipulability, clearance, joint_centering, min_velocity, min_acceleration";
+    "torque, kinetic_energy, manipulability, clearance, joint_centering, posture, min_velocity, min_acceleration";
 
 impl ResolverSpec {
     /// The spec of a resolver of this kind with every default.
@@ -190,7 +211,7 @@ impl ResolverSpec {
     /// Builds the resolver for targets on `frames`; the QP keeps clearance
     /// between the bodies of `world`. A QP spec without levels tracks `frames`
     /// at level 1 and nothing else. The error names the offending entry.
-    pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<Box<dyn Resolver>, String> {
+    pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<Box<dyn Resolver>, BuildError> {
         let gain = self.gain.unwrap_or(10.0);
         let pinv = PinvSettings {
             rcond: self.rcond.unwrap_or(PinvSettings::default().rcond),
@@ -208,7 +229,7 @@ impl ResolverSpec {
             }
             ResolverKind::Wrist => {
                 let s = WristSettings { pinv, gain, null_space, ..WristSettings::default() };
-                Ok(Box::new(WristPartitioned::new(model, frames, s)?))
+                Ok(Box::new(WristPartitioned::new(model, frames, s).map_err(ResolverError::from)?))
             }
             ResolverKind::Qp => Ok(Box::new(self.build_qp(model, frames, world)?)),
         }
@@ -217,10 +238,10 @@ impl ResolverSpec {
     /// Checks every name and number against `model`; the error gives the
     /// field (`resolver.level[1].tasks[0]`), what is wrong and, for a level,
     /// where the level is written.
-    pub fn check(&self, model: &Model) -> Result<(), (String, String, Option<std::ops::Range<usize>>)> {
+    pub fn check(&self, model: &Model) -> Result<(), FieldError> {
         let positive = |field: &str, v: Option<f64>| match v {
             Some(x) if !(x.is_finite() && x > 0.0) => {
-                Err((format!("resolver.{field}"), format!("must be finite and positive, got {x}"), None))
+                Err(FieldError::new(format!("resolver.{field}"), format!("must be finite and positive, got {x}"), None))
             }
             _ => Ok(()),
         };
@@ -230,25 +251,34 @@ impl ResolverSpec {
         positive("regularization", self.regularization)?;
         positive("tolerance", self.tolerance)?;
         if self.max_iterations == Some(0) {
-            return Err(("resolver.max_iterations".into(), "must be at least 1".into(), None));
+            return Err(FieldError::new("resolver.max_iterations", "must be at least 1", None));
         }
         for (k, name) in self.locked.iter().enumerate() {
             let field = format!("resolver.locked[{k}]");
             if self.kind != ResolverKind::Qp {
-                return Err((field, "only the QP resolver (kind = \"qp\") can lock joints".into(), None));
+                return Err(FieldError::new(field, "only the QP resolver (kind = \"qp\") can lock joints", None));
             }
             if model.joint_id(name).is_none() {
                 let known: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
-                return Err((field, format!("no joint `{name}`; joints are {}", known.join(", ")), None));
+                return Err(FieldError::new(
+                    field,
+                    format!("no joint `{name}`; joints are {}", known.join(", ")),
+                    None,
+                ));
             }
         }
         let tracked: Vec<FrameId> = Vec::new();
         for (k, level) in self.level.iter().enumerate() {
             let span = Some(level.span());
             let level = level.get_ref();
-            positive(&format!("level[{k}].weight"), level.weight).map_err(|(f, m, _)| (f, m, span.clone()))?;
+            positive(&format!("level[{k}].weight"), level.weight)
+                .map_err(|e| FieldError { span: span.clone(), ..e })?;
             if level.tasks.is_empty() {
-                return Err((format!("resolver.level[{k}].tasks"), "a level needs at least one task".into(), span));
+                return Err(FieldError::new(
+                    format!("resolver.level[{k}].tasks"),
+                    "a level needs at least one task",
+                    span,
+                ));
             }
             for (i, t) in level.tasks.iter().enumerate() {
                 let field = format!("resolver.level[{k}].tasks[{i}]");
@@ -259,16 +289,20 @@ impl ResolverSpec {
                     TaskEntry::Name(_) => None,
                 };
                 if let Some(g) = gain.filter(|g| !(g.is_finite() && *g > 0.0)) {
-                    return Err((format!("{field}.gain"), format!("must be finite and positive, got {g}"), span));
+                    return Err(FieldError::new(
+                        format!("{field}.gain"),
+                        format!("must be finite and positive, got {g}"),
+                        span,
+                    ));
                 }
-                task(model, t, 1.0, &tracked).map_err(|e| (field, e, span.clone()))?;
+                task(model, t, 1.0, &tracked).map_err(|e| FieldError::new(field, e, span.clone()))?;
             }
         }
         Ok(())
     }
 
     /// The QP resolver of this spec.
-    pub fn build_qp(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<QpResolver, String> {
+    pub fn build_qp(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<QpResolver, BuildError> {
         let d = QpSettings::default();
         let settings = QpSettings {
             mode: match self.mode {
@@ -307,20 +341,21 @@ impl ResolverSpec {
                 .collect();
             let mut levels = Vec::new();
             for (k, entry) in self.level.iter().enumerate() {
+                let span = Some(entry.span());
                 let entry = entry.get_ref();
-                let tasks = entry
-                    .tasks
-                    .iter()
-                    .map(|t| task(model, t, gain, &tracked))
-                    .collect::<Result<Vec<_>, String>>()
-                    .map_err(|e| format!("resolver.level[{k}]: {e}"))?;
+                let mut tasks = Vec::with_capacity(entry.tasks.len());
+                for (i, t) in entry.tasks.iter().enumerate() {
+                    let field = || format!("resolver.level[{k}].tasks[{i}]");
+                    tasks.push(task(model, t, gain, &tracked).map_err(|e| FieldError::new(field(), e, span.clone()))?);
+                }
                 levels.push(LevelSpec { tasks, weight: entry.weight.unwrap_or(1.0) });
             }
             levels
         };
-        let mut qp = QpResolver::with_world(model, levels, settings, world.clone()).map_err(|e| e.to_string())?;
-        for name in &self.locked {
-            qp.lock(model.joint_id(name).ok_or_else(|| format!("resolver.locked: no joint `{name}`"))?);
+        let mut qp = QpResolver::with_world(model, levels, settings, world.clone()).map_err(ResolverError::from)?;
+        for (k, name) in self.locked.iter().enumerate() {
+            let no_joint = || FieldError::new(format!("resolver.locked[{k}]"), format!("no joint `{name}`"), None);
+            qp.lock(model.joint_id(name).ok_or_else(no_joint)?);
         }
         Ok(qp)
     }
@@ -332,7 +367,7 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
         Ok(Box::new(FrameTask::new(model, f, axes, gain)))
     };
     match entry {
-        TaskEntry::Name(name) => match objective(model, name, None, Form::default(), tracked) {
+        TaskEntry::Name(name) => match objective(model, name, None, Form::default(), None, tracked) {
             Some(t) => Ok(t),
             None => frame_task(name, FrameAxes::Full, default_gain).map_err(|_| {
                 format!(
@@ -348,11 +383,22 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
             };
             frame_task(frame, axes, gain.unwrap_or(default_gain))
         }
-        TaskEntry::Objective(ObjectiveEntry { objective: name, gain, form }) => {
+        TaskEntry::Objective(ObjectiveEntry { objective: name, gain, form, q }) => {
             if form.is_some() && !GRADIENTS.contains(&name.as_str()) {
                 return Err(format!("`form` is for the gradient objectives ({}), not `{name}`", GRADIENTS.join(", ")));
             }
-            objective(model, name, *gain, form.unwrap_or_default(), tracked)
+            if let Some(q) = q {
+                if name != "posture" {
+                    return Err(format!("`q` is for `posture`, not `{name}`"));
+                }
+                if q.len() != model.nq() {
+                    return Err(format!("`q` has {} values; the robot has {} joints", q.len(), model.nq()));
+                }
+                if let Some(x) = q.iter().find(|x| !x.is_finite()) {
+                    return Err(format!("`q` must be finite, got {x}"));
+                }
+            }
+            objective(model, name, *gain, form.unwrap_or_default(), q.as_deref(), tracked)
                 .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}"))
         }
         TaskEntry::Relative(RelativeEntry { relative, to, gain }) => {
@@ -367,9 +413,16 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
 }
 
 /// The objectives that step along a gradient, and so have two forms.
-const GRADIENTS: [&str; 3] = ["manipulability", "clearance", "joint_centering"];
+const GRADIENTS: [&str; 4] = ["manipulability", "clearance", "joint_centering", "posture"];
 
-fn objective(model: &Model, name: &str, gain: Option<f64>, form: Form, tracked: &[FrameId]) -> Option<Box<dyn Task>> {
+fn objective(
+    model: &Model,
+    name: &str,
+    gain: Option<f64>,
+    form: Form,
+    posture: Option<&[f64]>,
+    tracked: &[FrameId],
+) -> Option<Box<dyn Task>> {
     fn shaped<G: JointGoal + Task + 'static>(model: &Model, goal: G, form: Form) -> Box<dyn Task> {
         match form {
             Form::Directional => Box::new(Directional::new(model, goal)),
@@ -383,6 +436,10 @@ fn objective(model: &Model, name: &str, gain: Option<f64>, form: Form, tracked: 
         "manipulability" => shaped(model, Manipulability::new(model, tracked.to_vec(), gain), form),
         "clearance" => shaped(model, ClearanceObjective { gain }, form),
         "joint_centering" => shaped(model, JointCentering { gain }, form),
+        "posture" => match posture {
+            Some(q) => shaped(model, PostureTask { q_ref: q.to_vec(), gain }, form),
+            None => shaped(model, StartPosture::new(model, gain), form),
+        },
         "min_velocity" => Box::new(MinVelocity),
         "min_acceleration" => Box::new(MinAcceleration),
         _ => return None,

@@ -84,7 +84,7 @@ pub struct Clearance {
     /// The links' shapes this step.
     placed: Vec<Shape>,
     near: Vec<Near>,
-    /// ∂d/∂θ of each pair in `near` (row i for near[i]; rows × nq).
+    /// ∂d/∂θ of each pair in `near` (row i for `near[i]`; rows × nq).
     pub gradient: Mat<f64>,
     min_distance: f64,
     dropped: usize,

@@ -32,7 +32,7 @@
 //!   non-finite axis or origin, a missing velocity limit, more than one root
 //!   link, a cycle, a repeated name, more joints than [`InputLimits::joints`],
 //!   malformed XML (with its column), and whatever urdf-rs refuses (placed
-//!   by [`super::urdf_outline`] where urdf-rs gives no position).
+//!   by the outline reader (`urdf_outline.rs`) where urdf-rs gives no position).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -42,10 +42,10 @@ use thiserror::Error;
 use urdf_rs::{Geometry, JointType};
 
 use super::input::{read_text, InputLimits};
-use super::spec::Branch;
 use super::urdf_outline::Outline;
-use super::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
+use super::Branch;
 use crate::math::{so3, Se3};
+use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 
 /// How a URDF becomes a model. The default: every link a frame, depth-first
 /// joint order, no gravity.
