@@ -318,11 +318,13 @@ fn main() -> ExitCode {
             let _ = e.print(); // --help, --version
             return ExitCode::SUCCESS;
         }
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            // `trident` alone: the usage and the commands, not an error line.
+            let _ = write!(io::stderr().lock(), "{}", e.render());
+            return ExitCode::from(2);
+        }
         Err(e) => {
-            // clap's first line says what is wrong; the usage lines follow.
-            let text = e.render().to_string();
-            let line = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
-            complain(format_args!("error: {line} (see trident --help)"));
+            complain(format_args!("error: {}", usage_error(&e.render().to_string(), &command_path(std::env::args()))));
             return ExitCode::from(2);
         }
     };
@@ -342,6 +344,38 @@ fn main() -> ExitCode {
         }
         None => code,
     }
+}
+
+/// clap's report of a bad command line as one line: what is wrong with the
+/// arguments it names (clap puts them on the lines after the first, as in
+/// `the following required arguments were not provided:` then `--q <Q>`),
+/// its tips, and the usage of the command.
+fn usage_error(text: &str, help: &str) -> String {
+    let mut what = Vec::new();
+    let mut usage = None;
+    for paragraph in text.split("\n\n") {
+        let paragraph = paragraph.trim();
+        if let Some(u) = paragraph.strip_prefix("Usage: ") {
+            usage = Some(u.split_whitespace().collect::<Vec<_>>().join(" "));
+        } else if !paragraph.is_empty() && !paragraph.starts_with("For more information") {
+            what.push(paragraph.lines().map(str::trim).collect::<Vec<_>>().join(" "));
+        }
+    }
+    let what = what.join("; ");
+    let what = what.strip_prefix("error: ").unwrap_or(&what);
+    let what = if what.is_empty() { "bad arguments" } else { what };
+    match usage {
+        Some(usage) => format!("{what} (usage: {usage}; see {help} --help)"),
+        None => format!("{what} (see {help} --help)"),
+    }
+}
+
+/// `trident COMMAND` for the command the arguments name, else `trident`.
+fn command_path(args: impl IntoIterator<Item = String>) -> String {
+    use clap::CommandFactory;
+    let cli = Cli::command();
+    let named = args.into_iter().skip(1).find_map(|a| cli.find_subcommand(&a).map(|c| c.get_name().to_string()));
+    named.map_or("trident".into(), |c| format!("trident {c}"))
 }
 
 fn run(command: Command, limits: &InputLimits, stdout: &mut Output) -> Result<ExitCode, Bad> {
