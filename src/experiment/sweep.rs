@@ -324,7 +324,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
             Err(e) => outcome.failed.push((index, e.to_string())),
         }
     }
-    let indexed = index(out).map_err(|e| format!("cannot write the index: {e}"))?;
+    let indexed = write_index(out).map_err(|e| format!("cannot write the index: {e}"))?;
     (outcome.indexed, outcome.left_out) = (indexed.rows, indexed.left_out);
     Ok(outcome)
 }
@@ -424,8 +424,45 @@ pub struct Index {
 /// per case (by number) with its parameters and every metric. A case is
 /// known by its key values, so a copied case folder is left out, and two
 /// folders that give one case number different values (folders of two
-/// sweeps) are an error.
+/// sweeps) are an error. A folder that is not a sweep's (no `sweep.csv`, no
+/// case folder) is refused, with nothing written.
 pub fn index(dir: &Path) -> io::Result<Index> {
+    if let Some(why) = not_a_sweep(dir)? {
+        return Err(io::Error::new(io::ErrorKind::InvalidInput, why));
+    }
+    write_index(dir)
+}
+
+/// Why `dir` is not a sweep's folder, if it is not: it holds neither a
+/// `sweep.csv` nor a case folder (named `case-N`, or whose `summary.json`
+/// records its case), as an ordinary run's folder does not.
+fn not_a_sweep(dir: &Path) -> io::Result<Option<String>> {
+    if std::fs::symlink_metadata(dir.join("sweep.csv")).is_ok() {
+        return Ok(None);
+    }
+    let named = naming(dir);
+    for entry in std::fs::read_dir(dir).map_err(named)? {
+        let entry = entry.map_err(named)?;
+        if !entry.file_type().is_ok_and(|t| t.is_dir()) {
+            continue;
+        }
+        let name = entry.file_name();
+        let numbered = name.to_string_lossy().strip_prefix("case-").is_some_and(|n| n.parse::<u64>().is_ok());
+        if numbered || summary(&entry.path()).is_some_and(|s| s["settings"]["sweep"]["case"].is_u64()) {
+            return Ok(None);
+        }
+    }
+    let what = if dir.join("summary.json").is_file() {
+        "a run's folder (its summary.json is of one run), not a sweep's"
+    } else {
+        "not a sweep's folder"
+    };
+    Ok(Some(format!("{} is {what}: it holds no sweep.csv and no case-NNN folder; nothing written", dir.display())))
+}
+
+/// [`index`] without the check that `dir` is a sweep's, for a sweep that has
+/// just run in it (whose cases may all have failed).
+fn write_index(dir: &Path) -> io::Result<Index> {
     let named = naming(dir);
     // Every complete case folder: its path, summary and case number.
     let mut folders: Vec<(PathBuf, Json, u64)> = Vec::new();
