@@ -83,6 +83,11 @@ pub struct VariantRun {
 /// `out/<variant>/` and the comparison as `out/compare.md`, `compare.csv`
 /// and `compare-*.svg`. Every variant is prepared before any runs.
 pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Vec<VariantRun>, String> {
+    // The file's fault, not a variant's: said before any variant is named.
+    if problem.scenario.is_none() {
+        let file = problem.path.display();
+        return Err(format!("{file}: the problem has no [scenario], which compare plays once per variant"));
+    }
     let mut prepared = Vec::new();
     for v in variants {
         prepared.push(prepare(problem, Some(&v.resolver)).map_err(|e| format!("variant `{}`: {e}", v.name))?);
