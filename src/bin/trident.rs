@@ -522,17 +522,36 @@ fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bool) 
             let jrows: Vec<Vec<f64>> = (0..6).map(|i| jac.row(i).iter().copied().collect()).collect();
             frames.insert(frame.name.clone(), json!({"pose": rows, "jacobian": jrows}));
         } else {
-            let p = data.frame_pose(f).translation;
-            say!(stdout, "{:<4} position [{:.6}, {:.6}, {:.6}]", frame.name, p.x, p.y, p.z);
-            for i in 0..3 {
-                say!(stdout, "     rotation [{:>9.6} {:>9.6} {:>9.6}]", pose[(i, 0)], pose[(i, 1)], pose[(i, 2)]);
-            }
+            fk_text(stdout, m, f, &pose, &jac);
         }
     }
     if json {
         stdout.json(&json!({ "frames": frames }));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A frame's pose, then its spatial Jacobian: a column per joint that moves
+/// the frame (the others are zero), rows v then ω.
+fn fk_text(stdout: &mut Output, m: &Model, f: FrameId, pose: &nalgebra::Matrix4<f64>, jac: &Matrix6xX<f64>) {
+    let name = &m.frame(f).name;
+    let pad = " ".repeat(name.chars().count());
+    let p = pose.fixed_view::<3, 1>(0, 3);
+    say!(stdout, "{name} position [{:.6}, {:.6}, {:.6}] m", p[0], p[1], p[2]);
+    for i in 0..3 {
+        let label = if i == 0 { "rotation" } else { "" };
+        say!(stdout, "{pad} {label:<8} [{:>9.6} {:>9.6} {:>9.6}]", pose[(i, 0)], pose[(i, 1)], pose[(i, 2)]);
+    }
+    let joints = m.supports(f);
+    let names: Vec<&str> = joints.iter().map(|&j| m.joint(j).name.as_str()).collect();
+    let width = names.iter().map(|n| n.chars().count()).max().unwrap_or(0).max(8);
+    let others = m.nq() - joints.len();
+    say!(stdout, "{pad} spatial Jacobian (rows v, ω per unit q̇; the columns of the {others} other joints are zero):");
+    say!(stdout, "{pad}     {}", names.iter().map(|n| format!("{n:>width$}")).collect::<Vec<_>>().join(" "));
+    for (i, row) in ["v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z"].iter().enumerate() {
+        let cells: Vec<String> = joints.iter().map(|&j| format!("{:>width$.4}", jac[(i, j)])).collect();
+        say!(stdout, "{pad} {row} {}", cells.join(" "));
+    }
 }
 
 fn ik(stdout: &mut Output, p: &Problem, targets: &[String], seed: Option<&str>, json: bool) -> Result<ExitCode, Bad> {
