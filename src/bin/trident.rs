@@ -27,7 +27,8 @@ use trident::{
 };
 
 #[derive(Parser)]
-#[command(name = "trident", version, about = "Redundancy resolution for tree-structured manipulators")]
+#[command(name = "trident", version, about = "Redundancy resolution for tree-structured manipulators",
+          after_help = EXAMPLE_TRIDENT)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -40,6 +41,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// List the joints (in q order) and frames of a problem's robot.
+    #[command(after_help = EXAMPLE_JOINTS)]
     Joints {
         problem: PathBuf,
         /// A URDF's moving joints in q order, comma-separated (default: depth first).
@@ -49,6 +51,7 @@ enum Command {
         json: bool,
     },
     /// Poses and spatial Jacobians of frames at q.
+    #[command(after_help = EXAMPLE_FK)]
     Fk {
         problem: PathBuf,
         /// Joint positions, comma-separated, in joint order.
@@ -65,6 +68,7 @@ enum Command {
         json: bool,
     },
     /// Position inverse kinematics: q at which frames reach target poses.
+    #[command(after_help = EXAMPLE_IK)]
     Ik {
         problem: PathBuf,
         /// FRAME=16 numbers of the 4x4 pose, row-major; repeatable. Default:
@@ -82,6 +86,7 @@ enum Command {
     },
     /// Play the problem's [scenario] and write trajectory.csv, plots and
     /// summary.json; with a [sweep], every case not yet complete, then sweep.csv.
+    #[command(after_help = EXAMPLE_RUN)]
     Run {
         problem: PathBuf,
         /// Output folder. Default: runs/<problem name>.
@@ -95,11 +100,16 @@ enum Command {
         jobs: Option<u16>,
     },
     /// Rebuild DIR/sweep.csv from the complete case folders in DIR.
-    Index { dir: PathBuf },
+    #[command(after_help = EXAMPLE_INDEX)]
+    Index {
+        /// A sweep's folder, as `trident run SWEEP --out DIR` writes it.
+        dir: PathBuf,
+    },
     /// Play the problem's [scenario] once per [[compare]] variant (default:
     /// the paper's two methods and the QP with each goal ranked first) and
     /// print one table; writes compare.md, compare.csv, overlaid plots and
     /// each variant's run.
+    #[command(after_help = EXAMPLE_COMPARE)]
     Compare {
         problem: PathBuf,
         /// Output folder. Default: runs/<problem name>.
@@ -107,6 +117,7 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Mass matrix, bias and gravity torques at q, q̇.
+    #[command(after_help = EXAMPLE_DYN)]
     Dyn {
         problem: PathBuf,
         #[arg(long, allow_hyphen_values = true)]
@@ -121,6 +132,7 @@ enum Command {
         json: bool,
     },
     /// One velocity step of a resolver.
+    #[command(after_help = EXAMPLE_STEP)]
     Step {
         problem: PathBuf,
         #[arg(long, allow_hyphen_values = true)]
@@ -153,6 +165,7 @@ enum Command {
     /// wandering targets), every hard constraint checked after every step,
     /// and the step times. Exits 1 if a step failed or broke a constraint
     /// beyond 1e-9 outside a conflict it reported.
+    #[command(after_help = EXAMPLE_CAMPAIGN)]
     Campaign {
         /// Problem files, and synthetic trees as tree:JOINTSxEFFECTORS.
         /// Default: problems/trinal16.toml, problems/cabinet_compare.toml,
@@ -176,6 +189,7 @@ enum Command {
     /// effector) of each size: median and p99 per step, and the fitted
     /// exponent of the time in the number of joints. With --workloads, every
     /// resolver on the seed robot instead, free and with limits binding.
+    #[command(after_help = EXAMPLE_BENCH_SCALING)]
     BenchScaling {
         /// Joint counts, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "16,32,64,128")]
@@ -200,6 +214,59 @@ enum Command {
         json: bool,
     },
 }
+
+// Examples for each command's --help, on the files in the repository's
+// problems/ folder (run from its root). tests/cli.rs runs the quick ones.
+const EXAMPLE_TRIDENT: &str = "\
+Examples (from the repository's root):
+  trident joints problems/trinal16.toml      the seed robot's joints and frames
+  trident ik problems/trinal16.toml          q at the paper's initial poses
+  trident run problems/cabinet.toml          the paper's task; writes runs/cabinet/
+  trident fk --help                          each command's options and an example";
+const EXAMPLE_JOINTS: &str = "\
+Examples:
+  trident joints problems/trinal16.toml
+  trident joints problems/trinal16.urdf --json";
+const EXAMPLE_FK: &str = "\
+Example: E2's pose and spatial Jacobian at the file's start.seed
+  trident fk problems/trinal16.toml --q 0,0,0,0,0,0,0,0,1.57,-1,-1.57,0,0,-1.57,1,1.57 --frame E2";
+const EXAMPLE_IK: &str = "\
+Examples:
+  trident ik problems/trinal16.toml      the file's [start] poses from its start.seed
+  trident ik problems/trinal16.toml --q 0,0,0,0,0,0,0,0,1.57,-1,-1.57,0,0,-1.57,1,1.57 \\
+    --target E2=1,0,0,0,0,0.5,0.8660254037844386,0.76,0,-0.8660254037844386,0.5,1.66,0,0,0,1";
+const EXAMPLE_RUN: &str = "\
+Examples:
+  trident run problems/cabinet.toml      the paper's task; writes runs/cabinet/
+  trident run problems/cabinet_fault_sweep.toml --out runs/faults --shard 1/4
+                                         a quarter of a sweep's cases (then trident index runs/faults)";
+const EXAMPLE_INDEX: &str = "\
+Example: after the shards of a sweep, all writing into runs/faults
+  trident run problems/cabinet_fault_sweep.toml --out runs/faults --shard 1/2
+  trident run problems/cabinet_fault_sweep.toml --out runs/faults --shard 2/2
+  trident index runs/faults";
+const EXAMPLE_COMPARE: &str = "\
+Example: the paper's task with the variants of the file's [[compare]]
+  trident compare problems/cabinet_compare.toml --out runs/compare";
+const EXAMPLE_DYN: &str = "\
+Example: at the file's start.seed, every joint moving at 0.1
+  trident dyn problems/trinal16.toml --q 0,0,0,0,0,0,0,0,1.57,-1,-1.57,0,0,-1.57,1,1.57 \\
+    --qd 0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1";
+const EXAMPLE_STEP: &str = "\
+Examples: E2 moving at 1 cm/s along x and turning at 0.1 rad/s about z, E3 held
+  trident step problems/trinal16.toml --q 0,0,0,0,0,0,0,0,1.57,-1,-1.57,0,0,-1.57,1,1.57 \\
+    --twist E2=0.01,0,0,0,0,0.1 --twist E3=0,0,0,0,0,0 --resolver unified
+The QP from rest is degraded: an acceleration bound a lets a joint gain only a·dt of
+speed in one step. Give the previous step's --qd (moving already), or a smaller twist:
+  trident step problems/trinal16.toml --q 0,0,0,0,0,0,0,0,1.57,-1,-1.57,0,0,-1.57,1,1.57 \\
+    --twist E2=0.001,0,0,0,0,0.01 --twist E3=0,0,0,0,0,0 --resolver qp";
+const EXAMPLE_CAMPAIGN: &str = "\
+Example: 10 random scenarios of 100 steps on the seed robot and a 16-joint tree
+  trident campaign problems/trinal16.toml tree:16x2 --scenarios 10 --steps 100";
+const EXAMPLE_BENCH_SCALING: &str = "\
+Examples:
+  trident bench-scaling --joints 16,32 --effectors 2 --steps 500
+  trident bench-scaling --workloads --clock cpu";
 
 #[derive(Clone, Copy, ValueEnum)]
 enum ClockArg {
