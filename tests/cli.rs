@@ -404,7 +404,9 @@ fn usage_errors_exit_2_without_stdout() {
         &["teleport", PROBLEM],
     ];
     for args in cases {
-        assert_bad_input(args, &["see trident --help"]);
+        // The help of the command named, or of trident when none is.
+        let command = if args[0] == "teleport" { "trident".to_string() } else { format!("trident {}", args[0]) };
+        assert_bad_input(args, &[&format!("see {command} --help)")]);
     }
 }
 
