@@ -13,10 +13,13 @@
 //! - `robot`, `resolver`, `dt` (control period), `steps` (steps in the run),
 //!   `safety` (the clearance d_s);
 //! - `t`: the time of each frame;
-//! - `links`: per link body `name`, `kind` (`capsule`, `sphere`: two points
-//!   with `radius`; `box`: eight corners, corner i at the signs of bits 0–2 of
-//!   i), `group` (the index of the one end effector the link serves, −1 for
-//!   the shared trunk) and `frames`: per frame, the points flattened;
+//! - `links`: per drawn piece of a link (its shapes, and the rods that join
+//!   each joint to the joints and frames its link carries, so the robot is in
+//!   one piece) `name`, `joint` (the joint that moves it) and `parent` (that
+//!   joint's parent, `null` at the root), `kind` (`capsule`, `sphere`: two
+//!   points with `radius`; `box`: eight corners, corner i at the signs of bits
+//!   0–2 of i), `group` (the index of the one end effector the link serves,
+//!   −1 for the shared trunk) and `frames`: per frame, the points flattened;
 //! - `obstacles`: `name`, `kind` and `points` as for links, and `radius`;
 //! - `effectors`: per frame of the log (each tracked at some time) `name`,
 //!   per frame `target` (position and the rotation's columns, 12 numbers;
@@ -112,7 +115,7 @@ fn severity(s: &Status) -> u8 {
 
 fn data(model: &Model, log: &RunLog, world: &World) -> Value {
     let frames = frame_steps(log.steps.len(), log.dt);
-    let links: Vec<_> = world.bodies.iter().filter_map(|b| b.joint.map(|j| (b, j))).collect();
+    let links = super::skeleton::pieces(model, world);
     let effector_ids: Vec<FrameId> =
         log.frames.iter().map(|name| model.frame_id(name).expect("the log's frames are the model's")).collect();
     let mut kin = KinData::new(model);
@@ -124,8 +127,8 @@ fn data(model: &Model, log: &RunLog, world: &World) -> Value {
     for &k in &frames {
         let step = &log.steps[k];
         forward_kinematics(model, &mut kin, &step.q);
-        for ((body, joint), out) in links.iter().zip(&mut link_frames) {
-            out.push(points(&shape_points(&body.shape.transformed(&(step.base * *kin.joint_prefix(*joint)))).1));
+        for (piece, out) in links.iter().zip(&mut link_frames) {
+            out.push(points(&shape_points(&piece.shape.transformed(&(step.base * *kin.joint_prefix(piece.joint)))).1));
         }
         for (e, &frame) in effector_ids.iter().enumerate() {
             targets[e].push(step.target.get(e).copied().flatten().map(|g| {
@@ -171,9 +174,11 @@ fn data(model: &Model, log: &RunLog, world: &World) -> Value {
     let links: Vec<Value> = links
         .iter()
         .zip(link_frames)
-        .map(|((body, joint), frames)| {
-            let (kind, _, radius) = shape_points(&body.shape);
-            json!({"name": body.name, "kind": kind, "radius": round(radius, 4), "group": group(*joint), "frames": frames})
+        .map(|(piece, frames)| {
+            let (kind, _, radius) = shape_points(&piece.shape);
+            let joint = model.joint(piece.joint);
+            json!({"name": piece.name, "joint": joint.name, "parent": joint.parent.map(|p| &model.joint(p).name),
+                   "kind": kind, "radius": round(radius, 4), "group": group(piece.joint), "frames": frames})
         })
         .collect();
     let obstacles: Vec<Value> = world

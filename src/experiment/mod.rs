@@ -10,6 +10,7 @@ mod output;
 mod play;
 mod plots;
 mod runner;
+mod skeleton;
 mod snapshots;
 mod sweep;
 mod table;
