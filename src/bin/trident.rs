@@ -96,6 +96,16 @@ enum Command {
     },
     /// Rebuild DIR/sweep.csv from the complete case folders in DIR.
     Index { dir: PathBuf },
+    /// Redraw the plots of a run (joints, tracking, manipulability, torque,
+    /// clearance .svg) from RUN_DIR/trajectory.csv, without rerunning it; the
+    /// robot and the safety distance come from the problem that
+    /// RUN_DIR/summary.json names, or --problem.
+    Plot {
+        run_dir: PathBuf,
+        /// The run's problem file. Default: the one summary.json names.
+        #[arg(long)]
+        problem: Option<PathBuf>,
+    },
     /// Play the problem's [scenario] once per [[compare]] variant (default:
     /// the paper's two methods and the QP with each goal ranked first) and
     /// print one table; writes compare.md, compare.csv, overlaid plots and
@@ -386,6 +396,7 @@ fn run(command: Command, limits: &InputLimits, stdout: &mut Output) -> Result<Ex
             stdout.text(&trident::experiment::markdown(&runs));
             Ok(ExitCode::SUCCESS)
         }
+        Command::Plot { run_dir, problem } => plot(stdout, &run_dir, problem, limits),
         Command::Index { dir } => {
             let index = trident::experiment::index(&dir).map_err(|e| Bad(format!("index: {e}")))?;
             say!(stdout, "{} complete cases indexed in {}", index.rows, dir.join("sweep.csv").display());
@@ -809,6 +820,33 @@ fn left_out(folders: &[(PathBuf, String)]) -> ExitCode {
 }
 
 /// `runs/<problem file name>`.
+/// `trident plot`: the plots of the run in `dir` redrawn from its
+/// trajectory.csv, for the problem `problem` or the one its summary.json names.
+fn plot(
+    stdout: &mut Output,
+    dir: &std::path::Path,
+    problem: Option<PathBuf>,
+    limits: &InputLimits,
+) -> Result<ExitCode, Bad> {
+    let problem = match problem {
+        Some(p) => p,
+        None => {
+            let path = dir.join("summary.json");
+            let text = std::fs::read_to_string(&path).map_err(|e| Bad(format!("{}: {e}", path.display())))?;
+            let summary: Value = serde_json::from_str(&text).map_err(|e| Bad(format!("{}: {e}", path.display())))?;
+            let named = summary["settings"]["problem"].as_str().map(PathBuf::from);
+            named.ok_or_else(|| Bad(format!("{}: names no problem; give --problem", path.display())))?
+        }
+    };
+    let p = load_problem_with(&problem, limits)?;
+    let written = trident::experiment::replot(dir, &p.model, p.world.settings.safety)
+        .map_err(|e| Bad(format!("cannot redraw the plots: {e}")))?;
+    for path in written {
+        say!(stdout, "{}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn default_out(problem: &std::path::Path) -> PathBuf {
     PathBuf::from("runs").join(problem.file_stem().unwrap_or("run".as_ref()))
 }

@@ -9,6 +9,7 @@ mod metrics;
 mod output;
 mod play;
 mod plots;
+mod replot;
 mod runner;
 mod skeleton;
 mod snapshots;
@@ -20,6 +21,7 @@ pub use compare::{compare, default_variants, markdown, Variant, VariantRun};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
 pub use play::{prepare, Prepared};
+pub use replot::{read_trajectory, replot};
 pub use runner::{
     run_scenario, run_scenario_switching, run_scenario_with, FreeSpan, ResolverFactory, RunLog, StepRecord,
 };

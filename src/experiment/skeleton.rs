@@ -61,8 +61,8 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
 }
 
 /// The pieces drawn for the robot: every link shape of `world`, then per
-/// joint a rod from its point to each child joint's point and to each frame
-/// on its link, unless a link shape already joins the two (a capsule between
+/// joint a rod from its point to each child joint's point (a leaf link: to
+/// each frame on it), unless a link shape already joins the two (a capsule between
 /// them). A rod has its link capsule's radius, else [`DEFAULT_RADIUS`].
 pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
     let points = joint_points(model, world);
@@ -93,13 +93,17 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
             .iter()
             .enumerate()
             .filter(|(_, c)| c.parent == Some(j))
-            .map(|(c, child)| (format!("{} → {}", joint.name, child.name), points[c]));
+            .map(|(c, child)| (format!("{} → {}", joint.name, child.name), points[c]))
+            .collect::<Vec<_>>();
+        // A leaf link reaches out to its frames (the tool tip); on a link with
+        // children, a frame (a wrist centre) sits on the way to them.
+        let leaf = children.is_empty();
         let frames = model
             .frames()
             .iter()
-            .filter(|f| f.joint == Some(j))
+            .filter(|f| leaf && f.joint == Some(j))
             .map(|f| (format!("{} → {}", joint.name, f.name), f.pose0.translation));
-        for (name, end) in children.chain(frames).collect::<Vec<_>>() {
+        for (name, end) in children.into_iter().chain(frames).collect::<Vec<_>>() {
             let start = points[j];
             if (end - start).norm() < SAME || covered(j, &start, &end) {
                 continue;

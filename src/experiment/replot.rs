@@ -1,0 +1,128 @@
+//! `trident plot RUN_DIR`: the plots of a run redrawn from its
+//! `trajectory.csv`, without rerunning it.
+//!
+//! The CSV holds every number the plots draw (its floats are written in
+//! Rust's shortest round-trip form, so they read back exactly and the plots
+//! come out as the run wrote them). It does not hold the targets' poses, so
+//! `snapshots.svg` and `animation.html`, which draw them, are not redrawn.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+
+use super::output::{naming, write_atomically};
+use super::{RunLog, StepRecord};
+use crate::math::{so3, Se3};
+use crate::model::Model;
+use crate::resolve::Status;
+
+fn bad(path: &Path, message: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidData, format!("{}: {message}", path.display()))
+}
+
+/// The run in `dir` of `model`, as far as `trajectory.csv` records it: the
+/// steps' times, q, q̇, base pose, errors, torques, manipulability, grasp
+/// errors and clearance. Not recorded, so left empty: the targets, the
+/// status (every step reads as solved), the resolver's name and the free
+/// spans. `grasps` are the grasps' names (`E3 in E2`); the CSV writes their
+/// spaces as `_`, and a column no name matches keeps the CSV's spelling.
+pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Result<RunLog> {
+    let path = dir.join("trajectory.csv");
+    let text = std::fs::read_to_string(&path).map_err(naming(&path))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or_else(|| bad(&path, "empty".into()))?.split(',').collect();
+    let column = |name: &str| -> io::Result<usize> {
+        header.iter().position(|h| *h == name).ok_or_else(|| bad(&path, format!("no column `{name}`")))
+    };
+    let joints: Vec<usize> =
+        model.joints().iter().map(|j| column(&format!("q_{}", j.name))).collect::<io::Result<_>>()?;
+    let speeds: Vec<usize> =
+        model.joints().iter().map(|j| column(&format!("qd_{}", j.name))).collect::<io::Result<_>>()?;
+    let torques: Vec<usize> =
+        model.joints().iter().map(|j| column(&format!("tau_{}", j.name))).collect::<io::Result<_>>()?;
+    let frames: Vec<String> =
+        header.iter().filter_map(|h| h.strip_prefix("position_error_")).map(str::to_string).collect();
+    let grasp_columns: Vec<&str> = header.iter().filter_map(|h| h.strip_prefix("grasp_position_error_")).collect();
+    let grasp_names: Vec<String> = grasp_columns
+        .iter()
+        .map(|c| grasps.iter().find(|g| g.replace(' ', "_") == *c).cloned().unwrap_or_else(|| c.to_string()))
+        .collect();
+    let per_frame =
+        |prefix: &str| -> io::Result<Vec<usize>> { frames.iter().map(|f| column(&format!("{prefix}{f}"))).collect() };
+    let per_grasp = |prefix: &str| -> io::Result<Vec<usize>> {
+        grasp_columns.iter().map(|g| column(&format!("{prefix}{g}"))).collect()
+    };
+    let (position, orientation, manipulability) =
+        (per_frame("position_error_")?, per_frame("orientation_error_")?, per_frame("manipulability_")?);
+    let (grasp_position, grasp_orientation) =
+        (per_grasp("grasp_position_error_")?, per_grasp("grasp_orientation_error_")?);
+    let base: Vec<usize> = ["base_x", "base_y", "base_z", "base_rx", "base_ry", "base_rz"]
+        .iter()
+        .map(|c| column(c))
+        .collect::<io::Result<_>>()?;
+    let (t, clearance) = (column("t")?, column("min_clearance")?);
+    // The quoted detail, which may hold commas, comes after every column read here but step_us.
+    let numeric = clearance + 1;
+    let mut steps = Vec::new();
+    for (k, line) in lines.enumerate() {
+        if line.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.splitn(numeric + 1, ',').collect();
+        let number = |c: usize| -> io::Result<f64> {
+            let field = fields.get(c).copied().unwrap_or("");
+            field
+                .parse()
+                .map_err(|_| bad(&path, format!("row {}: `{field}` in `{}` is not a number", k + 2, header[c])))
+        };
+        let numbers = |cs: &[usize]| cs.iter().map(|&c| number(c)).collect::<io::Result<Vec<f64>>>();
+        let b = numbers(&base)?;
+        let min_clearance = match fields.get(clearance).copied() {
+            Some("") | None => f64::INFINITY,
+            Some(_) => number(clearance)?,
+        };
+        // step_us is the last column, after the detail.
+        let step_us = line.rsplit(',').next().and_then(|s| s.parse().ok()).unwrap_or(f64::NAN);
+        steps.push(StepRecord {
+            t: number(t)?,
+            q: numbers(&joints)?,
+            qd: numbers(&speeds)?,
+            position_error: numbers(&position)?,
+            orientation_error: numbers(&orientation)?,
+            torque: numbers(&torques)?,
+            manipulability: numbers(&manipulability)?,
+            grasp_position_error: numbers(&grasp_position)?,
+            grasp_orientation_error: numbers(&grasp_orientation)?,
+            min_clearance,
+            base: Se3::new(so3::exp(&Vector3::new(b[3], b[4], b[5])), Vector3::new(b[0], b[1], b[2])),
+            target: vec![None; frames.len()],
+            status: Status::Solved,
+            clarabel: false,
+            step_us,
+        });
+    }
+    let dt = if steps.len() > 1 { steps[1].t - steps[0].t } else { f64::NAN };
+    Ok(RunLog { resolver: "", dt, frames, grasps: grasp_names, stopped: None, free: Vec::new(), steps })
+}
+
+/// Redraws the plots of the run in `dir` of `model` (joints, tracking,
+/// manipulability, torque, clearance with the safety distance `safety`) from
+/// its `trajectory.csv`, and returns the files written. The grasps' names
+/// come from `summary.json` if it is there.
+pub fn replot(dir: &Path, model: &Model, safety: f64) -> io::Result<Vec<PathBuf>> {
+    let summary = dir.join("summary.json");
+    let grasps: Vec<String> = std::fs::read_to_string(&summary)
+        .ok()
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .and_then(|v| v["metrics"]["grasps"].as_object().map(|m| m.keys().cloned().collect()))
+        .unwrap_or_default();
+    let log = read_trajectory(dir, model, &grasps)?;
+    let mut written = Vec::new();
+    for (name, svg) in super::plots::plots(model, &log, safety) {
+        let path = dir.join(name);
+        write_atomically(&path, &svg)?;
+        written.push(path);
+    }
+    Ok(written)
+}
