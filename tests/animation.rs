@@ -85,8 +85,11 @@ fn the_page_is_self_contained_and_its_data_complete() {
         (Some("trinal16"), Some("unified"), Some(2001))
     );
     let links = d["links"].as_array().unwrap();
-    assert_eq!(links.len(), p.world.bodies.iter().filter(|b| b.joint.is_some()).count());
-    assert_eq!(links.len(), 16);
+    // The 16 link capsules, then the rods that join the guide track's carriage
+    // to j1 and the central body to the first joints of branches 2 and 3.
+    assert_eq!(links.len(), p.world.bodies.iter().filter(|b| b.joint.is_some()).count() + 3);
+    let rods: Vec<_> = links[16..].iter().map(|l| l["name"].as_str().unwrap()).collect();
+    assert_eq!(rods, ["j0 → j1", "j5 → j6", "j5 → j11"]);
     for l in links {
         assert_eq!(
             (l["kind"].as_str(), l["frames"].as_array().unwrap().len()),
@@ -223,7 +226,7 @@ fn the_page_loads_and_draws_its_first_frame_in_a_headless_browser() {
     let (w, walk) = walk_run();
     // The broken run's first frame has no links to draw, and the walk's frames
     // have targets only some of the time; each page must still come up.
-    let pages = [("run", page(&p, &log), "16"), ("broken", page(&q, &broken), "0"), ("walk", page(&w, &walk), "15")];
+    let pages = [("run", page(&p, &log), "19"), ("broken", page(&q, &broken), "0"), ("walk", page(&w, &walk), "15")];
     for (name, html, links) in pages {
         let file = dir.join(format!("{name}.html"));
         std::fs::write(&file, html).unwrap();

@@ -178,10 +178,10 @@ fn the_papers_cabinet_task_with_the_qp_is_tracked_to_1e_4_within_every_limit() {
     // The plots: one curve per joint or per frame quantity, labelled.
     for (file, labels) in [
         ("joints.svg", vec!["j0", "j15", "Joint positions within their limits"]),
-        ("tracking.svg", vec!["E2 position (m)", "E3 orientation (rad)"]),
+        ("tracking.svg", vec!["position error (", "orientation error (", "E2", "E3"]),
         ("manipulability.svg", vec!["E2", "E3"]),
         ("torque.svg", vec!["j7"]),
-        ("clearance.svg", vec!["closest pair (m)"]),
+        ("clearance.svg", vec!["closest pair", "clearance (mm)", "safety distance"]),
         ("snapshots.svg", vec!["t = 0.0 s, front (y–z)", "t = 20.0 s, top (x–y)"]),
     ] {
         let svg = std::fs::read_to_string(out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
