@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Regenerates the figures in problems/figures/ that README.md embeds: runs
+# the cabinet, walk, carry and faults problems with the release build and
+# renders their SVG plots and animation pages to PNG in headless Chromium
+# (Debian's `chromium`, as CI installs it). Run from anywhere:
+#   problems/figures/render.sh
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+trident="${CARGO_TARGET_DIR:-target}/release/trident"
+[ -x "$trident" ] || cargo build --release
+browser="$(command -v chromium || command -v chromium-browser || command -v google-chrome || true)"
+[ -n "$browser" ] || { echo "render.sh: no chromium on PATH" >&2; exit 1; }
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+out=problems/figures
+
+# shot PNG URL WIDTH HEIGHT: a screenshot of URL at that window size.
+shot() {
+  "$browser" --headless --no-sandbox --disable-gpu --hide-scrollbars --no-first-run \
+    --user-data-dir="$work/profile" --virtual-time-budget=5000 --window-size="$3,$4" \
+    --screenshot="$1" "$2" >/dev/null 2>&1
+  [ -s "$1" ] || { echo "render.sh: no screenshot $1" >&2; exit 1; }
+}
+# svg PNG SVG: the SVG at its own size.
+svg() {
+  local w h
+  read -r w h < <(sed -n '1s/^<svg width="\([0-9]*\)" height="\([0-9]*\)".*/\1 \2/p' "$2")
+  shot "$1" "file://$(realpath "$2")" "$w" "$h"
+}
+
+"$trident" run problems/cabinet.toml --out "$work/cabinet" >/dev/null
+for f in tracking joints torque clearance manipulability snapshots; do
+  svg "$out/cabinet-$f.png" "$work/cabinet/$f.svg"
+done
+cp "$work/cabinet/tracking.svg" "$out/cabinet-tracking.svg"
+shot "$out/cabinet-animation.png" "file://$work/cabinet/animation.html#t=8" 1100 700
+
+"$trident" run problems/walk.toml --out "$work/walk" >/dev/null
+cp "$work/walk/tracking.svg" "$out/walk-tracking.svg"
+shot "$out/walk-animation.png" "file://$work/walk/animation.html#t=30" 1100 700
+
+"$trident" run problems/carry.toml --out "$work/carry" >/dev/null
+cp "$work/carry/tracking.svg" "$out/carry-tracking.svg"
+shot "$out/carry-animation.png" "file://$work/carry/animation.html#t=6" 1100 700
+
+"$trident" run problems/cabinet_faults.toml --out "$work/faults" >/dev/null
+cp "$work/faults/tracking.svg" "$out/faults-tracking.svg"
+echo "render.sh: figures written to $out"
