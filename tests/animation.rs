@@ -225,8 +225,10 @@ fn the_page_loads_and_draws_its_first_frame_in_a_headless_browser() {
     let (q, broken) = broken_run();
     let (w, walk) = walk_run();
     // The broken run's first frame has no links to draw, and the walk's frames
-    // have targets only some of the time; each page must still come up.
-    let pages = [("run", page(&p, &log), "19"), ("broken", page(&q, &broken), "0"), ("walk", page(&w, &walk), "15")];
+    // have targets only some of the time; each page must still come up. The
+    // links drawn: the capsules and the rods that join the central body to
+    // the branches' first joints (and, on the trinal16, its track to j1).
+    let pages = [("run", page(&p, &log), "19"), ("broken", page(&q, &broken), "0"), ("walk", page(&w, &walk), "17")];
     for (name, html, links) in pages {
         let file = dir.join(format!("{name}.html"));
         std::fs::write(&file, html).unwrap();

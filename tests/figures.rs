@@ -50,8 +50,11 @@ fn texts(svg: &str) -> Vec<(f64, f64, String)> {
         .collect()
 }
 
-/// Every `<polyline>`: (stroke, stroke width, points).
-fn polylines(svg: &str) -> Vec<(String, f64, Vec<(f64, f64)>)> {
+/// A `<polyline>`: stroke, stroke width, points.
+type Polyline = (String, f64, Vec<(f64, f64)>);
+
+/// Every `<polyline>` of an SVG.
+fn polylines(svg: &str) -> Vec<Polyline> {
     svg.split("<polyline")
         .skip(1)
         .map(|rest| {
