@@ -377,12 +377,19 @@ fn y_desc(panel: &Panel, prefix: &str) -> String {
     }
 }
 
-fn draw_panel(
-    area: &DrawingArea<SVGBackend<'_>, Shift>,
-    panel: &Panel,
-    t_end: f64,
-    last: bool,
-) -> Result<(), Box<dyn std::error::Error>> {
+/// A panel's y range, and the floor of its log axis if it has one.
+struct Axis {
+    lo: f64,
+    hi: f64,
+    log_floor: Option<f64>,
+}
+
+/// The y range of `panel`'s finite values and marks; a log axis when the
+/// panel allows one, no value is negative and the positive ones span more
+/// than two decades. Its floor is the smallest positive value, but at most
+/// six decades below the largest: lower values, zero among them, are drawn
+/// on the floor (the legend says so).
+fn axis(panel: &Panel) -> Axis {
     let finite = || panel.curves.iter().flat_map(|c| &c.points).map(|p| p.1).filter(|y| y.is_finite());
     let values = || finite().chain(panel.marks.iter().map(|m| m.value).filter(|v| v.is_finite()));
     let (mut lo, mut hi) = values().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
@@ -392,6 +399,17 @@ fn draw_panel(
     let positive = || finite().filter(|&y| y > 0.0);
     let (plo, phi) = positive().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
     let log = panel.log_ok && lo >= 0.0 && plo.is_finite() && phi / plo > 100.0;
+    let log_floor = log.then(|| plo.max(phi * 1e-6) * 0.8);
+    Axis { lo, hi: if log { phi } else { hi }, log_floor }
+}
+
+fn draw_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    panel: &Panel,
+    t_end: f64,
+    last: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let Axis { lo, hi, log_floor } = axis(panel);
     let (scale, p) = if panel.unit.is_empty() { (1.0, "") } else { prefix(lo.abs().max(hi.abs())) };
     let desc = y_desc(panel, p);
     let x_desc = if last { "t (s)" } else { "" };
@@ -408,11 +426,8 @@ fn draw_panel(
                 .bold_line_style(RGBColor(220, 220, 220))
         };
     }
-    if log {
-        // Zeros and below cannot be shown on a log axis: they sit at its floor,
-        // six decades below the largest value.
-        let floor = plo.max(phi * 1e-6) * 0.8;
-        let top = phi * 1.25;
+    if let Some(floor) = log_floor {
+        let top = hi * 1.25;
         let mut c = builder.build_cartesian_2d(0.0..t_end, (floor * scale..top * scale).log_scale())?;
         let mut mesh = c.configure_mesh();
         mesh_style!(mesh)
@@ -496,6 +511,7 @@ fn legend_height(panels: &[Panel]) -> u32 {
         let mut groups: Vec<&String> = panel.curves.iter().map(|c| &c.group).filter(|g| !g.is_empty()).collect();
         groups.dedup();
         y += 18 * groups.len() as u32 + 19 * (panel.curves.len() + panel.marks.len()) as u32 + 12;
+        y += if axis(panel).log_floor.is_some() { 34 } else { 0 };
     }
     y + 8
 }
@@ -541,6 +557,12 @@ fn draw_legend(area: &DrawingArea<SVGBackend<'_>, Shift>, panels: &[Panel]) -> R
             sample(y + 8, mark_style(k))?;
             area.draw(&Text::new(m.label.clone(), (x + 42, y), font.clone()))?;
             y += 19;
+        }
+        if let Some(floor) = axis(panel).log_floor {
+            let note = format!("log axis; values under {} drawn", engineering(floor, &panel.unit));
+            area.draw(&Text::new(note, (x, y), grey.clone()))?;
+            area.draw(&Text::new("on its floor (zero among them)", (x, y + 16), grey.clone()))?;
+            y += 34;
         }
         y += 12;
     }
