@@ -249,10 +249,7 @@ fn numbers(v: &Value) -> Vec<f64> {
 
 #[test]
 fn every_link_of_the_animation_starts_where_a_link_of_its_parent_joint_ends() {
-    let html = read("animation.html");
-    let open = "<script type=\"application/json\" id=\"run\">";
-    let start = html.find(open).unwrap() + open.len();
-    let d: Value = serde_json::from_str(&html[start..start + html[start..].find("</script>").unwrap()]).unwrap();
+    let d = animation_data(cabinet_dir());
     let links = d["links"].as_array().unwrap();
     // The central body (j5's link) reaches the first joints of branches 2 and 3.
     let names: Vec<&str> = links.iter().map(|l| l["name"].as_str().unwrap()).collect();
@@ -312,5 +309,43 @@ fn trident_plot_redraws_the_plots_of_a_run_folder_as_the_run_drew_them() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(read("tracking.svg") == std::fs::read_to_string(dir.join("tracking.svg")).unwrap());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The JSON blob of the animation page in `dir`.
+fn animation_data(dir: &Path) -> Value {
+    let html = std::fs::read_to_string(dir.join("animation.html")).unwrap();
+    let open = "<script type=\"application/json\" id=\"run\">";
+    let start = html.find(open).unwrap() + open.len();
+    serde_json::from_str(&html[start..start + html[start..].find("</script>").unwrap()]).unwrap()
+}
+
+#[test]
+fn the_links_reach_every_end_effector_even_of_a_urdf_robot_without_collision_shapes() {
+    // The dual arm's URDF has no collision shapes: its drawing is the rods
+    // alone, from the torso to both tools.
+    let dir = std::env::temp_dir().join(format!("trident-figures-urdf-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = Command::new(env!("CARGO_BIN_EXE_trident"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", "tests/urdf/dual_arm.toml", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (name, d) in [("dual arm", animation_data(&dir)), ("cabinet", animation_data(cabinet_dir()))] {
+        let links = d["links"].as_array().unwrap();
+        assert!(!links.is_empty(), "{name}: no links");
+        for e in d["effectors"].as_array().unwrap() {
+            for k in (0..d["t"].as_array().unwrap().len()).step_by(10) {
+                let at = numbers(&e["actual"][k]);
+                let gap = links
+                    .iter()
+                    .flat_map(|l| numbers(&l["frames"][k]).chunks(3).map(<[f64]>::to_vec).collect::<Vec<_>>())
+                    .map(|p| p.iter().zip(&at).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(gap <= 2e-3, "{name}: {} at frame {k} is {gap} m from the nearest link end", e["name"]);
+            }
+        }
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

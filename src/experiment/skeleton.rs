@@ -60,10 +60,22 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
     out
 }
 
+/// The distance from `p` to the segment `a`–`b`.
+fn to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = b - a;
+    let u = if d.norm_squared() > 0.0 { ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + d * u)).norm()
+}
+
+/// Frames within this of a drawn segment need no rod of their own (m).
+const ON_A_LINK: f64 = 1e-3;
+
 /// The pieces drawn for the robot: every link shape of `world`, then per
-/// joint a rod from its point to each child joint's point (a leaf link: to
-/// each frame on it), unless a link shape already joins the two (a capsule between
-/// them). A rod has its link capsule's radius, else [`DEFAULT_RADIUS`].
+/// joint a rod from its point to each child joint's point, unless a capsule
+/// of the link already joins the two; then a rod from a joint's point to
+/// each frame on its link (a tool tip) that no segment drawn so far passes
+/// within 1 mm of (a wrist centre, where the next link starts, has none).
+/// A rod has its link capsule's radius, else [`DEFAULT_RADIUS`].
 pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
     let points = joint_points(model, world);
     let mut out: Vec<Piece> = world
@@ -79,37 +91,38 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
             _ => false,
         })
     };
-    for (j, joint) in model.joints().iter().enumerate() {
-        let radius = world
+    let radius = |j: JointId| {
+        world
             .bodies
             .iter()
             .find_map(|b| match (b.joint, b.shape) {
                 (Some(k), Shape::Capsule { radius, .. }) if k == j && radius > 0.0 => Some(radius),
                 _ => None,
             })
-            .unwrap_or(DEFAULT_RADIUS);
-        let children = model
-            .joints()
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c.parent == Some(j))
-            .map(|(c, child)| (format!("{} → {}", joint.name, child.name), points[c]))
-            .collect::<Vec<_>>();
-        // A leaf link reaches out to its frames (the tool tip); on a link with
-        // children, a frame (a wrist centre) sits on the way to them.
-        let leaf = children.is_empty();
-        let frames = model
-            .frames()
-            .iter()
-            .filter(|f| leaf && f.joint == Some(j))
-            .map(|f| (format!("{} → {}", joint.name, f.name), f.pose0.translation));
-        for (name, end) in children.into_iter().chain(frames).collect::<Vec<_>>() {
-            let start = points[j];
+            .unwrap_or(DEFAULT_RADIUS)
+    };
+    for (j, joint) in model.joints().iter().enumerate() {
+        for (c, child) in model.joints().iter().enumerate().filter(|(_, c)| c.parent == Some(j)) {
+            let (start, end) = (points[j], points[c]);
             if (end - start).norm() < SAME || covered(j, &start, &end) {
                 continue;
             }
-            out.push(Piece { name, joint: j, shape: Shape::Capsule { a: start, b: end, radius } });
+            let name = format!("{} → {}", joint.name, child.name);
+            out.push(Piece { name, joint: j, shape: Shape::Capsule { a: start, b: end, radius: radius(j) } });
         }
+    }
+    for frame in model.frames() {
+        let Some(j) = frame.joint else { continue };
+        let (start, end) = (points[j], frame.pose0.translation);
+        let reached = out.iter().any(|p| match p.shape {
+            Shape::Capsule { a, b, .. } => to_segment(&end, &a, &b) < ON_A_LINK,
+            _ => false,
+        });
+        if (end - start).norm() < SAME || reached {
+            continue;
+        }
+        let name = format!("{} → {}", model.joint(j).name, frame.name);
+        out.push(Piece { name, joint: j, shape: Shape::Capsule { a: start, b: end, radius: radius(j) } });
     }
     out
 }
