@@ -126,3 +126,37 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trinal16s_central_body_reaches_the_first_joints_of_both_branches() {
+        // `crate::load_problem` rather than a module path: the problem loader is moving.
+        let p = crate::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+        let points = joint_points(&p.model, &p.world);
+        let at = |name: &str| points[p.model.joint_id(name).unwrap()];
+        // Each on its axis, where its capsule starts (problems/trinal16.toml).
+        assert!((at("j5") - Vector3::new(0.0, -0.1, 0.83)).norm() < 1e-12, "{}", at("j5"));
+        assert!((at("j6") - Vector3::new(0.0, -0.1, 1.21)).norm() < 1e-12, "{}", at("j6"));
+        assert!((at("j11") - Vector3::new(0.0, -0.43, 1.02)).norm() < 1e-12, "{}", at("j11"));
+        // The prismatic track: its capsule's middle.
+        assert!((at("j0") - Vector3::new(0.0, 0.0, -0.05)).norm() < 1e-12, "{}", at("j0"));
+        let rods: Vec<(String, Shape)> =
+            pieces(&p.model, &p.world).into_iter().skip(16).map(|r| (r.name, r.shape)).collect();
+        let names: Vec<&str> = rods.iter().map(|r| r.0.as_str()).collect();
+        assert_eq!(names, ["j0 → j1", "j5 → j6", "j5 → j11"]);
+        // The rod to j6 runs from j5's point to j6's with j5's capsule radius.
+        assert_eq!(rods[1].1, Shape::Capsule { a: at("j5"), b: at("j6"), radius: 0.05 });
+    }
+
+    #[test]
+    fn a_segment_distance_is_to_its_nearest_point() {
+        let (a, b) = (Vector3::zeros(), Vector3::x());
+        assert_eq!(to_segment(&Vector3::new(0.5, 2.0, 0.0), &a, &b), 2.0);
+        assert_eq!(to_segment(&Vector3::new(-3.0, 0.0, 4.0), &a, &b), 5.0);
+        assert_eq!(to_segment(&Vector3::new(2.0, 0.0, 0.0), &a, &b), 1.0);
+        assert_eq!(to_segment(&Vector3::new(0.0, 1.0, 0.0), &a, &a), 1.0);
+    }
+}
