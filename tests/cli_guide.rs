@@ -4,6 +4,8 @@
 //! Jacobians the README promises, and every `--help` ends with an example
 //! that works on the repository's problem files.
 
+#![cfg(feature = "cli")]
+
 mod common;
 
 use common::{assert_one_line_error, trident, Scratch};
@@ -14,8 +16,8 @@ use serde_json::Value;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const PROBLEM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
-const COMMANDS: [&str; 10] =
-    ["joints", "fk", "ik", "run", "index", "compare", "dyn", "step", "campaign", "bench-scaling"];
+const COMMANDS: [&str; 11] =
+    ["joints", "fk", "ik", "run", "index", "plot", "compare", "dyn", "step", "campaign", "bench-scaling"];
 /// Commands quick enough, and writing nothing, for their examples to be run.
 const QUICK: [&str; 5] = ["joints", "fk", "ik", "dyn", "step"];
 

@@ -1,0 +1,162 @@
+//! The robot as drawn: its link shapes, plus a rod from each joint to every
+//! joint and frame its link carries, so the drawing follows the tree's parent
+//! links and shows the robot in one piece.
+//!
+//! The link shapes alone leave gaps: a capsule runs from its joint to the
+//! next joint of its own branch, so the link that carries two branches (the
+//! trinal16's central body) does not reach their first joints. The rods close
+//! those gaps. Only the drawings use them; the collision model is the
+//! problem's own shapes.
+
+use nalgebra::Vector3;
+
+use crate::geometry::Shape;
+use crate::geometry::World;
+use crate::model::{JointId, JointKind, Model};
+
+/// Rods thinner than this are drawn with it (m).
+const DEFAULT_RADIUS: f64 = 0.03;
+/// Points closer than this are the same point (m).
+const SAME: f64 = 1e-6;
+
+/// One drawn piece of a link, at the zero configuration in the model's base
+/// frame; joint `joint`'s prefix product moves it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Piece {
+    pub name: String,
+    pub joint: JointId,
+    pub shape: Shape,
+}
+
+/// Where each joint is drawn, at the zero configuration: a point on a
+/// revolute joint's axis (the one nearest to where its link's capsule starts,
+/// else to its parent's point), or for a prismatic joint its capsule's middle
+/// (else its parent's point). The root's parent point is the origin.
+pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
+    let mut out: Vec<Vector3<f64>> = Vec::with_capacity(model.nq());
+    for (j, joint) in model.joints().iter().enumerate() {
+        let parent = joint.parent.map_or(Vector3::zeros(), |p| out[p]);
+        let capsule = world.bodies.iter().find_map(|b| match (b.joint, b.shape) {
+            (Some(k), Shape::Capsule { a, b, .. }) if k == j => Some((a, b)),
+            _ => None,
+        });
+        let v: Vector3<f64> = joint.twist.fixed_rows::<3>(0).into_owned();
+        let w: Vector3<f64> = joint.twist.fixed_rows::<3>(3).into_owned();
+        let point = match joint.kind {
+            JointKind::Revolute if w.norm() > 0.5 => {
+                // v = −ω × p: ω × v is the axis point nearest the origin.
+                let w = w.normalize();
+                let foot = w.cross(&v);
+                let on_axis = |r: Vector3<f64>| foot + w * w.dot(&(r - foot));
+                let distance = |r: Vector3<f64>| (r - on_axis(r)).norm();
+                // The capsule's end at the joint is the one nearer the axis.
+                let start = capsule.map(|(a, b)| if distance(a) <= distance(b) { a } else { b });
+                on_axis(start.unwrap_or(parent))
+            }
+            _ => capsule.map_or(parent, |(a, b)| (a + b) / 2.0),
+        };
+        out.push(point);
+    }
+    out
+}
+
+/// The distance from `p` to the segment `a`–`b`.
+fn to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = b - a;
+    let u = if d.norm_squared() > 0.0 { ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + d * u)).norm()
+}
+
+/// Frames within this of a drawn segment need no rod of their own (m).
+const ON_A_LINK: f64 = 1e-3;
+
+/// The pieces drawn for the robot: every link shape of `world`, then per
+/// joint a rod from its point to each child joint's point, unless a capsule
+/// of the link already joins the two; then a rod from a joint's point to
+/// each frame on its link (a tool tip) that no segment drawn so far passes
+/// within 1 mm of (a wrist centre, where the next link starts, has none).
+/// A rod has its link capsule's radius, else [`DEFAULT_RADIUS`].
+pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
+    let points = joint_points(model, world);
+    let mut out: Vec<Piece> = world
+        .bodies
+        .iter()
+        .filter_map(|b| b.joint.map(|joint| Piece { name: b.name.clone(), joint, shape: b.shape }))
+        .collect();
+    let covered = |joint: JointId, p: &Vector3<f64>, q: &Vector3<f64>| {
+        world.bodies.iter().any(|b| match (b.joint, b.shape) {
+            (Some(k), Shape::Capsule { a, b, .. }) if k == joint => {
+                ((a - p).norm() < SAME && (b - q).norm() < SAME) || ((a - q).norm() < SAME && (b - p).norm() < SAME)
+            }
+            _ => false,
+        })
+    };
+    let radius = |j: JointId| {
+        world
+            .bodies
+            .iter()
+            .find_map(|b| match (b.joint, b.shape) {
+                (Some(k), Shape::Capsule { radius, .. }) if k == j && radius > 0.0 => Some(radius),
+                _ => None,
+            })
+            .unwrap_or(DEFAULT_RADIUS)
+    };
+    for (j, joint) in model.joints().iter().enumerate() {
+        for (c, child) in model.joints().iter().enumerate().filter(|(_, c)| c.parent == Some(j)) {
+            let (start, end) = (points[j], points[c]);
+            if (end - start).norm() < SAME || covered(j, &start, &end) {
+                continue;
+            }
+            let name = format!("{} → {}", joint.name, child.name);
+            out.push(Piece { name, joint: j, shape: Shape::Capsule { a: start, b: end, radius: radius(j) } });
+        }
+    }
+    for frame in model.frames() {
+        let Some(j) = frame.joint else { continue };
+        let (start, end) = (points[j], frame.pose0.translation);
+        let reached = out.iter().any(|p| match p.shape {
+            Shape::Capsule { a, b, .. } => to_segment(&end, &a, &b) < ON_A_LINK,
+            _ => false,
+        });
+        if (end - start).norm() < SAME || reached {
+            continue;
+        }
+        let name = format!("{} → {}", model.joint(j).name, frame.name);
+        out.push(Piece { name, joint: j, shape: Shape::Capsule { a: start, b: end, radius: radius(j) } });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trinal16s_central_body_reaches_the_first_joints_of_both_branches() {
+        // `crate::load_problem` rather than a module path: the problem loader is moving.
+        let p = crate::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+        let points = joint_points(&p.model, &p.world);
+        let at = |name: &str| points[p.model.joint_id(name).unwrap()];
+        // Each on its axis, where its capsule starts (problems/trinal16.toml).
+        assert!((at("j5") - Vector3::new(0.0, -0.1, 0.83)).norm() < 1e-12, "{}", at("j5"));
+        assert!((at("j6") - Vector3::new(0.0, -0.1, 1.21)).norm() < 1e-12, "{}", at("j6"));
+        assert!((at("j11") - Vector3::new(0.0, -0.43, 1.02)).norm() < 1e-12, "{}", at("j11"));
+        // The prismatic track: its capsule's middle.
+        assert!((at("j0") - Vector3::new(0.0, 0.0, -0.05)).norm() < 1e-12, "{}", at("j0"));
+        let rods: Vec<(String, Shape)> =
+            pieces(&p.model, &p.world).into_iter().skip(16).map(|r| (r.name, r.shape)).collect();
+        let names: Vec<&str> = rods.iter().map(|r| r.0.as_str()).collect();
+        assert_eq!(names, ["j0 → j1", "j5 → j6", "j5 → j11"]);
+        // The rod to j6 runs from j5's point to j6's with j5's capsule radius.
+        assert_eq!(rods[1].1, Shape::Capsule { a: at("j5"), b: at("j6"), radius: 0.05 });
+    }
+
+    #[test]
+    fn a_segment_distance_is_to_its_nearest_point() {
+        let (a, b) = (Vector3::zeros(), Vector3::x());
+        assert_eq!(to_segment(&Vector3::new(0.5, 2.0, 0.0), &a, &b), 2.0);
+        assert_eq!(to_segment(&Vector3::new(-3.0, 0.0, 4.0), &a, &b), 5.0);
+        assert_eq!(to_segment(&Vector3::new(2.0, 0.0, 0.0), &a, &b), 1.0);
+        assert_eq!(to_segment(&Vector3::new(0.0, 1.0, 0.0), &a, &a), 1.0);
+    }
+}
