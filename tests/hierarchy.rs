@@ -12,7 +12,7 @@
 
 mod common;
 
-use common::Lcg;
+use common::{joint_box_by_hand, Lcg};
 use nalgebra::DMatrix;
 use trident::bench::SeedBench;
 use trident::dynamics::{bias_into, mass_matrix_into, DynData};
@@ -465,6 +465,23 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
         if let (Some(a), false) = (l.acceleration, gave_way) {
             if (v - qd_prev[j]).abs() > a * s.dt + 1e-9 {
                 out.push(format!("joint {j}: Δθ̇ {:.12e} beyond the acceleration limit", v - qd_prev[j]));
+            }
+        }
+        // The box worked out from the limits, dt and θ̇_prev: the resolver's
+        // may be no tighter (clarabel, given the same box, would agree with a
+        // box too tight), and the answer keeps to it, braking included.
+        let zone = QpSettings::default().limit_zone;
+        if let (Some((by_hand_lo, by_hand_hi)), false) = (joint_box_by_hand(l, q[j], qd_prev[j], s.dt, zone), gave_way)
+        {
+            let tol = 1e-12 * (1.0 + by_hand_lo.abs().max(by_hand_hi.abs()));
+            if lo[j] > by_hand_lo + tol || hi[j] < by_hand_hi - tol {
+                out.push(format!(
+                    "joint {j}: the box [{:.12e}, {:.12e}] is tighter than its limits' [{by_hand_lo:.12e}, {by_hand_hi:.12e}]",
+                    lo[j], hi[j]
+                ));
+            }
+            if !(by_hand_lo - 1e-9 <= v && v <= by_hand_hi + 1e-9) {
+                out.push(format!("joint {j}: θ̇ {v:.12e} outside [{by_hand_lo:.12e}, {by_hand_hi:.12e}] of its limits"));
             }
         }
     }

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{seed_robot_at_start, Lcg};
+use common::{joint_box_by_hand, seed_robot_at_start, Lcg};
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 use trident::kinematics::spatial_jacobian_into;
 use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, RelativeTask, Task};
@@ -94,7 +94,15 @@ fn fast_targets_keep_every_bound_and_degrade_to_the_least_error() {
         let r = qp.step(&model, &state, &targets, dt).clone();
         assert!(matches!(r.status, Status::Degraded { level: 0, .. }), "{}", r.status);
         assert!(!qp.report().used_qp && !qp.report().active.is_empty());
-        let (lo, hi) = qp.bounds();
+        // The box from the limits, dt and the previous velocity, not the
+        // resolver's: one too tight would pass a check against its own.
+        let zone = QpSettings::default().limit_zone;
+        let (lo, hi): (Vec<f64>, Vec<f64>) = model
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(k, joint)| joint_box_by_hand(&joint.limits, q[k], qd[k], dt, zone).expect("no conflict"))
+            .unzip();
         for (k, joint) in model.joints().iter().enumerate() {
             let l = &joint.limits;
             assert!(r.qd[k].abs() <= l.velocity + 1e-9, "velocity bound of {}", joint.name);
@@ -103,11 +111,11 @@ fn fast_targets_keep_every_bound_and_degrade_to_the_least_error() {
             if let Some(a) = l.acceleration {
                 assert!((r.qd[k] - qd[k]).abs() <= a * dt + 1e-9, "acceleration bound of {}", joint.name);
             }
-            assert!(lo[k] - 1e-9 <= r.qd[k] && r.qd[k] <= hi[k] + 1e-9);
+            assert!(lo[k] - 1e-9 <= r.qd[k] && r.qd[k] <= hi[k] + 1e-9, "braking bound of {}", joint.name);
         }
         let xd = DVector::from_iterator(12, targets.iter().flat_map(|t| t.twist.iter().copied()));
         let got = 0.5 * (&j * DVector::from_column_slice(&r.qd) - &xd).norm_squared();
-        let best = brute_force_box_least_squares(&j, &xd, lo, hi);
+        let best = brute_force_box_least_squares(&j, &xd, &lo, &hi);
         assert!(got <= best + 1e-6 * (1.0 + best), "QP error {got}, best {best}");
     }
 }

@@ -31,6 +31,34 @@ pub fn limits(lower: f64, upper: f64) -> Limits {
     Limits { lower, upper, velocity: 1.0, acceleration: None }
 }
 
+/// The joint-velocity box of one step worked out here from the limits, dt
+/// and the previous velocity, for a joint inside its limits whose bounds do
+/// not conflict: toward a limit at distance d at most v_max, d/dt and the
+/// speed s from which braking at a (a·dt a step, in whole steps) stops
+/// within d, s²/(2a) + s·dt/2 = d; without an acceleration bound,
+/// v_max·d/zone in place of braking; and within a·dt of the previous
+/// velocity. `None` where the joint is outside or the bounds conflict.
+pub fn joint_box_by_hand(l: &Limits, q: f64, qd_prev: f64, dt: f64, zone: f64) -> Option<(f64, f64)> {
+    let toward = |d: f64| -> Option<f64> {
+        if d < 0.0 {
+            return None;
+        }
+        let slowest = match l.acceleration {
+            // The positive root of s² + a·dt·s − 2·a·d = 0.
+            Some(a) => (-a * dt + ((a * dt).powi(2) + 8.0 * a * d).sqrt()) / 2.0,
+            None if zone > 0.0 => l.velocity * d / zone,
+            None => f64::INFINITY,
+        };
+        Some(l.velocity.min(d / dt).min(slowest))
+    };
+    let (mut lo, mut hi) = (-toward(q - l.lower)?, toward(l.upper - q)?);
+    if let Some(a) = l.acceleration {
+        lo = lo.max(qd_prev - a * dt);
+        hi = hi.min(qd_prev + a * dt);
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
 /// Three massless hinges: j0 about z through the origin on the base; on it,
 /// j1 about y through (0.5, 0, 0) and j2 about z through (0, 0.5, 0), two
 /// branches neither of which carries the other.
