@@ -238,6 +238,25 @@ fn crossing_and_skew_capsules() {
 }
 
 #[test]
+fn a_gap_below_the_rounding_of_the_coordinates_counts_as_touching() {
+    // Parallel cores along x, 10.5 from the origin at most: touching, every direction across
+    // both is a normal and a fixed one is returned; 1.1e-11 apart, within 1e-12 of the
+    // coordinates' size (1 + 10.5), they count as touching and get the same one, not the
+    // direction of what may be rounding; 1e-9 apart, the direction of the gap.
+    let a = capsule(v(9.0, 0.0, 0.0), v(10.0, 0.0, 0.0), 0.1);
+    let beside = |gap: f64| proximity(&a, &capsule(v(9.5, gap, 0.0), v(10.5, gap, 0.0), 0.1));
+    let touching = beside(0.0);
+    assert_finite(&touching);
+    assert_eq!(touching.normal.x, 0.0, "{touching:?}");
+    let near = beside(1.1e-11);
+    assert_relative_eq!(near.distance, 1.1e-11 - 0.2, epsilon = 1e-15);
+    assert_eq!(near.normal, touching.normal, "{near:?}");
+    let apart = beside(1e-9);
+    assert_relative_eq!(apart.normal, Vector3::y(), epsilon = 1e-12);
+    assert_relative_eq!(apart.distance, 1e-9 - 0.2, epsilon = 1e-15);
+}
+
+#[test]
 fn zero_length_capsule_is_a_sphere() {
     let link = capsule(v(-1.0, 0.0, 0.0), v(1.0, 0.0, 0.0), 0.2);
     let c = v(0.3, 2.0, 0.5);
@@ -619,8 +638,9 @@ proptest! {
 
     #[test]
     fn finite_input_never_panics(a in wild_shape(), b in wild_shape()) {
-        // What comes back for broken preconditions is unspecified; a panic fails.
-        let _ = proximity(&a, &b);
+        // What comes back for broken preconditions is unspecified, but it comes back.
+        let returned = std::panic::catch_unwind(|| proximity(&a, &b));
+        prop_assert!(returned.is_ok(), "proximity panicked on {:?} and {:?}", a, b);
     }
 
     #[test]
