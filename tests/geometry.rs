@@ -257,6 +257,29 @@ fn a_gap_below_the_rounding_of_the_coordinates_counts_as_touching() {
 }
 
 #[test]
+fn collinear_cores_get_the_normal_across_the_axis_least_aligned_with_them() {
+    // Overlapping along v, every direction across v is a normal: the fixed one is v × e, e the
+    // coordinate axis least aligned with v (the best conditioned product), normalised.
+    let across = |v: Vector3<f64>, e: Vector3<f64>| v.cross(&e) / v.cross(&e).norm();
+    for (along, least) in
+        [(v(3.0, 1.0, 2.0), Vector3::y()), (v(1.0, 3.0, 2.0), Vector3::x()), (v(2.0, 3.0, 1.0), Vector3::z())]
+    {
+        let p = proximity(&capsule(Vector3::zeros(), along, 0.1), &capsule(along * 0.5, along * 1.5, 0.2));
+        assert_relative_eq!(p.distance, -0.3, epsilon = 1e-15);
+        assert_relative_eq!(p.normal, across(along, least), epsilon = 1e-15);
+    }
+}
+
+#[test]
+fn huge_coordinates_give_a_unit_normal() {
+    // 5e150 apart: the squared gap (2.5e301) is finite, but not the square of the gap times its
+    // largest coordinate, so the normal must be scaled down before it is normalised.
+    let p = proximity(&sphere(Vector3::zeros(), 1.0), &sphere(v(3e150, 4e150, 0.0), 1.0));
+    assert_relative_eq!(p.distance, 5e150, max_relative = 1e-15);
+    assert_relative_eq!(p.normal, v(0.6, 0.8, 0.0), epsilon = 1e-15);
+}
+
+#[test]
 fn zero_length_capsule_is_a_sphere() {
     let link = capsule(v(-1.0, 0.0, 0.0), v(1.0, 0.0, 0.0), 0.2);
     let c = v(0.3, 2.0, 0.5);
