@@ -362,6 +362,14 @@ fn capsule_through_a_box_is_negative() {
 }
 
 #[test]
+fn a_core_equally_deep_under_two_faces_leaves_through_the_first() {
+    // The core (0.4, 0, 0.6)–(0.6, 0, 0.4) is deepest at its middle, 0.5 under +x and +z
+    // alike, and runs as nearly along either face: the first, +x, is the way out.
+    let p = proximity(&capsule(v(0.4, 0.0, 0.6), v(0.6, 0.0, 0.4), 0.1), &unit_cube());
+    check(&p, -0.6, v(0.4, 0.0, 0.5), v(1.0, 0.0, 0.5), -Vector3::x());
+}
+
+#[test]
 fn rotated_box_matches_the_axis_aligned_one() {
     let g = Se3::new(rotation_about(v(1.0, -2.0, 0.5), 1.1), v(0.3, -4.0, 2.0));
     let link = capsule(v(-0.5, 3.5, 1.5), v(3.5, -0.5, 1.5), 0.2);
