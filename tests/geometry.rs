@@ -238,6 +238,48 @@ fn crossing_and_skew_capsules() {
 }
 
 #[test]
+fn a_gap_below_the_rounding_of_the_coordinates_counts_as_touching() {
+    // Parallel cores along x, 10.5 from the origin at most: touching, every direction across
+    // both is a normal and a fixed one is returned; 1.1e-11 apart, within 1e-12 of the
+    // coordinates' size (1 + 10.5), they count as touching and get the same one, not the
+    // direction of what may be rounding; 1e-9 apart, the direction of the gap.
+    let a = capsule(v(9.0, 0.0, 0.0), v(10.0, 0.0, 0.0), 0.1);
+    let beside = |gap: f64| proximity(&a, &capsule(v(9.5, gap, 0.0), v(10.5, gap, 0.0), 0.1));
+    let touching = beside(0.0);
+    assert_finite(&touching);
+    assert_eq!(touching.normal.x, 0.0, "{touching:?}");
+    let near = beside(1.1e-11);
+    assert_relative_eq!(near.distance, 1.1e-11 - 0.2, epsilon = 1e-15);
+    assert_eq!(near.normal, touching.normal, "{near:?}");
+    let apart = beside(1e-9);
+    assert_relative_eq!(apart.normal, Vector3::y(), epsilon = 1e-12);
+    assert_relative_eq!(apart.distance, 1e-9 - 0.2, epsilon = 1e-15);
+}
+
+#[test]
+fn collinear_cores_get_the_normal_across_the_axis_least_aligned_with_them() {
+    // Overlapping along v, every direction across v is a normal: the fixed one is v × e, e the
+    // coordinate axis least aligned with v (the best conditioned product), normalised.
+    let across = |v: Vector3<f64>, e: Vector3<f64>| v.cross(&e) / v.cross(&e).norm();
+    for (along, least) in
+        [(v(3.0, 1.0, 2.0), Vector3::y()), (v(1.0, 3.0, 2.0), Vector3::x()), (v(2.0, 3.0, 1.0), Vector3::z())]
+    {
+        let p = proximity(&capsule(Vector3::zeros(), along, 0.1), &capsule(along * 0.5, along * 1.5, 0.2));
+        assert_relative_eq!(p.distance, -0.3, epsilon = 1e-15);
+        assert_relative_eq!(p.normal, across(along, least), epsilon = 1e-15);
+    }
+}
+
+#[test]
+fn huge_coordinates_give_a_unit_normal() {
+    // 5e150 apart: the squared gap (2.5e301) is finite, but not the square of the gap times its
+    // largest coordinate, so the normal must be scaled down before it is normalised.
+    let p = proximity(&sphere(Vector3::zeros(), 1.0), &sphere(v(3e150, 4e150, 0.0), 1.0));
+    assert_relative_eq!(p.distance, 5e150, max_relative = 1e-15);
+    assert_relative_eq!(p.normal, v(0.6, 0.8, 0.0), epsilon = 1e-15);
+}
+
+#[test]
 fn zero_length_capsule_is_a_sphere() {
     let link = capsule(v(-1.0, 0.0, 0.0), v(1.0, 0.0, 0.0), 0.2);
     let c = v(0.3, 2.0, 0.5);
@@ -317,6 +359,14 @@ fn capsule_through_a_box_is_negative() {
     // Outside the core's reach but within the radius: exact depth.
     let p = proximity(&unit_cube(), &capsule(v(-1.0, 0.0, 1.1), v(1.0, 0.0, 1.3), 0.3));
     check(&p, -0.2, v(-1.0, 0.0, 1.0), v(-1.0, 0.0, 0.8), Vector3::z());
+}
+
+#[test]
+fn a_core_equally_deep_under_two_faces_leaves_through_the_first() {
+    // The core (0.4, 0, 0.6)–(0.6, 0, 0.4) is deepest at its middle, 0.5 under +x and +z
+    // alike, and runs as nearly along either face: the first, +x, is the way out.
+    let p = proximity(&capsule(v(0.4, 0.0, 0.6), v(0.6, 0.0, 0.4), 0.1), &unit_cube());
+    check(&p, -0.6, v(0.4, 0.0, 0.5), v(1.0, 0.0, 0.5), -Vector3::x());
 }
 
 #[test]
@@ -619,8 +669,9 @@ proptest! {
 
     #[test]
     fn finite_input_never_panics(a in wild_shape(), b in wild_shape()) {
-        // What comes back for broken preconditions is unspecified; a panic fails.
-        let _ = proximity(&a, &b);
+        // What comes back for broken preconditions is unspecified, but it comes back.
+        let returned = std::panic::catch_unwind(|| proximity(&a, &b));
+        prop_assert!(returned.is_ok(), "proximity panicked on {:?} and {:?}", a, b);
     }
 
     #[test]
