@@ -148,18 +148,17 @@ pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, Str
         log_ok: false,
     };
     let effector = |e: usize, k: usize| block_style(e % (PALETTE.len() - 1), k);
+    let effector_curves = |value: &dyn Fn(&super::StepRecord, usize) -> f64| -> Vec<Curve> {
+        let curve = |(e, f): (usize, &String)| Curve {
+            label: f.clone(),
+            group: "end effectors".into(),
+            style: effector(e, 1),
+            points: column(&|s| value(s, e)),
+        };
+        log.frames.iter().enumerate().map(curve).collect()
+    };
     let error_panel = |quantity: &str, unit: &str, per_frame: fn(&super::StepRecord) -> &Vec<f64>, grasp: bool| {
-        let mut curves: Vec<Curve> = log
-            .frames
-            .iter()
-            .enumerate()
-            .map(|(e, f)| Curve {
-                label: f.clone(),
-                group: "end effectors".into(),
-                style: effector(e, 1),
-                points: column(&|s| per_frame(s)[e]),
-            })
-            .collect();
+        let mut curves = effector_curves(&|s, e| per_frame(s)[e]);
         for (i, g) in log.grasps.iter().enumerate() {
             curves.push(Curve {
                 label: format!("grasp {g}"),
@@ -177,17 +176,7 @@ pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, Str
     let manipulability = Panel {
         quantity: "manipulability w".into(),
         unit: String::new(),
-        curves: log
-            .frames
-            .iter()
-            .enumerate()
-            .map(|(e, f)| Curve {
-                label: f.clone(),
-                group: "end effectors".into(),
-                style: effector(e, 1),
-                points: column(&|s| s.manipulability[e]),
-            })
-            .collect(),
+        curves: effector_curves(&|s, e| s.manipulability[e]),
         marks: Vec::new(),
         log_ok: false,
     };
