@@ -5,11 +5,13 @@
 # (the example asserts what it tracks and that the bounds hold).
 #
 # Usage: tests/planner/check.sh [DIR]   (DIR: where to write the crate; a
-# temporary folder by default). Its build goes to $CARGO_TARGET_DIR/planner.
+# temporary folder by default). It builds in release into the repository's
+# target folder ($CARGO_TARGET_DIR if set), so the dependencies the tests
+# built are reused: the core's features leave theirs unchanged.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/../.." && pwd)"
 dir="${1:-$(mktemp -d)}"
-target="$(realpath -m "${CARGO_TARGET_DIR:-$repo/target}")/planner"
+target="$(realpath -m "${CARGO_TARGET_DIR:-$repo/target}")"
 mkdir -p "$dir/src"
 cat >"$dir/Cargo.toml" <<TOML
 [package]
@@ -46,5 +48,5 @@ if [ -n "$outer" ]; then
   exit 1
 fi
 echo "planner: $(echo "$tree" | awk '{print $1}' | sort -u | wc -l) crates, none of the outer layers'"
-CARGO_TARGET_DIR="$target" cargo run --quiet
+CARGO_TARGET_DIR="$target" cargo run --release --quiet
 echo "planner: the README's example ran on the core alone"
