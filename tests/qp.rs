@@ -790,6 +790,27 @@ fn problem_files_give_a_posture_towards_q_or_towards_the_start() {
     assert!(e.contains("`q` must be finite, got NaN"), "{e}");
 }
 
+/// Every QP setting can be set from a problem file, `rcond` and
+/// `task_tolerance` too, and is checked where it is read.
+#[test]
+fn problem_files_set_the_qp_rank_cut_off_and_task_tolerance() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let settings = |keys: &str| {
+        let text = format!("{seed}\n[resolver]\nkind = \"qp\"\n{keys}\n");
+        let p = trident::parse_problem(&text, "settings.toml".as_ref()).map_err(|e| e.to_string())?;
+        let qp = p.resolver.unwrap().build_qp(&p.model, &[p.model.frame_id("E2").unwrap()], &p.world);
+        Ok::<_, String>(*qp.map_err(|e| e.to_string())?.settings())
+    };
+    let s = settings("rcond = 1e-6\ntask_tolerance = 2e-5").unwrap();
+    assert_eq!((s.rcond, s.task_tolerance), (1e-6, 2e-5));
+    let d = settings("").unwrap();
+    assert_eq!((d.rcond, d.task_tolerance), (QpSettings::default().rcond, QpSettings::default().task_tolerance));
+    for (key, value) in [("rcond", "0.0"), ("task_tolerance", "-1e-3")] {
+        let e = settings(&format!("{key} = {value}")).unwrap_err();
+        assert!(e.contains(&format!("resolver.{key}")) && e.contains("must be finite and positive"), "{e}");
+    }
+}
+
 /// Regression (scenario 8423 of the 10,000-scenario campaign on the seed
 /// robot): in the dampers' feasibility phase the face left the slacks' rows
 /// only rounding residue, whose rank was judged against itself; the step

@@ -89,8 +89,10 @@ pub struct ResolverSpec {
     pub gain: Option<f64>,
     /// Unified and wrist: the null-space term.
     pub null_space: Option<NullSpaceSpec>,
-    /// Unified and wrist: the pseudo-inverse's rank cut-off and damping.
+    /// The rank cut-off: of the pseudo-inverse (unified, wrist), or of the
+    /// QP's cascade and active-set method.
     pub rcond: Option<f64>,
+    /// Unified and wrist: the pseudo-inverse's damping.
     pub damping: Option<f64>,
     /// QP settings (defaults in [`QpSettings`]).
     pub mode: Option<ModeSpec>,
@@ -99,6 +101,8 @@ pub struct ResolverSpec {
     pub regularization: Option<f64>,
     pub max_iterations: Option<u32>,
     pub tolerance: Option<f64>,
+    /// QP: when a level-1 task counts as met (see [`QpSettings`]).
+    pub task_tolerance: Option<f64>,
     pub iterative_refinement: Option<bool>,
     /// QP: the active-set method (default) or clarabel for every level.
     pub solver: Option<QpSolver>,
@@ -200,6 +204,7 @@ impl ResolverSpec {
             regularization: None,
             max_iterations: None,
             tolerance: None,
+            task_tolerance: None,
             iterative_refinement: None,
             solver: None,
             warm_start: None,
@@ -250,6 +255,8 @@ impl ResolverSpec {
         positive("level_tolerance", self.level_tolerance)?;
         positive("regularization", self.regularization)?;
         positive("tolerance", self.tolerance)?;
+        positive("task_tolerance", self.task_tolerance)?;
+        positive("rcond", self.rcond)?;
         if self.max_iterations == Some(0) {
             return Err(FieldError::new("resolver.max_iterations", "must be at least 1", None));
         }
@@ -314,10 +321,11 @@ impl ResolverSpec {
             regularization: self.regularization.unwrap_or(d.regularization),
             max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
             tolerance: self.tolerance.unwrap_or(d.tolerance),
+            task_tolerance: self.task_tolerance.unwrap_or(d.task_tolerance),
+            rcond: self.rcond.unwrap_or(d.rcond),
             iterative_refinement: self.iterative_refinement.unwrap_or(d.iterative_refinement),
             solver: self.solver.unwrap_or(d.solver),
             warm_start: self.warm_start.unwrap_or(d.warm_start),
-            ..d
         };
         let gain = self.gain.unwrap_or(10.0);
         let levels = if self.level.is_empty() {

@@ -76,6 +76,7 @@ pub enum QpSolver {
     Clarabel,
 }
 
+/// How the levels are combined.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
     /// The levels in strict order: each keeps the optimum of the levels above.
@@ -87,6 +88,7 @@ pub enum Mode {
 /// Settings of the QP resolver; the defaults are the measured ones.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QpSettings {
+    /// Strict priorities or one weighted QP. Default [`Mode::Strict`].
     pub mode: Mode,
     /// Default [`QpSolver::ActiveSet`].
     pub solver: QpSolver,
@@ -137,16 +139,33 @@ impl Default for QpSettings {
 /// Why a QP resolver could not be built or changed.
 #[derive(Debug, Error)]
 pub enum QpError {
+    /// No level has a task.
     #[error("the QP resolver needs at least one task")]
     NoTasks,
+    /// A level's weight is not finite and positive.
     #[error("task `{task}`: weight must be finite and positive, got {weight}")]
-    Weight { task: String, weight: f64 },
+    Weight {
+        /// The first task of the level.
+        task: String,
+        /// The weight given.
+        weight: f64,
+    },
+    /// Two tasks track the same frame (name given).
     #[error("frame `{0}` has two tasks")]
     FrameTwice(String),
+    /// [`QpResolver::release`] was given a negative or non-finite damping.
     #[error("joint `{joint}`: damping must be finite and ≥ 0, got {damping}")]
-    Damping { joint: String, damping: f64 },
+    Damping {
+        /// The joint to release.
+        joint: String,
+        /// The damping given (N·m·s/rad, or N·s/m).
+        damping: f64,
+    },
+    /// clarabel refused to set up a level's QP.
     #[error("clarabel refused a level: {0}")]
     Clarabel(#[from] clarabel::solver::SolverError),
+    /// clarabel's presolve changed a level's sparsity pattern, so it cannot
+    /// be updated in place every step.
     #[error("clarabel changed the problem's structure; in-place updates are impossible")]
     Pattern,
 }
@@ -158,18 +177,27 @@ pub enum QpError {
 /// `lower ≤ θ̇ ≤ upper`, `dampers · θ̇ ≤ damper_bounds` and
 /// `free · θ̇ = free_b`.
 pub struct QpProblem<'a> {
+    /// The joint box's lower velocity bounds, one per joint.
     pub lower: &'a [f64],
+    /// The joint box's upper velocity bounds.
     pub upper: &'a [f64],
+    /// One row per clearance damper in use.
     pub dampers: faer::MatRef<'a, f64>,
+    /// The dampers' right-hand sides.
     pub damper_bounds: &'a [f64],
+    /// One row per freed joint: its zero-torque condition.
     pub free: faer::MatRef<'a, f64>,
+    /// The freed joints' right-hand sides.
     pub free_b: &'a [f64],
+    /// The levels, highest priority first.
     pub levels: Vec<QpLevel<'a>>,
 }
 
 /// One level of a [`QpProblem`].
 pub struct QpLevel<'a> {
+    /// The level's rows, scaled by √w.
     pub a: faer::MatRef<'a, f64>,
+    /// Their targets, scaled alike.
     pub b: &'a [f64],
     /// The rows the levels below keep: `a` itself, or fewer.
     pub kept: faer::MatRef<'a, f64>,
@@ -178,11 +206,14 @@ pub struct QpLevel<'a> {
 /// One priority level as configured: its tasks and, for weighted mode, its
 /// weight.
 pub struct LevelSpec {
+    /// The level's tasks, met together in least squares.
     pub tasks: Vec<Box<dyn Task>>,
+    /// The tasks' weight in weighted mode (ignored in strict mode).
     pub weight: f64,
 }
 
 impl LevelSpec {
+    /// A level of `tasks` with weight 1.
     pub fn new(tasks: Vec<Box<dyn Task>>) -> Self {
         Self { tasks, weight: 1.0 }
     }
@@ -268,6 +299,10 @@ fn level_qp(
     LevelQp::new(layout, own.row_weight, pattern, settings)
 }
 
+/// The QP resolver: joint velocities that meet the levels' tasks in
+/// priority order while every hard bound holds. Build it once (the
+/// factorisations and clarabel's patterns are made here), then call
+/// [`Resolver::step`] each control period; see the module docs.
 pub struct QpResolver {
     levels: Vec<Level>,
     frames: Vec<FrameId>,
@@ -416,6 +451,7 @@ impl QpResolver {
         self.hierarchy.face.clear(); // the last step's face was another problem's
     }
 
+    /// Lets joint `j` move again after [`lock`](Self::lock).
     pub fn unlock(&mut self, j: JointId) {
         self.locked[j] = false;
         self.hierarchy.face.clear();
@@ -452,10 +488,12 @@ impl QpResolver {
         self.hard.free.is_free(j)
     }
 
+    /// Which joints are held still, one flag per joint.
     pub fn locked(&self) -> &[bool] {
         &self.locked
     }
 
+    /// The settings it was built with.
     pub fn settings(&self) -> &QpSettings {
         &self.settings
     }

@@ -31,6 +31,7 @@ impl LevelOutcome {
     }
 }
 
+/// How one level was solved in the last step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LevelReport {
     /// |A θ̇ − b|∞ of the level's rows at the returned θ̇.
@@ -39,6 +40,7 @@ pub struct LevelReport {
     pub error: f64,
     /// Active-set iterations, or clarabel's.
     pub iterations: u32,
+    /// Which method answered, and whether the level was met.
     pub outcome: LevelOutcome,
     /// Time spent on the level's solve, µs.
     pub micros: f64,
@@ -54,7 +56,9 @@ pub struct ActiveClearance {
 /// A joint bound that the returned θ̇ sits on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ActiveBound {
+    /// The joint.
     pub joint: JointId,
+    /// Its upper bound (else its lower one).
     pub upper: bool,
 }
 
@@ -102,14 +106,18 @@ impl Conflicts {
 /// Everything a step found out beyond [`StepResult`](crate::StepResult).
 #[derive(Clone, Debug, Default)]
 pub struct QpReport {
+    /// One report per level, in priority order.
     pub levels: Vec<LevelReport>,
+    /// The joint bounds the returned θ̇ sits on.
     pub active: Vec<ActiveBound>,
+    /// The clearance dampers the returned θ̇ sits on.
     pub active_clearance: Vec<ActiveClearance>,
     /// The smallest distance between watched bodies this step (m; ∞ with none).
     pub min_clearance: f64,
     /// Pairs within influence that found no room among the dampers (see
     /// [`ClearanceSettings::max_dampers`](crate::geometry::ClearanceSettings::max_dampers)).
     pub dampers_dropped: usize,
+    /// Hard constraints that could not all hold together this step.
     pub conflicts: Conflicts,
     /// |A θ̇ − b|∞ of each task, levels in order and tasks in order within
     /// them (names in [`QpResolver::level_names`](super::QpResolver::level_names)).

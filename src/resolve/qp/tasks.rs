@@ -13,14 +13,19 @@ use crate::resolve::{reference_twist, Target};
 /// What a task may read in a step: kinematics at θ, and the dynamics when a
 /// task asked for them.
 pub struct TaskContext<'a> {
+    /// The robot.
     pub model: &'a Model,
+    /// Forward kinematics at θ: every joint's and frame's pose.
     pub kin: &'a KinData,
     /// Spatial Jacobian of the resolver's frame tasks, stacked (faer sparse).
     pub stacked: &'a StackedJacobian,
+    /// The configuration θ of this step.
     pub q: &'a [f64],
     /// Joint velocities of the previous step.
     pub qd_prev: &'a [f64],
+    /// The control period (s).
     pub dt: f64,
+    /// This step's targets (some frames may have none).
     pub targets: &'a [Target],
     /// M(θ), when some task needs dynamics.
     pub mass: &'a DMatrix<f64>,
@@ -35,7 +40,9 @@ pub struct TaskContext<'a> {
 /// What a task needs computed before it writes its rows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Needs {
+    /// M(θ) and h(θ, θ̇_prev) in [`TaskContext::mass`] and [`TaskContext::bias`].
     pub dynamics: bool,
+    /// The Cholesky factor of M in [`TaskContext::mass_factor`].
     pub mass_factor: bool,
 }
 
@@ -43,11 +50,14 @@ pub struct Needs {
 pub trait Task {
     /// A short name for reports: `E2`, `torque`, …
     fn name(&self) -> &str;
+    /// How many rows it writes every step (a fixed number: the QP's pattern
+    /// is made once).
     fn rows(&self, model: &Model) -> usize;
     /// Can entry (row, joint) be non-zero in any step? Fixes the QP's pattern.
     fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool;
     /// Writes the rows into `a` (rows × nq, zeroed) and `b`.
     fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]);
+    /// What the step must compute for it beyond kinematics. Default: nothing.
     fn needs(&self) -> Needs {
         Needs::default()
     }
@@ -72,7 +82,12 @@ pub enum FrameAxes {
     Full,
     /// Selected world axes of the frame origin's velocity (ṗ, feedback
     /// K(p_d − p)) and of its angular velocity (ω, feedback K·log(R_d Rᵀ)).
-    Axes { position: [bool; 3], orientation: [bool; 3] },
+    Axes {
+        /// Which of ṗ's x, y, z rows to track.
+        position: [bool; 3],
+        /// Which of ω's x, y, z rows to track.
+        orientation: [bool; 3],
+    },
 }
 
 /// Track a frame's target (pose and twist); inactive (zero rows) in a step
@@ -171,6 +186,7 @@ pub struct RelativeTask {
 }
 
 impl RelativeTask {
+    /// Tracks `frame`'s pose in `reference`'s with pose feedback `gain` (1/s).
     pub fn new(model: &Model, frame: FrameId, reference: FrameId, gain: f64) -> Self {
         let name = format!("{} in {}", model.frame(frame).name, model.frame(reference).name);
         let (on, on_ref) = (model.supports(frame), model.supports(reference));
@@ -225,7 +241,9 @@ impl Task for RelativeTask {
 
 /// θ̇ ≈ K (q_ref − q): hold or reach a posture.
 pub struct PostureTask {
+    /// The posture to reach, one value per joint (rad or m).
     pub q_ref: Vec<f64>,
+    /// K (1/s).
     pub gain: f64,
 }
 
@@ -234,10 +252,12 @@ pub struct PostureTask {
 pub struct StartPosture {
     q0: Vec<f64>,
     started: bool,
+    /// K (1/s).
     pub gain: f64,
 }
 
 impl StartPosture {
+    /// Holds the posture of the first step with gain K (1/s).
     pub fn new(model: &Model, gain: f64) -> Self {
         Self { q0: vec![0.0; model.nq()], started: false, gain }
     }
@@ -245,6 +265,7 @@ impl StartPosture {
 
 /// θ̇ ≈ −K (q − mid): move joints toward the middle of their ranges.
 pub struct JointCentering {
+    /// K (1/s).
     pub gain: f64,
 }
 
@@ -264,13 +285,16 @@ pub struct MinKineticEnergy;
 /// frames (the one nearest a singularity), so that one frame's gain cannot
 /// pay for another's loss.
 pub struct Manipulability {
+    /// The frames whose least manipulability is raised.
     pub frames: Vec<FrameId>,
+    /// K, the step along the gradient of log w.
     pub gain: f64,
     /// Scratch for one frame's gradient.
     grad: Vec<f64>,
 }
 
 impl Manipulability {
+    /// Raises the least manipulability of `frames` with gain `gain`.
     pub fn new(model: &Model, frames: Vec<FrameId>, gain: f64) -> Self {
         Self { frames, gain, grad: vec![0.0; model.nq()] }
     }
@@ -329,11 +353,13 @@ pub trait JointGoal {
 /// themselves. (The full form keeps all n rows, so nothing is left below
 /// it.) With g = 0 nothing is kept.
 pub struct Directional<G> {
+    /// The goal whose step g is asked for.
     pub goal: G,
     g: Vec<f64>,
 }
 
 impl<G: JointGoal> Directional<G> {
+    /// The directional form of `goal`.
     pub fn new(model: &Model, goal: G) -> Self {
         Self { goal, g: vec![0.0; model.nq()] }
     }
@@ -434,6 +460,7 @@ impl Manipulability {
 /// θ̇ ≈ K Σ ∇d_p · (d_i − d_p)/(d_i − d_s) over the pairs within influence:
 /// move away from what is near, beyond what the hard damper requires.
 pub struct ClearanceObjective {
+    /// K, the scale of the step away from near bodies.
     pub gain: f64,
 }
 
