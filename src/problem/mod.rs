@@ -574,6 +574,8 @@ struct Locator<'a> {
 }
 
 /// An error at byte `offset` of `src`, the text of `file`.
+// Used by the sweep reader, in the experiment layer.
+#[cfg_attr(not(feature = "experiment"), allow(dead_code))]
 pub(crate) fn error_at(file: &Path, src: &str, offset: usize, field: String, message: String) -> ProblemError {
     let at = Locator { file: file.display().to_string(), src };
     let (line, column) = at.line_col(offset);
