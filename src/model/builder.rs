@@ -18,24 +18,35 @@ pub enum Screw {
     Twist(Twist),
     /// A direction and, for a revolute joint, a point on the axis; the
     /// direction is normalised (a zero direction is refused).
-    Axis { axis: Vector3<f64>, point: Vector3<f64> },
+    Axis {
+        /// Direction of the axis in the space frame (any non-zero length).
+        axis: Vector3<f64>,
+        /// A point on the axis in the space frame (m); unused for a prismatic joint.
+        point: Vector3<f64>,
+    },
 }
 
 /// One joint as given to the builder.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointDef {
+    /// Joint name, unique in the model.
     pub name: String,
+    /// Revolute or prismatic.
     pub kind: JointKind,
     /// Name of the parent joint; `None` mounts the joint on the base.
     pub parent: Option<String>,
+    /// The joint's screw axis at the zero configuration.
     pub screw: Screw,
+    /// Position, velocity and acceleration limits.
     pub limits: Limits,
+    /// Inertia of the link the joint moves.
     pub inertia: Inertia,
 }
 
 /// One frame as given to the builder.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameDef {
+    /// Frame name, unique in the model.
     pub name: String,
     /// Name of the joint whose link carries the frame; `None` for the base.
     pub joint: Option<String>,
@@ -48,41 +59,148 @@ pub struct FrameDef {
 /// name alone, [`ModelError::field`] the field alone.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
+    /// Two joints have the same name.
     #[error("joint `{joint}`: the name is used twice")]
-    DuplicateJoint { joint: String },
+    DuplicateJoint {
+        /// The repeated joint name.
+        joint: String,
+    },
+    /// Two frames have the same name.
     #[error("frame `{frame}`: the name is used twice")]
-    DuplicateFrame { frame: String },
+    DuplicateFrame {
+        /// The repeated frame name.
+        frame: String,
+    },
+    /// A joint names a parent that is not a joint of the model.
     #[error("joint `{joint}`: unknown parent `{parent}`; joints are {known}")]
-    UnknownParent { joint: String, parent: String, known: String },
+    UnknownParent {
+        /// The joint at fault.
+        joint: String,
+        /// The parent name it gave.
+        parent: String,
+        /// The model's joint names, comma-separated.
+        known: String,
+    },
+    /// A joint's parent is listed after it; joints must come parent first.
     #[error("joint `{joint}`: its parent `{parent}` comes after it; list a parent before its children")]
-    ParentAfterChild { joint: String, parent: String },
+    ParentAfterChild {
+        /// The joint at fault.
+        joint: String,
+        /// Its parent, listed later.
+        parent: String,
+    },
+    /// A frame is mounted on a joint that is not in the model.
     #[error("frame `{frame}`: unknown joint `{parent}`; joints are {known}")]
-    UnknownFrameJoint { frame: String, parent: String, known: String },
+    UnknownFrameJoint {
+        /// The frame at fault.
+        frame: String,
+        /// The joint name it gave.
+        parent: String,
+        /// The model's joint names, comma-separated.
+        known: String,
+    },
+    /// A frame looked up by name (e.g. [`Model::find_frame`]) does not exist.
     #[error("unknown frame `{name}`; frames are {known}")]
-    UnknownFrame { name: String, known: String },
+    UnknownFrame {
+        /// The name asked for.
+        name: String,
+        /// The model's frame names, comma-separated.
+        known: String,
+    },
+    /// A screw value or a position limit is NaN or infinite (limits: NaN only;
+    /// infinite limits mean unlimited).
     #[error("joint `{joint}`: {field} has a non-finite value")]
-    NonFinite { joint: String, field: &'static str },
-    /// `field` is `axis` or `twist`, as the screw was given.
+    NonFinite {
+        /// The joint at fault.
+        joint: String,
+        /// `twist`, `axis`, `point`, `lower` or `upper`.
+        field: &'static str,
+    },
+    /// The screw axis has zero length (|axis|, |ω| of a revolute or |v| of a
+    /// prismatic twist below 1e-12).
     #[error("joint `{joint}`: zero axis")]
-    ZeroAxis { joint: String, field: &'static str },
+    ZeroAxis {
+        /// The joint at fault.
+        joint: String,
+        /// `axis` or `twist`, as the screw was given.
+        field: &'static str,
+    },
+    /// A given twist is not unit: |ω| ≠ 1 (revolute) or |v| ≠ 1 (prismatic),
+    /// beyond 1e-9.
     #[error("joint `{joint}`: {what} must have unit length, |{what}| = {norm}")]
-    NonUnit { joint: String, what: &'static str, norm: f64 },
+    NonUnit {
+        /// The joint at fault.
+        joint: String,
+        /// `ω` or `v`.
+        what: &'static str,
+        /// The norm found.
+        norm: f64,
+    },
+    /// A given revolute twist has non-zero pitch: |ω·v| > 1e-9.
     #[error("joint `{joint}`: a revolute twist needs v = −ω × q (zero pitch), but ω·v = {pitch}")]
-    Pitch { joint: String, pitch: f64 },
+    Pitch {
+        /// The joint at fault.
+        joint: String,
+        /// ω·v (m).
+        pitch: f64,
+    },
+    /// A given prismatic twist has a non-zero ω.
     #[error("joint `{joint}`: a prismatic twist has ω = 0, but |ω| = {norm}")]
-    PrismaticRotates { joint: String, norm: f64 },
+    PrismaticRotates {
+        /// The joint at fault.
+        joint: String,
+        /// |ω| found.
+        norm: f64,
+    },
+    /// The lower position limit exceeds the upper.
     #[error("joint `{joint}`: lower limit {lower} exceeds upper limit {upper}")]
-    LimitOrder { joint: String, lower: f64, upper: f64 },
+    LimitOrder {
+        /// The joint at fault.
+        joint: String,
+        /// Lower limit given (rad or m).
+        lower: f64,
+        /// Upper limit given (rad or m).
+        upper: f64,
+    },
+    /// A velocity or acceleration limit is not finite and positive.
     #[error("joint `{joint}`: {field} must be finite and positive, got {value}")]
-    NonPositive { joint: String, field: &'static str, value: f64 },
+    NonPositive {
+        /// The joint at fault.
+        joint: String,
+        /// `velocity` or `acceleration`.
+        field: &'static str,
+        /// The value given (rad/s, m/s, rad/s² or m/s²).
+        value: f64,
+    },
+    /// The link inertia is not that of a rigid body: negative or non-finite
+    /// mass, non-finite values, an asymmetric tensor or principal moments
+    /// that are negative or break the triangle inequality.
     #[error("joint `{joint}`: {reason}")]
-    BadInertia { joint: String, reason: String },
+    BadInertia {
+        /// The joint at fault.
+        joint: String,
+        /// What is wrong, in words.
+        reason: String,
+    },
+    /// A frame's rotation is not orthonormal with determinant 1 (tolerance 1e-9).
     #[error("frame `{frame}`: the rotation is not orthonormal with determinant 1")]
-    BadRotation { frame: String },
+    BadRotation {
+        /// The frame at fault.
+        frame: String,
+    },
+    /// A frame's position is NaN or infinite.
     #[error("frame `{frame}`: the position has a non-finite value")]
-    BadPosition { frame: String },
+    BadPosition {
+        /// The frame at fault.
+        frame: String,
+    },
+    /// The gravity vector is NaN or infinite.
     #[error("gravity {gravity:?} has a non-finite value")]
-    NonFiniteGravity { gravity: [f64; 3] },
+    NonFiniteGravity {
+        /// The gravity given, in the space frame (m/s²).
+        gravity: [f64; 3],
+    },
+    /// The builder was given no joints.
     #[error("the model has no joints")]
     Empty,
 }
@@ -185,6 +303,7 @@ pub struct ModelBuilder {
 }
 
 impl ModelBuilder {
+    /// An empty builder for a model called `name`, with zero gravity.
     pub fn new(name: impl Into<String>) -> Self {
         Self { name: name.into(), ..Self::default() }
     }
@@ -195,16 +314,20 @@ impl ModelBuilder {
         self
     }
 
+    /// Adds a joint; its parent, if any, must already have been added.
     pub fn joint(mut self, joint: JointDef) -> Self {
         self.joints.push(joint);
         self
     }
 
+    /// Adds a frame; it is checked against the joints only in [`build`](Self::build).
     pub fn frame(mut self, frame: FrameDef) -> Self {
         self.frames.push(frame);
         self
     }
 
+    /// Validates every joint and frame and makes the model; the first fault
+    /// found is returned as a [`ModelError`].
     pub fn build(self) -> Result<Model, ModelError> {
         if self.joints.is_empty() {
             return Err(ModelError::Empty);

@@ -22,14 +22,18 @@ pub type JointId = usize;
 /// Index of a frame in the model.
 pub type FrameId = usize;
 
+/// The kind of a 1-DoF joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum JointKind {
+    /// Rotation about the axis; the coordinate is an angle (rad).
     Revolute,
+    /// Translation along the axis; the coordinate is a length (m).
     Prismatic,
 }
 
 impl JointKind {
+    /// `"revolute"` or `"prismatic"`, as written in problem files.
     pub fn as_str(self) -> &'static str {
         match self {
             JointKind::Revolute => "revolute",
@@ -42,9 +46,13 @@ impl JointKind {
 /// acceleration limit (rad/s² or m/s²).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
+    /// Lower position limit (rad or m); may be −∞.
     pub lower: f64,
+    /// Upper position limit (rad or m); may be +∞.
     pub upper: f64,
+    /// Velocity limit, a bound on |q̇| (rad/s or m/s); finite and positive.
     pub velocity: f64,
+    /// Acceleration limit, a bound on |q̈| (rad/s² or m/s²); `None` for none.
     pub acceleration: Option<f64>,
 }
 
@@ -53,31 +61,42 @@ pub struct Limits {
 /// about the centre of mass (kg·m²).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inertia {
+    /// Mass (kg), non-negative.
     pub mass: f64,
+    /// Centre of mass in the space frame at the zero configuration (m).
     pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, axes of the space frame (kg·m²).
     pub rotational: Matrix3<f64>,
 }
 
 impl Inertia {
+    /// A massless link.
     pub fn zero() -> Self {
         Self { mass: 0.0, com: Vector3::zeros(), rotational: Matrix3::zeros() }
     }
 }
 
+/// A validated joint of a [`Model`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
+    /// Joint name, unique in the model.
     pub name: String,
+    /// Revolute or prismatic.
     pub kind: JointKind,
     /// The joint this one is mounted on; `None` for the base.
     pub parent: Option<JointId>,
     /// Unit twist (v, ω) in the space frame at the zero configuration.
     pub twist: Twist,
+    /// Position, velocity and acceleration limits.
     pub limits: Limits,
+    /// Inertia of the link the joint moves.
     pub inertia: Inertia,
 }
 
+/// A validated frame of a [`Model`], rigidly attached to one link.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
+    /// Frame name, unique in the model.
     pub name: String,
     /// The joint whose link carries the frame; `None` for a frame on the base.
     pub joint: Option<JointId>,
@@ -118,6 +137,7 @@ pub(crate) fn supports_of(joints: &[Joint], frames: &[Frame]) -> Vec<Vec<JointId
 }
 
 impl Model {
+    /// The model's name.
     pub fn name(&self) -> &str {
         &self.name
     }
@@ -127,22 +147,27 @@ impl Model {
         self.joints.len()
     }
 
+    /// All joints, parent before child, indexed by [`JointId`].
     pub fn joints(&self) -> &[Joint] {
         &self.joints
     }
 
+    /// The joint `id`; panics if out of range.
     pub fn joint(&self, id: JointId) -> &Joint {
         &self.joints[id]
     }
 
+    /// All frames, in the order given to the builder, indexed by [`FrameId`].
     pub fn frames(&self) -> &[Frame] {
         &self.frames
     }
 
+    /// The frame `id`; panics if out of range.
     pub fn frame(&self, id: FrameId) -> &Frame {
         &self.frames[id]
     }
 
+    /// Gravity acceleration in the space frame (m/s²); zero in orbit.
     pub fn gravity(&self) -> Vector3<f64> {
         self.gravity
     }
@@ -153,10 +178,12 @@ impl Model {
         &self.supports[frame]
     }
 
+    /// The joint called `name`, if any.
     pub fn joint_id(&self, name: &str) -> Option<JointId> {
         self.joints.iter().position(|j| j.name == name)
     }
 
+    /// The frame called `name`, if any.
     pub fn frame_id(&self, name: &str) -> Option<FrameId> {
         self.frames.iter().position(|f| f.name == name)
     }
@@ -167,6 +194,7 @@ impl Model {
             .ok_or_else(|| ModelError::UnknownFrame { name: name.to_string(), known: self.frame_names().join(", ") })
     }
 
+    /// The frame names, in [`FrameId`] order.
     pub fn frame_names(&self) -> Vec<&str> {
         self.frames.iter().map(|f| f.name.as_str()).collect()
     }

@@ -22,6 +22,7 @@ use crate::math::Se3;
 /// input model's.
 #[derive(Clone, Debug)]
 pub struct Rerooted {
+    /// The re-rooted model.
     pub model: Model,
     /// Per joint of the new model: the joint of the input model it is. A
     /// joint's coordinate has the same value in both models.
