@@ -17,7 +17,9 @@ pub type Twist = Vector6<f64>;
 /// A rigid transformation g = [R p; 0 1].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Se3 {
+    /// The rotation R, orthonormal with determinant 1.
     pub rotation: Matrix3<f64>,
+    /// The translation p (m).
     pub translation: Vector3<f64>,
 }
 
@@ -28,14 +30,17 @@ impl Default for Se3 {
 }
 
 impl Se3 {
+    /// The identity pose.
     pub fn identity() -> Self {
         Self { rotation: Matrix3::identity(), translation: Vector3::zeros() }
     }
 
+    /// The pose [R p; 0 1]; R is not checked.
     pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Self {
         Self { rotation, translation }
     }
 
+    /// A pure translation by p (m).
     pub fn from_translation(translation: Vector3<f64>) -> Self {
         Self { rotation: Matrix3::identity(), translation }
     }
@@ -45,6 +50,7 @@ impl Se3 {
         Self { rotation: m.fixed_view::<3, 3>(0, 0).into_owned(), translation: m.fixed_view::<3, 1>(0, 3).into_owned() }
     }
 
+    /// The homogeneous 4×4 matrix [R p; 0 1].
     pub fn to_matrix(&self) -> Matrix4<f64> {
         let mut m = Matrix4::identity();
         m.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rotation);
@@ -52,6 +58,7 @@ impl Se3 {
         m
     }
 
+    /// g⁻¹ = [Rᵀ −Rᵀp; 0 1].
     pub fn inverse(&self) -> Self {
         let rt = self.rotation.transpose();
         Self { rotation: rt, translation: -(rt * self.translation) }

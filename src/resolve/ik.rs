@@ -15,12 +15,16 @@ use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::{so3, Se3};
 use crate::model::{FrameId, Model};
 
+/// A pose one frame should reach.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseTarget {
+    /// The frame to place.
     pub frame: FrameId,
+    /// Its desired pose in the space frame.
     pub pose: Se3,
 }
 
+/// Settings of [`solve_pose`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IkSettings {
     /// Iteration budget. Default 500.
@@ -42,18 +46,22 @@ impl Default for IkSettings {
     }
 }
 
+/// How [`solve_pose`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum IkStatus {
+    /// Every target is met within [`IkSettings::tolerance`].
     Converged,
     /// No step lowers the error any more: the pose is out of reach from this
     /// seed (unreachable, or blocked by the joint limits).
     Stalled,
+    /// The iteration budget ran out before convergence (of the best attempt).
     MaxIterations,
     /// The seed or a target was not finite, or the seed had the wrong length.
     InvalidInput,
 }
 
 impl IkStatus {
+    /// `"converged"`, `"stalled"`, `"max_iterations"` or `"invalid_input"`.
     pub fn as_str(self) -> &'static str {
         match self {
             IkStatus::Converged => "converged",
@@ -64,12 +72,17 @@ impl IkStatus {
     }
 }
 
+/// The result of [`solve_pose`]: the best attempt over the restarts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IkSolution {
+    /// Joint positions (rad, m), within the limits; the seed as given on
+    /// invalid input.
     pub q: Vec<f64>,
+    /// How the solve ended.
     pub status: IkStatus,
     /// The largest position (m) or orientation (rad) error over the targets.
     pub residual: f64,
+    /// Iterations summed over the first solve and every restart.
     pub iterations: usize,
 }
 

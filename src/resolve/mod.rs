@@ -39,6 +39,7 @@ pub struct State {
 }
 
 impl State {
+    /// The robot at `q`, at rest (q̇ = 0).
     pub fn at_rest(q: Vec<f64>) -> Self {
         let n = q.len();
         Self { q, qd: vec![0.0; n] }
@@ -49,44 +50,60 @@ impl State {
 /// optionally, the pose it should have, for closed-loop correction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Target {
+    /// The task frame the target is for.
     pub frame: FrameId,
+    /// Desired spatial twist (v, ω) of the frame, ġ g⁻¹ in the space frame (m/s, rad/s).
     pub twist: Twist,
+    /// Desired pose of the frame in the space frame now, if the resolver
+    /// should correct drift towards it (closed-loop IK).
     pub pose: Option<Se3>,
 }
 
 /// Why a step returned zero velocity instead of a solution.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Failure {
+    /// The step length `dt` (s) is not finite and positive.
     NonPositiveDt(f64),
     /// q or q̇ does not have one entry per joint.
     StateLength {
+        /// Length of q given.
         q: usize,
+        /// Length of q̇ given.
         qd: usize,
+        /// Number of joints of the model.
         joints: usize,
     },
     /// Two targets for the same frame in one step.
     DuplicateTarget {
+        /// The frame targeted twice.
         frame: FrameId,
     },
+    /// q or q̇ has a NaN or infinite entry.
     NonFiniteState,
+    /// A target's twist or pose has a NaN or infinite entry.
     NonFiniteTarget {
+        /// The frame of that target.
         frame: FrameId,
     },
     /// A target names a frame the resolver was not set up for.
     UnknownTarget {
+        /// The frame named.
         frame: FrameId,
     },
     /// The resolver needs the target pose of this frame.
     MissingPose {
+        /// The frame whose target has no pose.
         frame: FrameId,
     },
     /// The wrist of this frame is at (or within tolerance of) its singularity:
     /// the first and last wrist axes line up.
     WristSingular {
+        /// The frame the wrist carries.
         frame: FrameId,
     },
     /// No wrist angles give the target orientation (non-orthogonal wrist).
     WristUnreachable {
+        /// The frame the wrist carries.
         frame: FrameId,
     },
     /// The SVD did not converge or the result was not finite.
@@ -100,7 +117,12 @@ pub enum Failure {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shortfall {
     /// Its rows lost rank (a singularity): `rank` of `rows`.
-    Rank { rank: usize, rows: usize },
+    Rank {
+        /// Numerical rank of the level's rows.
+        rank: usize,
+        /// Number of rows of the level.
+        rows: usize,
+    },
     /// The hard limits keep it from being met.
     Limits,
     /// The hard constraints could not all hold: acceleration bounds gave
@@ -123,12 +145,20 @@ pub enum Status {
     /// The best that could be done: the tasks of `level` (0 is the first)
     /// were not met, or not solved, for the reason `cause`; `residual` is
     /// their |A θ̇ − b|∞.
-    Degraded { level: usize, residual: f64, cause: Shortfall },
+    Degraded {
+        /// The first level not met (0 is the first).
+        level: usize,
+        /// |A θ̇ − b|∞ of that level (m/s, rad/s, as its rows).
+        residual: f64,
+        /// Why it was not met.
+        cause: Shortfall,
+    },
     /// No solution; `qd` is zero.
     Failed(Failure),
 }
 
 impl Status {
+    /// `"solved"`, `"degraded"` or `"failed"`.
     pub fn as_str(&self) -> &'static str {
         match self {
             Status::Solved => "solved",
@@ -137,6 +167,7 @@ impl Status {
         }
     }
 
+    /// Is this [`Status::Solved`]?
     pub fn is_solved(&self) -> bool {
         matches!(self, Status::Solved)
     }
@@ -249,13 +280,19 @@ pub struct StepInfo {
 /// velocity residual |J θ̇ − ẋ|∞ of the first level.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepResult {
+    /// Joint velocities for the step (rad/s, m/s), in joint order; zero on failure.
     pub qd: Vec<f64>,
+    /// Solved, degraded or failed, and why.
     pub status: Status,
+    /// |J θ̇ − ẋ|∞ of the first level (m/s, rad/s); +∞ on failure.
     pub residual: f64,
+    /// Iterations and solver used.
     pub info: StepInfo,
 }
 
 impl StepResult {
+    /// A solved result with zero velocity for `nq` joints, the buffer a
+    /// resolver fills each step.
     pub fn new(nq: usize) -> Self {
         Self { qd: vec![0.0; nq], status: Status::Solved, residual: 0.0, info: StepInfo::default() }
     }
@@ -295,12 +332,20 @@ pub trait Resolver {
 /// Why a resolver could not be built or changed.
 #[derive(Debug, Error)]
 pub enum ResolverError {
+    /// The QP resolver's settings or tasks were refused.
     #[error(transparent)]
     Qp(#[from] QpError),
+    /// A frame's last three joints are not a spherical wrist.
     #[error(transparent)]
     NotAWrist(#[from] NotAWrist),
+    /// The resolver cannot do what was asked.
     #[error("the {resolver} resolver cannot {what}; the QP resolver can")]
-    Unsupported { resolver: &'static str, what: &'static str },
+    Unsupported {
+        /// The resolver's [`Resolver::name`].
+        resolver: &'static str,
+        /// What was asked, in words (`lock a joint`, …).
+        what: &'static str,
+    },
 }
 
 /// Checks the inputs every resolver needs; `frames` are its task frames.

@@ -4,6 +4,7 @@
 use crate::kinematics::{manipulability_gradient_into, KinData};
 use crate::model::{FrameId, Model};
 
+/// The null-space term z of the pseudo-inverse resolvers.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum NullSpace {
     /// z = 0: the minimum-norm solution.
@@ -11,9 +12,15 @@ pub enum NullSpace {
     Zero,
     /// z = −k ∂/∂θ Σ ((θ − mid)/range)²: drift toward the middle of each
     /// joint's range (joints with an unbounded side are left alone).
-    JointCentering { gain: f64 },
+    JointCentering {
+        /// The gain k.
+        gain: f64,
+    },
     /// z = k ∂/∂θ Σ w_f: raise the manipulability of every task frame.
-    Manipulability { gain: f64 },
+    Manipulability {
+        /// The gain k.
+        gain: f64,
+    },
 }
 
 impl NullSpace {

@@ -29,9 +29,13 @@ impl Default for PinvSettings {
 /// What a solve found out about A.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PinvInfo {
+    /// Number of singular values kept (above `rcond · σ_max`).
     pub rank: usize,
+    /// Number of rows of A.
     pub rows: usize,
+    /// Smallest singular value kept; 0 when none is.
     pub sigma_min: f64,
+    /// Largest singular value of A.
     pub sigma_max: f64,
 }
 

@@ -21,6 +21,8 @@ pub enum WristError {
     Unreachable,
 }
 
+/// The closed-form inverse of a spherical wrist's rotation: unit axes
+/// ω₁, ω₂, ω₃ at the zero angles.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SphericalWrist {
     axes: [Vector3<f64>; 3],
@@ -42,6 +44,7 @@ impl SphericalWrist {
         Some(Self { axes, singular_tol: 1e-6 })
     }
 
+    /// The unit axes ω₁, ω₂, ω₃ at the zero angles.
     pub fn axes(&self) -> &[Vector3<f64>; 3] {
         &self.axes
     }

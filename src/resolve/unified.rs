@@ -8,12 +8,15 @@ use super::{check_inputs, reference_twist, NullSpace, PinvSettings, Resolver, St
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::{FrameId, Model};
 
+/// Settings of [`Unified`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UnifiedSettings {
+    /// Pseudo-inverse of the stacked Jacobian.
     pub pinv: PinvSettings,
     /// Pose feedback gain K (1/s) of V_ref = V_d + K·log(g_d g⁻¹), used when a
     /// target has a pose. Default 10.
     pub gain: f64,
+    /// The null-space term z. Default none (minimum norm).
     pub null_space: NullSpace,
     /// A step counts as solved when |J θ̇ − ẋ|∞ ≤ tolerance · max(1, |ẋ|∞).
     /// Default 1e-9.
@@ -26,6 +29,8 @@ impl Default for UnifiedSettings {
     }
 }
 
+/// The unified resolver (Eq. 7): one pseudo-inverse of the stacked 6-row
+/// spatial Jacobians of all targeted frames.
 pub struct Unified {
     frames: Vec<FrameId>,
     settings: UnifiedSettings,
@@ -53,6 +58,7 @@ impl Unified {
         }
     }
 
+    /// The settings it was built with.
     pub fn settings(&self) -> &UnifiedSettings {
         &self.settings
     }

@@ -18,8 +18,10 @@ use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::Se3;
 use crate::model::{FrameId, JointId, JointKind, Model};
 
+/// Settings of [`WristPartitioned`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WristSettings {
+    /// Pseudo-inverse of the stacked wrist-centre Jacobian.
     pub pinv: PinvSettings,
     /// Wrist-centre position feedback gain K (1/s). Default 10.
     pub gain: f64,
@@ -50,6 +52,9 @@ struct Branch {
     solver: SphericalWrist,
 }
 
+/// The wrist-partitioned resolver (Eqs. 8–15): the non-wrist joints move
+/// each wrist centre by pseudo-inverse, then each wrist's three angles are
+/// solved in closed form. Every target needs a pose.
 pub struct WristPartitioned {
     branches: Vec<Branch>,
     frames: Vec<FrameId>,
@@ -109,16 +114,42 @@ impl WristPartitioned {
 /// Why a frame's branch does not end in a spherical wrist.
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum NotAWrist {
+    /// Fewer than three joints lie between the base and the frame.
     #[error("frame `{frame}`: fewer than three joints support it, so it has no wrist")]
-    TooFewJoints { frame: String },
+    TooFewJoints {
+        /// The frame at fault.
+        frame: String,
+    },
+    /// One of the last three joints is prismatic.
     #[error("frame `{frame}`: wrist joint `{joint}` is not revolute")]
-    NotRevolute { frame: String, joint: String },
+    NotRevolute {
+        /// The frame at fault.
+        frame: String,
+        /// The prismatic joint.
+        joint: String,
+    },
+    /// The three wrist axes are all parallel, so they have no common point.
     #[error("frame `{frame}`: the wrist axes are parallel")]
-    ParallelAxes { frame: String },
+    ParallelAxes {
+        /// The frame at fault.
+        frame: String,
+    },
+    /// The three axes do not meet in one point (tolerance 1e-9 m).
     #[error("frame `{frame}`: the last three axes do not meet in one point (axis of `{joint}` is {offset:.3e} m off)")]
-    AxesApart { frame: String, joint: String, offset: f64 },
+    AxesApart {
+        /// The frame at fault.
+        frame: String,
+        /// The wrist joint whose axis misses the point nearest all three.
+        joint: String,
+        /// Distance of that axis from the point (m).
+        offset: f64,
+    },
+    /// Two consecutive wrist axes are parallel.
     #[error("frame `{frame}`: adjacent wrist axes are parallel, not a spherical wrist")]
-    AdjacentParallel { frame: String },
+    AdjacentParallel {
+        /// The frame at fault.
+        frame: String,
+    },
 }
 
 fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, NotAWrist> {
