@@ -74,6 +74,7 @@ pub struct DynData {
 }
 
 impl DynData {
+    /// A workspace sized for `model`.
     pub fn new(model: &Model) -> Self {
         let n = model.nq();
         Self {

@@ -10,7 +10,9 @@ use super::shape::Shape;
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
+    /// The lowest corner (m).
     pub min: Vector3<f64>,
+    /// The highest corner (m).
     pub max: Vector3<f64>,
 }
 
@@ -34,6 +36,7 @@ impl Aabb {
         }
     }
 
+    /// The smallest box that holds both.
     pub fn union(&self, other: &Aabb) -> Aabb {
         Aabb { min: self.min.inf(&other.min), max: self.max.sup(&other.max) }
     }
@@ -85,10 +88,12 @@ impl Bvh {
         bvh
     }
 
+    /// The number of shapes.
     pub fn len(&self) -> usize {
         self.boxes.len()
     }
 
+    /// Does it hold no shapes?
     pub fn is_empty(&self) -> bool {
         self.boxes.is_empty()
     }

@@ -43,8 +43,11 @@ impl Default for ClearanceSettings {
 /// frame) or, with no joint, a fixed obstacle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {
+    /// Body name, used in pair names and reports.
     pub name: String,
+    /// The joint whose link carries the body; `None` for a fixed obstacle.
     pub joint: Option<JointId>,
+    /// The shape in the space frame (for a link, at the zero configuration).
     pub shape: Shape,
 }
 
@@ -53,6 +56,7 @@ pub struct Body {
 pub struct World {
     /// Link shapes (joint set) and obstacles (no joint).
     pub bodies: Vec<Body>,
+    /// The velocity-damper settings.
     pub settings: ClearanceSettings,
 }
 
@@ -61,6 +65,7 @@ pub struct World {
 pub struct Near {
     /// The pair (see [`Clearance::pair_names`]).
     pub pair: usize,
+    /// Distance, witness points and normal of the pair this step.
     pub proximity: Proximity,
 }
 
@@ -91,6 +96,9 @@ pub struct Clearance {
 }
 
 impl Clearance {
+    /// Sets up the watched pairs of `world` for `model`: link–link pairs of
+    /// different branches and link–obstacle pairs, leaving out those closer
+    /// than d_s at the zero configuration (parts that touch by design).
     pub fn new(model: &Model, world: World) -> Self {
         let (links, obstacles): (Vec<usize>, Vec<usize>) =
             (0..world.bodies.len()).partition(|&i| world.bodies[i].joint.is_some());
@@ -138,6 +146,7 @@ impl Clearance {
         self.link_pairs.len() + self.links.len() * self.obstacles.len() - self.touching.len()
     }
 
+    /// Are no pairs watched?
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -147,6 +156,7 @@ impl Clearance {
         self.gradient.nrows()
     }
 
+    /// The damper settings.
     pub fn settings(&self) -> &ClearanceSettings {
         &self.world.settings
     }

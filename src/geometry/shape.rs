@@ -10,20 +10,28 @@ use crate::math::Se3;
 /// radii and half extents are non-negative and `pose.rotation` is a rotation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {
+    /// The points within `radius` of `center`.
     Sphere {
+        /// Centre (m).
         center: Vector3<f64>,
+        /// Radius (m).
         radius: f64,
     },
     /// The points within `radius` of the segment from `a` to `b`.
     Capsule {
+        /// One end of the axis segment (m).
         a: Vector3<f64>,
+        /// The other end of the axis segment (m).
         b: Vector3<f64>,
+        /// Radius (m).
         radius: f64,
     },
     /// The box [−h, h] (h = `half_extents`) in the frame `pose`, so centred at
     /// `pose.translation`.
     Box {
+        /// Pose of the box's own frame: centre and axes.
         pose: Se3,
+        /// Half the side lengths along the box's axes (m).
         half_extents: Vector3<f64>,
     },
 }

@@ -17,6 +17,7 @@ pub struct KinData {
 }
 
 impl KinData {
+    /// A workspace sized for `model`, holding the zero configuration.
     pub fn new(model: &Model) -> Self {
         Self {
             joint_prefix: vec![Se3::identity(); model.nq()],

@@ -10,6 +10,8 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use super::KinData;
 use crate::model::{FrameId, Model};
 
+/// The 6k × nq stacked spatial Jacobian of k frames, rows (v, ω) per frame,
+/// in its fixed sparse pattern.
 #[derive(Clone, Debug)]
 pub struct StackedJacobian {
     frames: Vec<FrameId>,
@@ -38,6 +40,7 @@ impl StackedJacobian {
         Self { frames: frames.to_vec(), blocks, matrix: SparseColMat::new(symbolic, vec![0.0; nnz]) }
     }
 
+    /// The frames, in block order.
     pub fn frames(&self) -> &[FrameId] {
         &self.frames
     }
@@ -56,6 +59,7 @@ impl StackedJacobian {
         }
     }
 
+    /// The matrix with the values of the last [`update`](Self::update).
     pub fn matrix(&self) -> &SparseColMat<usize, f64> {
         &self.matrix
     }

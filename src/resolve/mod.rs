@@ -332,7 +332,7 @@ pub trait Resolver {
 /// Why a resolver could not be built or changed.
 #[derive(Debug, Error)]
 pub enum ResolverError {
-    /// The QP resolver's settings or tasks were refused.
+    /// A QP resolver could not be built or changed.
     #[error(transparent)]
     Qp(#[from] QpError),
     /// A frame's last three joints are not a spherical wrist.

@@ -23,8 +23,11 @@ use crate::model::{FrameId, JointId};
 /// A joint's actuator failing at time `at` (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fault {
+    /// The joint whose actuator fails.
     pub joint: JointId,
+    /// Time of the failure (s).
     pub at: f64,
+    /// Locked or limp.
     pub mode: FaultMode,
 }
 
@@ -34,16 +37,22 @@ pub enum FaultMode {
     /// It brakes and holds the joint still.
     Lock,
     /// It goes limp: no torque but viscous `damping` acts on the joint.
-    Free { damping: f64 },
+    Free {
+        /// Viscous damping on the joint (N·m·s/rad or N·s/m).
+        damping: f64,
+    },
 }
 
 /// A scenario ready to run: the period and each frame's trajectory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
+    /// Control period (s).
     pub dt: f64,
+    /// Per tracked frame: its trajectory, time 0 at the scenario's start.
     pub trajectories: Vec<(FrameId, Trajectory)>,
-    /// In time order.
+    /// Actuator faults, in time order.
     pub faults: Vec<Fault>,
+    /// Frames held rigidly by others.
     pub grasps: Vec<Grasp>,
     /// Base switches, in time order (empty: the base never changes).
     pub switches: Vec<Switch>,
@@ -53,8 +62,11 @@ pub struct Scenario {
 /// `relative` (from their start poses).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Grasp {
+    /// The frame carried.
     pub frame: FrameId,
+    /// The frame that carries it.
     pub carrier: FrameId,
+    /// Pose of `frame` in `carrier`'s frame, g_carrier⁻¹ g_frame at the start.
     pub relative: Se3,
 }
 

@@ -13,7 +13,9 @@ pub type SegmentSpec = (Motion, f64, TimeScaling);
 /// the switch.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Switch {
+    /// Time of the switch (s).
     pub at: f64,
+    /// The frame whose link becomes the base.
     pub base: FrameId,
     /// Per tracked frame: its segments (motion, duration in s, scaling).
     pub frames: Vec<(FrameId, Vec<SegmentSpec>)>,

@@ -12,15 +12,37 @@ pub enum Motion {
     /// Stay put.
     Hold,
     /// Translate by `by` (m, space frame), orientation fixed.
-    Line { by: Vector3<f64> },
+    Line {
+        /// Displacement in the space frame (m).
+        by: Vector3<f64>,
+    },
     /// Turn by `angle` (rad) about the axis through `point` along `axis`
     /// (unit), the frame riding along, as a door handle about its hinge.
-    Arc { point: Vector3<f64>, axis: Vector3<f64>, angle: f64 },
+    Arc {
+        /// A point on the axis, in the space frame (m).
+        point: Vector3<f64>,
+        /// Axis direction in the space frame (normalised when used).
+        axis: Vector3<f64>,
+        /// Rotation angle (rad), right-handed about `axis`.
+        angle: f64,
+    },
     /// Turn by `angle` about the axis through `point` along `axis` while
     /// advancing `distance` (m) along it, as when drawing out a bolt.
-    Screw { point: Vector3<f64>, axis: Vector3<f64>, angle: f64, distance: f64 },
+    Screw {
+        /// A point on the axis, in the space frame (m).
+        point: Vector3<f64>,
+        /// Axis direction in the space frame (normalised when used).
+        axis: Vector3<f64>,
+        /// Rotation angle (rad), right-handed about `axis`.
+        angle: f64,
+        /// Advance along `axis` (m).
+        distance: f64,
+    },
     /// Move to the pose `to` along the constant screw between the poses.
-    To { to: Se3 },
+    To {
+        /// The pose to reach, in the space frame.
+        to: Se3,
+    },
 }
 
 impl Motion {
@@ -45,14 +67,21 @@ impl Motion {
 /// One timed segment of a frame's trajectory.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
+    /// Time the segment starts (s), from the trajectory's time 0.
     pub start_time: f64,
+    /// Duration (s), finite and positive.
     pub duration: f64,
+    /// Pose at the start, in the space frame.
     pub start: Se3,
+    /// The spatial screw ξ = (v, ω) swept over the whole segment:
+    /// g(t) = exp(ξ̂ s(t)) g_start (m, rad).
     pub screw: Twist,
+    /// The time scaling s(t).
     pub scaling: TimeScaling,
 }
 
 impl Segment {
+    /// Time the segment ends (s).
     pub fn end_time(&self) -> f64 {
         self.start_time + self.duration
     }
@@ -63,6 +92,7 @@ impl Segment {
         (Se3::exp(&(self.screw * s)) * self.start, self.screw * ds, self.screw * dds)
     }
 
+    /// Pose at the end, exp(ξ̂) g_start.
     pub fn end(&self) -> Se3 {
         Se3::exp(&self.screw) * self.start
     }
@@ -79,8 +109,11 @@ pub struct Trajectory {
 /// Why a segment cannot be appended.
 #[derive(Clone, Copy, Debug, PartialEq, Error)]
 pub enum SegmentError {
+    /// The duration (s) is not finite and positive.
     #[error("a segment's duration must be finite and positive, got {0}")]
     Duration(f64),
+    /// The motion's screw from the start pose is not finite (a NaN or
+    /// infinite value, or a zero axis).
     #[error("the motion has a non-finite value")]
     NotFinite,
 }
@@ -107,6 +140,7 @@ impl Trajectory {
         Ok(self)
     }
 
+    /// The segments, in time order.
     pub fn segments(&self) -> &[Segment] {
         &self.segments
     }
@@ -116,6 +150,7 @@ impl Trajectory {
         self.segments.last().map_or(0.0, Segment::end_time)
     }
 
+    /// Pose after the last segment (the start pose if there is none).
     pub fn end_pose(&self) -> Se3 {
         self.segments.last().map_or(self.start, Segment::end)
     }

@@ -1,5 +1,6 @@
 //! Time scalings s(τ) from 0 to 1 over a duration T.
 
+/// How a segment's progress s runs from 0 to 1 over its duration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum TimeScaling {
