@@ -107,8 +107,8 @@ pub enum ModelError {
         /// The model's frame names, comma-separated.
         known: String,
     },
-    /// A screw value or a position limit is NaN or infinite (limits: NaN only;
-    /// infinite limits mean unlimited).
+    /// A screw value is NaN or infinite, or a position limit is NaN
+    /// (an infinite limit is allowed: that side is unbounded).
     #[error("joint `{joint}`: {field} has a non-finite value")]
     NonFinite {
         /// The joint at fault.

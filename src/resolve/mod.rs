@@ -148,7 +148,7 @@ pub enum Status {
     Degraded {
         /// The first level not met (0 is the first).
         level: usize,
-        /// |A θ̇ − b|∞ of that level (m/s, rad/s, as its rows).
+        /// |A θ̇ − b|∞ of that level, in the units of its rows.
         residual: f64,
         /// Why it was not met.
         cause: Shortfall,
@@ -335,7 +335,7 @@ pub enum ResolverError {
     /// A QP resolver could not be built or changed.
     #[error(transparent)]
     Qp(#[from] QpError),
-    /// A frame's last three joints are not a spherical wrist.
+    /// A task frame's branch does not end in a spherical wrist.
     #[error(transparent)]
     NotAWrist(#[from] NotAWrist),
     /// The resolver cannot do what was asked.

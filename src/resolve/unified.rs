@@ -16,7 +16,7 @@ pub struct UnifiedSettings {
     /// Pose feedback gain K (1/s) of V_ref = V_d + K·log(g_d g⁻¹), used when a
     /// target has a pose. Default 10.
     pub gain: f64,
-    /// The null-space term z. Default none (minimum norm).
+    /// The null-space term z. Default `NullSpace::Zero` (minimum norm).
     pub null_space: NullSpace,
     /// A step counts as solved when |J θ̇ − ẋ|∞ ≤ tolerance · max(1, |ẋ|∞).
     /// Default 1e-9.

@@ -48,7 +48,7 @@ pub enum FaultMode {
 pub struct Scenario {
     /// Control period (s).
     pub dt: f64,
-    /// Per tracked frame: its trajectory, time 0 at the scenario's start.
+    /// Per frame tracked from the start: its trajectory, time 0 at the start.
     pub trajectories: Vec<(FrameId, Trajectory)>,
     /// Actuator faults, in time order.
     pub faults: Vec<Fault>,
