@@ -323,6 +323,20 @@ fn position_ik_reports_an_unreachable_pose() {
     assert_eq!(solve_pose(&p.model, &[nan], &[0.0; 16], &settings).status, IkStatus::InvalidInput);
 }
 
+/// A frame the model does not have, or one frame twice, is bad input: a
+/// status, not a panic.
+#[test]
+fn position_ik_refuses_an_unknown_or_repeated_frame() {
+    let p = seed_problem();
+    let e2 = p.model.frame_id("E2").unwrap();
+    let at = |frame| PoseTarget { frame, pose: Se3::from_translation(Vector3::new(0.0, 0.5, 1.5)) };
+    let settings = IkSettings::default();
+    let unknown = solve_pose(&p.model, &[at(p.model.frames().len())], &[0.0; 16], &settings);
+    assert_eq!((unknown.status, unknown.q.as_slice()), (IkStatus::InvalidInput, &[0.0; 16][..]));
+    assert_eq!(solve_pose(&p.model, &[at(e2), at(e2)], &[0.0; 16], &settings).status, IkStatus::InvalidInput);
+    assert_ne!(solve_pose(&p.model, &[at(e2)], &[0.0; 16], &settings).status, IkStatus::InvalidInput);
+}
+
 #[test]
 fn a_status_names_its_frame_even_where_one_name_is_a_prefix_of_another_index() {
     // Thirteen frames f0 … f12 on one joint: frame #12 must not be read as

@@ -56,7 +56,8 @@ pub enum IkStatus {
     Stalled,
     /// The iteration budget ran out before convergence (of the best attempt).
     MaxIterations,
-    /// The seed or a target was not finite, or the seed had the wrong length.
+    /// The seed or a target was not finite, the seed had the wrong length,
+    /// or a target named a frame the model does not have or one frame twice.
     InvalidInput,
 }
 
@@ -91,7 +92,12 @@ pub struct IkSolution {
 pub fn solve_pose(model: &Model, targets: &[PoseTarget], seed: &[f64], settings: &IkSettings) -> IkSolution {
     let n = model.nq();
     let finite = |g: &Se3| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite());
-    if seed.len() != n || !seed.iter().all(|x| x.is_finite()) || !targets.iter().all(|t| finite(&t.pose)) {
+    let frames_ok = targets
+        .iter()
+        .enumerate()
+        .all(|(i, t)| t.frame < model.frames().len() && targets[..i].iter().all(|u| u.frame != t.frame));
+    if seed.len() != n || !seed.iter().all(|x| x.is_finite()) || !targets.iter().all(|t| finite(&t.pose)) || !frames_ok
+    {
         return IkSolution { q: seed.to_vec(), status: IkStatus::InvalidInput, residual: f64::INFINITY, iterations: 0 };
     }
     let mut best = solve_from(model, targets, seed, settings);
