@@ -79,14 +79,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ];
         // The result borrows the resolver: copy what outlives the next call.
         let result = qp.step(model, &state, &targets, dt);
-        let status = result.status.clone();
+        let status = result.status;
         // Within influence (12 cm) the dampers cap the speed toward the ball,
         // so the tool lags its target and level 1 is Degraded by the hard
         // constraints (Limits: the box and the dampers), until it is past.
         match status {
             Status::Solved => {}
             Status::Degraded { level: 0, cause: Shortfall::Limits, .. } => degraded += 1,
-            ref other => panic!("step {k}: {other:?}"),
+            other => panic!("step {k}: {other:?}"),
         }
         for (q, v) in state.q.iter_mut().zip(&result.qd) {
             *q += v * dt;
