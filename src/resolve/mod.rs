@@ -140,7 +140,10 @@ pub enum Shortfall {
 /// The outcome of a step, never to be ignored.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Status {
-    /// Every task velocity met to tolerance, every level solved.
+    /// The tasks that must be met are, to tolerance, and every level is
+    /// solved. For the QP these are level 1's tasks: the levels below are
+    /// optimised as far as level 1 leaves room, not required (their
+    /// residuals are in `QpReport::task_residuals`).
     Solved,
     /// The best that could be done: the tasks of `level` (0 is the first)
     /// were not met, or not solved, for the reason `cause`; `residual` is
