@@ -4,8 +4,8 @@
 //!
 //! Run: `cargo run --release --example custom_task`
 
-use faer::MatMut; // the Task trait writes into faer matrices: your crate needs faer too
-use nalgebra::Vector3;
+use trident::faer::MatMut; // the Task trait writes into faer matrices, re-exported
+use trident::nalgebra::Vector3;
 use trident::resolve::qp::{FrameAxes, FrameTask, MinVelocity, Task, TaskContext};
 use trident::{
     forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointKind, KinData, LevelSpec, Limits, Model,

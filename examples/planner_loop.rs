@@ -3,7 +3,7 @@
 //!
 //! Run: `cargo run --release --example planner_loop`
 
-use nalgebra::Vector3;
+use trident::nalgebra::Vector3;
 use trident::resolve::qp::{FrameAxes, FrameTask, MinTorque, Task};
 use trident::{
     forward_kinematics, load_problem, solve_pose, IkSettings, IkStatus, KinData, LevelSpec, QpResolver, QpSettings,

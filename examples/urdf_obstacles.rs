@@ -5,8 +5,8 @@
 //!
 //! Run: `cargo run --release --example urdf_obstacles`
 
-use nalgebra::Vector3;
 use trident::geometry::{Clearance, Shape};
+use trident::nalgebra::Vector3;
 use trident::resolve::qp::{FrameAxes, FrameTask, MinVelocity, Task};
 use trident::{
     forward_kinematics, load_urdf, Body, ClearanceSettings, KinData, LevelSpec, QpResolver, QpSettings, Resolver,

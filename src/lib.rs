@@ -13,6 +13,12 @@ pub mod problem;
 pub mod resolve;
 pub mod scenario;
 
+// The linear-algebra crates of the public API (poses are nalgebra's, tasks
+// write into faer matrices): a user's crate needs neither as a dependency of
+// its own pinned to the same versions.
+pub use faer;
+pub use nalgebra;
+
 pub use error::Error;
 pub use geometry::{Body, ClearanceSettings, World};
 pub use kinematics::{forward_kinematics, KinData, StackedJacobian};

@@ -22,7 +22,6 @@ publish = false
 
 [dependencies]
 trident = { package = "trident-ik", path = "$repo", default-features = false }
-nalgebra = "0.35"
 
 [workspace]
 TOML
