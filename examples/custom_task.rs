@@ -5,7 +5,8 @@
 //! Run: `cargo run --release --example custom_task`
 
 use trident::faer::MatMut; // the Task trait writes into faer matrices, re-exported
-use trident::nalgebra::Vector3;
+use trident::kinematics::point_jacobian_into;
+use trident::nalgebra::{Matrix3xX, Vector3};
 use trident::resolve::qp::{FrameAxes, FrameTask, MinVelocity, Task, TaskContext};
 use trident::{
     forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointKind, KinData, LevelSpec, Limits, Model,
@@ -17,6 +18,8 @@ struct KeepHeight {
     frame: FrameId,
     z_ref: f64,
     gain: f64,
+    /// The frame's point Jacobian, made once: `write` runs every step.
+    jacobian: Matrix3xX<f64>,
 }
 
 impl Task for KeepHeight {
@@ -31,15 +34,13 @@ impl Task for KeepHeight {
         model.supports(self.frame).contains(&joint)
     }
     fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
-        let p = ctx.kin.frame_pose(self.frame).translation;
-        // Column j of the point Jacobian is v_j + ω_j × p (spatial twist (v, ω));
-        // its z entry is this task's row. `a` arrives zeroed.
+        // The z row of the frame origin's Jacobian (ṗ = J θ̇) is this task's
+        // row; `a` arrives zeroed, and only the supporting joints are set.
+        point_jacobian_into(ctx.model, ctx.kin, self.frame, &mut self.jacobian);
         for &j in ctx.model.supports(self.frame) {
-            let tw = ctx.kin.joint_twist(j);
-            let (v, w) = (Vector3::new(tw[0], tw[1], tw[2]), Vector3::new(tw[3], tw[4], tw[5]));
-            a[(0, j)] = (v + w.cross(&p)).z;
+            a[(0, j)] = self.jacobian[(2, j)];
         }
-        b[0] = self.gain * (self.z_ref - p.z);
+        b[0] = self.gain * (self.z_ref - ctx.kin.frame_pose(self.frame).translation.z);
     }
 }
 
@@ -79,7 +80,9 @@ fn run(model: &Model, keep_height: bool) -> Result<f64, Box<dyn std::error::Erro
     let xy = FrameAxes::Axes { position: [true, true, false], orientation: [false; 3] };
     let mut levels = vec![LevelSpec::new(vec![Box::new(FrameTask::new(model, tip, xy, 10.0))])];
     if keep_height {
-        levels.push(LevelSpec::new(vec![Box::new(KeepHeight { frame: tip, z_ref: g0.translation.z, gain: 10.0 })]));
+        let jacobian = Matrix3xX::zeros(model.nq());
+        let keep = KeepHeight { frame: tip, z_ref: g0.translation.z, gain: 10.0, jacobian };
+        levels.push(LevelSpec::new(vec![Box::new(keep)]));
     }
     levels.push(LevelSpec::new(vec![Box::new(MinVelocity)]));
     let mut qp = QpResolver::new(model, levels, QpSettings::default())?;

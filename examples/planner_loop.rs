@@ -5,6 +5,7 @@
 
 use trident::nalgebra::Vector3;
 use trident::resolve::qp::{FrameAxes, FrameTask, MinTorque, Task};
+use trident::scenario::{Motion, TimeScaling, Trajectory};
 use trident::{
     forward_kinematics, load_problem, solve_pose, IkSettings, IkStatus, KinData, LevelSpec, QpResolver, QpSettings,
     Resolver, State, Status, Target, Twist,
@@ -35,29 +36,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (g2, g3) = (*data.frame_pose(e2), *data.frame_pose(e3));
 
     // 2.5 s at 100 Hz: E2 moves 6 cm along (1, 0, −1)/√2, E3 holds. The
-    // line starts and ends at rest (cosine profile): the joints' acceleration
-    // limits (1.5 rad/s², 0.015 rad/s a step) could not jump to a constant
-    // speed, and the first step would be Degraded { cause: Limits }.
+    // line starts and ends at rest (quintic time scaling): the joints'
+    // acceleration limits (1.5 rad/s², 0.015 rad/s a step) could not jump to
+    // a constant speed, and the first step would be Degraded { cause: Limits }.
     let (dt, steps) = (0.01, 250);
     let duration = steps as f64 * dt;
     let line = Vector3::new(1.0, 0.0, -1.0).normalize() * 0.06;
-    let profile = |t: f64| (1.0 - (std::f64::consts::PI * t / duration).cos()) / 2.0;
-    let rate = |t: f64| std::f64::consts::PI / (2.0 * duration) * (std::f64::consts::PI * t / duration).sin();
+    let path = Trajectory::new(g2).then(Motion::Line { by: line }, duration, TimeScaling::Quintic)?;
     let mut state = State::at_rest(start.q.clone());
     println!("{:>5} {:>10} {:>10}  status", "t [s]", "E2 [mm]", "E3 [mm]");
     for k in 1..=steps {
         let t = k as f64 * dt;
-        // The pose wanted at the end of this step, and the feed-forward twist
-        // (spatial: v = ṗ − ω × p, with ω = 0 here just ṗ).
-        let mut goal2 = g2;
-        goal2.translation += line * profile(t);
-        let velocity = line * rate(t);
+        // The pose wanted at the end of this step, and the feed-forward
+        // spatial twist.
+        let (goal2, twist, _) = path.at(t);
         let targets = [
-            Target {
-                frame: e2,
-                twist: Twist::new(velocity.x, velocity.y, velocity.z, 0.0, 0.0, 0.0),
-                pose: Some(goal2),
-            },
+            Target { frame: e2, twist, pose: Some(goal2) },
             Target { frame: e3, twist: Twist::zeros(), pose: Some(g3) },
         ];
         let result = qp.step(model, &state, &targets, dt);

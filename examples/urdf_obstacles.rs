@@ -106,7 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!("{t:>5.2} {err:>12.2} {:>14.2}  {}", d * 1e3, status.as_str());
         }
     }
-    forward_kinematics(model, &mut data, &state.q);
+    // `data` holds the last step's configuration.
     let end = (data.frame_pose(left).translation - (g_left.translation + line)).norm();
     // The ball was in the way (some steps gave way) and the tool got past it.
     assert!(degraded > 0, "the obstacle never constrained the tool");

@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{assert_one_line_error, trident, Scratch};
+use common::{assert_one_line_error, trident, trident_at, Scratch};
 
 use std::path::Path;
 
@@ -20,20 +20,6 @@ const COMMANDS: [&str; 11] =
     ["joints", "fk", "ik", "run", "index", "plot", "compare", "dyn", "step", "campaign", "bench-scaling"];
 /// Commands quick enough, and writing nothing, for their examples to be run.
 const QUICK: [&str; 5] = ["joints", "fk", "ik", "dyn", "step"];
-
-/// Runs `trident` with `args` from the repository's root, as the examples are written.
-fn trident_at_root(args: &[&str]) -> common::Output {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trident"))
-        .args(args)
-        .current_dir(ROOT)
-        .output()
-        .expect("trident runs");
-    common::Output {
-        code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),
-        stdout: String::from_utf8(out.stdout).expect("stdout is UTF-8"),
-        stderr: String::from_utf8(out.stderr).expect("stderr is UTF-8"),
-    }
-}
 
 /// The names in `dir`, sorted.
 fn listing(dir: &Path) -> Vec<String> {
@@ -222,7 +208,8 @@ fn every_help_ends_with_examples_on_files_that_exist_and_the_quick_ones_work() {
             }
             if QUICK.contains(&args[0].as_str()) || args.last().is_some_and(|a| a == "--help") {
                 let args: Vec<&str> = args.iter().map(String::as_str).collect();
-                let out = trident_at_root(&args);
+                // From the repository's root, as the examples are written.
+                let out = trident_at(Path::new(ROOT), &args);
                 assert_eq!(out.code, 0, "trident {help} --help: trident {args:?} failed: {}", out.stderr);
                 if args[0] == "step" {
                     // The step help's claim: this one is solved, the QP from rest included.

@@ -6,26 +6,29 @@
 
 #![cfg(feature = "cli")]
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
+use common::{trident, trident_at};
+
 use serde_json::Value;
+
+/// `trident run PROBLEM` (a path from the repository's root) into a fresh
+/// temporary folder named by `tag`.
+fn run_into(problem: &str, tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("trident-figures{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = trident_at(Path::new(env!("CARGO_MANIFEST_DIR")), &["run", problem, "--out", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    dir
+}
 
 /// `trident run problems/cabinet.toml` once, into a folder of its own.
 fn cabinet_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("trident-figures-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let o = Command::new(env!("CARGO_BIN_EXE_trident"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["run", "problems/cabinet.toml", "--out", dir.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        dir
-    })
+    DIR.get_or_init(|| run_into("problems/cabinet.toml", ""))
 }
 
 fn read(file: &str) -> String {
@@ -289,27 +292,20 @@ fn trident_plot_redraws_the_plots_of_a_run_folder_as_the_run_drew_them() {
     for f in files {
         std::fs::write(dir.join(f), "stale").unwrap();
     }
-    let o = Command::new(env!("CARGO_BIN_EXE_trident"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["plot", dir.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = trident_at(Path::new(env!("CARGO_MANIFEST_DIR")), &["plot", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
     for f in files {
         assert!(read(f) == std::fs::read_to_string(dir.join(f)).unwrap(), "{f} differs from the run's");
-        assert!(String::from_utf8_lossy(&o.stdout).contains(f));
+        assert!(o.stdout.contains(f));
     }
     // Without a summary naming the problem, --problem gives it; without either it says so.
     std::fs::remove_file(dir.join("summary.json")).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_trident")).args(["plot", dir.to_str().unwrap()]).output().unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("summary.json"));
+    let o = trident(&["plot", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("summary.json"));
     let problem = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_trident"))
-        .args(["plot", dir.to_str().unwrap(), "--problem", problem])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = trident(&["plot", dir.to_str().unwrap(), "--problem", problem]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(read("tracking.svg") == std::fs::read_to_string(dir.join("tracking.svg")).unwrap());
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -326,14 +322,7 @@ fn animation_data(dir: &Path) -> Value {
 fn the_links_reach_every_end_effector_even_of_a_urdf_robot_without_collision_shapes() {
     // The dual arm's URDF has no collision shapes: its drawing is the rods
     // alone, from the torso to both tools.
-    let dir = std::env::temp_dir().join(format!("trident-figures-urdf-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let o = Command::new(env!("CARGO_BIN_EXE_trident"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["run", "tests/urdf/dual_arm.toml", "--out", dir.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = run_into("tests/urdf/dual_arm.toml", "-urdf");
     for (name, d) in [("dual arm", animation_data(&dir)), ("cabinet", animation_data(cabinet_dir()))] {
         let links = d["links"].as_array().unwrap();
         assert!(!links.is_empty(), "{name}: no links");

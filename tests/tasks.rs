@@ -14,7 +14,7 @@ use trident::kinematics::{manipulability, manipulability_gradient_into, point_ja
 use trident::math::so3;
 use trident::resolve::qp::{
     ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, Manipulability, MinAcceleration,
-    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, Task, TaskContext,
+    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, StartPosture, Task, TaskContext,
 };
 use trident::{forward_kinematics, FrameId, KinData, Model, Se3, StackedJacobian, Target, Twist};
 
@@ -295,6 +295,21 @@ fn posture_pulls_toward_its_reference() {
     assert_eq!(b, vec![1.0, 1.5, -2.0]);
     assert_eq!((task.name(), task.rows(&step.model), task.frame()), ("posture", 3, None));
     assert_eq!((task.kept_rows(&step.model), task.needs()), (None, Needs::default()));
+}
+
+/// The start's posture: its first step sets q₀ (b = 0 there), every later
+/// step pulls back toward it, b = K (q₀ − q), with A = I.
+#[test]
+fn start_posture_holds_the_configuration_of_its_first_step() {
+    let mut step = fork_step();
+    step.q = vec![0.5, -0.25, 0.75];
+    let mut task = StartPosture::new(&step.model, 2.0);
+    let (a, b) = step.write(&mut task, f64::NAN);
+    assert_eq!((a, b), (identity(3), vec![0.0; 3]));
+    step.q = vec![1.0, 0.5, -0.25];
+    let (a, b) = step.write(&mut task, f64::NAN);
+    assert_eq!((a, b), (identity(3), vec![-1.0, -1.5, 2.0]));
+    assert_eq!((task.name(), task.rows(&step.model), task.frame()), ("posture", 3, None));
 }
 
 /// Joint centring: b = −K (q − mid) for a joint bounded on both sides, and

@@ -227,7 +227,7 @@ enum Command {
 }
 
 // Examples for each command's --help, on the files in the repository's
-// problems/ folder (run from its root). tests/cli.rs runs the quick ones.
+// problems/ folder (run from its root). tests/cli_guide.rs runs the quick ones.
 const EXAMPLE_TRIDENT: &str = "\
 Examples (from the repository's root):
   trident joints problems/trinal16.toml      the seed robot's joints and frames
@@ -944,7 +944,6 @@ fn left_out(folders: &[(PathBuf, String)]) -> ExitCode {
     }
 }
 
-/// `runs/<problem file name>`.
 /// `trident plot`: the plots of the run in `dir` redrawn from its
 /// trajectory.csv, for the problem `problem` or the one its summary.json names.
 fn plot(
@@ -972,6 +971,7 @@ fn plot(
     Ok(ExitCode::SUCCESS)
 }
 
+/// `runs/<problem file name>`.
 fn default_out(problem: &std::path::Path) -> PathBuf {
     PathBuf::from("runs").join(problem.file_stem().unwrap_or("run".as_ref()))
 }

@@ -34,9 +34,9 @@
 use nalgebra::Vector3;
 use serde_json::{json, Value};
 
+use super::skeleton::sole_effector;
 use super::RunLog;
-use crate::geometry::Shape;
-use crate::geometry::World;
+use crate::geometry::{Shape, World};
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::{FrameId, Model};
 use crate::resolve::Status;
@@ -162,15 +162,7 @@ fn data(model: &Model, log: &RunLog, world: &World) -> Value {
         .collect();
     // A link belongs to the one end effector it moves; a link that moves
     // several (or none) is the trunk.
-    let group = |joint| {
-        let served: Vec<usize> =
-            (0..effector_ids.len()).filter(|&e| model.supports(effector_ids[e]).contains(&joint)).collect();
-        if served.len() == 1 {
-            served[0] as i64
-        } else {
-            -1
-        }
-    };
+    let group = |joint| sole_effector(model, &effector_ids, joint).map_or(-1, |e| e as i64);
     let links: Vec<Value> = links
         .iter()
         .zip(link_frames)

@@ -15,6 +15,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::skeleton::sole_effector;
 use super::RunLog;
 use crate::model::{FrameId, Model};
 
@@ -59,8 +60,8 @@ pub(crate) struct Mark {
     pub value: f64,
 }
 
-/// One panel: the quantity and its SI unit (`m`, `rad`, `N·m`; "" for none),
-/// a scale to show it in (1000 and `mm`), its curves and marks.
+/// One panel: the quantity and its SI unit (`m`, `rad`, `N·m`; "" for none,
+/// shown with the SI prefix its values call for), its curves and marks.
 pub(crate) struct Panel {
     pub quantity: String,
     pub unit: String,
@@ -70,7 +71,7 @@ pub(crate) struct Panel {
     pub log_ok: bool,
 }
 
-/// The style of series `k` of `n` in a block of hue family `family`.
+/// The style of series `k` in a block of hue family `family`.
 pub(crate) fn block_style(family: usize, k: usize) -> Style {
     let shades = &PALETTE[family % PALETTE.len()];
     Style { colour: shades[k % 3], dash: DASHES[(k / 3) % DASHES.len()], width: 2 }
@@ -80,18 +81,10 @@ pub(crate) fn block_style(family: usize, k: usize) -> Style {
 /// it moves alone, else `shared`) and its style, one hue family per group.
 fn joint_styles(model: &Model, log: &RunLog) -> Vec<(String, Style)> {
     let frames: Vec<FrameId> = log.frames.iter().filter_map(|f| model.frame_id(f)).collect();
-    let group_of = |j: usize| {
-        let served: Vec<usize> = (0..frames.len()).filter(|&e| model.supports(frames[e]).contains(&j)).collect();
-        if served.len() == 1 {
-            Some(served[0])
-        } else {
-            None
-        }
-    };
     let mut seen = vec![0usize; frames.len() + 1];
     (0..model.nq())
         .map(|j| {
-            let g = group_of(j);
+            let g = sole_effector(model, &frames, j);
             let slot = g.map_or(frames.len(), |e| e);
             let k = seen[slot];
             seen[slot] += 1;
@@ -423,20 +416,7 @@ fn draw_panel(
             .y_label_formatter(&|v: &f64| log_tick(*v))
             .x_label_formatter(&|v: &f64| tick(*v, t_end / 10.0))
             .draw()?;
-        for curve in &panel.curves {
-            let pts: Vec<(f64, f64)> = curve
-                .points
-                .iter()
-                .filter(|p| p.1.is_finite())
-                .map(|&(t, y)| (t, (y * scale).max(floor * scale)))
-                .collect();
-            draw_curve(&mut c, pts, curve.style)?;
-        }
-        for (k, m) in panel.marks.iter().enumerate() {
-            if m.value > 0.0 {
-                draw_curve(&mut c, vec![(0.0, m.value * scale), (t_end, m.value * scale)], mark_style(k))?;
-            }
-        }
+        draw_lines(&mut c, panel, scale, t_end, log_floor)?;
     } else {
         let pad = ((hi - lo) * 0.05).max(1e-12 * hi.abs().max(1.0));
         let (y0, y1) = ((lo - pad) * scale, (hi + pad) * scale);
@@ -447,14 +427,34 @@ fn draw_panel(
             .y_label_formatter(&|v: &f64| tick(*v, step))
             .x_label_formatter(&|v: &f64| tick(*v, t_end / 10.0))
             .draw()?;
-        for curve in &panel.curves {
-            let pts: Vec<(f64, f64)> =
-                curve.points.iter().filter(|p| p.1.is_finite()).map(|&(t, y)| (t, y * scale)).collect();
-            draw_curve(&mut c, pts, curve.style)?;
-        }
-        for (k, m) in panel.marks.iter().enumerate() {
-            draw_curve(&mut c, vec![(0.0, m.value * scale), (t_end, m.value * scale)], mark_style(k))?;
-        }
+        draw_lines(&mut c, panel, scale, t_end, None)?;
+    }
+    Ok(())
+}
+
+/// `panel`'s curves and marks, values times `scale`; on a log axis with
+/// floor `floor` the values below it are drawn on it and marks at or below
+/// zero are left out.
+fn draw_lines<DB: DrawingBackend, X, Y>(
+    c: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    scale: f64,
+    t_end: f64,
+    floor: Option<f64>,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+    DB::ErrorType: 'static,
+{
+    for curve in &panel.curves {
+        let shown = |y: f64| floor.map_or(y * scale, |f| (y * scale).max(f * scale));
+        let pts: Vec<(f64, f64)> =
+            curve.points.iter().filter(|p| p.1.is_finite()).map(|&(t, y)| (t, shown(y))).collect();
+        draw_curve(c, pts, curve.style)?;
+    }
+    for m in panel.marks.iter().filter(|m| floor.is_none() || m.value > 0.0) {
+        draw_curve(c, vec![(0.0, m.value * scale), (t_end, m.value * scale)], MARK)?;
     }
     Ok(())
 }
@@ -469,9 +469,7 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 /// Reference lines: black, dashed.
-fn mark_style(_k: usize) -> Style {
-    Style { colour: BLACK, dash: (6, 4), width: 1 }
-}
+const MARK: Style = Style { colour: BLACK, dash: (6, 4), width: 1 };
 
 fn draw_curve<DB: DrawingBackend, X, Y>(
     c: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
@@ -542,8 +540,8 @@ fn draw_legend(area: &DrawingArea<SVGBackend<'_>, Shift>, panels: &[Panel]) -> R
             area.draw(&Text::new(curve.label.clone(), (x + 42, y), font.clone()))?;
             y += 19;
         }
-        for (k, m) in panel.marks.iter().enumerate() {
-            sample(y + 8, mark_style(k))?;
+        for m in &panel.marks {
+            sample(y + 8, MARK)?;
             area.draw(&Text::new(m.label.clone(), (x + 42, y), font.clone()))?;
             y += 19;
         }

@@ -115,9 +115,10 @@ pub fn run_scenario_with(
 }
 
 /// Runs a scenario with base switches. At each switch the model is re-rooted
-/// at the configuration reached ([`reroot`](crate::model::reroot())), q and q̇ carried over unchanged
-/// joint by joint (so q̇_prev still bounds the acceleration), and `build`
-/// makes the next phase's resolver; `resolver` plays the first phase. The log
+/// at the configuration reached ([`reroot`](crate::model::reroot())), q and
+/// q̇ carried over unchanged joint by joint (so q̇_prev still bounds the
+/// acceleration), and `build` makes the next phase's resolver; `resolver`
+/// plays the first phase. The log
 /// keeps `model`'s joint order, each step says where `model`'s base link is
 /// then ([`StepRecord::base`]), and its frames are every frame tracked in
 /// some phase: while a frame is not tracked its error is measured from its

@@ -10,9 +10,8 @@
 
 use nalgebra::Vector3;
 
-use crate::geometry::Shape;
-use crate::geometry::World;
-use crate::model::{JointId, JointKind, Model};
+use crate::geometry::{proximity, Shape, World};
+use crate::model::{FrameId, JointId, JointKind, Model};
 
 /// Rods thinner than this are drawn with it (m).
 const DEFAULT_RADIUS: f64 = 0.03;
@@ -60,11 +59,14 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
     out
 }
 
-/// The distance from `p` to the segment `a`–`b`.
-fn to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let d = b - a;
-    let u = if d.norm_squared() > 0.0 { ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + d * u)).norm()
+/// The index in `effectors` of the one end effector joint `joint` moves
+/// alone, if there is one: the drawings give its link that one's colour.
+pub(crate) fn sole_effector(model: &Model, effectors: &[FrameId], joint: JointId) -> Option<usize> {
+    let mut served = (0..effectors.len()).filter(|&e| model.supports(effectors[e]).contains(&joint));
+    match (served.next(), served.next()) {
+        (Some(e), None) => Some(e),
+        _ => None,
+    }
 }
 
 /// Frames within this of a drawn segment need no rod of their own (m).
@@ -114,8 +116,11 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
     for frame in model.frames() {
         let Some(j) = frame.joint else { continue };
         let (start, end) = (points[j], frame.pose0.translation);
+        let point = Shape::Sphere { center: end, radius: 0.0 };
         let reached = out.iter().any(|p| match p.shape {
-            Shape::Capsule { a, b, .. } => to_segment(&end, &a, &b) < ON_A_LINK,
+            Shape::Capsule { a, b, .. } => {
+                proximity(&point, &Shape::Capsule { a, b, radius: 0.0 }).distance < ON_A_LINK
+            }
             _ => false,
         });
         if (end - start).norm() < SAME || reached {
@@ -133,7 +138,6 @@ mod tests {
 
     #[test]
     fn the_trinal16s_central_body_reaches_the_first_joints_of_both_branches() {
-        // `crate::load_problem` rather than a module path: the problem loader is moving.
         let p = crate::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
         let points = joint_points(&p.model, &p.world);
         let at = |name: &str| points[p.model.joint_id(name).unwrap()];
@@ -149,14 +153,5 @@ mod tests {
         assert_eq!(names, ["j0 → j1", "j5 → j6", "j5 → j11"]);
         // The rod to j6 runs from j5's point to j6's with j5's capsule radius.
         assert_eq!(rods[1].1, Shape::Capsule { a: at("j5"), b: at("j6"), radius: 0.05 });
-    }
-
-    #[test]
-    fn a_segment_distance_is_to_its_nearest_point() {
-        let (a, b) = (Vector3::zeros(), Vector3::x());
-        assert_eq!(to_segment(&Vector3::new(0.5, 2.0, 0.0), &a, &b), 2.0);
-        assert_eq!(to_segment(&Vector3::new(-3.0, 0.0, 4.0), &a, &b), 5.0);
-        assert_eq!(to_segment(&Vector3::new(2.0, 0.0, 0.0), &a, &b), 1.0);
-        assert_eq!(to_segment(&Vector3::new(0.0, 1.0, 0.0), &a, &a), 1.0);
     }
 }

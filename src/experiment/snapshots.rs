@@ -9,6 +9,7 @@
 use nalgebra::Vector3;
 use plotters::prelude::*;
 
+use super::skeleton::sole_effector;
 use super::RunLog;
 use crate::geometry::{Shape, World};
 use crate::kinematics::{forward_kinematics, KinData};
@@ -95,15 +96,7 @@ fn draw(svg: &mut String, model: &Model, log: &RunLog, world: &World) -> Result<
     let effector_ids: Vec<FrameId> = log.frames.iter().filter_map(|name| model.frame_id(name)).collect();
     let colour = |e: usize| GROUPS[e % GROUPS.len()];
     // A link has its end effector's colour if it moves that one alone.
-    let link_colour = |joint| {
-        let served: Vec<usize> =
-            (0..effector_ids.len()).filter(|&e| model.supports(effector_ids[e]).contains(&joint)).collect();
-        if served.len() == 1 {
-            colour(served[0])
-        } else {
-            TRUNK
-        }
-    };
+    let link_colour = |joint| sole_effector(model, &effector_ids, joint).map_or(TRUNK, colour);
     let mut obstacles = Vec::new();
     let mut obstacle_names = Vec::new();
     for body in world.bodies.iter().filter(|b| b.joint.is_none()) {

@@ -13,7 +13,7 @@
 //! [[resolver.level]]
 //! tasks = ["torque"]     # or an objective: torque, kinetic_energy,
 //!                        # manipulability, clearance, joint_centering,
-//!                        # min_velocity, min_acceleration
+//!                        # posture, min_velocity, min_acceleration
 //! ```
 //! `locked = ["J5"]` holds joints still (QP only), as after an actuator fault.
 //! A task may also be a table: `{ frame = "E2", position = [true, true, true],
@@ -21,14 +21,15 @@
 //! or `{ objective = "joint_centering", gain = 2.0 }`, or `{ relative = "E3",
 //! to = "E2" }` to track E3's pose in E2's frame (a grasp on a carried object).
 //!
-//! The gradient objectives (manipulability, clearance, joint_centering) are
-//! one row by default, ĝᵀθ̇ ≈ |g| along their gradient step g, so a level
-//! below them keeps the other directions; `{ objective = "manipulability",
-//! form = "full" }` asks θ̇ ≈ g of every joint instead, which takes every
-//! direction the levels above leave.
+//! The gradient objectives (manipulability, clearance, joint_centering,
+//! posture) are one row by default, ĝᵀθ̇ ≈ |g| along their gradient step g,
+//! so a level below them keeps the other directions; `{ objective =
+//! "manipulability", form = "full" }` asks θ̇ ≈ g of every joint instead,
+//! which takes every direction the levels above leave. `{ objective =
+//! "posture", q = [..] }` moves towards q; without `q`, towards the first
+//! step's configuration.
 
 use serde::Deserialize;
-
 use thiserror::Error;
 
 use super::FieldError;

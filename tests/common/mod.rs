@@ -101,7 +101,16 @@ pub struct Output {
 
 /// Runs the `trident` binary with `args`.
 pub fn trident(args: &[&str]) -> Output {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trident")).args(args).output().expect("trident runs");
+    trident_at(std::path::Path::new("."), args)
+}
+
+/// Runs the `trident` binary with `args` from the folder `dir`.
+pub fn trident_at(dir: &std::path::Path, args: &[&str]) -> Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trident"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("trident runs");
     Output {
         // None means killed by a signal, e.g. an abort: never acceptable.
         code: out.status.code().unwrap_or_else(|| panic!("trident {args:?} was killed: {:?}", out.status)),

@@ -250,16 +250,15 @@ pub struct PostureTask {
 /// θ̇ ≈ K (q₀ − q) with q₀ the configuration of its first step: hold the
 /// posture a run starts from.
 pub struct StartPosture {
-    q0: Vec<f64>,
+    /// Towards q₀, which the first step sets.
+    posture: PostureTask,
     started: bool,
-    /// K (1/s).
-    pub gain: f64,
 }
 
 impl StartPosture {
     /// Holds the posture of the first step with gain K (1/s).
     pub fn new(model: &Model, gain: f64) -> Self {
-        Self { q0: vec![0.0; model.nq()], started: false, gain }
+        Self { posture: PostureTask { q_ref: vec![0.0; model.nq()], gain }, started: false }
     }
 }
 
@@ -404,12 +403,10 @@ impl PostureTask {
 impl StartPosture {
     fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
         if !self.started {
-            self.q0.copy_from_slice(ctx.q);
+            self.posture.q_ref.copy_from_slice(ctx.q);
             self.started = true;
         }
-        for ((bj, r), q) in b.iter_mut().zip(&self.q0).zip(ctx.q) {
-            *bj = self.gain * (r - q);
-        }
+        self.posture.goal(ctx, b);
     }
 }
 
