@@ -28,9 +28,14 @@ work=$(mktemp -d /tmp/trident-slurm.XXXXXX)
 chmod 755 "$work"
 pids=()
 cleanup() {
-  # Only the daemons this script started, by their process ids.
+  # Only the daemons this script started, by their process ids. slurmctld
+  # writes its state on SIGTERM, so the folder is removed once they are gone
+  # (removing it sooner raced that write and failed CI once).
   for pid in "${pids[@]}"; do $sudo kill "$pid" 2>/dev/null || true; done
-  rm -rf "$work"
+  for pid in "${pids[@]}"; do
+    for _ in $(seq 100); do $sudo kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  done
+  rm -rf "$work" 2>/dev/null || { sleep 1; rm -rf "$work" || echo "left $work behind" >&2; }
 }
 trap cleanup EXIT
 
