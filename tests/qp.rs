@@ -826,3 +826,31 @@ fn a_campaign_scenario_whose_face_kept_only_rounding_is_solved() {
     assert_eq!((r["failed"].as_u64(), r["clarabel"].as_u64()), (Some(0), Some(0)), "{r}");
     assert!(r["conflicts"].as_u64().unwrap() > 0, "the scenario no longer reaches a conflict: {r}");
 }
+
+/// A resolver built from a problem file is a `dyn Resolver`; `as_qp` hands
+/// back the QP behind it, whose report is that of the step just taken, and
+/// nothing for the pseudo-inverse resolvers.
+#[test]
+fn a_resolver_from_a_problem_file_gives_its_qp_report() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let text = format!(
+        "{seed}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\"]\n[[resolver.level]]\ntasks = [\"min_velocity\"]\n"
+    );
+    let p = trident::parse_problem(&text, "as_qp.toml".as_ref()).unwrap();
+    let e2 = p.model.frame_id("E2").unwrap();
+    let mut resolver = p.resolver.as_ref().unwrap().build(&p.model, &[e2], &p.world).unwrap();
+    let (_, _, q) = seed_robot_at_start();
+    let state = State { q, qd: vec![0.0; p.model.nq()] };
+    let twist = Twist::new(0.01, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let result = resolver.step(&p.model, &state, &[Target { frame: e2, twist, pose: None }], 0.01).clone();
+    assert_eq!(result.status, Status::Solved);
+    let qp = resolver.as_qp().expect("a QP resolver");
+    assert_eq!(qp.level_names(), vec![vec!["E2".to_string()], vec!["min_velocity".to_string()]]);
+    let report = qp.report();
+    assert_eq!(report.levels.len(), 2);
+    assert!(report.levels[0].residual < 1e-9, "{:?}", report.levels[0]);
+    assert_eq!(report.task_residuals.len(), 2);
+
+    let unified = trident::problem::resolver::ResolverSpec::of_kind(trident::problem::resolver::ResolverKind::Unified);
+    assert!(unified.build(&p.model, &[e2], &p.world).unwrap().as_qp().is_none());
+}

@@ -23,7 +23,7 @@ use trident::problem::pose_from_rows;
 use trident::problem::resolver::{ResolverKind, ResolverSpec};
 use trident::{
     forward_kinematics, load_problem_with, solve_pose, FrameId, IkSettings, IkStatus, InputLimits, KinData, Model,
-    PoseTarget, Problem, QpResolver, Resolver, Se3, State, Status, StepResult, Target, Twist,
+    PoseTarget, Problem, QpResolver, Se3, State, Status, StepResult, Target, Twist,
 };
 
 #[derive(Parser)]
@@ -731,19 +731,13 @@ fn step(
     let frames: Vec<FrameId> = targets.iter().map(|t| t.frame).collect();
     let state = State { q, qd };
     let mut out = Map::new();
-    let status = if spec.kind == ResolverKind::Qp {
-        let mut qp = spec.build_qp(m, &frames, &p.world).map_err(|e| Bad(format!("{}: {e}", p.path.display())))?;
-        let result = qp.step(m, &state, &targets, dt).clone();
-        step_json(m, &mut out, "qp", &result);
-        qp_json(m, &qp, &mut out);
-        result.status
-    } else {
-        let mut resolver = spec.build(m, &frames, &p.world).map_err(|e| Bad(format!("{}: {e}", p.path.display())))?;
-        let name = resolver.name();
-        let result = resolver.step(m, &state, &targets, dt).clone();
-        step_json(m, &mut out, name, &result);
-        result.status
-    };
+    let mut resolver = spec.build(m, &frames, &p.world).map_err(|e| Bad(format!("{}: {e}", p.path.display())))?;
+    let result = resolver.step(m, &state, &targets, dt).clone();
+    step_json(m, &mut out, resolver.name(), &result);
+    if let Some(qp) = resolver.as_qp() {
+        qp_json(m, qp, &mut out);
+    }
+    let status = result.status;
     if json {
         stdout.json(&Value::Object(out));
     } else {

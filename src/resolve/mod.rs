@@ -330,6 +330,14 @@ pub trait Resolver {
     fn release_joint(&mut self, _model: &Model, _j: JointId, _damping: f64) -> Result<(), ResolverError> {
         Err(ResolverError::Unsupported { resolver: self.name(), what: "let a joint swing freely" })
     }
+
+    /// The QP resolver behind this one, if it is one: its last step's
+    /// [`QpResolver::report`] (levels, active bounds, dampers, clearance,
+    /// timings), its level names and its clearance pairs, for a caller that
+    /// holds a `dyn Resolver` built from a problem file.
+    fn as_qp(&self) -> Option<&QpResolver> {
+        None
+    }
 }
 
 /// Why a resolver could not be built or changed.

@@ -722,6 +722,10 @@ impl Resolver for QpResolver {
         Ok(self.release(model, j, damping)?)
     }
 
+    fn as_qp(&self) -> Option<&QpResolver> {
+        Some(self)
+    }
+
     fn step(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) -> &StepResult {
         let start = Instant::now();
         self.report.levels.clear();
