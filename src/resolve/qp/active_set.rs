@@ -31,18 +31,22 @@
 //! squares of A's columns A_F, and each multiplier an entry of the gradient
 //! Aᵀ res. Where F outnumbers the rows, A_F p = res is met by the
 //! minimum-norm p of the normal equations (`normal`, following the tree's
-//! blocks, gated by their condition estimate); else A_F's QR factorisation
-//! is kept from one iteration to the next (a second `FaceBasis`, of A's
-//! columns), each joining or leaving joint one update instead of a new
-//! decomposition.
+//! blocks, gated by their condition estimate); else, or where they decline,
+//! the QR factorisation of A_F's independent columns A_S is kept from one
+//! iteration to the next (a second `FaceBasis`, of A's columns), each
+//! joining or leaving joint one update instead of a new decomposition. The
+//! other free columns, A_D = A_S C, lie in their span (a branch with more
+//! free joints than its rows has such columns): the least |p| with
+//! p_S + C p_D = R⁻¹ Qᵀ res, a system of |D| equations, spreads the step
+//! over them as the method's minimum-norm least squares does.
 //! The iterates are the method's own; where this does not apply (a row
-//! joins W, A_F loses rank) the method goes on from the same point and
-//! working set.
+//! joins W, A_S is ill-conditioned) the method goes on from the same point
+//! and working set.
 
 use faer::{Mat, MatRef};
 
 use super::dense::{dot, FaceBasis, MinNormLeastSquares};
-use super::normal::NormalEquations;
+use super::normal::{cholesky, lower_solve, upper_solve, NormalEquations};
 
 /// An inequality of a level's problem.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -156,11 +160,22 @@ pub(crate) struct ActiveSet {
     /// A with the columns of W's bounds zeroed, and its normal equations.
     free_a: Mat<f64>,
     normal: NormalEquations,
-    /// The QR factorisation of the free joints' columns of A, the joint of
-    /// each, and the right-hand side it is applied to.
+    /// The QR factorisation of the free joints' independent columns of A,
+    /// the joint of each, and the right-hand side it is applied to.
     free_qr: FaceBasis,
     free_columns: Vec<usize>,
     rhs: Vec<f64>,
+    /// The free joints whose columns lie in the span of those, and
+    /// C = R⁻¹ Qᵀ A_D (column-major, a column per joint, stride `objective`).
+    dependent: Vec<usize>,
+    coupling: Vec<f64>,
+    /// I + CᵀC (row-major lower triangle, stride `vars`) and its factor's
+    /// reciprocal diagonal.
+    gram: Vec<f64>,
+    gram_inverse: Vec<f64>,
+    /// Steps spread over dependent columns (for the tests to see the path taken).
+    #[cfg(test)]
+    spread: usize,
 }
 
 /// Where a level's iterations stand: how many were done, the degenerate
@@ -196,6 +211,12 @@ impl ActiveSet {
             free_qr: FaceBasis::new(objective, 0),
             free_columns: Vec::with_capacity(vars),
             rhs: vec![0.0; objective.max(1)],
+            dependent: Vec::with_capacity(vars),
+            coupling: vec![0.0; objective.max(1) * vars],
+            gram: vec![0.0; vars * vars],
+            gram_inverse: vec![0.0; vars],
+            #[cfg(test)]
+            spread: 0,
         }
     }
 
@@ -394,10 +415,11 @@ impl ActiveSet {
     /// The method on a face of bounds alone at Z = I (see the module's
     /// doc): the face's step from the free joints' columns A_F, through the
     /// normal equations where they outnumber the rows (the step then meets
-    /// every row), else by their QR factorisation, updated as joints join
-    /// and leave; the multipliers are the gradient's entries. The level's
-    /// result where it ends, `None` where it hands `x`, W and `run` on to
-    /// the method: a row joined W, or A_F lost rank.
+    /// every row), else by the QR factorisation of their independent
+    /// columns, updated as joints join and leave; the multipliers are the
+    /// gradient's entries. The level's result where it ends, `None` where it
+    /// hands `x`, W and `run` on to the method: a row joined W, or the
+    /// independent columns are ill-conditioned.
     #[allow(clippy::too_many_arguments)]
     fn on_free_joints(
         &mut self,
@@ -421,8 +443,10 @@ impl ActiveSet {
             Constraint::Upper(j) | Constraint::Lower(j) => std::mem::replace(&mut s.p[j], 1.0) == 0.0,
             Constraint::Row(_) => true,
         });
-        // Is the QR factorisation that of the free joints' columns?
+        // Is the QR factorisation that of the free joints' columns? Have the
+        // normal equations declined this level (rows short of rank)?
         let mut factored = false;
+        let mut try_normal = true;
         while run.done < budget {
             if self.working.iter().any(|c| matches!(c, Constraint::Row(_))) {
                 return None;
@@ -433,34 +457,25 @@ impl ActiveSet {
             }
             let free = (0..nz).filter(|&j| !self.member[2 * j] && !self.member[2 * j + 1]).count();
             self.p[..nz].fill(0.0);
-            if free > m {
+            if try_normal && free > m && self.normal_step(a, m, nz, blocks) {
                 factored = false;
-                if !self.normal_step(a, m, nz, blocks) {
-                    return None;
-                }
             } else {
+                try_normal = try_normal && free <= m;
                 if !factored {
                     self.free_qr.reset(m, 0, |_, _| 0.0);
                     self.free_columns.clear();
-                    for j in (0..nz).filter(|&j| !self.member[2 * j] && !self.member[2 * j + 1]) {
-                        if !self.free_qr.push(a.col(j).try_as_col_major()?.as_slice(), DEPENDENT) {
-                            return None;
+                    self.dependent.clear();
+                    for j in 0..nz {
+                        if !self.member[2 * j] && !self.member[2 * j + 1] {
+                            self.admit(a, j)?;
                         }
-                        self.free_columns.push(j);
                     }
                     factored = true;
                 }
                 if self.free_qr.condition() > FULL_RANK {
                     return None;
                 }
-                // y = R⁻¹ (Qᵀ res)[..free].
-                let y = &mut self.rhs[..m];
-                y.copy_from_slice(&self.res[..m]);
-                self.free_qr.apply_qt(y);
-                self.free_qr.solve_r(y);
-                for (&j, &yj) in self.free_columns.iter().zip(y.iter()) {
-                    self.p[j] = yj;
-                }
+                self.free_step(a, m)?;
             }
             run.done += 1;
             let unorm = self.p[..nz].iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -477,9 +492,8 @@ impl ActiveSet {
                 if let Some(c) = blocking {
                     if let Constraint::Upper(j) | Constraint::Lower(j) = c {
                         x[j] = if c == Constraint::Upper(j) { ineq.upper[j] } else { ineq.lower[j] };
-                        if let Some(k) = self.free_columns.iter().position(|&v| v == j).filter(|_| factored) {
-                            self.free_qr.remove(k);
-                            self.free_columns.remove(k);
+                        if factored {
+                            self.block(a, j)?;
                         }
                     }
                     self.mark(c);
@@ -512,15 +526,94 @@ impl ActiveSet {
             self.member[i] = false;
             run.left = Some(c);
             if let (Constraint::Upper(j) | Constraint::Lower(j), true) = (c, factored) {
-                // (Refused where no direction is left or the column is
-                // dependent: the next iteration factors again or hands on.)
-                factored = self.free_qr.push(a.col(j).try_as_col_major()?.as_slice(), DEPENDENT);
-                if factored {
-                    self.free_columns.push(j);
-                }
+                self.admit(a, j)?;
             }
         }
         Some(Err(Stop::Budget))
+    }
+
+    /// Free joint `j`'s column of A joins the QR factorisation, or, lying in
+    /// the span of its columns, the dependent ones.
+    fn admit(&mut self, a: MatRef<'_, f64>, j: usize) -> Option<()> {
+        if self.free_qr.push(a.col(j).try_as_col_major()?.as_slice(), DEPENDENT) {
+            self.free_columns.push(j);
+        } else {
+            self.dependent.push(j);
+        }
+        Some(())
+    }
+
+    /// Joint `j`, free until now, is at a bound: its column leaves, and a
+    /// dependent column that no longer lies in the span of the rest joins
+    /// the factorisation.
+    fn block(&mut self, a: MatRef<'_, f64>, j: usize) -> Option<()> {
+        if let Some(k) = self.dependent.iter().position(|&v| v == j) {
+            self.dependent.remove(k);
+            return Some(());
+        }
+        let k = self.free_columns.iter().position(|&v| v == j)?;
+        self.free_qr.remove(k);
+        self.free_columns.remove(k);
+        let mut d = 0;
+        while d < self.dependent.len() {
+            let j = self.dependent[d];
+            if self.free_qr.push(a.col(j).try_as_col_major()?.as_slice(), DEPENDENT) {
+                self.free_columns.push(j);
+                self.dependent.remove(d);
+            } else {
+                d += 1;
+            }
+        }
+        Some(())
+    }
+
+    /// p on the free joints, the minimum-norm least squares of A_F p = res:
+    /// with A_S = Q R and A_D = A_S C, every solution has p_S + C p_D =
+    /// y = R⁻¹ Qᵀ res, and the least |p_S|² + |p_D|² of them has
+    /// (I + CᵀC) p_D = Cᵀ y. `None` where A is not column-major.
+    fn free_step(&mut self, a: MatRef<'_, f64>, m: usize) -> Option<()> {
+        let (s, d) = (self.free_columns.len(), self.dependent.len());
+        let (stride, vars) = (self.rhs.len(), self.vars);
+        let y = &mut self.rhs[..m];
+        y.copy_from_slice(&self.res[..m]);
+        self.free_qr.apply_qt(y);
+        self.free_qr.solve_r(y);
+        if d > 0 {
+            #[cfg(test)]
+            {
+                self.spread += 1;
+            }
+            for (k, &j) in self.dependent.iter().enumerate() {
+                let c = &mut self.coupling[k * stride..k * stride + m];
+                c.copy_from_slice(a.col(j).try_as_col_major()?.as_slice());
+                self.free_qr.apply_qt(c);
+                self.free_qr.solve_r(c);
+            }
+            let column = |k: usize| &self.coupling[k * stride..k * stride + s];
+            let pd = &mut self.u[..d];
+            for k in 0..d {
+                for l in 0..=k {
+                    self.gram[k * vars + l] = dot(column(k), column(l)) + if k == l { 1.0 } else { 0.0 };
+                }
+                pd[k] = dot(column(k), &y[..s]);
+            }
+            // I + CᵀC has every eigenvalue at least 1.
+            if !cholesky(&mut self.gram, vars, 0, d, &mut self.gram_inverse) {
+                return None;
+            }
+            lower_solve(&self.gram, vars, 0, d, &self.gram_inverse, pd);
+            upper_solve(&self.gram, vars, 0, d, &self.gram_inverse, pd);
+            for (k, (&j, &pk)) in self.dependent.iter().zip(pd.iter()).enumerate() {
+                self.p[j] = pk;
+                for (yi, ci) in y[..s].iter_mut().zip(column(k)) {
+                    *yi -= ci * pk;
+                }
+            }
+        }
+        for (&j, &yj) in self.free_columns.iter().zip(y.iter()) {
+            self.p[j] = yj;
+        }
+        Some(())
     }
 
     /// The constraint of W to leave: the most negative multiplier
@@ -721,7 +814,7 @@ mod tests {
         // met) to too few (the rows met only in part, the face's columns
         // dependent within a branch).
         let mut seed = 11;
-        let mut taken = 0;
+        let (mut taken, mut spread) = (0, 0);
         for (trunk, branches, branch, cases) in [(4, 2, 6, 40), (8, 4, 7, 25), (8, 8, 7, 10), (2, 3, 4, 40)] {
             let n = trunk + branches * branch;
             let m = 6 * branches;
@@ -744,6 +837,7 @@ mod tests {
                     let mut engine = ActiveSet::new(n, 0, m);
                     let mut x = vec![0.0; n];
                     engine.solve(&ineq, &level, &mut x, 10 * n, 1e-10).expect("solved");
+                    spread += engine.spread;
                     let f: f64 = (0..m).map(|i| ((0..n).map(|c| a[(i, c)] * x[c]).sum::<f64>() - b[i]).powi(2)).sum();
                     answers.push((x, f));
                 }
@@ -757,5 +851,7 @@ mod tests {
             }
         }
         assert_eq!(taken, 115);
+        // Faces whose free columns of a branch outnumber its rows were met.
+        assert!(spread > 0);
     }
 }

@@ -297,7 +297,7 @@ impl NormalEquations {
 /// lower triangle `l` (row stride `stride`), in place, with the reciprocals
 /// of its diagonal into `inverse`; false if a pivot is not positive or is
 /// rounding next to the largest diagonal entry.
-fn cholesky(l: &mut [f64], stride: usize, start: usize, end: usize, inverse: &mut [f64]) -> bool {
+pub(super) fn cholesky(l: &mut [f64], stride: usize, start: usize, end: usize, inverse: &mut [f64]) -> bool {
     let mut largest = 0.0f64;
     for i in start..end {
         let (above, row) = l.split_at_mut(i * stride);
@@ -338,14 +338,14 @@ fn backward(l: &[f64], stride: usize, ends: &[usize], inverse: &[f64], y: &mut [
 }
 
 /// y ← L⁻¹ y for the factor on rows start..end (y has their length).
-fn lower_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) {
+pub(super) fn lower_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) {
     for (k, i) in (start..end).enumerate() {
         y[k] = (y[k] - dot(&l[i * stride + start..i * stride + i], &y[..k])) * inverse[i];
     }
 }
 
 /// y ← L⁻ᵀ y for the factor on rows start..end (y has their length).
-fn upper_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) {
+pub(super) fn upper_solve(l: &[f64], stride: usize, start: usize, end: usize, inverse: &[f64], y: &mut [f64]) {
     for (k, i) in (start..end).enumerate().rev() {
         y[k] *= inverse[i];
         let yk = y[k];
