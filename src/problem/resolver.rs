@@ -49,22 +49,36 @@ use crate::resolve::{
 /// resolver itself.
 #[derive(Debug, Error)]
 pub enum BuildError {
+    /// A value of the spec does not fit the model: a task names no frame or
+    /// objective, a `posture` `q` has the wrong length, a locked joint does
+    /// not exist.
     #[error(transparent)]
     Field(#[from] FieldError),
+    /// The resolver refused what the spec gave it: a target frame's branch
+    /// ends in no spherical wrist (wrist), or the QP's levels do not make a
+    /// QP (no task, a frame tracked twice, clarabel refusing a level).
     #[error(transparent)]
     Resolver(#[from] ResolverError),
 }
 
+/// Which resolver a `[resolver]` table builds (`kind`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ResolverKind {
+    /// `"unified"`: the unified pseudo-inverse of the paper's Eq. 7
+    /// ([`Unified`]); the default when `kind` is absent.
     #[default]
     Unified,
+    /// `"wrist"`: the simplified wrist-partitioned method of Eqs. 8–15
+    /// ([`WristPartitioned`]).
     Wrist,
+    /// `"qp"`: the hierarchical QP ([`QpResolver`]).
     Qp,
 }
 
 impl ResolverKind {
+    /// The kind as a problem file spells it (`"unified"`, `"wrist"`, `"qp"`),
+    /// as `summary.json` and the CLI's output name the resolver.
     pub fn as_str(self) -> &'static str {
         match self {
             ResolverKind::Unified => "unified",
@@ -74,16 +88,26 @@ impl ResolverKind {
     }
 }
 
+/// The QP's `mode`: how its levels are ranked ([`Mode`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ModeSpec {
+    /// `"strict"`: a strict hierarchy, each level optimal with the levels
+    /// above held exactly ([`Mode::Strict`]).
     Strict,
+    /// `"weighted"`: one QP, each level's tasks weighed by its `weight`
+    /// ([`Mode::Weighted`]).
     Weighted,
 }
 
+/// A problem file's `[resolver]` table (or a `[[compare]]` variant's
+/// `resolver`), as written: every setting absent from the file is `None` and
+/// takes its default when [`build`](ResolverSpec::build) makes the resolver.
+/// [`check`](ResolverSpec::check) validates it against a model.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ResolverSpec {
+    /// Which resolver. Default [`ResolverKind::Unified`].
     #[serde(default)]
     pub kind: ResolverKind,
     /// Pose feedback gain K (1/s). Default 10.
@@ -95,15 +119,28 @@ pub struct ResolverSpec {
     pub rcond: Option<f64>,
     /// Unified and wrist: the pseudo-inverse's damping.
     pub damping: Option<f64>,
-    /// QP settings (defaults in [`QpSettings`]).
+    /// QP: strict hierarchy or one weighted QP. Default strict.
     pub mode: Option<ModeSpec>,
+    /// QP: width of the zone before a position limit in which a joint without
+    /// an acceleration limit is slowed down, rad or m
+    /// ([`QpSettings::limit_zone`]).
     pub limit_zone: Option<f64>,
+    /// QP with clarabel: how far clarabel may move a higher level's rows from
+    /// their optimum ([`QpSettings::level_tolerance`]).
     pub level_tolerance: Option<f64>,
+    /// QP with clarabel: the ε of the ½ ε |θ̇|² term that keeps each level
+    /// strictly convex ([`QpSettings::regularization`]).
     pub regularization: Option<f64>,
+    /// QP with clarabel: its iteration limit per level
+    /// ([`QpSettings::max_iterations`]).
     pub max_iterations: Option<u32>,
+    /// QP with clarabel: its gap and feasibility tolerances
+    /// ([`QpSettings::tolerance`]).
     pub tolerance: Option<f64>,
     /// QP: when a level-1 task counts as met (see [`QpSettings`]).
     pub task_tolerance: Option<f64>,
+    /// QP with clarabel: iterative refinement of its KKT solves
+    /// ([`QpSettings::iterative_refinement`]).
     pub iterative_refinement: Option<bool>,
     /// QP: the active-set method (default) or clarabel for every level.
     pub solver: Option<QpSolver>,
@@ -112,33 +149,54 @@ pub struct ResolverSpec {
     /// QP: joints held still, as after an actuator fault.
     #[serde(default)]
     pub locked: Vec<String>,
+    /// QP: the `[[resolver.level]]` tables, level 1 first, each with where it
+    /// is written in the file (for errors). Empty: the QP tracks the target
+    /// frames at level 1 and nothing else.
     #[serde(default)]
     pub level: Vec<toml::Spanned<LevelEntry>>,
 }
 
+/// The `null_space` of the unified and wrist resolvers, `{ kind = "..", gain
+/// = .. }` ([`NullSpace`]).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum NullSpaceSpec {
+    /// `"zero"`: no null-space term, the minimum-norm solution.
     Zero,
-    JointCentering { gain: f64 },
-    Manipulability { gain: f64 },
+    /// `"joint_centering"`: drift toward the middle of each joint's range.
+    JointCentering {
+        /// The gain k of the gradient step.
+        gain: f64,
+    },
+    /// `"manipulability"`: raise the manipulability of every target frame.
+    Manipulability {
+        /// The gain k of the gradient step.
+        gain: f64,
+    },
 }
 
+/// One `[[resolver.level]]` table of the QP: the tasks of one priority level.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LevelEntry {
     /// Weight of the level's tasks in weighted mode. Default 1.
     pub weight: Option<f64>,
+    /// The level's tasks and objectives; at least one.
     pub tasks: Vec<TaskEntry>,
 }
 
+/// One entry of a level's `tasks`: a name, or a table for a task with
+/// settings of its own.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(untagged)]
 pub enum TaskEntry {
     /// A frame name, or an objective's name.
     Name(String),
+    /// A frame's target, on selected axes or with a gain of its own.
     Frame(FrameEntry),
+    /// An objective with a gain, a form or (`posture`) a configuration.
     Objective(ObjectiveEntry),
+    /// One frame's pose relative to another's.
     Relative(RelativeEntry),
 }
 
@@ -146,8 +204,11 @@ pub enum TaskEntry {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RelativeEntry {
+    /// The frame whose relative pose is tracked (E3).
     pub relative: String,
+    /// The frame it is measured in (E2).
     pub to: String,
+    /// Pose feedback gain K, 1/s. Default: the resolver's `gain`.
     pub gain: Option<f64>,
 }
 
@@ -155,9 +216,15 @@ pub struct RelativeEntry {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameEntry {
+    /// The tracked frame's name.
     pub frame: String,
+    /// Which world axes (x, y, z) of the frame origin's velocity to track.
+    /// When only `orientation` is given, none.
     pub position: Option<[bool; 3]>,
+    /// Which world axes of the angular velocity to track. When only
+    /// `position` is given, none. Neither given: the full spatial twist.
     pub orientation: Option<[bool; 3]>,
+    /// Pose feedback gain K, 1/s. Default: the resolver's `gain`.
     pub gain: Option<f64>,
 }
 
@@ -167,7 +234,11 @@ pub struct FrameEntry {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectiveEntry {
+    /// The objective's name: torque, kinetic_energy, manipulability,
+    /// clearance, joint_centering, posture, min_velocity or min_acceleration.
     pub objective: String,
+    /// The gradient objectives' gain K. Default 1; the other objectives
+    /// accept it and ignore it.
     pub gain: Option<f64>,
     /// For a gradient objective: what the levels below keep of it, the rate
     /// along the gradient (the default) or every joint's velocity.

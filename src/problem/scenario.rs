@@ -46,10 +46,15 @@ use crate::math::Se3;
 use crate::model::{FrameId, Model};
 use crate::scenario::{Fault, FaultMode, Grasp, Motion, Scenario, Switch, TimeScaling, Trajectory};
 
+/// A problem file's `[scenario]` table, as written; [`build`](Self::build)
+/// checks it against the model and makes the [`Scenario`] a run plays.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
+    /// The control period, s: the time between two resolver steps.
     pub dt: f64,
+    /// The `[[scenario.frame]]` tables: the frames tracked from the start,
+    /// each with where it is written in the file (for errors).
     #[serde(default)]
     pub frame: Vec<toml::Spanned<FrameTrajectorySpec>>,
     /// Actuator faults: `{ joint = "j9", at = 8.0 }` locks j9 from 8 s on;
@@ -61,38 +66,58 @@ pub struct ScenarioSpec {
     pub switch: Vec<toml::Spanned<SwitchSpec>>,
 }
 
+/// A `[[scenario.switch]]` table: a base switch while walking ([`Switch`]).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SwitchSpec {
+    /// Time of the switch, s; later than the switch before it, and than 0.
     pub at: f64,
+    /// The frame whose link becomes the base (it has just gripped a handhold).
     pub base: String,
+    /// The `[[scenario.switch.frame]]` tables: the frames tracked from `at`
+    /// on, each along its segments from its pose at the switch.
     #[serde(default)]
     pub frame: Vec<FrameTrajectorySpec>,
 }
 
+/// A `[[scenario.fault]]` table: a joint's actuator failing during the run
+/// ([`Fault`]). Only the QP resolver can play it.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
+    /// The failing joint's name.
     pub joint: String,
+    /// Time of the failure, s, ≥ 0.
     pub at: f64,
+    /// What the joint does from `at` on. Default: it locks.
     #[serde(default)]
     pub mode: FaultModeSpec,
-    /// Viscous damping of a free joint, N·m·s/rad (N·s/m if prismatic).
+    /// Viscous damping of a free joint, N·m·s/rad (N·s/m if prismatic),
+    /// finite and ≥ 0; default 0. Refused with `mode = "lock"`.
     pub damping: Option<f64>,
 }
 
+/// A fault's `mode` ([`FaultMode`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FaultModeSpec {
+    /// `"lock"`: the joint brakes and holds still (the default).
     #[default]
     Lock,
+    /// `"free"`: the joint goes limp and swings with the dynamics, under its
+    /// viscous `damping` alone.
     Free,
 }
 
+/// A `[[scenario.frame]]` (or `[[scenario.switch.frame]]`) table: one frame's
+/// target trajectory, its segments played one after the other.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameTrajectorySpec {
+    /// The tracked frame's name.
     pub frame: String,
+    /// The segments, in time order, the first from the frame's `start.pose`
+    /// (after a switch: from its pose at the switch).
     #[serde(default)]
     pub segments: Vec<SegmentSpec>,
     /// Instead of segments: the frame holds what `carried_by`'s frame holds,
@@ -100,33 +125,60 @@ pub struct FrameTrajectorySpec {
     pub carried_by: Option<String>,
 }
 
+/// One segment of a frame's trajectory, `{ motion = "..", duration = .., .. }`:
+/// a [`Motion`] from where the segment before it ended. Each motion needs its
+/// own keys (see [`MotionKind`]); the others are not read.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentSpec {
+    /// What the frame does.
     pub motion: MotionKind,
+    /// How long it takes, s, finite and positive.
     pub duration: f64,
+    /// How the progress runs from 0 to 1 over `duration`. Default quintic.
     #[serde(default)]
     pub scaling: TimeScaling,
+    /// `line`: the displacement, m, in the space frame.
     pub by: Option<[f64; 3]>,
+    /// `arc`, `screw`: a point on the axis, m, in the space frame.
     pub point: Option<[f64; 3]>,
+    /// `arc`, `screw`: the axis direction in the space frame, finite and
+    /// non-zero (normalised when used).
     pub axis: Option<[f64; 3]>,
+    /// `arc`, `screw`: the angle turned, rad, right-handed about `axis`.
     pub angle: Option<f64>,
+    /// `screw`: the advance along `axis`, m.
     pub distance: Option<f64>,
+    /// `to`: the pose to reach, in the space frame, as the 4 rows of its
+    /// homogeneous matrix.
     pub pose: Option<[[f64; 4]; 4]>,
 }
 
+/// A segment's `motion`, the primitive of [`Motion`] it makes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MotionKind {
+    /// `"hold"`: stay put.
     Hold,
+    /// `"line"`: translate by `by`, orientation fixed.
     Line,
+    /// `"arc"`: turn by `angle` about the axis through `point` along `axis`,
+    /// as a door handle about its hinge.
     Arc,
+    /// `"screw"`: an arc while advancing `distance` along the axis, as when
+    /// drawing out a bolt.
     Screw,
+    /// `"to"`: move to `pose` along the constant screw between the poses.
     To,
 }
 
 impl ScenarioSpec {
-    /// Builds the trajectories, each from its frame's start pose in `starts`.
+    /// Builds the trajectories, each from its frame's start pose in `starts`,
+    /// with the grasps, the faults in time order and the switches. The error
+    /// names the field at fault (`scenario.frame[1].segments[2].axis`) and the
+    /// table it is in: a non-positive `dt` or duration, an unknown frame or
+    /// joint, a frame without a start pose or with two trajectories, a motion
+    /// missing a key, a switch out of time order.
     pub fn build(&self, model: &Model, starts: &[(FrameId, Se3)]) -> Result<Scenario, FieldError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(FieldError::new("scenario.dt", format!("must be finite and positive, got {}", self.dt), None));
