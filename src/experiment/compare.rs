@@ -66,15 +66,21 @@ pub fn default_variants(problem: &Problem) -> Vec<Variant> {
 
 /// One variant's run.
 pub struct VariantRun {
+    /// The variant's name, as the table's row and the plots' legend show it.
     pub name: String,
+    /// The run's metrics, as its `summary.json` has them.
     pub metrics: Metrics,
+    /// Every step of the run.
     pub log: RunLog,
 }
 
 /// Runs `problem`'s scenario once per variant, one after the other (so their
 /// step times do not disturb each other), writes each run into
-/// `out/<variant>/` and the comparison as `out/compare.md`, `compare.csv`
-/// and `compare-*.svg`. Every variant is prepared before any runs.
+/// `out/<variant>/` (the name in lower case, other characters as `-`) and
+/// the comparison as `out/compare.md`, `compare.csv` and `compare-*.svg`.
+/// Every variant is prepared before any runs; the error is the problem's
+/// lack of a scenario, the variant that cannot be prepared, or the file that
+/// cannot be written.
 pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Vec<VariantRun>, String> {
     // The file's fault, not a variant's: said before any variant is named.
     if problem.scenario.is_none() {

@@ -6,19 +6,32 @@ use super::RunLog;
 use crate::model::Model;
 use crate::resolve::Status;
 
+/// How well one tracked frame followed its target over a run
+/// (`metrics.frames.E2` in `summary.json`). The errors are those of
+/// [`StepRecord`](super::StepRecord), taken over every step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FrameMetrics {
+    /// The largest distance of the frame's origin from its target's, m.
     pub max_position_error: f64,
+    /// The root mean square of that distance over the steps, m.
     pub rms_position_error: f64,
+    /// The largest angle of the rotation from the frame to its target, rad.
     pub max_orientation_error: f64,
+    /// The root mean square of that angle over the steps, rad.
     pub rms_orientation_error: f64,
+    /// The least manipulability of the frame over the steps that track it
+    /// (∞ when none does, which `summary.json` writes as null).
     pub min_manipulability: f64,
 }
 
 /// How often and how far a limit was exceeded (worst: by how much).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Violation {
+    /// The number of joint-steps (a joint in one step) with an excess beyond
+    /// 1e-9.
     pub count: usize,
+    /// The largest excess beyond the limit, in the limit's units (rad or m,
+    /// rad/s or m/s, rad/s² or m/s²); 0 when none.
     pub worst: f64,
 }
 
@@ -31,36 +44,58 @@ impl Violation {
     }
 }
 
+/// The joint limits a run exceeded, checked in every step for every joint.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Violations {
+    /// The position limits, at the position the step leads to, q + q̇·dt.
     pub position: Violation,
+    /// The velocity limits, |q̇| ≤ v_max.
     pub velocity: Violation,
+    /// The acceleration limits of the joints that have one,
+    /// |q̇ − q̇_prev|/dt ≤ a_max; the first step's q̇_prev is zero (at rest).
     pub acceleration: Violation,
 }
 
+/// The joint torques of a run ([`StepRecord::torque`](super::StepRecord::torque)),
+/// N·m for a revolute joint and N for a prismatic one, over every joint and step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Torque {
+    /// The largest magnitude of one joint's torque in one step.
     pub peak: f64,
+    /// The root mean square over every joint and step.
     pub rms: f64,
 }
 
+/// How the resolver's steps ended, counted over a run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Steps {
+    /// Steps played.
     pub total: usize,
+    /// Steps whose status was [`Status::Degraded`].
     pub degraded: usize,
+    /// Steps whose status was [`Status::Failed`] (zero velocities).
     pub failed: usize,
     /// Steps in which the QP needed clarabel, its last resort.
     pub clarabel: usize,
 }
 
+/// The resolver's wall-clock time per step, µs
+/// ([`StepRecord::step_us`](super::StepRecord::step_us)); 0 for a run
+/// without steps.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepTime {
+    /// The median step time.
     pub median: f64,
+    /// The 99th percentile (nearest rank).
     pub p99: f64,
 }
 
+/// The metrics of a run, the `metrics` of its `summary.json`, a column each
+/// in a sweep's `sweep.csv` and a comparison's `compare.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
+    /// Per tracked frame, by name: its [`FrameMetrics`] as JSON, in the order
+    /// of [`RunLog::frames`].
     pub frames: serde_json::Map<String, serde_json::Value>,
     /// Per grasp (`E3 in E2`): the largest position and orientation error
     /// of the carried frame in its carrier's frame; absent without grasps.
@@ -72,14 +107,19 @@ pub struct Metrics {
     /// (no actuator holds them; a hard stop would); absent without such.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub free_joints: Option<Violations>,
+    /// The joint torques' peak and RMS.
     pub torque: Torque,
     /// Smallest distance between watched bodies (null with none).
     pub min_clearance: Option<f64>,
+    /// How many steps were played, degraded, failed, or needed clarabel.
     pub steps: Steps,
+    /// The resolver's step time, µs.
     pub step_time_us: StepTime,
 }
 
 impl Metrics {
+    /// The metrics of `log`, a run of `model` (whose joint limits the
+    /// violations are counted against).
     pub fn of(model: &Model, log: &RunLog) -> Self {
         let rms = |v: &mut dyn Iterator<Item = f64>| {
             let (sum, count) = v.fold((0.0, 0usize), |(s, c), x| (s + x * x, c + 1));

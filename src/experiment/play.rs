@@ -13,8 +13,13 @@ use crate::scenario::Scenario;
 
 /// A problem ready to play: everything that can fail has been checked.
 pub struct Prepared<'a> {
+    /// The problem's scenario.
     pub scenario: &'a Scenario,
+    /// The resolver spec the run plays with, as given to [`prepare`] (or the
+    /// problem's, or the tracking-only QP's).
     pub spec: ResolverSpec,
+    /// The resolver of the first phase, built from `spec` for the frames the
+    /// scenario tracks from the start.
     pub resolver: Box<dyn Resolver>,
     /// The start configuration, reaching the start poses.
     pub q0: Vec<f64>,

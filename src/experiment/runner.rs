@@ -14,19 +14,34 @@ use crate::scenario::{Fault, FaultMode, Scenario, Trajectory};
 /// What one step did, at time `t` (the state before the step).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepRecord {
+    /// The step's time, s, from the start of the run.
     pub t: f64,
+    /// The configuration before the step, in the model's joint order.
     pub q: Vec<f64>,
+    /// The joint velocities the resolver returned, in the model's joint
+    /// order; the run integrates q + q̇·dt with them.
     pub qd: Vec<f64>,
-    /// Per tracked frame: position (m) and orientation (rad) error.
+    /// Per frame of [`RunLog::frames`]: the distance of its origin from its
+    /// target's, m (for a frame the phase does not track, from its pose at
+    /// the phase's start).
     pub position_error: Vec<f64>,
+    /// Per frame of [`RunLog::frames`]: the angle of the rotation from the
+    /// frame to its target, rad.
     pub orientation_error: Vec<f64>,
     /// Joint torques for the step's acceleration (q̈ = (q̇ − q̇_prev)/dt) at
     /// the state before the step (semi-implicit Euler, as `q` integrates).
+    /// N·m for a revolute joint, N for a prismatic one, in the model's joint
+    /// order.
     pub torque: Vec<f64>,
+    /// Per frame of [`RunLog::frames`]: its manipulability at `q`; NaN while
+    /// the phase does not track it.
     pub manipulability: Vec<f64>,
     /// Per grasp of the scenario: how far the carried frame's pose in its
     /// carrier's frame is from the grasp, position (m) and orientation (rad).
     pub grasp_position_error: Vec<f64>,
+    /// Per grasp of the scenario, as [`RunLog::grasps`] orders them: the
+    /// angle of the rotation between the carried frame's pose in its
+    /// carrier's frame and the grasp's, rad.
     pub grasp_orientation_error: Vec<f64>,
     /// Smallest distance between watched bodies (∞ with none).
     pub min_clearance: f64,
@@ -38,16 +53,20 @@ pub struct StepRecord {
     /// Per frame of [`RunLog::frames`]: its desired pose at this step, `None`
     /// while the phase does not track it (the base, or idle).
     pub target: Vec<Option<Se3>>,
+    /// How the resolver's step ended.
     pub status: Status,
     /// Did the QP need clarabel, its last resort, in this step?
     pub clarabel: bool,
+    /// The resolver's step, wall-clock time, µs.
     pub step_us: f64,
 }
 
 /// Every step of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunLog {
+    /// The resolver's [`Resolver::name`] (of the first phase's resolver).
     pub resolver: &'static str,
+    /// The control period, s.
     pub dt: f64,
     /// Names of the tracked frames, in the order of the per-frame columns.
     pub frames: Vec<String>,
@@ -59,6 +78,8 @@ pub struct RunLog {
     /// The joints let swing freely by a fault: no actuator holds their
     /// limits then.
     pub free: Vec<FreeSpan>,
+    /// The steps played, in time order: one per period from t = 0 to the
+    /// scenario's end, both included, unless the run stopped.
     pub steps: Vec<StepRecord>,
 }
 
@@ -66,8 +87,12 @@ pub struct RunLog {
 /// (s; ∞: to the end).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FreeSpan {
+    /// The joint's index in the model's joint order.
     pub joint: usize,
+    /// The time of the step at which the fault took effect, s.
     pub from: f64,
+    /// The time of the step at which a later fault of the joint ended the
+    /// span, s; ∞ if none did.
     pub until: f64,
 }
 
@@ -78,7 +103,8 @@ impl RunLog {
     }
 }
 
-/// Runs `scenario` from configuration `q0` at rest.
+/// Runs `scenario` from configuration `q0` at rest with `resolver`, keeping
+/// clearance from `world`'s bodies; see [`run_scenario_with`].
 pub fn run_scenario(
     model: &Model,
     scenario: &Scenario,
@@ -97,9 +123,11 @@ pub type ResolverFactory<'a> = dyn FnMut(&Model, &[FrameId], &World) -> Result<B
 /// [`run_scenario`], calling `on_step(k, total)` after step k of `total`
 /// (for a progress bar).
 ///
-/// # Panics
-/// If the scenario switches its base (use [`run_scenario_switching`], which
-/// can rebuild the resolver for each phase).
+/// A scenario that switches its base stops at its first switch, with the
+/// steps before it and why in [`RunLog::stopped`]: use
+/// [`run_scenario_switching`], which can rebuild the resolver for each phase.
+/// A fault that `resolver` cannot apply (only the QP locks or frees joints)
+/// stops the run the same way.
 #[track_caller]
 pub fn run_scenario_with(
     model: &Model,
@@ -123,7 +151,9 @@ pub fn run_scenario_with(
 /// then ([`StepRecord::base`]), and its frames are every frame tracked in
 /// some phase: while a frame is not tracked its error is measured from its
 /// pose at the phase's start (zero for the base) and its manipulability is
-/// NaN. Fails if a switch cannot be made or a resolver cannot be built.
+/// NaN. Where a switch cannot be made, a resolver cannot be built or a fault
+/// cannot be applied, the run stops there, with the steps up to it and why
+/// in [`RunLog::stopped`].
 pub fn run_scenario_switching(
     model: &Model,
     scenario: &Scenario,

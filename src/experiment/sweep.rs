@@ -62,7 +62,11 @@ struct SweepKey {
 /// One point of the grid: its number and the value of every key.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Case {
+    /// The case's number, from 0, the last key varying fastest; its folder
+    /// is `case-NNN`.
     pub index: usize,
+    /// Each key's dotted path (`resolver.gain`) and its value in this case,
+    /// in the order the keys are written in `[sweep]`.
     pub params: Vec<(String, Value)>,
 }
 
@@ -150,6 +154,8 @@ impl Sweep {
         self.keys.iter().map(|k| k.values.len()).product()
     }
 
+    /// Whether the grid has no case; never, as a sweep needs a key and every
+    /// key a value.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -258,6 +264,7 @@ pub struct SweepOptions {
 pub struct SweepOutcome {
     /// Cases of this shard.
     pub cases: usize,
+    /// Cases run and written by this call (their folders now complete).
     pub ran: usize,
     /// Complete from an earlier run.
     pub skipped: usize,
