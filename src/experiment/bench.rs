@@ -56,6 +56,7 @@ impl Motion {
         Self { frames: frames.to_vec(), start, screws, period }
     }
 
+    /// The frames that get targets, in the order of the targets.
     pub fn frames(&self) -> &[FrameId] {
         &self.frames
     }
@@ -139,12 +140,17 @@ impl Clock {
 pub struct StepTimes {
     /// Steps timed (after the warm-up).
     pub steps: usize,
+    /// The median step time, µs.
     pub median: f64,
+    /// The 99th percentile (nearest rank), µs.
     pub p99: f64,
+    /// The slowest step, µs.
     pub max: f64,
     /// Timed steps that called clarabel (QP resolver only; 0 otherwise).
     pub qp_steps: usize,
+    /// Timed steps whose status was [`Status::Degraded`].
     pub degraded: usize,
+    /// Timed steps whose status was [`Status::Failed`].
     pub failed: usize,
 }
 
@@ -224,8 +230,11 @@ pub enum Regime {
 }
 
 impl Regime {
+    /// Every regime, in the order the benches report them.
     pub const ALL: [Regime; 3] = [Regime::Free, Regime::VelocityLimitsBind, Regime::PositionLimitsBind];
 
+    /// The regime's name in bench names and `bench-scaling`'s output
+    /// (`free`, `velocity_limits_bind`, `position_limits_bind`).
     pub fn as_str(self) -> &'static str {
         match self {
             Regime::Free => "free",
@@ -247,13 +256,21 @@ pub enum Method {
     /// The QP: both frame tasks, then `secondary` strict levels out of
     /// torque, manipulability and joint centring (in that order), with
     /// `obstacles` balls near the tools.
-    Qp { secondary: usize, obstacles: usize },
+    Qp {
+        /// Strict levels below tracking, 0 to 3.
+        secondary: usize,
+        /// Balls placed around the tool tips ([`SeedBench::obstacles`]); with
+        /// any, the tools' capsules are watched as well.
+        obstacles: usize,
+    },
 }
 
 /// A resolver in a regime on the seed robot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Workload {
+    /// The resolver.
     pub method: Method,
+    /// Where it runs: free, or with limits binding.
     pub regime: Regime,
 }
 
@@ -311,6 +328,7 @@ impl Workload {
 
 /// The seed robot (the bundled `problems/trinal16.toml`) set up for timing.
 pub struct SeedBench {
+    /// The seed robot, 16 joints.
     pub model: Model,
     /// E2 and E3.
     pub frames: Vec<FrameId>,
@@ -322,6 +340,11 @@ pub struct SeedBench {
 const GAIN: f64 = 10.0;
 
 impl SeedBench {
+    /// The seed robot from the copy of `problems/trinal16.toml` built into
+    /// the crate, at the IK of its start poses.
+    ///
+    /// # Panics
+    /// If that file no longer loads or its start poses are out of reach.
     pub fn new() -> Self {
         let src = include_str!("../../problems/trinal16.toml");
         let p = parse_problem(src, "problems/trinal16.toml".as_ref()).expect("the bundled problem loads");
@@ -539,10 +562,13 @@ pub fn scaling_motion(model: &Model) -> Motion {
 /// One cell of the scaling table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScalingRow {
+    /// The tree's number of joints.
     pub joints: usize,
+    /// Its number of end effectors.
     pub effectors: usize,
     /// `None`: the combination cannot be built ([`TreeShape::for_size`]).
     pub shape: Option<TreeShape>,
+    /// The QP step's times on that tree; `None` when it cannot be built.
     pub times: Option<StepTimes>,
 }
 

@@ -27,20 +27,29 @@ use crate::{Se3, Twist};
 
 /// A robot the campaign drives.
 pub struct Robot {
+    /// The name reports give it: the problem file's stem (`trinal16`), or
+    /// `tree 32x4`.
     pub name: String,
+    /// The robot.
     pub model: Model,
+    /// The obstacles and link shapes the QP keeps clear of each other, with
+    /// the dampers' settings; empty for a synthetic tree.
     pub world: World,
     /// The frames that get targets.
     pub frames: Vec<FrameId>,
-    /// The QP levels every scenario starts from.
+    /// The QP levels every scenario starts from: the problem's `[resolver]`
+    /// if it is a QP, else the QP tracking `frames` alone.
     pub spec: ResolverSpec,
-    /// Where scenarios start from.
+    /// The configuration the scenarios' random starts are drawn around.
     pub q_start: Vec<f64>,
 }
 
 impl Robot {
     /// A problem file's robot, world and QP levels (tracking its start
-    /// frames when it has none), from the IK of its start poses.
+    /// frames when it has none), from the IK of its start poses. Targets go
+    /// to the frames with a start pose, or to the problem's tips when there is
+    /// none ([`Problem::tips`]). Fails, naming the file, when the start poses
+    /// are out of reach.
     pub fn from_problem(p: &Problem) -> Result<Self, String> {
         let m = &p.model;
         let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
@@ -60,7 +69,7 @@ impl Robot {
 
     /// A synthetic tree of `joints` joints and `effectors` end effectors
     /// (see [`TreeShape::for_size`]), tracking every end effector, from the
-    /// zero configuration.
+    /// zero configuration. `None` when no such tree can be built.
     pub fn tree(joints: usize, effectors: usize) -> Option<Self> {
         let model = tree(TreeShape::for_size(joints, effectors)?, crate::experiment::bench::TREE_SEED);
         let frames: Vec<FrameId> = (0..model.frames().len()).collect();
@@ -124,8 +133,11 @@ impl Excess {
 /// `trident campaign ROBOT --scenarios 1 --steps STEPS --seed SEED`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Incident {
+    /// The scenario's number in the campaign, from 0.
     pub scenario: usize,
+    /// The step's number in its scenario, from 0.
     pub step: usize,
+    /// The seed that plays this scenario as a campaign's first.
     pub seed: u64,
     /// The status of a failed step, or the constraint exceeded and by how much.
     pub what: String,
@@ -134,11 +146,17 @@ pub struct Incident {
 /// What the campaign saw on one robot.
 #[derive(Clone, Debug, Serialize)]
 pub struct RobotReport {
+    /// The robot's [`Robot::name`].
     pub robot: String,
+    /// Its number of joints.
     pub joints: usize,
+    /// Scenarios played.
     pub scenarios: usize,
+    /// Steps played, over every scenario.
     pub steps: usize,
+    /// Steps whose status was [`Status::Failed`].
     pub failed: usize,
+    /// Steps whose status was [`Status::Degraded`].
     pub degraded: usize,
     /// Steps where the hard constraints conflicted and some gave way (reported).
     pub conflicts: usize,
@@ -146,21 +164,30 @@ pub struct RobotReport {
     pub clarabel: usize,
     /// Active-set iterations per step, on average and at most.
     pub iterations_mean: f64,
+    /// The most active-set iterations of one step.
     pub iterations_max: u32,
+    /// The worst excess over each hard constraint, over every step.
     pub excess: Excess,
     /// The smallest distance between watched bodies (m; `None` without any).
     pub min_clearance: Option<f64>,
+    /// The QP steps' times by the campaign's [`Clock`], µs, over every step,
+    /// with the counts of clarabel, degraded and failed steps.
     pub times: StepTimes,
-    /// The first failed step, the step of the largest excess, the first
-    /// step that needed clarabel and the slowest step.
+    /// The first failed step.
     pub first_failure: Option<Incident>,
+    /// The step with the largest excess over a hard constraint (`None`: every
+    /// excess was zero).
     pub worst_excess: Option<Incident>,
+    /// The first step that needed clarabel.
     pub first_clarabel: Option<Incident>,
+    /// The slowest step by the campaign's clock.
     pub slowest: Option<Incident>,
 }
 
-/// Runs `scenarios` scenarios of `steps` steps on `robot`, seeded by `seed`;
-/// `on_scenario(k)` after each.
+/// Runs `scenarios` scenarios of `steps` steps on `robot`, seeded by `seed`,
+/// timing each QP step by `clock`; `on_scenario(k)` after scenario k of them
+/// (from 1). Fails when a random scenario's QP cannot be built from
+/// `robot.spec`.
 pub fn campaign(
     robot: &Robot,
     scenarios: usize,
