@@ -41,31 +41,45 @@ const DASHES: [(u32, u32); 2] = [(0, 0), (7, 4)];
 /// How a series is drawn: colour, dash, width.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Style {
+    /// The line's colour.
     pub colour: RGBColor,
+    /// Dash and gap lengths, px; (0, 0) draws a solid line.
     pub dash: (u32, u32),
+    /// The stroke width, px.
     pub width: u32,
 }
 
 /// A series with its style, and the legend group it is listed under.
 pub(crate) struct Curve {
+    /// The curve's name in the legend (a joint's, a frame's).
     pub label: String,
+    /// The legend heading it is listed under (`moves E2 alone`, `end
+    /// effectors`); empty for none.
     pub group: String,
+    /// How it is drawn.
     pub style: Style,
+    /// Its points (t in s, value in the panel's unit).
     pub points: Vec<(f64, f64)>,
 }
 
 /// A horizontal reference line (a limit, the safety distance), in the legend.
 pub(crate) struct Mark {
+    /// The line's entry in the legend (`safety distance d_s = 30 mm`).
     pub label: String,
+    /// Where it is drawn, in the panel's unit.
     pub value: f64,
 }
 
 /// One panel: the quantity and its SI unit (`m`, `rad`, `N·m`; "" for none,
 /// shown with the SI prefix its values call for), its curves and marks.
 pub(crate) struct Panel {
+    /// What the axis shows (`position within its range`); empty for none.
     pub quantity: String,
+    /// The SI unit of the values, without a prefix.
     pub unit: String,
+    /// The curves drawn.
     pub curves: Vec<Curve>,
+    /// The reference lines drawn.
     pub marks: Vec<Mark>,
     /// Lets the panel choose a log axis when the values span decades.
     pub log_ok: bool,

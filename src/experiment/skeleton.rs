@@ -22,8 +22,12 @@ const SAME: f64 = 1e-6;
 /// frame; joint `joint`'s prefix product moves it.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Piece {
+    /// The body's name, or for a rod `j5 → j11` (a joint to the joint or
+    /// frame its link carries).
     pub name: String,
+    /// The joint whose link it belongs to.
     pub joint: JointId,
+    /// Its shape at the zero configuration, m.
     pub shape: Shape,
 }
 
