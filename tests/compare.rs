@@ -144,3 +144,33 @@ fn the_command_line_prints_the_table() {
     assert!(stdout.contains("7 variants") && stdout.contains("| QP manipulability first |"), "{stdout}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Each variant's run goes to the folder its name gives, so names that give
+/// the same folder, or none, are refused before anything runs.
+#[test]
+fn variants_that_would_share_a_folder_are_refused() {
+    let dir = scratch("slug");
+    let p = load_problem(short_problem(&dir)).expect("the short comparison loads");
+    let out = dir.join("out");
+    let named = |names: &[&str]| {
+        let variants: Vec<_> = names
+            .iter()
+            .zip(&p.compare)
+            .map(|(n, v)| {
+                let mut v = v.clone();
+                v.name = n.to_string();
+                v
+            })
+            .collect();
+        compare(&p, &variants, &out).map(|_| ()).unwrap_err()
+    };
+    let msg = named(&["QP torque first", "QP torque-first"]);
+    assert!(
+        msg.contains("`QP torque first` and `QP torque-first` would both write the folder `qp-torque-first`"),
+        "{msg}"
+    );
+    let msg = named(&["unified", "→ ∞"]);
+    assert!(msg.contains("variant `→ ∞` has no letter or digit"), "{msg}");
+    assert!(!out.exists(), "nothing is written");
+    let _ = std::fs::remove_dir_all(&dir);
+}

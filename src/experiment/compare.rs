@@ -83,9 +83,23 @@ pub struct VariantRun {
 /// cannot be written.
 pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Vec<VariantRun>, String> {
     // The file's fault, not a variant's: said before any variant is named.
+    let file = problem.path.display();
     if problem.scenario.is_none() {
-        let file = problem.path.display();
         return Err(format!("{file}: the problem has no [scenario], which compare plays once per variant"));
+    }
+    // Each variant writes the folder its name's slug gives: two slugs alike
+    // would overwrite one run with the other.
+    for (k, v) in variants.iter().enumerate() {
+        let folder = slug(&v.name);
+        if folder.is_empty() {
+            return Err(format!("{file}: variant `{}` has no letter or digit to name its folder", v.name));
+        }
+        if let Some(w) = variants[..k].iter().find(|w| slug(&w.name) == folder) {
+            return Err(format!(
+                "{file}: variants `{}` and `{}` would both write the folder `{folder}`; rename one",
+                w.name, v.name
+            ));
+        }
     }
     let mut prepared = Vec::new();
     for v in variants {
