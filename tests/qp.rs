@@ -811,6 +811,31 @@ fn problem_files_set_the_qp_rank_cut_off_and_task_tolerance() {
     }
 }
 
+/// A `[resolver]` key that the chosen resolver would not read, or a NaN
+/// where a number is read, is refused rather than ignored.
+#[test]
+fn problem_files_refuse_resolver_keys_that_would_be_ignored_or_are_not_numbers() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let refused = |keys: &str| {
+        let text = format!("{seed}\n[resolver]\n{keys}\n");
+        trident::parse_problem(&text, "keys.toml".as_ref()).map(|_| ()).unwrap_err().to_string()
+    };
+    let e = refused("kind = \"unified\"\ndamping = nan");
+    assert!(e.contains("resolver.damping: must be finite and not negative, got NaN"), "{e}");
+    let e = refused("kind = \"wrist\"\ndamping = -0.1");
+    assert!(e.contains("resolver.damping: must be finite and not negative, got -0.1"), "{e}");
+    let e = refused("kind = \"unified\"\nnull_space = { kind = \"joint_centering\", gain = inf }");
+    assert!(e.contains("resolver.null_space.gain: must be finite and not negative, got inf"), "{e}");
+    let e = refused("kind = \"qp\"\nnull_space = { kind = \"manipulability\", gain = 0.5 }");
+    assert!(e.contains("resolver.null_space: is for the unified and wrist resolvers"), "{e}");
+    let e = refused("kind = \"unified\"\n[[resolver.level]]\ntasks = [\"E2\"]");
+    assert!(e.contains("resolver.level: only the QP resolver"), "{e}");
+    // The same keys where they are read.
+    let ok = |keys: &str| trident::parse_problem(&format!("{seed}\n[resolver]\n{keys}\n"), "ok.toml".as_ref());
+    ok("kind = \"unified\"\ndamping = 0.01\nnull_space = { kind = \"joint_centering\", gain = 0.5 }").unwrap();
+    ok("kind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\"]").unwrap();
+}
+
 /// Regression (scenario 8423 of the 10,000-scenario campaign on the seed
 /// robot): in the dampers' feasibility phase the face left the slacks' rows
 /// only rounding residue, whose rank was judged against itself; the step

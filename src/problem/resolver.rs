@@ -329,6 +329,37 @@ impl ResolverSpec {
         positive("tolerance", self.tolerance)?;
         positive("task_tolerance", self.task_tolerance)?;
         positive("rcond", self.rcond)?;
+        let non_negative = |field: &str, v: Option<f64>| match v {
+            Some(x) if !(x.is_finite() && x >= 0.0) => Err(FieldError::new(
+                format!("resolver.{field}"),
+                format!("must be finite and not negative, got {x}"),
+                None,
+            )),
+            _ => Ok(()),
+        };
+        non_negative("damping", self.damping)?;
+        match self.null_space {
+            Some(NullSpaceSpec::JointCentering { gain } | NullSpaceSpec::Manipulability { gain }) => {
+                non_negative("null_space.gain", Some(gain))?
+            }
+            None | Some(NullSpaceSpec::Zero) => {}
+        }
+        // A key the chosen resolver does not read would be ignored in silence.
+        let qp = self.kind == ResolverKind::Qp;
+        if qp && self.null_space.is_some() {
+            return Err(FieldError::new(
+                "resolver.null_space",
+                "is for the unified and wrist resolvers; the QP takes goals as levels ([[resolver.level]])",
+                None,
+            ));
+        }
+        if !qp && !self.level.is_empty() {
+            return Err(FieldError::new(
+                "resolver.level",
+                "only the QP resolver (kind = \"qp\") has levels; the unified and wrist resolvers take a null_space",
+                Some(self.level[0].span()),
+            ));
+        }
         if self.max_iterations == Some(0) {
             return Err(FieldError::new("resolver.max_iterations", "must be at least 1", None));
         }
