@@ -353,7 +353,7 @@ impl Scenario {
             spec.mode = Some(ModeSpec::Weighted);
             spec.level[0].get_mut().weight = Some(10f64.powf(uniform(rng, 1.0, 4.0)));
         }
-        let mut qp = spec.build_qp(m, &robot.frames, &robot.world).map_err(|e| e.to_string())?;
+        let qp = spec.build_qp(m, &robot.frames, &robot.world).map_err(|e| e.to_string())?;
         let mut kin = KinData::new(m);
         // Joints near a limit (within 0.05), the rest near the start; away
         // from obstacles.
@@ -399,9 +399,6 @@ impl Scenario {
             let (at, j) = (index(rng, steps.max(1)), index(rng, n));
             (at, if chance(rng, 0.5) { Fault::Lock(j) } else { Fault::Free(j, uniform(rng, 0.0, 1.0)) })
         });
-        if let Some((0, Fault::Lock(j))) = fault {
-            qp.lock(j);
-        }
         Ok(Self {
             qp,
             state: State { q, qd },
@@ -423,7 +420,8 @@ impl Scenario {
     fn step(&mut self, robot: &Robot, rng: &mut SplitMix64, clock: Clock) -> Outcome {
         let m = &robot.model;
         let n = m.nq();
-        if let Some((_, fault)) = self.fault.filter(|&(at, _)| at == self.step && at > 0) {
+        // Before the step's solve, so a fault drawn at step 0 holds from the start.
+        if let Some((_, fault)) = self.fault.filter(|&(at, _)| at == self.step) {
             match fault {
                 Fault::Lock(j) => self.qp.lock(j),
                 Fault::Free(j, d) => {
