@@ -702,6 +702,22 @@ fn lower_limit_above_upper_is_refused() {
     assert!(err.to_string().contains("`elbow`"), "{err}");
 }
 
+/// An infinite limit leaves its side unbounded, but a lower limit of +∞ or
+/// an upper of −∞ leaves no position at all.
+#[test]
+fn limits_that_admit_no_position_are_refused() {
+    for (lower, upper) in [(f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY)] {
+        let mut joints = arm_joints();
+        joints[1].limits = Limits { lower, upper, ..limits() };
+        let err = refused(joints, arm_frames());
+        assert!(matches!(&err, ModelError::NoPosition { joint, .. } if joint == "elbow"), "{err:?}");
+        assert!(err.to_string().contains("admit no position"), "{err}");
+    }
+    let mut joints = arm_joints();
+    joints[1].limits = Limits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, ..limits() };
+    build(joints, arm_frames()).expect("an unbounded joint");
+}
+
 #[test]
 fn each_joints_prefix_is_the_product_of_the_exponentials_up_to_it() {
     // The two-branch tree: the trunk turns by t about z; the slide moves s

@@ -162,6 +162,17 @@ pub enum ModelError {
         /// Upper limit given (rad or m).
         upper: f64,
     },
+    /// The position limits admit no position: a lower limit of +∞ or an
+    /// upper limit of −∞.
+    #[error("joint `{joint}`: limits [{lower}, {upper}] admit no position")]
+    NoPosition {
+        /// The joint at fault.
+        joint: String,
+        /// Lower limit given (rad or m).
+        lower: f64,
+        /// Upper limit given (rad or m).
+        upper: f64,
+    },
     /// A velocity or acceleration limit is not finite and positive.
     #[error("joint `{joint}`: {field} must be finite and positive, got {value}")]
     NonPositive {
@@ -219,6 +230,7 @@ impl ModelError {
             | Pitch { joint, .. }
             | PrismaticRotates { joint, .. }
             | LimitOrder { joint, .. }
+            | NoPosition { joint, .. }
             | NonPositive { joint, .. }
             | BadInertia { joint, .. } => Some(joint),
             DuplicateFrame { .. }
@@ -256,6 +268,13 @@ impl ModelError {
             NonFinite { field, .. } | NonPositive { field, .. } | ZeroAxis { field, .. } => field,
             NonUnit { .. } | Pitch { .. } | PrismaticRotates { .. } => "twist",
             LimitOrder { .. } => "lower",
+            NoPosition { lower, .. } => {
+                if *lower == f64::INFINITY {
+                    "lower"
+                } else {
+                    "upper"
+                }
+            }
             BadInertia { .. } => "inertia",
             BadRotation { .. } => "rotation",
             BadPosition { .. } => "position",
@@ -460,6 +479,9 @@ fn check_limits(joint: &str, l: &Limits) -> Result<Limits, ModelError> {
     }
     if l.lower > l.upper {
         return Err(ModelError::LimitOrder { joint: joint.into(), lower: l.lower, upper: l.upper });
+    }
+    if l.lower == f64::INFINITY || l.upper == f64::NEG_INFINITY {
+        return Err(ModelError::NoPosition { joint: joint.into(), lower: l.lower, upper: l.upper });
     }
     if !(l.velocity.is_finite() && l.velocity > 0.0) {
         return Err(ModelError::NonPositive { joint: joint.into(), field: "velocity", value: l.velocity });
