@@ -777,3 +777,40 @@ fn the_manipulability_gradient_counts_as_singular_what_is_below_its_relative_tol
         }
     }
 }
+
+/// The README's table of the seed robot is the problem file's robot: each
+/// joint's twist, its axis point (v = −ω × p) and the tools at q = 0.
+#[test]
+fn the_readmes_seed_robot_table_is_the_problem_files() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let section = &readme[readme.find("### The seed robot").expect("the README's seed robot section")..];
+    let vector = |cell: &str| -> Option<Vector3<f64>> {
+        let inner = cell.trim().strip_prefix('(')?.strip_suffix(')')?;
+        let v: Vec<f64> = inner.split(',').map(|x| x.trim().replace('−', "-").parse().unwrap()).collect();
+        Some(Vector3::new(v[0], v[1], v[2]))
+    };
+    let model = &*SEED;
+    let mut rows = 0;
+    for line in section.lines().take_while(|l| !l.starts_with("At q = 0")) {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let Some(j) = cells.get(1).and_then(|c| c.strip_prefix('j')).and_then(|c| c.parse::<usize>().ok()) else {
+            continue;
+        };
+        let twist = &model.joint(j).twist;
+        let (v, w) = (vector(cells[2]).unwrap(), vector(cells[3]).unwrap_or_else(Vector3::zeros));
+        let (tv, tw) = (Vector3::new(twist[0], twist[1], twist[2]), Vector3::new(twist[3], twist[4], twist[5]));
+        assert!((tv - v).amax() < 1e-12 && (tw - w).amax() < 1e-12, "j{j}: the file has {twist:?}");
+        if let Some(p) = vector(cells[4]) {
+            assert!((v + w.cross(&p)).amax() < 1e-12, "j{j}: v ≠ −ω × p");
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, model.nq(), "a row per joint");
+    let mut data = KinData::new(model);
+    forward_kinematics(model, &mut data, &vec![0.0; model.nq()]);
+    for (frame, at) in [("E2", Vector3::new(0.0, -0.2, 2.14)), ("E3", Vector3::new(0.0, -0.92, 1.36))] {
+        let pose = data.frame_pose(model.frame_id(frame).unwrap());
+        assert!((pose.translation - at).amax() < 1e-12 && (pose.rotation - Matrix3::identity()).amax() < 1e-12);
+        assert!(section.contains(&format!("{frame} = [I | ({}, ", at.x)), "{frame} at q = 0 as the README says");
+    }
+}
