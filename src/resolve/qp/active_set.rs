@@ -173,9 +173,20 @@ pub(crate) struct ActiveSet {
     /// reciprocal diagonal.
     gram: Vec<f64>,
     gram_inverse: Vec<f64>,
-    /// Steps spread over dependent columns (for the tests to see the path taken).
+    /// The face-of-bounds steps taken by the normal equations, by the QR
+    /// factorisation alone and spread over dependent columns, and the levels
+    /// handed on to the method (for the tests to see the path taken).
     #[cfg(test)]
+    paths: Paths,
+}
+
+#[cfg(test)]
+#[derive(Clone, Copy, Debug, Default)]
+struct Paths {
+    normal: usize,
+    factored: usize,
     spread: usize,
+    handed_on: usize,
 }
 
 /// Where a level's iterations stand: how many were done, the degenerate
@@ -216,7 +227,7 @@ impl ActiveSet {
             gram: vec![0.0; vars * vars],
             gram_inverse: vec![0.0; vars],
             #[cfg(test)]
-            spread: 0,
+            paths: Paths::default(),
         }
     }
 
@@ -355,6 +366,10 @@ impl ActiveSet {
             if let Some(solved) = self.on_free_joints(ineq, level, a, blocks, x, budget, &mut run) {
                 return solved;
             }
+            #[cfg(test)]
+            {
+                self.paths.handed_on += 1;
+            }
         }
         self.factor(ineq, level.null, m);
         let Run { done, mut stalls, mut left } = run;
@@ -459,6 +474,10 @@ impl ActiveSet {
             self.p[..nz].fill(0.0);
             if try_normal && free > m && self.normal_step(a, m, nz, blocks) {
                 factored = false;
+                #[cfg(test)]
+                {
+                    self.paths.normal += 1;
+                }
             } else {
                 try_normal = try_normal && free <= m;
                 if !factored {
@@ -476,6 +495,12 @@ impl ActiveSet {
                     return None;
                 }
                 self.free_step(a, m)?;
+                #[cfg(test)]
+                if self.dependent.is_empty() {
+                    self.paths.factored += 1;
+                } else {
+                    self.paths.spread += 1;
+                }
             }
             run.done += 1;
             let unorm = self.p[..nz].iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -579,10 +604,6 @@ impl ActiveSet {
         self.free_qr.apply_qt(y);
         self.free_qr.solve_r(y);
         if d > 0 {
-            #[cfg(test)]
-            {
-                self.spread += 1;
-            }
             for (k, &j) in self.dependent.iter().enumerate() {
                 let c = &mut self.coupling[k * stride..k * stride + m];
                 c.copy_from_slice(a.col(j).try_as_col_major()?.as_slice());
@@ -814,7 +835,8 @@ mod tests {
         // met) to too few (the rows met only in part, the face's columns
         // dependent within a branch).
         let mut seed = 11;
-        let (mut taken, mut spread) = (0, 0);
+        let mut taken = 0;
+        let mut paths = Paths::default();
         for (trunk, branches, branch, cases) in [(4, 2, 6, 40), (8, 4, 7, 25), (8, 8, 7, 10), (2, 3, 4, 40)] {
             let n = trunk + branches * branch;
             let m = 6 * branches;
@@ -837,7 +859,11 @@ mod tests {
                     let mut engine = ActiveSet::new(n, 0, m);
                     let mut x = vec![0.0; n];
                     engine.solve(&ineq, &level, &mut x, 10 * n, 1e-10).expect("solved");
-                    spread += engine.spread;
+                    let p = engine.paths;
+                    paths.normal += p.normal;
+                    paths.factored += p.factored;
+                    paths.spread += p.spread;
+                    paths.handed_on += p.handed_on;
                     let f: f64 = (0..m).map(|i| ((0..n).map(|c| a[(i, c)] * x[c]).sum::<f64>() - b[i]).powi(2)).sum();
                     answers.push((x, f));
                 }
@@ -851,7 +877,10 @@ mod tests {
             }
         }
         assert_eq!(taken, 115);
-        // Faces whose free columns of a branch outnumber its rows were met.
-        assert!(spread > 0);
+        // Every path of the shortcut was taken: the normal equations, the QR
+        // factorisation, and faces whose free columns of a branch outnumber
+        // its rows; and none of these levels needed the method.
+        assert!(paths.normal > 0 && paths.factored > 0 && paths.spread > 0, "{paths:?}");
+        assert_eq!(paths.handed_on, 0, "{paths:?}");
     }
 }
