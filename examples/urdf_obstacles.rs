@@ -48,6 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Body { name: "ball".into(), joint: None, shape: obstacle },
         ],
         settings,
+        ..World::default()
     };
 
     // Level 1: the left tool's position and the right tool's full pose;

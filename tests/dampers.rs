@@ -37,6 +37,7 @@ fn world(settings: ClearanceSettings) -> World {
             body("o2", None, sphere(0.0, 1.5, 0.0)),
         ],
         settings,
+        ..World::default()
     }
 }
 
@@ -186,4 +187,31 @@ fn damper_bound_is_the_approach_speed_scaled_by_the_distance() {
     assert_eq!(clearance.near()[0].proximity.distance, 0.375);
     assert_eq!(clearance.damper(0), 0.125);
     assert_eq!(clearance.damper(1), 0.0625);
+}
+
+/// With every link paired (a URDF's collision model) the base link's
+/// sphere is paired with both arms too, and the ignored pairs, link–link
+/// or link–obstacle and in either order, are left out of the numbering's
+/// watched pairs and never become dampers.
+#[test]
+fn all_link_pairs_less_the_ignored_ones() {
+    use trident::geometry::LinkPairs;
+    let model = model();
+    let all = World { link_pairs: LinkPairs::AllLinks, ..world(SETTINGS) };
+    let clearance = Clearance::new(&model, all.clone());
+    fn names(c: &Clearance) -> Vec<(&str, &str)> {
+        c.watched().map(|p| c.pair_names(p)).collect()
+    }
+    assert_eq!(&names(&clearance)[..3], [("base", "arm1"), ("base", "arm2"), ("arm1", "arm2")]);
+    assert_eq!(clearance.len(), 3 + 9 - 1, "three link pairs, nine link–obstacle pairs less the touching one");
+
+    let ignored = vec![("arm1".to_string(), "base".to_string()), ("arm1".to_string(), "o1".to_string())];
+    let clearance = updated(&model, World { ignored, ..all }, &[0.0; 3]);
+    let watched = names(&clearance);
+    assert_eq!(&watched[..2], [("base", "arm2"), ("arm1", "arm2")]);
+    assert!(!watched.contains(&("arm1", "o1")) && watched.contains(&("arm1", "o0")), "{watched:?}");
+    assert_eq!(clearance.len(), watched.len());
+    assert_eq!(clearance.len(), 2 + 9 - 2);
+    // arm1–o1 at 0.375 was a damper; ignored, only arm2–o2 is left.
+    assert_eq!(near_names(&clearance), [("arm2", "o2")]);
 }

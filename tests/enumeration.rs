@@ -274,6 +274,7 @@ fn ball_near(model: &Model, q: &[f64], link: usize, (a, b): ([f64; 3], [f64; 3])
             Body { name: "ball".into(), joint: None, shape: Shape::Sphere { center, radius: 0.05 } },
         ],
         settings: ClearanceSettings::default(),
+        ..World::default()
     }
 }
 

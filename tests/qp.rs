@@ -320,6 +320,7 @@ fn clearance_keeps_a_branch_driven_at_an_obstacle_outside_the_safety_distance() 
             Body { name: "ball".into(), joint: None, shape: ball },
         ],
         settings,
+        ..World::default()
     };
     let mut resolver =
         QpResolver::with_world(&model, vec![tracking(&model, &frames)], QpSettings::default(), world).unwrap();

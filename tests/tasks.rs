@@ -366,7 +366,7 @@ fn clearance_objective_weights_each_near_pair_by_its_depth_in_influence() {
         Body { name: "beside".into(), joint: None, shape: sphere(1.0, 0.625) },
     ];
     let settings = ClearanceSettings { influence: 0.5, safety: 0.125, speed: 0.25, max_dampers: 8 };
-    step.clearance = Clearance::new(&step.model, World { bodies, settings });
+    step.clearance = Clearance::new(&step.model, World { bodies, settings, ..World::default() });
     step.clearance.update(&step.model, &step.kin);
     let near = step.clearance.near();
     assert_eq!(near.len(), 2);

@@ -439,7 +439,7 @@ impl SeedBench {
                 });
             }
         }
-        World { bodies, settings: ClearanceSettings::default() }
+        World { bodies, settings: ClearanceSettings::default(), ..World::default() }
     }
 
     /// The QP of a workload, its obstacles placed at the regime's start.

@@ -1,5 +1,6 @@
-//! Clearance between the robot's links and obstacles, and between links of
-//! different branches, kept by velocity dampers (Faverjon–Tournassoud):
+//! Clearance between the robot's links and obstacles, and between links
+//! (of different branches, or any two a URDF's collision model pairs), kept
+//! by velocity dampers (Faverjon–Tournassoud):
 //! when d < d_i, ḋ ≥ −ξ (d − d_s)/(d_i − d_s), so a link slows down as it
 //! approaches and never comes closer than d_s.
 //!
@@ -12,6 +13,8 @@
 //! sit in a bounding-volume hierarchy built once, which each step asks for
 //! the obstacles near each link, and for the nearest one (the step's
 //! smallest distance, reported whether or not it is in influence).
+
+use std::collections::HashSet;
 
 use faer::Mat;
 
@@ -51,13 +54,34 @@ pub struct Body {
     pub shape: Shape,
 }
 
-/// The bodies of a problem and the damper settings.
+/// The bodies of a problem, which of their pairs are watched, and the
+/// damper settings.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct World {
     /// Link shapes (joint set) and obstacles (no joint).
     pub bodies: Vec<Body>,
     /// The velocity-damper settings.
     pub settings: ClearanceSettings,
+    /// Which two link bodies make a pair.
+    pub link_pairs: LinkPairs,
+    /// Pairs of bodies never watched, by name, in either order: links
+    /// adjacent in the tree or declared never to collide (a URDF's, by its
+    /// SRDF's `disable_collisions`). A link–obstacle pair may be listed too.
+    pub ignored: Vec<(String, String)>,
+}
+
+/// Which link bodies are paired for self-collision.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LinkPairs {
+    /// Bodies of different branches: neither body's joint carries the
+    /// other's. For robots written out, whose capsules run from joint to
+    /// joint and meet along a chain.
+    #[default]
+    AcrossBranches,
+    /// Any two bodies on different joints' links, as MoveIt and pinocchio
+    /// pair a URDF's collision objects; the adjacent ones are left out by
+    /// [`World::ignored`].
+    AllLinks,
 }
 
 /// A pair within influence this step.
@@ -79,11 +103,11 @@ pub struct Clearance {
     /// Bodies on links and obstacles, as indices into the world's bodies.
     links: Vec<usize>,
     obstacles: Vec<usize>,
-    /// Link–link pairs (indices into `links`): links of different branches
-    /// (neither carries the other).
+    /// Link–link pairs (indices into `links`), as [`World::link_pairs`]
+    /// says, less the ignored ones.
     link_pairs: Vec<(usize, usize)>,
     /// Link–obstacle pairs closer than d_s at the zero configuration (parts
-    /// that touch by design), sorted: never watched.
+    /// that touch by design) or ignored, sorted: never watched.
     touching: Vec<usize>,
     bvh: Bvh,
     /// The links' shapes this step.
@@ -96,19 +120,32 @@ pub struct Clearance {
 }
 
 impl Clearance {
-    /// Sets up the watched pairs of `world` for `model`: link–link pairs of
-    /// different branches and link–obstacle pairs, leaving out those closer
-    /// than d_s at the zero configuration (parts that touch by design).
+    /// Sets up the watched pairs of `world` for `model`: link–link pairs as
+    /// [`World::link_pairs`] says and link–obstacle pairs, leaving out the
+    /// [`World::ignored`] ones and those closer than d_s at the zero
+    /// configuration (parts that touch by design).
     pub fn new(model: &Model, world: World) -> Self {
         let (links, obstacles): (Vec<usize>, Vec<usize>) =
             (0..world.bodies.len()).partition(|&i| world.bodies[i].joint.is_some());
         let safety = world.settings.safety;
+        let ignored: HashSet<(&str, &str)> = world
+            .ignored
+            .iter()
+            .flat_map(|(a, b)| [(a.as_str(), b.as_str()), (b.as_str(), a.as_str())])
+            .collect();
+        let is_ignored = |i: usize, k: usize| ignored.contains(&(&world.bodies[i].name, &world.bodies[k].name));
         let mut link_pairs = Vec::new();
         for (a, &i) in links.iter().enumerate() {
             for (b, &k) in links.iter().enumerate().skip(a + 1) {
                 let (x, y) = (world.bodies[i].joint.unwrap(), world.bodies[k].joint.unwrap());
-                let apart = !model.is_ancestor(x, y) && !model.is_ancestor(y, x);
-                if apart && proximity(&world.bodies[i].shape, &world.bodies[k].shape).distance >= safety {
+                let paired = match world.link_pairs {
+                    LinkPairs::AcrossBranches => !model.is_ancestor(x, y) && !model.is_ancestor(y, x),
+                    LinkPairs::AllLinks => x != y,
+                };
+                if paired
+                    && !is_ignored(i, k)
+                    && proximity(&world.bodies[i].shape, &world.bodies[k].shape).distance >= safety
+                {
                     link_pairs.push((a, b));
                 }
             }
@@ -118,9 +155,13 @@ impl Clearance {
         let mut touching = Vec::new();
         for (a, &i) in links.iter().enumerate() {
             let link = &world.bodies[i].shape;
+            let pair = |k: usize| link_pairs.len() + a * obstacles.len() + k;
+            if !ignored.is_empty() {
+                touching.extend((0..obstacles.len()).filter(|&k| is_ignored(i, obstacles[k])).map(pair));
+            }
             bvh.within(&Aabb::of(link), safety, |k| {
-                if proximity(link, &shapes[k]).distance < safety {
-                    touching.push(link_pairs.len() + a * obstacles.len() + k);
+                if proximity(link, &shapes[k]).distance < safety && !is_ignored(i, obstacles[k]) {
+                    touching.push(pair(k));
                 }
             });
         }
@@ -171,6 +212,12 @@ impl Clearance {
                 (self.links[k / n], self.obstacles[k % n])
             }
         }
+    }
+
+    /// The watched pairs' numbers, in order.
+    pub fn watched(&self) -> impl Iterator<Item = usize> + '_ {
+        let all = self.link_pairs.len() + self.links.len() * self.obstacles.len();
+        (0..all).filter(|p| self.touching.binary_search(p).is_err())
     }
 
     /// Names of the two bodies of pair `p`.

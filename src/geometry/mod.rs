@@ -39,6 +39,6 @@ mod segment;
 mod shape;
 
 pub use bvh::{Aabb, Bvh};
-pub use clearance::{Body, Clearance, ClearanceSettings, Near, World};
+pub use clearance::{Body, Clearance, ClearanceSettings, LinkPairs, Near, World};
 pub use proximity::{proximity, Proximity};
 pub use shape::Shape;
