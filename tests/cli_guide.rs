@@ -16,10 +16,10 @@ use serde_json::Value;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const PROBLEM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
-const COMMANDS: [&str; 11] =
-    ["joints", "fk", "ik", "run", "index", "plot", "compare", "dyn", "step", "campaign", "bench-scaling"];
+const COMMANDS: [&str; 12] =
+    ["joints", "fk", "bodies", "ik", "run", "index", "plot", "compare", "dyn", "step", "campaign", "bench-scaling"];
 /// Commands quick enough, and writing nothing, for their examples to be run.
-const QUICK: [&str; 5] = ["joints", "fk", "ik", "dyn", "step"];
+const QUICK: [&str; 6] = ["joints", "fk", "bodies", "ik", "dyn", "step"];
 
 /// The names in `dir`, sorted.
 fn listing(dir: &Path) -> Vec<String> {

@@ -67,6 +67,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The collision bodies placed at q (link shapes, a URDF's collision
+    /// primitives, obstacles), the watched pairs and their distances, and
+    /// what the import skipped (meshes).
+    #[command(after_help = EXAMPLE_BODIES)]
+    Bodies {
+        problem: PathBuf,
+        /// Joint positions, comma-separated, in joint order. Default: zero.
+        #[arg(long, allow_hyphen_values = true)]
+        q: Option<String>,
+        /// A URDF's moving joints in q order, comma-separated (default: depth first).
+        #[arg(long, value_name = "J1,J2,...")]
+        joint_order: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Position inverse kinematics: q at which frames reach target poses.
     #[command(after_help = EXAMPLE_IK)]
     Ik {
@@ -241,6 +256,9 @@ Examples:
 const EXAMPLE_FK: &str = "\
 Example: E2's pose and spatial Jacobian at the file's start.seed
   trident fk problems/trinal16.toml --q 0,0,0,0,0,0,0,0,1.57,-1,-1.57,0,0,-1.57,1,1.57 --frame E2";
+const EXAMPLE_BODIES: &str = "\
+Example: the dual arm's collision primitives at zero, its watched pairs, the mesh it skips
+  trident bodies tests/urdf/dual_arm.urdf";
 const EXAMPLE_IK: &str = "\
 Examples:
   trident ik problems/trinal16.toml      the file's [start] poses from its start.seed
@@ -473,6 +491,14 @@ fn run(command: Command, limits: &InputLimits, stdout: &mut Output) -> Result<Ex
             };
             fk(stdout, &p.model, &q, &frames, json)
         }
+        Command::Bodies { problem, q, joint_order, json } => {
+            let p = open(&problem, joint_order)?;
+            let q = match q {
+                Some(q) => parse_numbers("--q", &q, Some(p.model.nq()))?,
+                None => vec![0.0; p.model.nq()],
+            };
+            bodies(stdout, &p, &q, json)
+        }
         Command::Ik { problem, targets, q, joint_order, json } => {
             let p = open(&problem, joint_order)?;
             ik(stdout, &p, &targets, q.as_deref(), json)
@@ -610,6 +636,81 @@ fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bool) 
     }
     if json {
         stdout.json(&json!({ "frames": frames }));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Each body placed at q, then each watched pair's distance, then the notes.
+fn bodies(stdout: &mut Output, p: &Problem, q: &[f64], json: bool) -> Result<ExitCode, Bad> {
+    use trident::geometry::{Clearance, Shape};
+    let m = &p.model;
+    let mut data = KinData::new(m);
+    forward_kinematics(m, &mut data, q);
+    if !(0..m.nq()).all(|j| data.joint_prefix(j).translation.iter().all(|x| x.is_finite())) {
+        return Err(Bad("--q is too large: forward kinematics overflowed".into()));
+    }
+    let mut clearance = Clearance::new(m, p.world.clone());
+    clearance.update(m, &data);
+    let placed = |i: usize| {
+        let body = &p.world.bodies[i];
+        body.joint.map_or(body.shape, |j| body.shape.transformed(data.joint_prefix(j)))
+    };
+    let v = |x: &nalgebra::Vector3<f64>| vec![x[0], x[1], x[2]];
+    let mut listed = Vec::new();
+    for (i, b) in p.world.bodies.iter().enumerate() {
+        let shape = placed(i);
+        let kind = if i < p.robot_bodies { "robot" } else { "obstacle" };
+        let joint = b.joint.map(|j| m.joint(j).name.as_str());
+        if json {
+            let shape = match shape {
+                Shape::Sphere { center, radius } => json!({"sphere": {"center": v(&center), "radius": radius}}),
+                Shape::Capsule { a, b, radius } => json!({"capsule": {"a": v(&a), "b": v(&b), "radius": radius}}),
+                Shape::Box { pose, half_extents } => {
+                    let g = pose.to_matrix();
+                    let rows: Vec<Vec<f64>> = (0..4).map(|i| (0..4).map(|j| g[(i, j)]).collect()).collect();
+                    json!({"box": {"pose": rows, "half_extents": v(&half_extents)}})
+                }
+            };
+            listed.push(json!({"name": b.name, "kind": kind, "joint": joint, "shape": shape}));
+        } else {
+            let on = joint.map_or("fixed".to_string(), |j| format!("on {j}"));
+            let shape = match shape {
+                Shape::Sphere { center: c, radius } => {
+                    format!("sphere centre [{:.6}, {:.6}, {:.6}] radius {radius}", c[0], c[1], c[2])
+                }
+                Shape::Capsule { a, b, radius } => format!(
+                    "capsule [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] radius {radius}",
+                    a[0], a[1], a[2], b[0], b[1], b[2]
+                ),
+                Shape::Box { pose, half_extents: h } => {
+                    let c = pose.translation;
+                    format!(
+                        "box centre [{:.6}, {:.6}, {:.6}] half extents [{}, {}, {}]",
+                        c[0], c[1], c[2], h[0], h[1], h[2]
+                    )
+                }
+            };
+            say!(stdout, "{} ({kind}, {on}): {shape}", b.name);
+        }
+    }
+    let pairs: Vec<(&str, &str, f64)> = clearance
+        .watched()
+        .map(|k| {
+            let ((a, b), (i, j)) = (clearance.pair_names(k), clearance.pair_bodies(k));
+            (a, b, trident::geometry::proximity(&placed(i), &placed(j)).distance)
+        })
+        .collect();
+    if json {
+        let pairs: Vec<Value> = pairs.iter().map(|(a, b, d)| json!({"a": a, "b": b, "distance": d})).collect();
+        stdout.json(&json!({"bodies": listed, "pairs": pairs, "skipped": p.notes}));
+    } else {
+        say!(stdout, "{} watched pairs (distance at q, m):", pairs.len());
+        for (a, b, d) in &pairs {
+            say!(stdout, "  {a} – {b}: {d:.6}");
+        }
+        for note in &p.notes {
+            say!(stdout, "note: {note}");
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

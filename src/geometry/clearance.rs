@@ -128,11 +128,8 @@ impl Clearance {
         let (links, obstacles): (Vec<usize>, Vec<usize>) =
             (0..world.bodies.len()).partition(|&i| world.bodies[i].joint.is_some());
         let safety = world.settings.safety;
-        let ignored: HashSet<(&str, &str)> = world
-            .ignored
-            .iter()
-            .flat_map(|(a, b)| [(a.as_str(), b.as_str()), (b.as_str(), a.as_str())])
-            .collect();
+        let ignored: HashSet<(&str, &str)> =
+            world.ignored.iter().flat_map(|(a, b)| [(a.as_str(), b.as_str()), (b.as_str(), a.as_str())]).collect();
         let is_ignored = |i: usize, k: usize| ignored.contains(&(&world.bodies[i].name, &world.bodies[k].name));
         let mut link_pairs = Vec::new();
         for (a, &i) in links.iter().enumerate() {
@@ -203,7 +200,7 @@ impl Clearance {
     }
 
     /// The two bodies of pair `p`, as indices into the world's bodies.
-    fn bodies(&self, p: usize) -> (usize, usize) {
+    pub fn pair_bodies(&self, p: usize) -> (usize, usize) {
         match self.link_pairs.get(p) {
             Some(&(a, b)) => (self.links[a], self.links[b]),
             None => {
@@ -222,7 +219,7 @@ impl Clearance {
 
     /// Names of the two bodies of pair `p`.
     pub fn pair_names(&self, p: usize) -> (&str, &str) {
-        let (a, b) = self.bodies(p);
+        let (a, b) = self.pair_bodies(p);
         (&self.world.bodies[a].name, &self.world.bodies[b].name)
     }
 
@@ -294,7 +291,7 @@ impl Clearance {
         self.min_distance = min_distance;
         self.near.sort_unstable_by_key(|n| n.pair);
         for (row, n) in self.near.iter().enumerate() {
-            let (a, b) = self.bodies(n.pair);
+            let (a, b) = self.pair_bodies(n.pair);
             let (ja, jb) = (self.world.bodies[a].joint, self.world.bodies[b].joint);
             let prox = n.proximity;
             for j in 0..model.nq() {

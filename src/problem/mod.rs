@@ -7,9 +7,11 @@
 //! `parent` to describe a general tree. Joint order in the file is joint order
 //! in q. See `problems/trinal16.toml` for every key.
 
+pub mod collision;
 pub mod input;
 pub mod resolver;
 pub mod scenario;
+pub mod srdf;
 pub mod urdf;
 mod urdf_outline;
 
@@ -24,13 +26,14 @@ use serde::Deserialize;
 use thiserror::Error;
 use toml::Spanned;
 
-use crate::geometry::{Body, ClearanceSettings, Shape, World};
+use crate::geometry::{Body, ClearanceSettings, LinkPairs, Shape, World};
 use crate::math::{so3, Se3, Twist};
 use crate::model::{
     FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
 };
 use crate::resolve::PoseTarget;
 use crate::scenario::Scenario;
+use collision::collision_model;
 use input::read_text;
 use resolver::ResolverSpec;
 use scenario::ScenarioSpec;
@@ -67,6 +70,12 @@ pub struct Problem {
     /// written in the file; of a URDF robot, the links no joint hangs from
     /// (or every link its `frames` lists).
     pub tips: Vec<FrameId>,
+    /// `world.bodies[..robot_bodies]` are the robot's own (link capsules, a
+    /// URDF's collision primitives), the rest obstacles.
+    pub robot_bodies: usize,
+    /// What the import left out, one line each, `file:line: ...`: a URDF's
+    /// collision meshes.
+    pub notes: Vec<String>,
 }
 
 /// A value of a problem file that is wrong: the field
@@ -208,6 +217,13 @@ struct RobotSpec {
     frames: Option<Vec<String>>,
     /// The URDF's moving joints in q order; default depth first.
     joint_order: Option<Vec<String>>,
+    /// Whether the URDF's `<collision>` primitives are bodies; default true.
+    collision: Option<bool>,
+    /// An SRDF, relative to this file, whose `disable_collisions` pairs are
+    /// never watched.
+    srdf: Option<String>,
+    /// More pairs of the URDF's links never watched.
+    disable_collisions: Option<Vec<[String; 2]>>,
 }
 
 /// A branch may be empty (`joint = []`): it mounts nothing, but its `parent`,
@@ -298,17 +314,50 @@ pub fn load_urdf_problem_with(
     let path = path.as_ref();
     let robot = load_urdf_with(path, options, limits)?;
     let tips = urdf_tips(&robot, options);
+    let file = path.display().to_string();
+    let parts = urdf_bodies(&robot, &file, &[]);
+    if let Some(past) = parts.bodies.get(limits.bodies) {
+        let message = format!(
+            "{} collision primitives, more than the {} bodies a problem may have (the first past it is on `{}`)",
+            parts.bodies.len(),
+            limits.bodies,
+            past.name
+        );
+        return Err(UrdfError::Invalid { file, line: 1, column: None, message }.into());
+    }
+    let robot_bodies = parts.bodies.len();
+    let world =
+        World { bodies: parts.bodies, link_pairs: parts.link_pairs, ignored: parts.ignored, ..World::default() };
     Ok(Problem {
         path: path.to_path_buf(),
         model: robot.model,
         branches: robot.branches,
         start: Start::default(),
         resolver: None,
-        world: World::default(),
+        world,
         scenario: None,
         compare: Vec::new(),
         tips,
+        robot_bodies,
+        notes: parts.notes,
     })
+}
+
+/// The bodies a robot brings (link capsules of a written robot, a URDF's
+/// collision primitives), how they pair, and what was left out.
+#[derive(Default)]
+struct RobotBodies {
+    bodies: Vec<Body>,
+    link_pairs: LinkPairs,
+    ignored: Vec<(String, String)>,
+    notes: Vec<String>,
+}
+
+/// A URDF's collision model, every two links paired but the adjacent and
+/// `disabled` ones.
+fn urdf_bodies(robot: &UrdfRobot, file: &str, disabled: &[(String, String)]) -> RobotBodies {
+    let c = collision_model(robot, file, disabled);
+    RobotBodies { bodies: c.bodies, link_pairs: LinkPairs::AllLinks, ignored: c.ignored, notes: c.skipped }
 }
 
 /// Every frame when `frames` chose them, else the leaf links.
@@ -334,7 +383,7 @@ pub fn parse_problem_with(src: &str, path: &Path, limits: &InputLimits) -> Resul
 /// How deep includes may nest.
 const MAX_INCLUDES: usize = 8;
 
-type RobotParts = (Model, Vec<Branch>, Vec<(String, Shape)>, Vec<FrameId>);
+type RobotParts = (Model, Vec<Branch>, RobotBodies, Vec<FrameId>);
 
 fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> Result<Problem, ProblemError> {
     let at = Locator { file: path.display().to_string(), src };
@@ -364,9 +413,12 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
         }
         None => None,
     };
-    let (model, branches, link_shapes, tips) = match (spec.robot, &base) {
+    let (model, branches, robot_bodies, tips) = match (spec.robot, &base) {
         (Some(robot), _) => build_robot(&at, path, robot, limits)?,
-        (None, Some(b)) => (b.model.clone(), b.branches.clone(), Vec::new(), b.tips.clone()),
+        (None, Some(b)) => {
+            let notes = b.notes.clone();
+            (b.model.clone(), b.branches.clone(), RobotBodies { notes, ..RobotBodies::default() }, b.tips.clone())
+        }
         (None, None) => {
             let msg = "missing: give a [robot] table or `include = \"robot.toml\"`".to_string();
             return Err(at.error(&(0..0), "robot".into(), msg));
@@ -406,12 +458,24 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
         None => base.as_ref().and_then(|b| b.resolver.clone()),
     };
     let mut world = base.as_ref().map(|b| b.world.clone()).unwrap_or_default();
-    for (name, shape) in link_shapes {
-        world.bodies.push(Body { joint: model.joint_id(&name), name: format!("link {name}"), shape });
-    }
+    let RobotBodies { bodies, link_pairs, ignored, notes } = robot_bodies;
+    // The robot's bodies come first: its own here, or the included file's.
+    let robot_bodies = match &base {
+        Some(b) => b.robot_bodies,
+        None => {
+            world = World { bodies, link_pairs, ignored, ..World::default() };
+            world.bodies.len()
+        }
+    };
     for (k, obstacle) in spec.obstacle.iter().enumerate() {
         let (span, o) = (obstacle.span(), obstacle.get_ref());
         let field = format!("obstacle[{k}]");
+        // Ignored pairs name bodies: an obstacle must not take a link body's name.
+        if world.link_pairs == LinkPairs::AllLinks && world.bodies[..robot_bodies].iter().any(|b| b.name == o.name) {
+            let msg =
+                format!("`{}` is the name of one of the robot's collision bodies; name the obstacle otherwise", o.name);
+            return Err(at.error(&span, format!("{field}.name"), msg));
+        }
         let shape = match (o.sphere, o.capsule, o.cuboid) {
             (Some(s), None, None) if s.radius.is_finite() && s.radius >= 0.0 && finite(&s.center) => {
                 Shape::Sphere { center: Vector3::from(s.center), radius: s.radius }
@@ -472,6 +536,16 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
                 );
                 return Err(at.error(&span, "scenario.dt".into(), msg));
             }
+            // A base switch moves the old base link, but its bodies are fixed ones.
+            let on_base = world.bodies[..robot_bodies].iter().find(|b| b.joint.is_none());
+            if let (Some(body), false) = (on_base, built.switches.is_empty()) {
+                let msg = format!(
+                    "base switches are not supported with collision bodies on the URDF's base link (`{}`): \
+                     they would stay fixed when the base moves; give `robot.collision = false`",
+                    body.name
+                );
+                return Err(at.error(&span, "scenario.switch".into(), msg));
+            }
             Some(built)
         }
         None => base.as_ref().and_then(|b| b.scenario.clone()),
@@ -489,7 +563,19 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
     if compare.is_empty() {
         compare = base.as_ref().map(|b| b.compare.clone()).unwrap_or_default();
     }
-    Ok(Problem { path: path.to_path_buf(), model, branches, start, resolver, world, scenario, compare, tips })
+    Ok(Problem {
+        path: path.to_path_buf(),
+        model,
+        branches,
+        start,
+        resolver,
+        world,
+        scenario,
+        compare,
+        tips,
+        robot_bodies,
+        notes,
+    })
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -636,7 +722,14 @@ fn build_robot(
     if robot.urdf.is_some() {
         return urdf_robot(at, path, &robot_span, robot, limits);
     }
-    for (key, given) in [("frames", robot.frames.is_some()), ("joint_order", robot.joint_order.is_some())] {
+    let urdf_keys = [
+        ("frames", robot.frames.is_some()),
+        ("joint_order", robot.joint_order.is_some()),
+        ("collision", robot.collision.is_some()),
+        ("srdf", robot.srdf.is_some()),
+        ("disable_collisions", robot.disable_collisions.is_some()),
+    ];
+    for (key, given) in urdf_keys {
         if given {
             let msg = format!("`{key}` applies to a URDF robot; give `urdf` too, or write the robot out");
             return Err(at.error(&robot_span, format!("robot.{key}"), msg));
@@ -725,7 +818,11 @@ fn build_robot(
         at.error(span, format!("{key}.{}", e.field()), e.to_string())
     })?;
     let tips = (0..model.frames().len()).collect();
-    Ok((model, branches, link_shapes, tips))
+    let bodies = link_shapes
+        .into_iter()
+        .map(|(name, shape)| Body { joint: model.joint_id(&name), name: format!("link {name}"), shape })
+        .collect();
+    Ok((model, branches, RobotBodies { bodies, ..RobotBodies::default() }, tips))
 }
 
 /// The robot of a `[robot]` table that names a URDF.
@@ -743,7 +840,8 @@ fn urdf_robot(
         let msg = format!("a [robot] with `urdf` takes its name, joints and frames from the URDF; remove `{key}`");
         return Err(at.error(span, format!("robot.{key}"), msg));
     }
-    let file = path.parent().unwrap_or(Path::new(".")).join(urdf);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let file = dir.join(urdf);
     let options =
         UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity: Vector3::from(robot.gravity) };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
@@ -751,5 +849,40 @@ fn urdf_robot(
         other => at.error(span, "robot.urdf".into(), other.to_string()),
     })?;
     let tips = urdf_tips(&imported, &options);
-    Ok((imported.model, imported.branches, Vec::new(), tips))
+    let bodies = if robot.collision == Some(false) {
+        for (key, given) in [("srdf", robot.srdf.is_some()), ("disable_collisions", robot.disable_collisions.is_some())]
+        {
+            if given {
+                let msg = format!("`{key}` filters collision pairs, and `collision = false` leaves none; remove one");
+                return Err(at.error(span, format!("robot.{key}"), msg));
+            }
+        }
+        RobotBodies::default()
+    } else {
+        let links: Vec<&str> = imported.links.iter().map(|l| l.name.as_str()).collect();
+        let mut disabled: Vec<(String, String)> = Vec::new();
+        if let Some(srdf) = &robot.srdf {
+            let pairs = srdf::load_srdf(&dir.join(srdf), limits.file_bytes, &links)
+                .map_err(|e| at.error(span, "robot.srdf".into(), e.to_string()))?;
+            disabled.extend(pairs.into_iter().map(|p| (p.link1, p.link2)));
+        }
+        for (k, [a, b]) in robot.disable_collisions.iter().flatten().enumerate() {
+            if let Some(unknown) = [a, b].into_iter().find(|n| !links.contains(&n.as_str())) {
+                let msg = format!("unknown link `{unknown}`; links are {}", links.join(", "));
+                return Err(at.error(span, format!("robot.disable_collisions[{k}]"), msg));
+            }
+            disabled.push((a.clone(), b.clone()));
+        }
+        let bodies = urdf_bodies(&imported, &file.display().to_string(), &disabled);
+        if bodies.bodies.len() > limits.bodies {
+            let msg = format!(
+                "the URDF has {} collision primitives, more than the {} bodies a problem may have",
+                bodies.bodies.len(),
+                limits.bodies
+            );
+            return Err(at.error(span, "robot.urdf".into(), msg));
+        }
+        bodies
+    };
+    Ok((imported.model, imported.branches, bodies, tips))
 }

@@ -24,6 +24,12 @@
 //! - **Mimic joints** stay independent joints (pinocchio's default);
 //!   [`UrdfRobot::mimics`] says which joint each would follow. Coupling them
 //!   is not supported.
+//! - **Collision shapes.** Each `<collision>` sphere, box, cylinder and
+//!   capsule, placed by its `<origin>` in its link's frame, is kept in
+//!   [`UrdfLink::collisions`] in the space frame at the zero configuration;
+//!   a cylinder as the capsule of the same radius whose axis segment is the
+//!   cylinder's full length (it contains the cylinder). A mesh is kept by
+//!   file name, not loaded.
 //! - `<gazebo>`, `<transmission>`, `<sensor>` and unknown elements are
 //!   ignored; mesh file names are kept in [`UrdfLink::meshes`], not loaded.
 //! - **Refused**, in one line naming the file and the line of the element
@@ -44,6 +50,7 @@ use urdf_rs::{Geometry, JointType};
 use super::input::{read_text, InputLimits};
 use super::urdf_outline::Outline;
 use super::Branch;
+use crate::geometry::Shape;
 use crate::math::{so3, Se3};
 use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 
@@ -86,6 +93,27 @@ pub struct UrdfLink {
     pub leaf: bool,
     /// File names of its visual and collision meshes, as written; not loaded.
     pub meshes: Vec<String>,
+    /// Its `<collision>` elements, in file order.
+    pub collisions: Vec<UrdfCollision>,
+}
+
+/// One `<collision>` element of a link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfCollision {
+    /// The line of the `<collision>` element.
+    pub line: usize,
+    /// What it holds.
+    pub geometry: CollisionGeometry,
+}
+
+/// The geometry of a `<collision>`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CollisionGeometry {
+    /// A sphere, box, cylinder (as the capsule around it) or capsule, in the
+    /// space frame at the zero configuration.
+    Primitive(Shape),
+    /// A mesh, by file name as written: not loaded.
+    Mesh(String),
 }
 
 /// A joint the URDF declares as following `leader`: q = multiplier · q_leader + offset.
@@ -415,17 +443,17 @@ impl<'a> Tree<'a> {
                 offset: m.offset.unwrap_or(0.0),
             });
         }
-        let links = self
-            .order
-            .iter()
-            .map(|&l| UrdfLink {
+        let mut links = Vec::with_capacity(self.order.len());
+        for &l in &self.order {
+            links.push(UrdfLink {
                 name: robot.links[l].name.clone(),
                 joint: owner[l].map(position),
                 pose0: pose[l],
                 leaf: self.children[l].is_empty(),
                 meshes: meshes(&robot.links[l]),
-            })
-            .collect();
+                collisions: collisions(at, &robot.links[l], &pose[l])?,
+            });
+        }
         let ends: Vec<String> = order.iter().map(|&j| robot.links[self.ends[j].1].name.clone()).collect();
         let branches = branches(&model, &ends);
         Ok(UrdfRobot { model, links, branches, mimics })
@@ -585,6 +613,61 @@ fn meshes(link: &urdf_rs::Link) -> Vec<String> {
             _ => None,
         })
         .collect()
+}
+
+/// A link's `<collision>` elements, placed by their origins on the link's
+/// pose `link_pose` at zero; a cylinder becomes the capsule that contains it.
+fn collisions(at: &Source, link: &urdf_rs::Link, link_pose: &Se3) -> Result<Vec<UrdfCollision>, UrdfError> {
+    let element = at.outline.top("link", &link.name);
+    let mut out = Vec::with_capacity(link.collision.len());
+    for (k, c) in link.collision.iter().enumerate() {
+        let line = element
+            .and_then(|e| at.outline.child(e, "collision", k))
+            .map_or_else(|| at.outline.root_line(), |e| e.line);
+        let fail = |what: String| UrdfError::Invalid {
+            file: at.file.clone(),
+            line,
+            column: None,
+            message: format!("link `{}`: <collision> {}: {what}", link.name, k + 1),
+        };
+        let size = |what: &str, values: &[f64]| {
+            if values.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                Ok(())
+            } else {
+                Err(fail(format!("the {what} must be finite and ≥ 0, got {values:?}")))
+            }
+        };
+        let origin = origin_pose(&c.origin).ok_or_else(|| fail("the origin has a non-finite value".into()))?;
+        let frame = *link_pose * origin;
+        // A cylinder or capsule's axis is its frame's z, centred on its origin.
+        let axis = |length: f64, radius: f64| Shape::Capsule {
+            a: frame.transform_point(&Vector3::new(0.0, 0.0, -length / 2.0)),
+            b: frame.transform_point(&Vector3::new(0.0, 0.0, length / 2.0)),
+            radius,
+        };
+        let geometry = match &c.geometry {
+            Geometry::Sphere { radius } => {
+                size("sphere radius", &[*radius])?;
+                CollisionGeometry::Primitive(Shape::Sphere { center: frame.translation, radius: *radius })
+            }
+            Geometry::Box { size: s } => {
+                size("box size", &s.0)?;
+                let half_extents = Vector3::from(s.0) / 2.0;
+                CollisionGeometry::Primitive(Shape::Box { pose: frame, half_extents })
+            }
+            Geometry::Cylinder { radius, length } => {
+                size("cylinder radius and length", &[*radius, *length])?;
+                CollisionGeometry::Primitive(axis(*length, *radius))
+            }
+            Geometry::Capsule { radius, length } => {
+                size("capsule radius and length", &[*radius, *length])?;
+                CollisionGeometry::Primitive(axis(*length, *radius))
+            }
+            Geometry::Mesh { filename, .. } => CollisionGeometry::Mesh(filename.clone()),
+        };
+        out.push(UrdfCollision { line, geometry });
+    }
+    Ok(out)
 }
 
 /// The tree cut into chains: a joint continues its parent's chain when it is

@@ -125,6 +125,16 @@ impl Outline {
         root.children.iter().map(|&i| &self.elements[i]).find(|e| e.name == tag && e.attribute("name") == Some(name))
     }
 
+    /// The `k`-th `<tag>` directly inside `parent` (0-based).
+    pub fn child(&self, parent: &Element, tag: &str, k: usize) -> Option<&Element> {
+        parent.children.iter().map(|&i| &self.elements[i]).filter(|e| e.name == tag).nth(k)
+    }
+
+    /// Every element, in document order; the root first.
+    pub fn elements(&self) -> &[Element] {
+        &self.elements
+    }
+
     /// The line of the element urdf-rs's `message` is about: the element its
     /// wording names, else the deepest element that, read alone, gives the
     /// same message; else the root's.
