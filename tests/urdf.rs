@@ -935,7 +935,10 @@ seed = [0.1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     assert_eq!(m.frame_names(), ["left_tool", "right_tool", "chest"]);
     assert_eq!(p.tips, [0, 1, 2]);
     assert_eq!(m.joint(1).name, "right_shoulder_pitch");
-    assert!(p.world.bodies.is_empty());
+    // Its one collision primitive, the torso's cylinder; the base's mesh is skipped.
+    let names: Vec<&str> = p.world.bodies.iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, ["torso_link"]);
+    assert_eq!(p.notes.len(), 1);
     // The same robot as the bare URDF under the same gravity.
     let bare = trident::load_urdf(
         fixture("dual_arm.urdf"),
