@@ -15,13 +15,26 @@ independent in both (pinocchio's default).
     cargo build --release
     /tmp/pinvenv/bin/python tests/oracle/pinocchio_check.py
 
+Then, for the collision fixtures, compares `trident bodies --json` (each
+collision primitive placed at q, and the watched pairs) with pinocchio's
+geometry model (`buildGeomFromUrdf`, `updateGeometryPlacements`): a sphere's
+centre, a box's pose, a capsule's or cylinder's axis segment (trident's
+capsule around a cylinder has the cylinder's axis and radius), and the pairs:
+pinocchio's `addAllCollisionPairs` less the SRDF's (`removeCollisionPairs`)
+and the adjacent joints trident leaves out. Meshes, which trident skips and
+pinocchio would load, are removed from a copy both read; urdfdom, which
+pinocchio reads URDF with, has no <capsule>, so pinocchio's copy has each as
+the cylinder of the same axis, length and radius (placed alike).
+
 TRIDENT names the binary (default target/release/trident); URDF paths given
-as arguments replace the default pair (the dual-arm fixture, the seed robot).
+as arguments replace the default pair (the dual-arm fixture, the seed robot)
+and skip the collision check.
 Exits 1 when a difference exceeds 1e-9 (relative to 1 + the magnitude).
 """
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -31,6 +44,12 @@ import pinocchio as pin
 
 TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
 DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf"]
+# (URDF, SRDF or None) whose collision models are compared.
+COLLISION_FIXTURES = [
+    ("tests/urdf/shapes.urdf", "tests/urdf/shapes.srdf"),
+    ("tests/urdf/two_arms.urdf", None),
+    ("tests/urdf/dual_arm.urdf", None),
+]
 CONFIGURATIONS = 10
 TOLERANCE = 1e-9
 EARTH = [0.0, 0.0, -9.81]
@@ -137,11 +156,96 @@ def check(path, rng):
     return max(worst.values())
 
 
+def without_meshes(path, capsules_as_cylinders=False):
+    """A copy of the URDF without its mesh <collision> elements."""
+    with open(path) as f:
+        text = f.read()
+    if capsules_as_cylinders:
+        text = text.replace("<capsule ", "<cylinder ")
+    text = re.sub(r"<collision>(?:(?!</collision>).)*<mesh[^>]*>(?:(?!</collision>).)*</collision>", "", text, flags=re.S)
+    f = tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False)
+    f.write(text)
+    f.close()
+    return f.name
+
+
+def check_collision(path, srdf, rng):
+    stripped = without_meshes(path)
+    for_pinocchio = without_meshes(path, capsules_as_cylinders=True)
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+        f.write(f'[robot]\nurdf = "{stripped}"\n')
+        if srdf:
+            f.write(f'srdf = "{os.path.abspath(srdf)}"\n')
+        problem = f.name
+    try:
+        robot = Robot(for_pinocchio)
+        model, data = robot.model, robot.data
+        geom = pin.buildGeomFromUrdf(model, for_pinocchio, pin.GeometryType.COLLISION)
+        gdata = pin.GeometryData(geom)
+        # trident names a link's only body after the link, else link[k]; pinocchio link_k.
+        names = [o.name for o in geom.geometryObjects]
+        def pin_name(name):
+            m = re.fullmatch(r"(.*)\[(\d+)\]", name)
+            return f"{m.group(1)}_{m.group(2)}" if m else f"{name}_0"
+
+        # The pairs: pinocchio's, less the SRDF's, less adjacent joints' (and joint 0, the base).
+        geom.addAllCollisionPairs()
+        if srdf:
+            pin.removeCollisionPairs(model, geom, os.path.abspath(srdf))
+        parents = model.parents
+        expected_pairs = set()
+        for cp in geom.collisionPairs:
+            a, b = geom.geometryObjects[cp.first], geom.geometryObjects[cp.second]
+            ja, jb = a.parentJoint, b.parentJoint
+            if ja == jb or parents[ja] == jb or parents[jb] == ja:
+                continue
+            expected_pairs.add(frozenset((a.name, b.name)))
+
+        worst = 0.0
+        for k in range(CONFIGURATIONS):
+            q = robot.random_q(rng)
+            out = trident("bodies", problem, "--q", numbers(q))
+            pin.updateGeometryPlacements(model, data, geom, gdata, robot.pin_q(q))
+            bodies = out["bodies"]
+            assert len(bodies) == len(names), f"{len(bodies)} bodies in trident, {len(names)} in pinocchio"
+            for body in bodies:
+                i = geom.getGeometryId(pin_name(body["name"]))
+                assert i < len(names), f"pinocchio has no geometry {pin_name(body['name'])}: {names}"
+                g, shape = gdata.oMg[i], geom.geometryObjects[i].geometry
+                R, p = g.rotation, g.translation
+                kind, s = next(iter(body["shape"].items()))
+                if kind == "sphere":
+                    want = [*p, shape.radius]
+                    got = [*s["center"], s["radius"]]
+                elif kind == "box":
+                    want = [*g.homogeneous.flatten(), *shape.halfSide]
+                    got = [*np.array(s["pose"]).flatten(), *s["half_extents"]]
+                else:  # a capsule, or a cylinder as the capsule of its axis
+                    h = shape.halfLength
+                    want = [*(p - h * R[:, 2]), *(p + h * R[:, 2]), shape.radius]
+                    got = [*s["a"], *s["b"], s["radius"]]
+                worst = max(worst, relative(got, want))
+            if k == 0:
+                got_pairs = {frozenset((pin_name(x["a"]), pin_name(x["b"]))) for x in out["pairs"]}
+                if got_pairs != expected_pairs:
+                    print(f"  pairs differ: trident only {got_pairs - expected_pairs}, pinocchio only {expected_pairs - got_pairs}")
+                    worst = max(worst, 1.0)
+    finally:
+        os.unlink(problem)
+        os.unlink(stripped)
+        os.unlink(for_pinocchio)
+    print(f"{path}: {len(names)} collision objects, {len(expected_pairs)} pairs, {CONFIGURATIONS} configurations")
+    print(f"  placements   max |trident - pinocchio| / (1 + |pinocchio|) = {worst:.2e}")
+    return worst
+
+
 def main():
     paths = sys.argv[1:] or DEFAULT_URDFS
     rng = np.random.default_rng(20240606)
     print(f"pinocchio {pin.__version__}, trident {TRIDENT}")
     worst = max(check(p, rng) for p in paths)
+    if not sys.argv[1:]:
+        worst = max(worst, *(check_collision(u, s, rng) for u, s in COLLISION_FIXTURES))
     if worst > TOLERANCE:
         print(f"FAILED: a difference of {worst:.2e} exceeds {TOLERANCE:.0e}")
         return 1
