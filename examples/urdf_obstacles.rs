@@ -20,8 +20,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = &robot.model;
     let (left, right) = (model.find_frame("left_tool")?, model.find_frame("right_tool")?);
 
-    // The URDF's collision shapes are not imported: give capsules by hand,
-    // from one link's origin to the next at the zero configuration, on the
+    // The URDF's only collision primitive is the torso's cylinder
+    // (`UrdfLink::collisions`): give the arm capsules by hand, from one
+    // link's origin to the next at the zero configuration, on the
     // joint that moves the first (the world's shapes are in the space frame
     // at q = 0 and ride on their joint's product of exponentials).
     let link = |name: &str| robot.links.iter().find(|l| l.name == name).expect("a link of dual_arm.urdf");

@@ -319,9 +319,9 @@ fn animation_data(dir: &Path) -> Value {
 }
 
 #[test]
-fn the_links_reach_every_end_effector_even_of_a_urdf_robot_without_collision_shapes() {
-    // The dual arm's URDF has no collision shapes: its drawing is the rods
-    // alone, from the torso to both tools.
+fn the_links_reach_every_end_effector_even_of_a_urdf_robot_with_few_collision_shapes() {
+    // The dual arm's URDF has one collision primitive, the torso's: its
+    // drawing is that and the rods, from the torso to both tools.
     let dir = run_into("tests/urdf/dual_arm.toml", "-urdf");
     for (name, d) in [("dual arm", animation_data(&dir)), ("cabinet", animation_data(cabinet_dir()))] {
         let links = d["links"].as_array().unwrap();
