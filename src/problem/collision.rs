@@ -13,11 +13,11 @@
 //!   bodies, like obstacles, watched against every other link's bodies.
 //! - Meshes are not loaded: each is skipped, with a note naming it.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 use super::urdf::{CollisionGeometry, UrdfRobot};
 use crate::geometry::Body;
-use crate::model::{JointId, Model};
+use crate::model::JointId;
 
 /// The bodies of a URDF robot's `<collision>` primitives and the pairs of
 /// them never watched.
@@ -55,22 +55,31 @@ pub fn collision_model(robot: &UrdfRobot, file: &str, disabled: &[(String, Strin
             }
         }
     }
-    let disabled: BTreeSet<(&str, &str)> =
-        disabled.iter().flat_map(|(a, b)| [(a.as_str(), b.as_str()), (b.as_str(), a.as_str())]).collect();
-    for a in 0..out.bodies.len() {
-        for b in a + 1..out.bodies.len() {
-            let (la, lb) = (&robot.links[link_of[a]], &robot.links[link_of[b]]);
-            if adjacent(&robot.model, la.joint, lb.joint) || disabled.contains(&(la.name.as_str(), lb.name.as_str())) {
-                out.ignored.push((out.bodies[a].name.clone(), out.bodies[b].name.clone()));
-            }
+    // Only the ignored pairs are visited: bodies by rigid body and by link.
+    let mut on_joint: BTreeMap<Option<JointId>, Vec<usize>> = BTreeMap::new();
+    let mut on_link: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (b, body) in out.bodies.iter().enumerate() {
+        on_joint.entry(body.joint).or_default().push(b);
+        on_link.entry(robot.links[link_of[b]].name.as_str()).or_default().push(b);
+    }
+    let mut ignored: BTreeSet<(usize, usize)> = BTreeSet::new();
+    let mut across = |a: &[usize], b: &[usize]| {
+        for &x in a {
+            ignored.extend(b.iter().filter(|&&y| y != x).map(|&y| (x.min(y), x.max(y))));
+        }
+    };
+    // Bodies of one rigid body are never paired; a child's with its parent's are ignored.
+    for (&joint, bodies) in &on_joint {
+        let Some(j) = joint else { continue };
+        if let Some(parent) = on_joint.get(&robot.model.joint(j).parent) {
+            across(bodies, parent);
         }
     }
+    for (a, b) in disabled {
+        if let (Some(x), Some(y)) = (on_link.get(a.as_str()), on_link.get(b.as_str())) {
+            across(x, y);
+        }
+    }
+    out.ignored = ignored.into_iter().map(|(a, b)| (out.bodies[a].name.clone(), out.bodies[b].name.clone())).collect();
     out
-}
-
-/// Are the rigid bodies moved by joints `a` and `b` (`None`: the base) one
-/// body, or parent and child?
-fn adjacent(model: &Model, a: Option<JointId>, b: Option<JointId>) -> bool {
-    let parent = |j: Option<JointId>| j.map(|j| model.joint(j).parent);
-    a == b || parent(a) == Some(b) || parent(b) == Some(a)
 }
