@@ -408,3 +408,39 @@ fn a_bad_collision_primitive_is_refused_at_its_line() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A base switch would move the old base link while its bodies stay where
+/// it was: refused while the base link has collision bodies, accepted
+/// without them.
+#[test]
+fn a_base_switch_is_refused_with_bodies_on_the_base_link() {
+    let scratch = Scratch::new("urdf-collision-switch");
+    let scenario = r#"
+[start]
+pose.link3 = [[1.0, 0.0, 0.0, 0.5], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.4], [0.0, 0.0, 0.0, 1.0]]
+
+[scenario]
+dt = 0.01
+
+[[scenario.frame]]
+frame = "link3"
+segments = [{ motion = "hold", duration = 1.0 }]
+
+[[scenario.switch]]
+at = 0.5
+base = "link3"
+
+[[scenario.switch.frame]]
+frame = "arm_b"
+segments = [{ motion = "hold", duration = 0.5 }]
+"#;
+    match shapes_problem(&scratch, scenario) {
+        Err(trident::ProblemError::Invalid { field, message, .. }) => {
+            assert_eq!(field, "scenario.switch", "{message}");
+            assert!(message.contains("collision bodies on the URDF's base link (`base_link`)"), "{message}");
+        }
+        other => panic!("{:?}", other.map(|p| p.world.bodies.len())),
+    }
+    let off = shapes_problem(&scratch, &format!("collision = false\n{scenario}")).unwrap();
+    assert_eq!(off.scenario.expect("the scenario").switches.len(), 1);
+}
