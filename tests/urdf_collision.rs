@@ -444,3 +444,19 @@ segments = [{ motion = "hold", duration = 0.5 }]
     let off = shapes_problem(&scratch, &format!("collision = false\n{scenario}")).unwrap();
     assert_eq!(off.scenario.expect("the scenario").switches.len(), 1);
 }
+
+/// Pairs are ignored by body name, so two bodies may not share one: a link
+/// named `link2[0]` beside link2's first primitive is refused at its line.
+#[test]
+fn two_bodies_of_one_name_are_refused() {
+    let src = std::fs::read_to_string(fixture("shapes.urdf")).unwrap();
+    let clash = src.replace("name=\"cover\"", "name=\"link2[0]\"").replace("link=\"cover\"", "link=\"link2[0]\"");
+    let scratch = Scratch::new("urdf-collision-names");
+    let urdf = scratch.file("clash.urdf", &clash);
+    let line = clash.lines().position(|l| l.contains("<link name=\"link2\">")).unwrap() + 2;
+    let message = load_problem(&urdf).map(|_| ()).unwrap_err().to_string();
+    assert!(
+        message.contains(&format!("clash.urdf:{line}: link `link2`: its collision body would be named `link2[0]`")),
+        "{message}"
+    );
+}

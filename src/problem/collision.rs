@@ -13,9 +13,9 @@
 //!   bodies, like obstacles, watched against every other link's bodies.
 //! - Meshes are not loaded: each is skipped, with a note naming it.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
-use super::urdf::{CollisionGeometry, UrdfRobot};
+use super::urdf::{CollisionGeometry, UrdfError, UrdfRobot};
 use crate::geometry::Body;
 use crate::model::JointId;
 
@@ -33,9 +33,16 @@ pub struct CollisionModel {
 }
 
 /// The collision model of `robot` (imported from `file`), with the pairs of
-/// links in `disabled` never watched.
-pub fn collision_model(robot: &UrdfRobot, file: &str, disabled: &[(String, String)]) -> CollisionModel {
+/// links in `disabled` never watched. Refused: two bodies of one name (a
+/// link named `a[0]` beside a link `a` with several primitives), since pairs
+/// are ignored by name.
+pub fn collision_model(
+    robot: &UrdfRobot,
+    file: &str,
+    disabled: &[(String, String)],
+) -> Result<CollisionModel, UrdfError> {
     let mut out = CollisionModel::default();
+    let mut named: HashMap<String, &str> = HashMap::new();
     // Per body: its link's index in `robot.links`.
     let mut link_of = Vec::new();
     for (l, link) in robot.links.iter().enumerate() {
@@ -44,6 +51,14 @@ pub fn collision_model(robot: &UrdfRobot, file: &str, disabled: &[(String, Strin
             match &c.geometry {
                 CollisionGeometry::Primitive(shape) => {
                     let name = if several { format!("{}[{k}]", link.name) } else { link.name.clone() };
+                    if let Some(other) = named.insert(name.clone(), &link.name) {
+                        let message = format!(
+                            "link `{}`: its collision body would be named `{name}`, as one of link `{other}`'s; \
+                             rename one of the links",
+                            link.name
+                        );
+                        return Err(UrdfError::Invalid { file: file.into(), line: c.line, column: None, message });
+                    }
                     out.bodies.push(Body { name, joint: link.joint, shape: *shape });
                     link_of.push(l);
                 }
@@ -81,5 +96,5 @@ pub fn collision_model(robot: &UrdfRobot, file: &str, disabled: &[(String, Strin
         }
     }
     out.ignored = ignored.into_iter().map(|(a, b)| (out.bodies[a].name.clone(), out.bodies[b].name.clone())).collect();
-    out
+    Ok(out)
 }

@@ -315,7 +315,7 @@ pub fn load_urdf_problem_with(
     let robot = load_urdf_with(path, options, limits)?;
     let tips = urdf_tips(&robot, options);
     let file = path.display().to_string();
-    let parts = urdf_bodies(&robot, &file, &[]);
+    let parts = urdf_bodies(&robot, &file, &[])?;
     if let Some(past) = parts.bodies.get(limits.bodies) {
         let message = format!(
             "{} collision primitives, more than the {} bodies a problem may have (the first past it is on `{}`)",
@@ -355,9 +355,9 @@ struct RobotBodies {
 
 /// A URDF's collision model, every two links paired but the adjacent and
 /// `disabled` ones.
-fn urdf_bodies(robot: &UrdfRobot, file: &str, disabled: &[(String, String)]) -> RobotBodies {
-    let c = collision_model(robot, file, disabled);
-    RobotBodies { bodies: c.bodies, link_pairs: LinkPairs::AllLinks, ignored: c.ignored, notes: c.skipped }
+fn urdf_bodies(robot: &UrdfRobot, file: &str, disabled: &[(String, String)]) -> Result<RobotBodies, UrdfError> {
+    let c = collision_model(robot, file, disabled)?;
+    Ok(RobotBodies { bodies: c.bodies, link_pairs: LinkPairs::AllLinks, ignored: c.ignored, notes: c.skipped })
 }
 
 /// Every frame when `frames` chose them, else the leaf links.
@@ -873,7 +873,8 @@ fn urdf_robot(
             }
             disabled.push((a.clone(), b.clone()));
         }
-        let bodies = urdf_bodies(&imported, &file.display().to_string(), &disabled);
+        let bodies = urdf_bodies(&imported, &file.display().to_string(), &disabled)
+            .map_err(|e| at.error(span, "robot.urdf".into(), e.to_string()))?;
         if bodies.bodies.len() > limits.bodies {
             let msg = format!(
                 "the URDF has {} collision primitives, more than the {} bodies a problem may have",
