@@ -7,11 +7,17 @@
 //! `parent` to describe a general tree. Joint order in the file is joint order
 //! in q. See `problems/trinal16.toml` for every key.
 
+/// The collision model of a URDF robot: its bodies and the pairs watched.
 pub mod collision;
+/// Reading input files within a size limit.
 pub mod input;
+/// The `[resolver]` table and its QP levels.
 pub mod resolver;
+/// The `[scenario]` table: timed targets, switches and faults.
 pub mod scenario;
+/// The pairs an SRDF's `disable_collisions` leaves out.
 pub mod srdf;
+/// URDF import: joints, inertias, frames and collision primitives.
 pub mod urdf;
 mod urdf_outline;
 
@@ -42,10 +48,29 @@ use urdf::{load_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
 pub enum ProblemError {
+    /// The file (or one it includes) could not be read.
     #[error("{file}: cannot read: {source}")]
-    Io { file: String, source: std::io::Error },
+    Io {
+        /// The file, as named.
+        file: String,
+        /// Why it could not be read.
+        source: std::io::Error,
+    },
+    /// A value is malformed or inconsistent: where, which field, and why.
     #[error("{file}:{line}:{column}: {field}: {message}")]
-    Invalid { file: String, line: usize, column: usize, field: String, message: String },
+    Invalid {
+        /// The file, as named.
+        file: String,
+        /// 1-based line of the value (or of its table).
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The dotted path of the field, `robot.branch[0].joint[1].lower`.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The URDF the file names could not be imported.
     #[error(transparent)]
     Urdf(#[from] UrdfError),
 }
@@ -53,10 +78,13 @@ pub enum ProblemError {
 /// A loaded problem: the model and the start of the task.
 #[derive(Clone, Debug)]
 pub struct Problem {
+    /// The file it was read from.
     pub path: PathBuf,
+    /// The robot, from the `[robot]` table or its URDF.
     pub model: Model,
     /// The branches as the file gives them, with their joints.
     pub branches: Vec<Branch>,
+    /// The `[start]` table: the poses the task starts from.
     pub start: Start,
     /// The `[resolver]` table, if the file has one.
     pub resolver: Option<ResolverSpec>,
@@ -84,12 +112,16 @@ pub struct Problem {
 #[derive(Clone, Debug, PartialEq, Error)]
 #[error("{field}: {message}")]
 pub struct FieldError {
+    /// The dotted path of the field.
     pub field: String,
+    /// What is wrong with it.
     pub message: String,
+    /// The byte range of its table in the file, when narrower than the section.
     pub span: Option<Range<usize>>,
 }
 
 impl FieldError {
+    /// The error of `field`, with `message`, located at `span` if given.
     pub fn new(field: impl Into<String>, message: impl Into<String>, span: Option<Range<usize>>) -> Self {
         Self { field: field.into(), message: message.into(), span }
     }
@@ -98,14 +130,18 @@ impl FieldError {
 /// A named resolver configuration to compare.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Variant {
+    /// Its name in the comparison's table (and, as a slug, its run's folder).
     pub name: String,
+    /// The resolver it plays the scenario with.
     pub resolver: ResolverSpec,
 }
 
 /// A named chain of joints, as written in the problem file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Branch {
+    /// Its `name`.
     pub name: String,
+    /// Its joints, in the file's order (the first on the branch's parent).
     pub joints: Vec<JointId>,
 }
 
@@ -113,7 +149,9 @@ pub struct Branch {
 /// them) and an optional seed configuration for that IK.
 #[derive(Clone, Debug, Default)]
 pub struct Start {
+    /// `seed`: the configuration the IK starts from (else zero).
     pub seed: Option<Vec<f64>>,
+    /// `pose.FRAME`: each frame's start pose in the space frame.
     pub poses: Vec<(FrameId, Se3)>,
 }
 

@@ -17,17 +17,34 @@ use super::urdf_outline::Outline;
 /// An SRDF that could not be read, or that does not fit the robot.
 #[derive(Debug, Error)]
 pub enum SrdfError {
+    /// The file could not be read.
     #[error("{file}: cannot read: {source}")]
-    Io { file: String, source: std::io::Error },
+    Io {
+        /// The file, as named.
+        file: String,
+        /// Why it could not be read.
+        source: std::io::Error,
+    },
     /// The SRDF is at fault at `line` (and `column`, for malformed XML).
     #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
-    Invalid { file: String, line: usize, column: Option<usize>, message: String },
+    Invalid {
+        /// The file, as named.
+        file: String,
+        /// 1-based line of the element at fault.
+        line: usize,
+        /// 1-based column, for malformed XML.
+        column: Option<usize>,
+        /// What is wrong, naming the element.
+        message: String,
+    },
 }
 
 /// Two links declared never to collide.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DisabledPair {
+    /// `link1`.
     pub link1: String,
+    /// `link2`.
     pub link2: String,
     /// The line of its `<disable_collisions>`.
     pub line: usize,

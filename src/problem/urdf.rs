@@ -72,6 +72,8 @@ pub struct UrdfOptions {
 /// A URDF robot as a model, with what the model itself does not keep.
 #[derive(Clone, Debug)]
 pub struct UrdfRobot {
+    /// The moving joints (fixed joints merged into their parent link) and a
+    /// frame per kept link.
     pub model: Model,
     /// Every link, depth first from the root.
     pub links: Vec<UrdfLink>,
@@ -82,8 +84,10 @@ pub struct UrdfRobot {
     pub mimics: Vec<Mimic>,
 }
 
+/// A URDF link: where it is and what rides on it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UrdfLink {
+    /// Its `name`.
     pub name: String,
     /// The joint that moves the link; `None` for the base.
     pub joint: Option<JointId>,
@@ -120,25 +124,51 @@ pub enum CollisionGeometry {
 /// trident keeps it an independent joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mimic {
+    /// The following joint.
     pub joint: JointId,
+    /// The joint it follows.
     pub leader: JointId,
+    /// `multiplier` (default 1).
     pub multiplier: f64,
+    /// `offset` (rad or m, default 0).
     pub offset: f64,
 }
 
 /// A URDF that could not be imported.
 #[derive(Debug, Error)]
 pub enum UrdfError {
+    /// The file could not be read.
     #[error("{file}: cannot read: {source}")]
-    Io { file: String, source: std::io::Error },
+    Io {
+        /// The file, as named.
+        file: String,
+        /// Why it could not be read.
+        source: std::io::Error,
+    },
     /// The URDF is at fault: the message names the element, `line` places
     /// it (the `<robot>` line for the robot as a whole), and `column` too for
     /// malformed XML.
     #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
-    Invalid { file: String, line: usize, column: Option<usize>, message: String },
+    Invalid {
+        /// The file, as named.
+        file: String,
+        /// 1-based line of the element at fault.
+        line: usize,
+        /// 1-based column, for malformed XML.
+        column: Option<usize>,
+        /// What is wrong, naming the element.
+        message: String,
+    },
     /// An import option (`joint_order`, `frames`, `gravity`) does not fit.
     #[error("{file}: {option}: {message}")]
-    Option { file: String, option: &'static str, message: String },
+    Option {
+        /// The URDF the option was given for.
+        file: String,
+        /// `joint_order`, `frames` or `gravity`.
+        option: &'static str,
+        /// Why it does not fit.
+        message: String,
+    },
 }
 
 /// Reads and imports a URDF file within the default [`InputLimits`].

@@ -612,11 +612,11 @@ impl ActiveSet {
             }
             let column = |k: usize| &self.coupling[k * stride..k * stride + s];
             let pd = &mut self.u[..d];
-            for k in 0..d {
+            for (k, pk) in pd.iter_mut().enumerate() {
                 for l in 0..=k {
                     self.gram[k * vars + l] = dot(column(k), column(l)) + if k == l { 1.0 } else { 0.0 };
                 }
-                pd[k] = dot(column(k), &y[..s]);
+                *pk = dot(column(k), &y[..s]);
             }
             // I + CᵀC has every eigenvalue at least 1.
             if !cholesky(&mut self.gram, vars, 0, d, &mut self.gram_inverse) {
@@ -824,6 +824,30 @@ mod tests {
         let b = (0..6 * branches).map(|_| 3.0 * noise(seed)).collect();
         let bound = (0..n).map(|_| 0.1 + 0.4 * noise(seed).abs()).collect();
         (a, b, bound)
+    }
+
+    /// Two equal columns in two rows: as many free joints as rows, so the QR
+    /// path, and the second column dependent on the first. Of the solutions
+    /// of x₀ + x₁ = 1 the least norm is (½, ½), not the first column's (1, 0).
+    #[test]
+    fn dependent_free_columns_share_the_step_by_the_least_norm() {
+        let a = Mat::from_fn(2, 2, |_, _| 1.0);
+        let (eye, no_rows) = (Mat::<f64>::identity(2, 2), Mat::<f64>::zeros(0, 2));
+        let (lower, upper) = ([-10.0; 2], [10.0; 2]);
+        let ineq = Inequalities { lower: &lower, upper: &upper, rows: no_rows.as_ref(), bounds: &[] };
+        let b = [1.0, 1.0];
+        let level = Objective {
+            null: eye.as_ref(),
+            a: Some(a.as_ref()),
+            b: &b,
+            projected: Some(a.as_ref()),
+            blocks: Some(&[0]),
+        };
+        let mut engine = ActiveSet::new(2, 0, 2);
+        let mut x = vec![0.0; 2];
+        engine.solve(&ineq, &level, &mut x, 20, 1e-10).expect("solved");
+        assert!((x[0] - 0.5).abs() < 1e-14 && (x[1] - 0.5).abs() < 1e-14, "{x:?}");
+        assert_eq!((engine.paths.spread, engine.paths.handed_on), (1, 0), "{:?}", engine.paths);
     }
 
     #[test]
