@@ -7,17 +7,11 @@
 //! `parent` to describe a general tree. Joint order in the file is joint order
 //! in q. See `problems/trinal16.toml` for every key.
 
-/// The collision model of a URDF robot: its bodies and the pairs watched.
 pub mod collision;
-/// Reading input files within a size limit.
 pub mod input;
-/// The `[resolver]` table and its QP levels.
 pub mod resolver;
-/// The `[scenario]` table: timed targets, switches and faults.
 pub mod scenario;
-/// The pairs an SRDF's `disable_collisions` leaves out.
 pub mod srdf;
-/// URDF import: joints, inertias, frames and collision primitives.
 pub mod urdf;
 mod urdf_outline;
 
