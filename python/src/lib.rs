@@ -607,6 +607,8 @@ struct PyResolverBase {
     state: State,
     targets: Vec<Target>,
     status: StatusMembers,
+    /// The QP's levels' task names, fixed once it is built.
+    level_names: Option<Arc<Vec<Vec<String>>>>,
 }
 
 impl PyResolverBase {
@@ -617,8 +619,13 @@ impl PyResolverBase {
             Engine::Unified(_) | Engine::Wrist(_) => Vec::new(),
         };
         let frames = ids.iter().map(|&f| (m.frame(f).name.clone(), f)).collect();
+        let level_names = match &engine {
+            Engine::Qp(qp) => Some(Arc::new(qp.level_names())),
+            _ => None,
+        };
         let n = m.nq();
         Ok(Self {
+            level_names,
             engine: Owned(engine),
             kind,
             frames,
@@ -752,18 +759,21 @@ impl PyResolverBase {
             return Err(invalid("targets is empty; give at least one frame's target"));
         }
         let (problem, engine, state, targets) = (&self.problem, &mut self.engine, &self.state, &self.targets);
-        let result = py.detach(|| engine.resolver().step(&problem.model, state, targets, dt).clone());
-        let report = match &self.engine.0 {
-            Engine::Qp(qp) => Some(Box::new(Report::of(qp))),
+        // The answer stays in the resolver's buffer; only the numpy array and
+        // the QP's report (a few small vectors) are new each step.
+        let result = py.detach(|| engine.resolver().step(&problem.model, state, targets, dt));
+        let qd = PyArray1::from_slice(py, &result.qd);
+        let (status, residual, info) = (result.status, result.residual, result.info);
+        let report = match (&self.engine.0, &self.level_names) {
+            (Engine::Qp(qp), Some(names)) => Some(Box::new(Report::of(qp, Arc::clone(names)))),
             _ => None,
         };
-        let qd = PyArray1::from_slice(py, &result.qd);
         let out = StepResult {
-            status: self.status.of(py, &result.status),
-            raw: result.status,
-            residual: result.residual,
-            iterations: result.info.iterations,
-            clarabel: result.info.clarabel,
+            status: self.status.of(py, &status),
+            raw: status,
+            residual,
+            iterations: info.iterations,
+            clarabel: info.clarabel,
             qd: qd.clone().unbind(),
             problem: Arc::clone(&self.problem),
             report,
@@ -881,12 +891,11 @@ fn pinv_resolver(
     Ok(PyResolverBase::new(py, Arc::clone(&model.problem), engine, kind)?.with_frames(&ids))
 }
 
-/// UnifiedResolver(model, frames, *, gain=10.0, rcond=None, damping=0.0,
-/// null_space=None, null_space_gain=1.0)
-///
 /// The paper's unified pseudo-inverse (Eq. 7): θ̇ = J⁺ V_ref over the
 /// stacked Jacobian of `frames`, plus a null-space term (`null_space`
-/// "joint_centering" or "manipulability", with its gain). No hard limits.
+/// "joint_centering" or "manipulability", with its gain). `gain` is the
+/// pose feedback K (1/s, default 10), `damping` the pseudo-inverse's
+/// (default 0). No hard limits.
 #[pyclass(module = "trident._trident", extends = PyResolverBase)]
 struct UnifiedResolver;
 
@@ -915,9 +924,6 @@ impl UnifiedResolver {
     }
 }
 
-/// WristResolver(model, frames, *, gain=10.0, rcond=None, damping=0.0,
-/// null_space=None, null_space_gain=1.0)
-///
 /// The paper's simplified wrist-partitioned method (Eqs. 8–15): each
 /// frame's wrist centre by the pseudo-inverse of the arm, the orientation
 /// by its spherical wrist in closed form. Every target needs a pose.
@@ -1058,7 +1064,10 @@ fn level_entry(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<LevelEntry> {
             {
                 return Err(invalid(format!("{what}: unknown key `{key}`; a level takes tasks, weight")));
             }
-            (d.get_item("tasks")?.expect("checked"), get_opt::<f64>(d, "weight", &what)?)
+            (
+                d.get_item("tasks")?.ok_or_else(|| invalid(format!("{what} needs `tasks`")))?,
+                get_opt::<f64>(d, "weight", &what)?,
+            )
         }
         _ => (obj.clone(), None),
     };
@@ -1148,12 +1157,6 @@ fn body(obj: &Bound<'_, PyAny>, model: &trident::Model, k: usize) -> PyResult<Bo
     Ok(Body { name, joint, shape })
 }
 
-/// QpResolver(model, levels=None, *, frames=None, gain=10.0, mode="strict",
-/// solver="active_set", locked=(), released=None, obstacles=(),
-/// limit_zone=None, rcond=None, task_tolerance=None, warm_start=None,
-/// level_tolerance=None, regularization=None, max_iterations=None,
-/// tolerance=None, iterative_refinement=None)
-///
 /// trident's strict-hierarchy QP: every step, joint velocities that meet
 /// the levels' tasks in priority order (each level optimal exactly, the
 /// levels above held with no band; or one weighted QP with mode="weighted")
@@ -1167,6 +1170,8 @@ fn body(obj: &Bound<'_, PyAny>, model: &trident::Model, k: usize) -> PyResult<Bo
 /// "joint_centering", "posture", "min_velocity", "min_acceleration"), or a
 /// FrameTask, RelativeTask, PostureTask or Objective (or the problem file's
 /// table as a dict). Without levels, level 1 tracks `frames` fully.
+/// `gain` is the frame tasks' pose feedback K (1/s, default 10); the other
+/// settings default as in `QpSettings` (see the README's QP section).
 /// `released` maps joints to the viscous damping of a limp actuator.
 /// `obstacles` (Sphere, Capsule, Box; with joint= a body on that link) are
 /// added to the problem file's. Solved by trident's active-set method
@@ -1269,13 +1274,13 @@ impl PyQpResolver {
     fn report<'py>(slf: PyRefMut<'py, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let mut base = slf.into_super();
         let problem = Arc::clone(&base.problem);
-        let r = Report::of(base.qp("report")?);
+        let names = Arc::new(base.qp("report")?.level_names());
+        let r = Report::of(base.qp("report")?, names);
         r.to_dict(py, &problem.model)
     }
 }
 
-/// A frame target with a feed-forward spatial twist: Target(pose=None,
-/// twist=None). `pose` a 4x4 matrix to reach at the end of the step (None:
+/// A frame target with a feed-forward spatial twist. `pose` a 4x4 matrix to reach at the end of the step (None:
 /// track the twist alone), `twist` (v_x, v_y, v_z, ω_x, ω_y, ω_z), default zero.
 #[pyclass(module = "trident._trident", frozen, name = "Target")]
 struct PyTarget {
@@ -1313,13 +1318,13 @@ impl PyTarget {
 /// looked up only when asked for).
 struct Report {
     report: QpReport,
-    levels: Vec<Vec<String>>,
+    levels: Arc<Vec<Vec<String>>>,
     clearance_pairs: Vec<(String, String)>,
     damper_pairs: Vec<(String, String)>,
 }
 
 impl Report {
-    fn of(qp: &QpResolver) -> Self {
+    fn of(qp: &QpResolver, levels: Arc<Vec<Vec<String>>>) -> Self {
         let report = qp.report().clone();
         let name = |p: usize| {
             let (a, b) = qp.clearance().pair_names(p);
@@ -1328,7 +1333,7 @@ impl Report {
         Self {
             clearance_pairs: report.active_clearance.iter().map(|a| name(a.pair)).collect(),
             damper_pairs: report.conflicts.dampers.iter().map(|&(p, _)| name(p)).collect(),
-            levels: qp.level_names(),
+            levels,
             report,
         }
     }
