@@ -568,6 +568,9 @@ fn build_engine(
     })
 }
 
+/// Two float64 arrays, as `bounds` returns them.
+type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The three members of the Python enum `trident.Status`, fetched once.
 struct StatusMembers {
     solved: Py<PyAny>,
@@ -832,7 +835,7 @@ impl PyResolverBase {
 
     /// The joint box (lower, upper) of the last step: the velocity,
     /// position-after-integration and acceleration bounds together (QP only).
-    fn bounds<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn bounds<'py>(&mut self, py: Python<'py>) -> PyResult<ArrayPair<'py>> {
         let (lo, hi) = self.qp("report a joint box")?.bounds();
         Ok((PyArray1::from_slice(py, lo), PyArray1::from_slice(py, hi)))
     }
@@ -903,6 +906,7 @@ struct UnifiedResolver;
 impl UnifiedResolver {
     #[new]
     #[pyo3(signature = (model, frames, *, gain=None, rcond=None, damping=None, null_space=None, null_space_gain=1.0))]
+    #[allow(clippy::too_many_arguments)] // the Python keyword arguments
     fn new(
         py: Python<'_>,
         model: &Model,
@@ -934,6 +938,7 @@ struct WristResolver;
 impl WristResolver {
     #[new]
     #[pyo3(signature = (model, frames, *, gain=None, rcond=None, damping=None, null_space=None, null_space_gain=1.0))]
+    #[allow(clippy::too_many_arguments)] // the Python keyword arguments
     fn new(
         py: Python<'_>,
         model: &Model,
@@ -1053,9 +1058,9 @@ fn level_entry(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<LevelEntry> {
     let what = format!("levels[{k}]");
     let as_dict = if obj.hasattr("entry")? && !obj.is_instance_of::<PyString>() {
         let e = obj.call_method0("entry")?;
-        e.cast::<PyDict>().ok().map(|d| d.clone())
+        e.cast::<PyDict>().ok().cloned()
     } else {
-        obj.cast::<PyDict>().ok().filter(|d| d.contains("tasks").unwrap_or(false)).map(|d| d.clone())
+        obj.cast::<PyDict>().ok().filter(|d| d.contains("tasks").unwrap_or(false)).cloned()
     };
     let (tasks, weight) = match &as_dict {
         Some(d) if d.contains("tasks")? => {

@@ -1,6 +1,7 @@
 """Type stubs of trident's native module (python/src/lib.rs)."""
 
 from os import PathLike
+from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -43,7 +44,7 @@ class Model:
     @property
     def name(self) -> str: ...
     @property
-    def path(self) -> str: ...
+    def path(self) -> Path: ...
     @property
     def nq(self) -> int: ...
     @property
