@@ -7,6 +7,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -301,3 +302,47 @@ def test_steps_run_in_threads(model, start):
         t.join()
     for k in range(2):
         np.testing.assert_array_equal(got[k], want)
+
+
+def rss_kib():
+    """The process's resident set now (Linux), in KiB."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="reads /proc")
+def test_a_hundred_thousand_steps_do_not_grow_memory(model, start):
+    # The step's own buffers are set up once; each step makes one numpy array
+    # (θ̇) and its result, freed when dropped. A leak of either, 100 bytes a
+    # step, would add about 9 MiB over the 90,000 steps after the warm-up.
+    import tracemalloc
+
+    qp = trident.QpResolver(model, [["E2", "E3"], [trident.Objective("torque")]])
+    targets = {"E2": model.fk(start, "E2"), "E3": model.fk(start, "E3")}
+    q, qd = start.copy(), np.zeros(model.nq)
+    for _ in range(10_000):
+        qd, result = qp.step(q, qd, targets, 0.01)
+    tracemalloc.start()
+    before, traced = rss_kib(), tracemalloc.take_snapshot()
+    for _ in range(90_000):
+        qd, result = qp.step(q, qd, targets, 0.01)
+    grown = rss_kib() - before
+    python_grown = sum(s.size_diff for s in tracemalloc.take_snapshot().compare_to(traced, "filename"))
+    tracemalloc.stop()
+    assert result.status is trident.Status.SOLVED, result.detail
+    assert grown < 1024, f"resident set grew {grown} KiB over 90,000 steps"
+    assert python_grown < 64 * 1024, f"Python's heap grew {python_grown} bytes over 90,000 steps"
+
+
+@pytest.mark.parametrize("script", ["track_seed.py", "track_urdf.py", "sweep_plot.py"])
+def test_the_examples_run(script, tmp_path):
+    # Each example asserts what it shows; the sweep writes into tmp_path.
+    args = [str(tmp_path / "sweep")] if script == "sweep_plot.py" else []
+    out = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "python" / script), *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
