@@ -646,6 +646,16 @@ fn scenario_errors_name_the_frame_entry_and_field() {
     assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].axis", &["non-zero"]);
     let src = format!("{TRINAL16}\n[scenario]\ndt = -0.01\n");
     assert_refused(&src, line_of(&src, "dt = -0.01"), "scenario.dt", &["positive"]);
+    // A NaN or infinite value is blamed on its key, not on the duration.
+    let src = scenario("E2", "{ motion = \"line\", by = [nan, 0, 0], duration = 1.0 }");
+    assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].by", &["finite", "NaN"]);
+    let src = scenario("E2", "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 1], angle = inf, duration = 1.0 }");
+    assert_refused(
+        &src,
+        line_of(&src, "[[scenario.frame]]"),
+        "scenario.frame[0].segments[0].angle",
+        &["finite", "inf"],
+    );
 }
 
 #[test]

@@ -346,3 +346,23 @@ def test_the_examples_run(script, tmp_path):
         timeout=600,
     )
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_compare_returns_each_variant_and_the_table(tmp_path):
+    problem = tmp_path / "short.toml"
+    problem.write_text(
+        f'include = "{REPO / "problems" / "cabinet_compare.toml"}"\n\n[scenario]\ndt = 0.01\n\n'
+        '[[scenario.frame]]\nframe = "E2"\nsegments = [{ motion = "hold", duration = 0.3 }]\n\n'
+        '[[scenario.frame]]\nframe = "E3"\nsegments = [{ motion = "line", by = [0.0, 0.0, 0.01], duration = 0.3 }]\n'
+    )
+    out = tmp_path / "out"
+    done = trident.compare(problem, out=out)
+    names = [v["name"] for v in done["variants"]]
+    assert len(names) == 7 and names[0].startswith("unified"), names
+    for v in done["variants"]:
+        assert v["metrics"]["steps"]["total"] == 31, v["name"]
+    assert done["markdown"].count("\n") >= 2 + 7 - 1 and names[-1] in done["markdown"]
+    assert (out / "compare.csv").exists() and (out / "compare.md").read_text() == done["markdown"]
+    with pytest.raises(trident.ProblemFileError, match="short.toml"):
+        problem.write_text(problem.read_text() + "\n[[compare]]\nname = 1\n")
+        trident.compare(problem, out=out)

@@ -316,11 +316,17 @@ fn segments(
     let mut out = Vec::with_capacity(entry.segments.len());
     for (i, seg) in entry.segments.iter().enumerate() {
         let field = |name: &str| format!("segments[{i}].{name}");
-        let need3 = |v: Option<[f64; 3]>, name: &str| {
-            v.map(Vector3::from).ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
+        // Each value finite where it is read: a NaN would only surface as
+        // the segment's motion, with no key to blame.
+        let need3 = |v: Option<[f64; 3]>, name: &str| match v {
+            None => Err(err(field(name), format!("a {:?} needs `{name}`", seg.motion))),
+            Some(v) if !v.iter().all(|x| x.is_finite()) => Err(err(field(name), format!("must be finite, got {v:?}"))),
+            Some(v) => Ok(Vector3::from(v)),
         };
-        let need = |v: Option<f64>, name: &str| {
-            v.ok_or_else(|| err(field(name), format!("a {:?} needs `{name}`", seg.motion)))
+        let need = |v: Option<f64>, name: &str| match v {
+            None => Err(err(field(name), format!("a {:?} needs `{name}`", seg.motion))),
+            Some(v) if !v.is_finite() => Err(err(field(name), format!("must be finite, got {v}"))),
+            Some(v) => Ok(v),
         };
         let motion = match seg.motion {
             MotionKind::Hold => Motion::Hold,
