@@ -971,16 +971,7 @@ fn a_problem_file_with_a_scenario_runs_on_a_urdf_robot() {
 
 #[track_caller]
 fn assert_problem_refused(src: &str, line: usize, field: &str, words: &[&str]) {
-    match problem(src) {
-        Ok(_) => panic!("accepted:\n{src}"),
-        Err(trident::ProblemError::Invalid { line: l, field: f, message, .. }) => {
-            assert_eq!((l, f.as_str()), (line, field), "{message}");
-            for w in words {
-                assert!(message.contains(w), "{message:?} lacks {w:?}");
-            }
-        }
-        Err(e) => panic!("not located: {e}"),
-    }
+    common::assert_refused(problem(src), line, field, words);
 }
 
 #[test]

@@ -18,7 +18,7 @@ use serde_json::Value;
 use trident::geometry::{Clearance, LinkPairs, Shape};
 use trident::{forward_kinematics, load_problem, parse_problem, KinData, Problem, Se3};
 
-use common::{trident, Scratch};
+use common::{assert_refused, trident, Scratch};
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/urdf");
 
@@ -321,20 +321,6 @@ fn self_collision_dampers_keep_a_urdf_robot_s_arms_apart() {
 }
 
 // ---------------------------------------------------------------- errors
-
-#[track_caller]
-fn assert_refused(result: Result<Problem, trident::ProblemError>, line: usize, field: &str, words: &[&str]) {
-    match result {
-        Ok(_) => panic!("accepted"),
-        Err(trident::ProblemError::Invalid { line: l, field: f, message, .. }) => {
-            assert_eq!((l, f.as_str()), (line, field), "{message}");
-            for w in words {
-                assert!(message.contains(w), "{message:?} lacks {w:?}");
-            }
-        }
-        Err(e) => panic!("not located: {e}"),
-    }
-}
 
 #[test]
 fn srdf_errors_name_the_srdf_and_its_line() {

@@ -25,11 +25,10 @@ use trident::problem::resolver::{
 };
 use trident::problem::{pose_from_rows, ProblemError};
 use trident::resolve::qp::QpReport;
-use trident::resolve::{Failure, PinvSettings};
+use trident::resolve::Failure;
 use trident::{
-    forward_kinematics, solve_pose, Body, FrameId, IkSettings, KinData, NullSpace, PoseTarget, Problem, QpResolver,
-    QpSolver, Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, UnifiedSettings, UrdfOptions,
-    WristPartitioned, WristSettings,
+    forward_kinematics, solve_pose, Body, FrameId, IkSettings, KinData, PoseTarget, Problem, QpResolver, QpSolver,
+    Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, UrdfOptions, WristPartitioned,
 };
 
 create_exception!(_trident, TridentError, PyException, "Base class of every error trident raises.");
@@ -531,16 +530,6 @@ fn build_engine(
 ) -> PyResult<Engine> {
     let m = &problem.model;
     spec.check(m).map_err(|e| ResolverError::new_err(e.to_string()))?;
-    let gain = spec.gain.unwrap_or(10.0);
-    let pinv = PinvSettings {
-        rcond: spec.rcond.unwrap_or(PinvSettings::default().rcond),
-        damping: spec.damping.unwrap_or(0.0),
-    };
-    let null_space = match spec.null_space {
-        None | Some(NullSpaceSpec::Zero) => NullSpace::Zero,
-        Some(NullSpaceSpec::JointCentering { gain }) => NullSpace::JointCentering { gain },
-        Some(NullSpaceSpec::Manipulability { gain }) => NullSpace::Manipulability { gain },
-    };
     let need_frames = || {
         if frames.is_empty() {
             Err(invalid(format!("the {} resolver needs the frames it tracks", spec.kind.as_str())))
@@ -551,11 +540,11 @@ fn build_engine(
     Ok(match spec.kind {
         ResolverKind::Unified => {
             need_frames()?;
-            Engine::Unified(Unified::new(m, frames, UnifiedSettings { pinv, gain, null_space, ..Default::default() }))
+            Engine::Unified(Unified::new(m, frames, spec.unified_settings()))
         }
         ResolverKind::Wrist => {
             need_frames()?;
-            let s = WristSettings { pinv, gain, null_space, ..Default::default() };
+            let s = spec.wrist_settings();
             Engine::Wrist(WristPartitioned::new(m, frames, s).map_err(|e| ResolverError::new_err(e.to_string()))?)
         }
         ResolverKind::Qp => {

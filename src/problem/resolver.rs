@@ -289,7 +289,31 @@ impl ResolverSpec {
     /// between the bodies of `world`. A QP spec without levels tracks `frames`
     /// at level 1 and nothing else. The error names the offending entry.
     pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<Box<dyn Resolver>, BuildError> {
-        let gain = self.gain.unwrap_or(10.0);
+        match self.kind {
+            ResolverKind::Unified => Ok(Box::new(Unified::new(model, frames, self.unified_settings()))),
+            ResolverKind::Wrist => {
+                Ok(Box::new(WristPartitioned::new(model, frames, self.wrist_settings()).map_err(ResolverError::from)?))
+            }
+            ResolverKind::Qp => Ok(Box::new(self.build_qp(model, frames, world)?)),
+        }
+    }
+
+    /// The unified resolver's settings of this spec (its defaults where a
+    /// key is not given).
+    pub fn unified_settings(&self) -> UnifiedSettings {
+        let (pinv, gain, null_space) = self.pinv_parts();
+        UnifiedSettings { pinv, gain, null_space, ..UnifiedSettings::default() }
+    }
+
+    /// The wrist-partitioned resolver's settings of this spec.
+    pub fn wrist_settings(&self) -> WristSettings {
+        let (pinv, gain, null_space) = self.pinv_parts();
+        WristSettings { pinv, gain, null_space, ..WristSettings::default() }
+    }
+
+    /// What the two pseudo-inverse resolvers read: the pseudo-inverse, the
+    /// pose feedback gain and the null-space term.
+    fn pinv_parts(&self) -> (PinvSettings, f64, NullSpace) {
         let pinv = PinvSettings {
             rcond: self.rcond.unwrap_or(PinvSettings::default().rcond),
             damping: self.damping.unwrap_or(0.0),
@@ -299,17 +323,7 @@ impl ResolverSpec {
             Some(NullSpaceSpec::JointCentering { gain }) => NullSpace::JointCentering { gain },
             Some(NullSpaceSpec::Manipulability { gain }) => NullSpace::Manipulability { gain },
         };
-        match self.kind {
-            ResolverKind::Unified => {
-                let s = UnifiedSettings { pinv, gain, null_space, ..UnifiedSettings::default() };
-                Ok(Box::new(Unified::new(model, frames, s)))
-            }
-            ResolverKind::Wrist => {
-                let s = WristSettings { pinv, gain, null_space, ..WristSettings::default() };
-                Ok(Box::new(WristPartitioned::new(model, frames, s).map_err(ResolverError::from)?))
-            }
-            ResolverKind::Qp => Ok(Box::new(self.build_qp(model, frames, world)?)),
-        }
+        (pinv, self.gain.unwrap_or(10.0), null_space)
     }
 
     /// Checks every name and number against `model`; the error gives the

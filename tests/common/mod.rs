@@ -234,3 +234,19 @@ pub fn assert_one_line_error(out: &Output, words: &[&str]) -> String {
     }
     message.to_string()
 }
+
+/// `result` is a problem-file error at `line` in `field` whose message has
+/// each of `words`.
+#[track_caller]
+pub fn assert_refused(result: Result<Problem, trident::ProblemError>, line: usize, field: &str, words: &[&str]) {
+    match result {
+        Ok(_) => panic!("accepted"),
+        Err(trident::ProblemError::Invalid { line: l, field: f, message, .. }) => {
+            assert_eq!((l, f.as_str()), (line, field), "{message}");
+            for w in words {
+                assert!(message.contains(w), "{message:?} lacks {w:?}");
+            }
+        }
+        Err(e) => panic!("not located: {e}"),
+    }
+}
