@@ -87,11 +87,12 @@ fn the_page_is_self_contained_and_its_data_complete() {
         (Some("trinal16"), Some("unified"), Some(2001))
     );
     let links = d["links"].as_array().unwrap();
-    // The 16 link capsules, then the rods that join the guide track's carriage
-    // to j1 and the central body to the first joints of branches 2 and 3.
-    assert_eq!(links.len(), p.world.bodies.iter().filter(|b| b.joint.is_some()).count() + 3);
-    let rods: Vec<_> = links[16..].iter().map(|l| l["name"].as_str().unwrap()).collect();
-    assert_eq!(rods, ["j0 → j1", "j5 → j6", "j5 → j11"]);
+    // The 18 link capsules (three on the central body, which reach the first
+    // joints of branches 2 and 3), then the rod that joins the guide track's
+    // carriage to j1's link, whose capsule starts on the carriage's surface.
+    assert_eq!(p.world.bodies.iter().filter(|b| b.joint.is_some()).count(), 18);
+    let rods: Vec<_> = links[18..].iter().map(|l| l["name"].as_str().unwrap()).collect();
+    assert_eq!(rods, ["j0 → j1"]);
     for l in links {
         assert_eq!(
             (l["kind"].as_str(), l["frames"].as_array().unwrap().len()),
@@ -228,8 +229,8 @@ fn the_page_loads_and_draws_its_first_frame_in_a_headless_browser() {
     let (w, walk) = walk_run();
     // The broken run's first frame has no links to draw, and the walk's frames
     // have targets only some of the time; each page must still come up. The
-    // links drawn: the capsules and the rods that join the central body to
-    // the branches' first joints (and, on the trinal16, its track to j1).
+    // links drawn: the capsules, three of them on the central body, and (on
+    // the trinal16) the rod from its track to j1.
     let pages = [("run", page(&p, &log), "19"), ("broken", page(&q, &broken), "0"), ("walk", page(&w, &walk), "17")];
     for (name, html, links) in pages {
         let file = dir.join(format!("{name}.html"));

@@ -256,9 +256,11 @@ fn numbers(v: &Value) -> Vec<f64> {
 fn every_link_of_the_animation_starts_where_a_link_of_its_parent_joint_ends() {
     let d = animation_data(cabinet_dir());
     let links = d["links"].as_array().unwrap();
-    // The central body (j5's link) reaches the first joints of branches 2 and 3.
+    // The central body (j5's link) reaches the first joints of branches 2 and
+    // 3 by capsules of its own, so no rod is drawn.
     let names: Vec<&str> = links.iter().map(|l| l["name"].as_str().unwrap()).collect();
-    assert!(names.contains(&"j5 → j6") && names.contains(&"j5 → j11"), "{names:?}");
+    assert!(names.contains(&"link j5[1]") && names.contains(&"link j5[2]"), "{names:?}");
+    assert!(!names.iter().any(|n| n.starts_with("j5 →")), "{names:?}");
     let frames = d["t"].as_array().unwrap().len();
     for l in links {
         let Some(parent) = l["parent"].as_str() else { continue };
@@ -266,7 +268,8 @@ fn every_link_of_the_animation_starts_where_a_link_of_its_parent_joint_ends() {
             let first = &numbers(&l["frames"][k])[..3];
             let ends: Vec<Vec<f64>> = links
                 .iter()
-                .filter(|p| p["joint"] == parent)
+                // A link's later bodies may start where its first ends.
+                .filter(|p| p["joint"] == parent || (p["joint"] == l["joint"] && p["name"] != l["name"]))
                 .flat_map(|p| numbers(&p["frames"][k]).chunks(3).map(<[f64]>::to_vec).collect::<Vec<_>>())
                 .collect();
             let gap = ends
@@ -274,7 +277,11 @@ fn every_link_of_the_animation_starts_where_a_link_of_its_parent_joint_ends() {
                 .map(|e| e.iter().zip(first).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
                 .fold(f64::INFINITY, f64::min);
             // Positions are to the millimetre.
-            assert!(gap <= 2e-3, "{} at frame {k}: {gap} m from the nearest end of {parent}'s links", l["name"]);
+            assert!(
+                gap <= 2e-3,
+                "{} at frame {k}: {gap} m from the nearest end of {parent}'s or its own links",
+                l["name"]
+            );
         }
     }
 }

@@ -604,8 +604,32 @@ fn resolver_obstacles_and_clearance_load() {
     assert_eq!(names, ["link a", "wall", "ball"]);
     assert_eq!(p.world.bodies[0].joint, Some(0));
     assert_eq!((p.world.settings.influence, p.world.settings.safety), (0.2, 0.05));
-    // The bundled robot has a capsule on every link.
-    assert_eq!(parse(TRINAL16).unwrap().world.bodies.len(), 16);
+    // The bundled robot has a capsule on every link, three on the central
+    // body that carries branches 2 and 3.
+    let names: Vec<String> = parse(TRINAL16).unwrap().world.bodies.into_iter().map(|b| b.name).collect();
+    assert_eq!(names.len(), 18);
+    assert_eq!(names[5..8], ["link j5[0]", "link j5[1]", "link j5[2]"]);
+}
+
+#[test]
+fn a_link_may_have_several_capsules_but_not_both_keys() {
+    let two = "capsules = [\n  { a = [0, 0, 0], b = [1, 0, 0], radius = 0.05 },\n  { a = [1, 0, 0], b = [1, 1, 0], radius = 0.02 },\n]\n";
+    let p = parse(&format!("{ONE_JOINT}{two}")).unwrap();
+    let bodies: Vec<(&str, Option<usize>)> = p.world.bodies.iter().map(|b| (b.name.as_str(), b.joint)).collect();
+    assert_eq!(bodies, [("link a[0]", Some(0)), ("link a[1]", Some(0))]);
+    assert_eq!(
+        p.world.bodies[1].shape,
+        trident::geometry::Shape::Capsule {
+            a: nalgebra::Vector3::new(1.0, 0.0, 0.0),
+            b: nalgebra::Vector3::new(1.0, 1.0, 0.0),
+            radius: 0.02
+        }
+    );
+    let both = format!("{ONE_JOINT}capsule = {{ a = [0, 0, 0], b = [1, 0, 0], radius = 0.05 }}\n{two}");
+    let at = key_line(&both, A, "capsules");
+    assert_refused(&both, at, "robot.branch[0].joint[0].capsules", &["`capsule` or `capsules`, not both"]);
+    let bad = format!("{ONE_JOINT}{}", two.replace("radius = 0.02", "radius = -0.02"));
+    assert_refused(&bad, key_line(&bad, A, "capsules"), "robot.branch[0].joint[0].capsules[1]", &["radius ≥ 0"]);
 }
 
 #[test]
@@ -668,7 +692,7 @@ fn an_included_robot_carries_its_start_and_this_file_adds_to_it() {
     let p = parse_problem(src, &dir.join("problem.toml")).unwrap();
     assert_eq!(p.model.nq(), 16);
     assert_eq!(p.start.poses.len(), 2, "the included start poses");
-    assert_eq!(p.world.bodies.len(), 17, "16 link capsules and the ball");
+    assert_eq!(p.world.bodies.len(), 19, "18 link capsules and the ball");
     // Errors inside the included file name that file; a missing one names the include line.
     std::fs::write(dir.join("bad.toml"), TRINAL16.replacen("velocity = 0.2", "velocity = -0.2", 1)).unwrap();
     let err = parse_problem("include = \"bad.toml\"\n", &dir.join("problem.toml")).unwrap_err().to_string();

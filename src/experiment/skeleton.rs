@@ -2,11 +2,13 @@
 //! joint and frame its link carries, so the drawing follows the tree's parent
 //! links and shows the robot in one piece.
 //!
-//! The link shapes alone leave gaps: a capsule runs from its joint to the
-//! next joint of its own branch, so the link that carries two branches (the
-//! trinal16's central body) does not reach their first joints. The rods close
-//! those gaps. Only the drawings use them; the collision model is the
-//! problem's own shapes.
+//! The link shapes alone can leave gaps: a capsule written from a joint to
+//! the next joint of its own branch does not reach the first joints of the
+//! other branches its link carries, and a URDF's link boxes need not meet.
+//! The rods close those gaps, in the drawings only: the collision model is
+//! the problem's own shapes, so a rod drawn is a gap the clearance model has
+//! (the bundled seed robot gives its central body a capsule to each branch,
+//! and has none).
 
 use nalgebra::Vector3;
 
@@ -78,7 +80,7 @@ const ON_A_LINK: f64 = 1e-3;
 
 /// The pieces drawn for the robot: every link shape of `world`, then per
 /// joint a rod from its point to each child joint's point, unless a capsule
-/// of the link already joins the two; then a rod from a joint's point to
+/// of the link already runs through the child's point; then a rod from a joint's point to
 /// each frame on its link (a tool tip) that no segment drawn so far passes
 /// within 1 mm of (a wrist centre, where the next link starts, has none).
 /// A rod has its link capsule's radius, else [`DEFAULT_RADIUS`].
@@ -89,12 +91,17 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
         .iter()
         .filter_map(|b| b.joint.map(|joint| Piece { name: b.name.clone(), joint, shape: b.shape }))
         .collect();
-    let covered = |joint: JointId, p: &Vector3<f64>, q: &Vector3<f64>| {
-        world.bodies.iter().any(|b| match (b.joint, b.shape) {
-            (Some(k), Shape::Capsule { a, b, .. }) if k == joint => {
-                ((a - p).norm() < SAME && (b - q).norm() < SAME) || ((a - q).norm() < SAME && (b - p).norm() < SAME)
-            }
-            _ => false,
+    // A child's joint on the drawn line of one of the link's capsules (or in
+    // its box) needs no rod; on a capsule's surface it would look detached.
+    let reaches = |joint: JointId, child: &Vector3<f64>| {
+        let point = Shape::Sphere { center: *child, radius: 0.0 };
+        world.bodies.iter().filter(|b| b.joint == Some(joint)).any(|b| {
+            let core = match b.shape {
+                Shape::Capsule { a, b, .. } => Shape::Capsule { a, b, radius: 0.0 },
+                Shape::Sphere { center, .. } => Shape::Sphere { center, radius: 0.0 },
+                cuboid => cuboid,
+            };
+            proximity(&point, &core).distance <= SAME
         })
     };
     let radius = |j: JointId| {
@@ -110,7 +117,7 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
     for (j, joint) in model.joints().iter().enumerate() {
         for (c, child) in model.joints().iter().enumerate().filter(|(_, c)| c.parent == Some(j)) {
             let (start, end) = (points[j], points[c]);
-            if (end - start).norm() < SAME || covered(j, &start, &end) {
+            if (end - start).norm() < SAME || reaches(j, &end) {
                 continue;
             }
             let name = format!("{} → {}", joint.name, child.name);
@@ -151,11 +158,42 @@ mod tests {
         assert!((at("j11") - Vector3::new(0.0, -0.43, 1.02)).norm() < 1e-12, "{}", at("j11"));
         // The prismatic track: its capsule's middle.
         assert!((at("j0") - Vector3::new(0.0, 0.0, -0.05)).norm() < 1e-12, "{}", at("j0"));
-        let rods: Vec<(String, Shape)> =
-            pieces(&p.model, &p.world).into_iter().skip(16).map(|r| (r.name, r.shape)).collect();
-        let names: Vec<&str> = rods.iter().map(|r| r.0.as_str()).collect();
-        assert_eq!(names, ["j0 → j1", "j5 → j6", "j5 → j11"]);
-        // The rod to j6 runs from j5's point to j6's with j5's capsule radius.
-        assert_eq!(rods[1].1, Shape::Capsule { a: at("j5"), b: at("j6"), radius: 0.05 });
+        // Its central body reaches both branches; the track's carriage meets
+        // j1's link only at its capsule's surface, so a rod joins the lines.
+        let rods = |world: &World| -> Vec<Piece> {
+            let links = world.bodies.iter().filter(|b| b.joint.is_some()).count();
+            pieces(&p.model, world).into_iter().skip(links).collect()
+        };
+        let names = |rods: &[Piece]| rods.iter().map(|r| r.name.clone()).collect::<Vec<_>>();
+        assert_eq!(names(&rods(&p.world)), ["j0 → j1"]);
+        // Without the two capsules that reach the branches, a rod closes each
+        // gap, from j5's point to the child's with j5's capsule radius.
+        let mut gaps = p.world.clone();
+        gaps.bodies.retain(|b| b.name != "link j5[1]" && b.name != "link j5[2]");
+        let rods = rods(&gaps);
+        assert_eq!(names(&rods), ["j0 → j1", "j5 → j6", "j5 → j11"]);
+        assert_eq!(rods[1].shape, Shape::Capsule { a: at("j5"), b: at("j6"), radius: 0.05 });
+        assert_eq!(rods[2].shape, Shape::Capsule { a: at("j5"), b: at("j11"), radius: 0.05 });
+    }
+
+    #[test]
+    fn the_collision_bodies_of_each_bundled_link_reach_its_children() {
+        for file in ["trinal16.toml", "trinal15.toml"] {
+            let p = crate::load_problem(format!("{}/problems/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+            let points = joint_points(&p.model, &p.world);
+            for (c, child) in p.model.joints().iter().enumerate() {
+                let Some(j) = child.parent else { continue };
+                let point = Shape::Sphere { center: points[c], radius: 0.0 };
+                let gap = p
+                    .world
+                    .bodies
+                    .iter()
+                    .filter(|b| b.joint == Some(j))
+                    .map(|b| proximity(&point, &b.shape).distance)
+                    .fold(f64::INFINITY, f64::min);
+                let parent = &p.model.joint(j).name;
+                assert!(gap <= 1e-12, "{file}: {}'s joint is {gap} m outside {parent}'s link bodies", child.name);
+            }
+        }
     }
 }

@@ -290,6 +290,10 @@ struct JointSpec {
     inertia: [f64; 6],
     /// The link's collision capsule, for clearance.
     capsule: Option<CapsuleSpec>,
+    /// Or its capsules, for a link that carries several branches and so
+    /// must reach each of their first joints.
+    #[serde(default)]
+    capsules: Vec<CapsuleSpec>,
 }
 
 #[derive(Deserialize)]
@@ -789,7 +793,8 @@ fn build_robot(
     }
     let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity));
     let mut branches = Vec::new();
-    let mut link_shapes: Vec<(String, Shape)> = Vec::new();
+    // (joint, body name, shape)
+    let mut link_shapes: Vec<(String, String, Shape)> = Vec::new();
     for (b, branch) in robot.branch.iter().enumerate() {
         let (branch_span, branch) = (branch.span(), branch.get_ref());
         // Checked here rather than by the builder, to blame the branch's own
@@ -812,9 +817,18 @@ fn build_robot(
             let j = joint.get_ref();
             let def = joint_def(j, previous.clone())
                 .map_err(|(field, message)| at.error(&span, format!("{key}.{field}"), message))?;
+            if j.capsule.is_some() && !j.capsules.is_empty() {
+                let msg = "give `capsule` or `capsules`, not both".to_string();
+                return Err(at.error(&span, format!("{key}.capsules"), msg));
+            }
             if let Some(c) = j.capsule {
                 let shape = capsule(&c).map_err(|m| at.error(&span, format!("{key}.capsule"), m))?;
-                link_shapes.push((j.name.clone(), shape));
+                link_shapes.push((j.name.clone(), format!("link {}", j.name), shape));
+            }
+            for (i, c) in j.capsules.iter().enumerate() {
+                let shape = capsule(c).map_err(|m| at.error(&span, format!("{key}.capsules[{i}]"), m))?;
+                // Named as the URDF import names a link's several bodies.
+                link_shapes.push((j.name.clone(), format!("link {}[{i}]", j.name), shape));
             }
             joints.push((&j.name, key, span));
             previous = Some(j.name.clone());
@@ -852,7 +866,7 @@ fn build_robot(
     let tips = (0..model.frames().len()).collect();
     let bodies = link_shapes
         .into_iter()
-        .map(|(name, shape)| Body { joint: model.joint_id(&name), name: format!("link {name}"), shape })
+        .map(|(joint, name, shape)| Body { joint: model.joint_id(&joint), name, shape })
         .collect();
     Ok((model, branches, RobotBodies { bodies, ..RobotBodies::default() }, tips))
 }
