@@ -540,7 +540,19 @@ fn the_active_set_method_answers_what_clarabel_answers_where_bounds_bind() {
 /// of the solver's issue, written to a temporary file.
 fn torque_problem(extra: &str) -> std::path::PathBuf {
     let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
-    let kept: Vec<&str> = seed.lines().filter(|l| !l.contains("acceleration") && !l.contains("capsule")).collect();
+    // No acceleration bounds and no collision bodies (`capsule = {..}` on one
+    // line, or a `capsules = [..]` list over several).
+    let mut in_list = false;
+    let kept: Vec<&str> = seed
+        .lines()
+        .filter(|l| {
+            in_list |= l.starts_with("capsules = [");
+            let dropped = in_list || l.contains("acceleration") || l.starts_with("capsule =");
+            in_list &= l.trim() != "]";
+            !dropped
+        })
+        .collect();
+    assert!(!kept.iter().any(|l| l.contains("capsule") && !l.starts_with('#')), "a collision body is left");
     let text = format!(
         "{}\n[resolver]\nkind = \"qp\"\n{extra}\n[[resolver.level]]\ntasks = [\"E2\", \"E3\"]\n[[resolver.level]]\ntasks = [\"torque\"]\n",
         kept.join("\n")
