@@ -110,8 +110,9 @@ pub fn trajectory<R: Resolver + ?Sized>(
     out
 }
 
-/// What a step's time is measured by.
+/// What a step's time is measured by (the command line's `--clock`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Clock {
     /// Wall-clock time: what a control loop sees.
     #[default]

@@ -61,18 +61,23 @@ pub enum BuildError {
     Resolver(#[from] ResolverError),
 }
 
-/// Which resolver a `[resolver]` table builds (`kind`).
+/// Which resolver a `[resolver]` table builds (`kind`), and the command
+/// line's `--resolver`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ResolverKind {
     /// `"unified"`: the unified pseudo-inverse of the paper's Eq. 7
     /// ([`Unified`]); the default when `kind` is absent.
     #[default]
+    #[cfg_attr(feature = "cli", value(help = "The paper's unified pseudo-inverse (Eq. 7)"))]
     Unified,
     /// `"wrist"`: the simplified wrist-partitioned method of Eqs. 8–15
     /// ([`WristPartitioned`]).
+    #[cfg_attr(feature = "cli", value(help = "The paper's simplified wrist-partitioned IK (Eqs. 8–15)"))]
     Wrist,
     /// `"qp"`: the hierarchical QP ([`QpResolver`]).
+    #[cfg_attr(feature = "cli", value(help = "The QP resolver: hard limits and ranked secondary goals"))]
     Qp,
 }
 
