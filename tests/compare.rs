@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use trident::experiment::{compare, default_variants};
+use trident::experiment::{compare, default_variants, CompareError};
 use trident::{load_problem, parse_problem};
 
 const COMPARE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet_compare.toml");
@@ -164,12 +164,16 @@ fn variants_that_would_share_a_folder_are_refused() {
             .collect();
         compare(&p, &variants, &out).map(|_| ()).unwrap_err()
     };
-    let msg = named(&["QP torque first", "QP torque-first"]);
+    let e = named(&["QP torque first", "QP torque-first"]);
+    assert!(matches!(&e, CompareError::SameFolder { folder, .. } if folder == "qp-torque-first"), "{e:?}");
+    let msg = e.to_string();
     assert!(
         msg.contains("`QP torque first` and `QP torque-first` would both write the folder `qp-torque-first`"),
         "{msg}"
     );
-    let msg = named(&["unified", "→ ∞"]);
+    let e = named(&["unified", "→ ∞"]);
+    assert!(matches!(&e, CompareError::Unnamed { variant, .. } if variant == "→ ∞"), "{e:?}");
+    let msg = e.to_string();
     assert!(msg.contains("variant `→ ∞` has no letter or digit"), "{msg}");
     assert!(!out.exists(), "nothing is written");
     let _ = std::fs::remove_dir_all(&dir);

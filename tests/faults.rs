@@ -3,7 +3,7 @@
 
 #![cfg(feature = "experiment")]
 
-use trident::experiment::prepare;
+use trident::experiment::{prepare, PrepareError};
 use trident::scenario::FaultMode;
 use trident::{load_problem, parse_problem};
 
@@ -43,7 +43,8 @@ fn faults_need_the_qp_and_a_known_joint() {
     let path = std::path::Path::new("faults.toml");
     let p = parse_problem(&with("[resolver]\nkind = \"unified\"", "joint = \"j3\"\nat = 1.0"), path).unwrap();
     let err = prepare(&p, None).err().expect("the unified resolver cannot lock joints");
-    assert!(err.contains("only the QP resolver"), "{err}");
+    assert!(matches!(&err, PrepareError::FaultsNeedQp { file } if file == path), "{err:?}");
+    assert!(err.to_string().contains("only the QP resolver"), "{err}");
 
     let err = parse_problem(&with("", "joint = \"j99\"\nat = 1.0"), path).unwrap_err().to_string();
     assert!(err.starts_with("faults.toml:6:1: scenario.fault[0].joint: no joint `j99`"), "{err}");

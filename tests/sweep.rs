@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
 use common::{assert_one_line_error, Scratch};
-use trident::experiment::{index, run_sweep, Sweep, SweepOptions};
+use trident::experiment::{index, run_sweep, Sweep, SweepError, SweepOptions};
 use trident::ProblemError;
 
 const CABINET: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet.toml");
@@ -165,6 +165,9 @@ fn a_folder_of_another_sweep_is_refused_before_anything_runs() {
     run_sweep(&sweep, &out, SweepOptions { shard: Some((1, 4)), jobs: Some(1) }).unwrap();
     let other = load(&s.problem(&format!("{BASE}{}", GRID.replace("[20.0, 50.0]", "[30.0, 50.0]"))));
     let err = run_sweep(&other, &out, SweepOptions::default()).unwrap_err();
+    let SweepError::AnotherSweep { path, .. } = &err else { panic!("{err:?}") };
+    assert_eq!(path, &other.case_dir(&out, 0));
+    let err = err.to_string();
     assert!(err.contains("another sweep's case") && err.contains("--out"), "{err}");
     assert!(!other.case_dir(&out, 1).exists(), "nothing ran");
 }
@@ -281,6 +284,8 @@ fn a_case_folder_that_is_a_link_is_refused_not_followed() {
     std::fs::create_dir(&elsewhere).unwrap();
     std::os::unix::fs::symlink(&elsewhere, sweep.case_dir(&out, 1)).unwrap();
     let err = run_sweep(&sweep, &out, SweepOptions::default()).unwrap_err();
+    assert!(matches!(&err, SweepError::Link { path } if *path == sweep.case_dir(&out, 1)), "{err:?}");
+    let err = err.to_string();
     assert!(err.contains("case-001 is a symbolic link; a sweep writes only inside its folder"), "{err}");
     assert!(every_file(&elsewhere).is_empty(), "nothing written through the link");
     assert!(!sweep.case_dir(&out, 2).exists(), "nothing ran");
@@ -294,7 +299,7 @@ fn a_case_folder_that_is_a_link_is_refused_not_followed() {
         sweep.case_dir(&out, 1).join("summary.json"),
     )
     .unwrap();
-    let err = run_sweep(&sweep, &out, SweepOptions::default()).unwrap_err();
+    let err = run_sweep(&sweep, &out, SweepOptions::default()).unwrap_err().to_string();
     assert!(err.contains("case-001/summary.json is a symbolic link"), "{err}");
 }
 

@@ -1512,7 +1512,7 @@ fn run<'py>(
     if let Some(sweep) = sweep {
         let done = py
             .detach(|| trident::experiment::run_sweep(&sweep, &out, SweepOptions { shard: None, jobs }))
-            .map_err(RunError::new_err)?;
+            .map_err(|e| RunError::new_err(e.to_string()))?;
         let failed: Vec<serde_json::Value> =
             done.failed.iter().map(|(k, why)| serde_json::json!({"case": k, "why": why})).collect();
         let v = serde_json::json!({"cases": done.cases, "ran": done.ran, "skipped": done.skipped,
@@ -1521,7 +1521,7 @@ fn run<'py>(
     }
     let summary = py
         .detach(|| -> Result<String, String> {
-            let mut prepared = prepare(&p, None)?;
+            let mut prepared = prepare(&p, None).map_err(|e| e.to_string())?;
             let log = prepared.play(&p, &mut |_, _| {});
             trident::experiment::write_run(&out, &p.model, &log, &p.world, prepared.settings(&p))
                 .map_err(|e| format!("cannot write the run: {e}"))?;
@@ -1547,7 +1547,9 @@ fn compare<'py>(py: Python<'py>, problem: PathBuf, out: Option<PathBuf>) -> PyRe
     let out = out.unwrap_or_else(|| default_out(&problem));
     let p = py.detach(|| trident::load_problem(&problem)).map_err(problem_error)?;
     let variants = if p.compare.is_empty() { default_variants(&p) } else { p.compare.clone() };
-    let runs = py.detach(|| trident::experiment::compare(&p, &variants, &out)).map_err(RunError::new_err)?;
+    let runs = py
+        .detach(|| trident::experiment::compare(&p, &variants, &out))
+        .map_err(|e| RunError::new_err(e.to_string()))?;
     let list: Vec<serde_json::Value> =
         runs.iter().map(|r| serde_json::json!({"name": r.name, "metrics": r.metrics})).collect();
     let v = serde_json::json!({"variants": list, "markdown": trident::experiment::markdown(&runs), "out": out});

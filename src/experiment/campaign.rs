@@ -15,11 +15,14 @@ use serde::Serialize;
 
 use crate::dynamics::{bias_into, mass_matrix_into, DynData};
 use crate::experiment::bench::{Clock, StepTimes};
+use crate::experiment::CampaignError;
 use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::synthetic::{tree, SplitMix64, TreeShape};
 use crate::model::{FrameId, Model};
-use crate::problem::resolver::{Form, LevelEntry, ModeSpec, ObjectiveEntry, ResolverKind, ResolverSpec, TaskEntry};
+use crate::problem::resolver::{
+    BuildError, Form, LevelEntry, ModeSpec, ObjectiveEntry, ResolverKind, ResolverSpec, TaskEntry,
+};
 use crate::problem::Problem;
 use crate::resolve::qp::QpResolver;
 use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver, State, Status, Target};
@@ -50,12 +53,12 @@ impl Robot {
     /// to the frames with a start pose, or to the problem's tips when there is
     /// none ([`Problem::tips`]). Fails, naming the file, when the start poses
     /// are out of reach.
-    pub fn from_problem(p: &Problem) -> Result<Self, String> {
+    pub fn from_problem(p: &Problem) -> Result<Self, CampaignError> {
         let m = &p.model;
         let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
         let ik = solve_pose(m, &p.start.pose_targets(), &seed, &IkSettings::default());
         if ik.status != IkStatus::Converged {
-            return Err(format!("{}: the start poses are out of reach", p.path.display()));
+            return Err(CampaignError::StartOutOfReach { file: p.path.clone() });
         }
         let frames: Vec<FrameId> =
             if p.start.poses.is_empty() { p.tips.clone() } else { p.start.poses.iter().map(|&(f, _)| f).collect() };
@@ -195,7 +198,7 @@ pub fn campaign(
     seed: u64,
     clock: Clock,
     on_scenario: &mut dyn FnMut(usize),
-) -> Result<RobotReport, String> {
+) -> Result<RobotReport, CampaignError> {
     let m = &robot.model;
     let mut report = RobotReport {
         robot: robot.name.clone(),
@@ -336,7 +339,7 @@ fn random_goal(rng: &mut SplitMix64, world: &World) -> TaskEntry {
 }
 
 impl Scenario {
-    fn random(robot: &Robot, rng: &mut SplitMix64, steps: usize) -> Result<Self, String> {
+    fn random(robot: &Robot, rng: &mut SplitMix64, steps: usize) -> Result<Self, BuildError> {
         let m = &robot.model;
         let n = m.nq();
         let mut spec = robot.spec.clone();
@@ -353,7 +356,7 @@ impl Scenario {
             spec.mode = Some(ModeSpec::Weighted);
             spec.level[0].get_mut().weight = Some(10f64.powf(uniform(rng, 1.0, 4.0)));
         }
-        let qp = spec.build_qp(m, &robot.frames, &robot.world).map_err(|e| e.to_string())?;
+        let qp = spec.build_qp(m, &robot.frames, &robot.world)?;
         let mut kin = KinData::new(m);
         // Joints near a limit (within 0.05), the rest near the start; away
         // from obstacles.

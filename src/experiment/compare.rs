@@ -13,12 +13,12 @@
 //! Without a `[[compare]]` list the variants are [`default_variants`].
 
 use std::fmt::Write as _;
-use std::io;
 use std::path::Path;
 
 use serde_json::{json, Map, Value as Json};
 use toml::Spanned;
 
+use super::error::CompareError;
 use super::output::{write_atomically, write_run};
 use super::play::prepare;
 use super::plots::{chart, Series};
@@ -81,41 +81,42 @@ pub struct VariantRun {
 /// Every variant is prepared before any runs; the error is the problem's
 /// lack of a scenario, the variant that cannot be prepared, or the file that
 /// cannot be written.
-pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Vec<VariantRun>, String> {
+pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Vec<VariantRun>, CompareError> {
     // The file's fault, not a variant's: said before any variant is named.
-    let file = problem.path.display();
+    let file = || problem.path.clone();
     if problem.scenario.is_none() {
-        return Err(format!("{file}: the problem has no [scenario], which compare plays once per variant"));
+        return Err(CompareError::NoScenario { file: file() });
     }
     // Each variant writes the folder its name's slug gives: two slugs alike
     // would overwrite one run with the other.
     for (k, v) in variants.iter().enumerate() {
         let folder = slug(&v.name);
         if folder.is_empty() {
-            return Err(format!("{file}: variant `{}` has no letter or digit to name its folder", v.name));
+            return Err(CompareError::Unnamed { file: file(), variant: v.name.clone() });
         }
         if let Some(w) = variants[..k].iter().find(|w| slug(&w.name) == folder) {
-            return Err(format!(
-                "{file}: variants `{}` and `{}` would both write the folder `{folder}`; rename one",
-                w.name, v.name
-            ));
+            let (first, second) = (w.name.clone(), v.name.clone());
+            return Err(CompareError::SameFolder { file: file(), first, second, folder });
         }
     }
     let mut prepared = Vec::new();
     for v in variants {
-        prepared.push(prepare(problem, Some(&v.resolver)).map_err(|e| format!("variant `{}`: {e}", v.name))?);
+        let prepared_one = prepare(problem, Some(&v.resolver));
+        prepared.push(
+            prepared_one
+                .map_err(|source| CompareError::Variant { variant: v.name.clone(), source: Box::new(source) })?,
+        );
     }
-    let cannot = |e: io::Error| format!("cannot write the comparison: {e}");
     let mut runs = Vec::new();
     for (v, p) in variants.iter().zip(&mut prepared) {
         let log = p.play(problem, &mut |_, _| {});
         let mut settings = p.settings(problem);
         settings["variant"] = json!(v.name);
         let dir = out.join(slug(&v.name));
-        let metrics = write_run(&dir, &problem.model, &log, &problem.world, settings).map_err(cannot)?;
+        let metrics = write_run(&dir, &problem.model, &log, &problem.world, settings).map_err(CompareError::Write)?;
         runs.push(VariantRun { name: v.name.clone(), metrics, log });
     }
-    write_atomically(&out.join("compare.md"), &markdown(&runs)).map_err(cannot)?;
+    write_atomically(&out.join("compare.md"), &markdown(&runs)).map_err(CompareError::Write)?;
     let rows: Vec<Map<String, Json>> = runs
         .iter()
         .map(|r| {
@@ -125,9 +126,9 @@ pub fn compare(problem: &Problem, variants: &[Variant], out: &Path) -> Result<Ve
             row
         })
         .collect();
-    write_atomically(&out.join("compare.csv"), &table::csv(&rows)).map_err(cannot)?;
+    write_atomically(&out.join("compare.csv"), &table::csv(&rows)).map_err(CompareError::Write)?;
     for (name, svg) in overlays(&runs, problem.world.settings.safety) {
-        write_atomically(&out.join(name), &svg).map_err(cannot)?;
+        write_atomically(&out.join(name), &svg).map_err(CompareError::Write)?;
     }
     Ok(runs)
 }

@@ -6,6 +6,7 @@ mod animation;
 pub mod bench;
 pub mod campaign;
 mod compare;
+mod error;
 mod metrics;
 mod output;
 mod play;
@@ -19,6 +20,7 @@ mod table;
 
 pub use animation::animation;
 pub use compare::{compare, default_variants, markdown, VariantRun};
+pub use error::{CampaignError, CompareError, PrepareError, SweepError};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
 pub use play::{prepare, Prepared};

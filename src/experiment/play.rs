@@ -3,6 +3,7 @@
 
 use serde_json::{json, Value};
 
+use super::error::PrepareError;
 use super::runner::{run_scenario_switching, run_scenario_with, RunLog};
 use crate::model::FrameId;
 use crate::model::Model;
@@ -29,14 +30,14 @@ pub struct Prepared<'a> {
 /// `None`, else the QP tracking its scenario's frames): it has a scenario,
 /// its start poses are in reach and the resolver builds. The error names the
 /// file.
-pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<Prepared<'a>, String> {
-    let (m, file) = (&problem.model, problem.path.display());
-    let scenario = problem.scenario.as_ref().ok_or_else(|| format!("{file}: the problem has no [scenario]"))?;
+pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<Prepared<'a>, PrepareError> {
+    let m = &problem.model;
+    let file = || problem.path.clone();
+    let scenario = problem.scenario.as_ref().ok_or_else(|| PrepareError::NoScenario { file: file() })?;
     let seed = problem.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
     let start = solve_pose(m, &problem.start.pose_targets(), &seed, &IkSettings::default());
     if start.status != IkStatus::Converged {
-        let (status, residual) = (start.status.as_str(), start.residual);
-        return Err(format!("{file}: the start poses are out of reach (IK {status}, residual {residual:.3e})"));
+        return Err(PrepareError::StartOutOfReach { file: file(), status: start.status, residual: start.residual });
     }
     let spec = match spec {
         Some(s) => s.clone(),
@@ -51,13 +52,13 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
             let tracked: Vec<FrameId> = sw.frames.iter().map(|&(f, _)| f).collect();
             phase_spec(&spec, m, &tracked)
                 .build(m, &tracked, &problem.world)
-                .map_err(|e| format!("{file}: the phase from {} s: {e}", sw.at))?;
+                .map_err(|source| PrepareError::Phase { file: file(), at: sw.at, source })?;
         }
         phase_spec(&spec, m, &frames).build(m, &frames, &problem.world)
     }
-    .map_err(|e| format!("{file}: {e}"))?;
+    .map_err(|source| PrepareError::Resolver { file: file(), source })?;
     if !scenario.faults.is_empty() && spec.kind != ResolverKind::Qp {
-        return Err(format!("{file}: the scenario's faults lock or free joints, which only the QP resolver can"));
+        return Err(PrepareError::FaultsNeedQp { file: file() });
     }
     Ok(Prepared { scenario, spec, resolver, q0: start.q })
 }

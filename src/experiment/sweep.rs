@@ -30,6 +30,7 @@ use serde::Deserialize;
 use serde_json::{json, Map, Value as Json};
 use toml::{Spanned, Value};
 
+use super::error::SweepError;
 use super::output::{naming, temporary_beside, write_atomically, write_run};
 use super::play::prepare;
 use super::table;
@@ -279,16 +280,20 @@ pub struct SweepOutcome {
 /// Runs the cases of `sweep` (of one shard) not yet complete in `out`, in
 /// parallel, then rebuilds `out/sweep.csv`. Every case is checked before any
 /// runs, so a sweep that cannot start writes nothing.
-pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<SweepOutcome, String> {
+pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<SweepOutcome, SweepError> {
     let (k, n) = options.shard.unwrap_or((1, 1));
     if !(1..=n).contains(&k) {
-        return Err(format!("shard {k}/{n}: K must be between 1 and N"));
+        return Err(SweepError::Shard { k, n });
     }
     let cases: Vec<Case> = (0..sweep.len()).filter(|i| i % n == k - 1).map(|i| sweep.case(i)).collect();
     let mut problems = Vec::new();
     for case in &cases {
-        let problem = sweep.problem(case).map_err(|e| e.to_string())?;
-        prepare(&problem, None).map_err(|e| format!("case {} ({}): {e}", case.index, case.params_json()))?;
+        let problem = sweep.problem(case)?;
+        prepare(&problem, None).map_err(|source| SweepError::Case {
+            index: case.index,
+            params: case.params_json(),
+            source: Box::new(source),
+        })?;
         problems.push(problem);
     }
     writable(out)?;
@@ -298,10 +303,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
         inside(&dir)?;
         match recorded_params(&dir) {
             Some(p) if p == case.params_json() => continue, // complete
-            Some(p) => {
-                let msg = format!("{} holds another sweep's case ({p}); give another --out", dir.display());
-                return Err(msg);
-            }
+            Some(params) => return Err(SweepError::AnotherSweep { path: dir, params }),
             None => todo.push((case, problem)),
         }
     }
@@ -309,8 +311,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
         remove_temporaries(&sweep.case_dir(out, case.index));
     }
     let mut outcome = SweepOutcome { cases: cases.len(), skipped: cases.len() - todo.len(), ..Default::default() };
-    let pool =
-        rayon::ThreadPoolBuilder::new().num_threads(options.jobs.unwrap_or(0)).build().map_err(|e| e.to_string())?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(options.jobs.unwrap_or(0)).build()?;
     let bar = ProgressBar::new(todo.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {elapsed} elapsed, about {eta} to go")
             .expect("the template is valid"),
@@ -331,32 +332,31 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, options: SweepOptions) -> Result<Swe
             Err(e) => outcome.failed.push((index, e.to_string())),
         }
     }
-    let indexed = write_index(out).map_err(|e| format!("cannot write the index: {e}"))?;
+    let indexed = write_index(out).map_err(SweepError::Index)?;
     (outcome.indexed, outcome.left_out) = (indexed.rows, indexed.left_out);
     Ok(outcome)
 }
 
 /// Refuses a case folder that would lead a sweep outside its folder: one
 /// that is a symbolic link or holds one, or that is not a folder.
-fn inside(dir: &Path) -> Result<(), String> {
-    let link = |path: &Path| format!("{} is a symbolic link; a sweep writes only inside its folder", path.display());
+fn inside(dir: &Path) -> Result<(), SweepError> {
+    let read = |source: io::Error| SweepError::Read { path: dir.to_path_buf(), source };
     let meta = match std::fs::symlink_metadata(dir) {
         Ok(meta) => meta,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(format!("{}: {e}", dir.display())),
+        Err(e) => return Err(read(e)),
     };
     if meta.file_type().is_symlink() {
-        return Err(link(dir));
+        return Err(SweepError::Link { path: dir.to_path_buf() });
     }
     if !meta.is_dir() {
         let kind = crate::problem::input::file_kind(&meta);
-        return Err(format!("{} is a {kind}, where the sweep keeps a case folder", dir.display()));
+        return Err(SweepError::NotAFolder { path: dir.to_path_buf(), kind });
     }
-    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    for entry in entries {
-        let entry = entry.map_err(|e| format!("{}: {e}", dir.display()))?;
+    for entry in std::fs::read_dir(dir).map_err(read)? {
+        let entry = entry.map_err(read)?;
         if entry.file_type().is_ok_and(|t| t.is_symlink()) {
-            return Err(link(&entry.path()));
+            return Err(SweepError::Link { path: entry.path() });
         }
     }
     Ok(())
@@ -364,15 +364,16 @@ fn inside(dir: &Path) -> Result<(), String> {
 
 /// Creates `out` and checks that files can be made in it, so a read-only or
 /// missing folder is reported, with its cause, before any case runs.
-fn writable(out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create the sweep folder {}: {e}", out.display()))?;
+fn writable(out: &Path) -> Result<(), SweepError> {
+    let path = || out.to_path_buf();
+    std::fs::create_dir_all(out).map_err(|source| SweepError::CreateFolder { path: path(), source })?;
     // Unique to this process and moment, as shards on several machines share the folder.
     let probe = temporary_beside(&out.join("trident-probe"));
     OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&probe)
-        .map_err(|e| format!("cannot write in the sweep folder {}: {e}", out.display()))?;
+        .map_err(|source| SweepError::NotWritable { path: path(), source })?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
 }
