@@ -666,6 +666,18 @@ fn scenario_errors_name_the_frame_entry_and_field() {
     assert_refused(&src, line_of(&src, "frame = \"W2\""), "scenario.frame[0].frame", &["start pose", "start.pose.W2"]);
     let src = scenario("E2", "{ motion = \"line\", duration = 1.0 }");
     assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].by", &["needs `by`"]);
+    // A key another motion takes is refused, not ignored.
+    let arc = "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 1], angle = 1, by = [0, 0, 1], duration = 1.0 }";
+    let src = scenario("E2", arc);
+    let at = line_of(&src, "[[scenario.frame]]");
+    assert_refused(
+        &src,
+        at,
+        "scenario.frame[0].segments[0].by",
+        &["motion `arc` does not take `by`", "point, axis, angle"],
+    );
+    let src = scenario("E2", "{ motion = \"hold\", duration = 1.0, distance = 0.1 }");
+    assert_refused(&src, at, "scenario.frame[0].segments[0].distance", &["does not take `distance`", "no other key"]);
     let src = scenario("E2", "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 0], angle = 1, duration = 1.0 }");
     assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].axis", &["non-zero"]);
     let src = format!("{TRINAL16}\n[scenario]\ndt = -0.01\n");

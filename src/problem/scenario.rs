@@ -127,7 +127,7 @@ pub struct FrameTrajectorySpec {
 
 /// One segment of a frame's trajectory, `{ motion = "..", duration = .., .. }`:
 /// a [`Motion`] from where the segment before it ended. Each motion needs its
-/// own keys (see [`MotionKind`]); the others are not read.
+/// own keys (see [`MotionKind`]) and refuses the others'.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentSpec {
@@ -170,6 +170,19 @@ pub enum MotionKind {
     Screw,
     /// `"to"`: move to `pose` along the constant screw between the poses.
     To,
+}
+
+impl MotionKind {
+    /// The motion as a problem file spells it (`"line"`, `"arc"`, ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MotionKind::Hold => "hold",
+            MotionKind::Line => "line",
+            MotionKind::Arc => "arc",
+            MotionKind::Screw => "screw",
+            MotionKind::To => "to",
+        }
+    }
 }
 
 impl ScenarioSpec {
@@ -319,15 +332,38 @@ fn segments(
         // Each value finite where it is read: a NaN would only surface as
         // the segment's motion, with no key to blame.
         let need3 = |v: Option<[f64; 3]>, name: &str| match v {
-            None => Err(err(field(name), format!("a {:?} needs `{name}`", seg.motion))),
+            None => Err(err(field(name), format!("motion `{}` needs `{name}`", seg.motion.as_str()))),
             Some(v) if !v.iter().all(|x| x.is_finite()) => Err(err(field(name), format!("must be finite, got {v:?}"))),
             Some(v) => Ok(Vector3::from(v)),
         };
         let need = |v: Option<f64>, name: &str| match v {
-            None => Err(err(field(name), format!("a {:?} needs `{name}`", seg.motion))),
+            None => Err(err(field(name), format!("motion `{}` needs `{name}`", seg.motion.as_str()))),
             Some(v) if !v.is_finite() => Err(err(field(name), format!("must be finite, got {v}"))),
             Some(v) => Ok(v),
         };
+        // A key of another motion would be ignored in silence: a typo's
+        // `by` on an arc, say, or a screw's `distance` on an arc.
+        let given = [
+            ("by", seg.by.is_some()),
+            ("point", seg.point.is_some()),
+            ("axis", seg.axis.is_some()),
+            ("angle", seg.angle.is_some()),
+            ("distance", seg.distance.is_some()),
+            ("pose", seg.pose.is_some()),
+        ];
+        let takes: &[&str] = match seg.motion {
+            MotionKind::Hold => &[],
+            MotionKind::Line => &["by"],
+            MotionKind::Arc => &["point", "axis", "angle"],
+            MotionKind::Screw => &["point", "axis", "angle", "distance"],
+            MotionKind::To => &["pose"],
+        };
+        if let Some((name, _)) = given.iter().find(|(name, given)| *given && !takes.contains(name)) {
+            let takes = if takes.is_empty() { "no other key".to_string() } else { takes.join(", ") };
+            let motion = seg.motion.as_str();
+            let msg = format!("motion `{motion}` does not take `{name}` (it takes {takes}, with duration and scaling)");
+            return Err(err(field(name), msg));
+        }
         let motion = match seg.motion {
             MotionKind::Hold => Motion::Hold,
             MotionKind::Line => Motion::Line { by: need3(seg.by, "by")? },
@@ -343,7 +379,7 @@ fn segments(
                 distance: need(seg.distance, "distance")?,
             },
             MotionKind::To => {
-                let rows = seg.pose.ok_or_else(|| err(field("pose"), "a To needs `pose`".into()))?;
+                let rows = seg.pose.ok_or_else(|| err(field("pose"), "motion `to` needs `pose`".into()))?;
                 Motion::To { to: pose_from_rows(&rows).map_err(|m| err(field("pose"), m))? }
             }
         };
