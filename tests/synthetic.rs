@@ -170,7 +170,7 @@ fn the_scaling_loop_tracks_every_end_effector_in_free_motion() {
         // Out to the turn-around, through the peak speed.
         let steps = trajectory(&m, &mut qp, &q0, &scaling_motion(&m), 200);
         let t = time_steps(&m, &mut qp, &steps, 0, trident::experiment::bench::Clock::Wall);
-        assert_eq!((t.failed, t.degraded, t.qp_steps), (0, 0, 0), "{s:?}");
+        assert_eq!((t.failed, t.degraded, t.clarabel_steps), (0, 0, 0), "{s:?}");
         assert!(t.median > 0.0 && t.median <= t.p99 && t.p99 <= t.max);
     }
 }

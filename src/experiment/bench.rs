@@ -148,7 +148,7 @@ pub struct StepTimes {
     /// The slowest step, µs.
     pub max: f64,
     /// Timed steps that called clarabel (QP resolver only; 0 otherwise).
-    pub qp_steps: usize,
+    pub clarabel_steps: usize,
     /// Timed steps whose status was [`Status::Degraded`].
     pub degraded: usize,
     /// Timed steps whose status was [`Status::Failed`].
@@ -158,13 +158,21 @@ pub struct StepTimes {
 impl StepTimes {
     /// The median, p99 and max of `micros` (sorted here), with the counts;
     /// all zero for no steps.
-    pub fn from_micros(micros: &mut [f64], qp_steps: usize, degraded: usize, failed: usize) -> Self {
+    pub fn from_micros(micros: &mut [f64], clarabel_steps: usize, degraded: usize, failed: usize) -> Self {
         if micros.is_empty() {
             return Self::default();
         }
         micros.sort_by(f64::total_cmp);
         let pick = |q: f64| micros[((micros.len() - 1) as f64 * q).round() as usize];
-        Self { steps: micros.len(), median: pick(0.5), p99: pick(0.99), max: pick(1.0), qp_steps, degraded, failed }
+        Self {
+            steps: micros.len(),
+            median: pick(0.5),
+            p99: pick(0.99),
+            max: pick(1.0),
+            clarabel_steps,
+            degraded,
+            failed,
+        }
     }
 }
 
@@ -183,7 +191,7 @@ pub fn time_steps<R: Resolver + ?Sized>(
 ) -> StepTimes {
     assert!(steps.len() > warmup, "{} steps leave none to time after a warm-up of {warmup}", steps.len());
     let mut micros = Vec::with_capacity(steps.len() - warmup);
-    let (mut qp_steps, mut degraded, mut failed) = (0, 0, 0);
+    let (mut clarabel_steps, mut degraded, mut failed) = (0, 0, 0);
     for (k, (state, targets)) in steps.iter().enumerate() {
         let start = clock.micros();
         let r = resolver.step(model, state, targets, DT);
@@ -191,12 +199,12 @@ pub fn time_steps<R: Resolver + ?Sized>(
         let (status, clarabel) = (r.status, r.info.clarabel);
         if k >= warmup {
             micros.push(elapsed);
-            qp_steps += usize::from(clarabel);
+            clarabel_steps += usize::from(clarabel);
             degraded += usize::from(matches!(status, Status::Degraded { .. }));
             failed += usize::from(matches!(status, Status::Failed(_)));
         }
     }
-    StepTimes::from_micros(&mut micros, qp_steps, degraded, failed)
+    StepTimes::from_micros(&mut micros, clarabel_steps, degraded, failed)
 }
 
 /// The least-squares slope of ln y against ln x, one slope shared by every

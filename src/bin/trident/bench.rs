@@ -269,5 +269,8 @@ pub const TIMES_HEADER: &str = " median µs     p99 µs     max µs  clarabel  d
 
 /// One row of step times: median, p99 and max in µs, then the step counts.
 pub fn times_row(t: &trident::experiment::bench::StepTimes) -> String {
-    format!("{:>10.1} {:>10.1} {:>10.1} {:>9} {:>9} {:>7}", t.median, t.p99, t.max, t.qp_steps, t.degraded, t.failed)
+    format!(
+        "{:>10.1} {:>10.1} {:>10.1} {:>9} {:>9} {:>7}",
+        t.median, t.p99, t.max, t.clarabel_steps, t.degraded, t.failed
+    )
 }
