@@ -717,3 +717,20 @@ fn an_included_robot_carries_its_start_and_this_file_adds_to_it() {
     let err = parse_problem("include = \"loop.toml\"\n", &dir.join("p.toml")).unwrap_err().to_string();
     assert!(err.contains("nested includes"), "{err}");
 }
+
+#[test]
+fn a_frame_tracked_after_a_switch_moves_along_segments_of_its_own() {
+    let robot = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal15.toml");
+    let walk =
+        edit(include_str!("../problems/walk.toml"), "include = \"trinal15.toml\"", &format!("include = {robot:?}"));
+    let after = "[[scenario.switch.frame]]\nframe = \"E1\"\n";
+    assert!(parse(&walk).is_ok());
+    // Errors in a switch's frames are placed at the switch.
+    let switch = line_of(&walk, "[[scenario.switch]]");
+    // A grasp is not re-made at a switch: `carried_by` there was ignored.
+    let carried = edit_after(&walk, after, "segments = [", "carried_by = \"E3\"\nsegments = [");
+    assert_refused(&carried, switch, "scenario.switch[0].frame[0].carried_by", &["`segments`, not `carried_by`"]);
+    // Nor does a frame listed without segments hold still in silence.
+    let bare = edit(&walk, after, &format!("[[scenario.switch.frame]]\nframe = \"E3\"\n\n{after}"));
+    assert_refused(&bare, switch, "scenario.switch[0].frame[0].segments", &["give the frame's `segments`"]);
+}

@@ -299,6 +299,15 @@ impl ScenarioSpec {
                 if frames.iter().any(|(f, _)| *f == frame) {
                     return Err(err("frame".into(), format!("frame `{}` has two trajectories", entry.frame)));
                 }
+                // After a switch a frame moves along segments of its own; a
+                // carried frame's grasp is not re-made there.
+                if entry.carried_by.is_some() {
+                    let msg = "a frame tracked after a switch takes `segments`, not `carried_by`".to_string();
+                    return Err(err("carried_by".into(), msg));
+                }
+                if entry.segments.is_empty() {
+                    return Err(err("segments".into(), "give the frame's `segments` from the switch on".into()));
+                }
                 let segs = segments(entry, &err)?;
                 // The start pose is only known at the switch; any pose checks the segments.
                 chain(Trajectory::new(Se3::identity()), &segs, &err)?;
