@@ -245,6 +245,34 @@ fn bad_inputs_give_a_status_and_zero_velocity() {
 }
 
 #[test]
+fn a_damped_pseudo_inverse_at_full_rank_says_it_is_damped_not_singular() {
+    let (model, [e2, e3], q) = seed_robot_at_start();
+    let targets = [
+        Target { frame: e2, twist: Twist::new(0.05, 0.0, 0.0, 0.0, 0.0, 0.2), pose: None },
+        Target { frame: e3, twist: Twist::new(0.0, 0.02, 0.0, 0.1, 0.0, 0.0), pose: None },
+    ];
+    let step = |damping: f64| {
+        let mut settings = UnifiedSettings::default();
+        settings.pinv.damping = damping;
+        let mut resolver = Unified::new(&model, &[e2, e3], settings);
+        resolver.step(&model, &State::at_rest(q.clone()), &targets, 0.01).clone()
+    };
+    assert_eq!(step(0.0).status, Status::Solved);
+    let r = step(0.5);
+    // Damping shortens the step, so the twists are missed, by the residual.
+    let missed = targets.iter().map(|t| task_error(&model, &q, &r.qd, t)).fold(0.0, f64::max);
+    assert!(missed > 1e-6, "{missed}");
+    match r.status {
+        Status::Degraded { level: 0, residual, cause: Shortfall::Damped { damping } } => {
+            assert_eq!(damping, 0.5);
+            assert!((residual - r.residual).abs() <= 1e-15 && residual > 1e-6, "{residual}");
+        }
+        other => panic!("{other}"),
+    }
+    assert!(r.status.to_string().contains("damped (damping 0.5, full rank)"), "{}", r.status);
+}
+
+#[test]
 fn unified_with_more_task_rows_than_joints_degrades_to_least_squares() {
     // E2 and its own wrist centre W2: W2 takes 6 of the rank and the wrist
     // adds only its 3 joints, so 12 rows have rank 9 and the pseudo-inverse

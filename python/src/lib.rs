@@ -1420,7 +1420,7 @@ impl StepResult {
         }
     }
 
-    /// Why a step is degraded: "limits", "rank", "conflict",
+    /// Why a step is degraded: "limits", "rank", "damped", "conflict",
     /// "outside_limits" or "unsolved" (None unless degraded).
     #[getter]
     fn cause(&self) -> Option<&'static str> {
@@ -1428,6 +1428,7 @@ impl StepResult {
             Status::Degraded { cause, .. } => Some(match cause {
                 Shortfall::Limits => "limits",
                 Shortfall::Rank { .. } => "rank",
+                Shortfall::Damped { .. } => "damped",
                 Shortfall::Conflict => "conflict",
                 Shortfall::OutsideLimits => "outside_limits",
                 Shortfall::Unsolved => "unsolved",

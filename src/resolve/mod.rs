@@ -123,6 +123,13 @@ pub enum Shortfall {
         /// Number of rows of the level.
         rows: usize,
     },
+    /// Its rows kept full rank, but the damped pseudo-inverse of the unified
+    /// and wrist resolvers (damping λ > 0) shortens the step, trading the
+    /// residual for smaller velocities.
+    Damped {
+        /// The damping λ.
+        damping: f64,
+    },
     /// The hard limits keep it from being met.
     Limits,
     /// The hard constraints could not all hold: acceleration bounds gave
@@ -224,6 +231,10 @@ impl Status {
                     Shortfall::Rank { rank, rows } => {
                         write!(f, "degraded: level {level} lost rank ({rank} of {rows} rows), residual {residual:.3e}")
                     }
+                    Shortfall::Damped { damping } => write!(
+                        f,
+                        "degraded: level {level} is damped (damping {damping}, full rank), residual {residual:.3e}"
+                    ),
                     Shortfall::Limits => write!(
                         f,
                         "degraded: level {level} cannot be met within the hard limits, residual {residual:.3e}"

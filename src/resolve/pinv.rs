@@ -135,14 +135,21 @@ impl PseudoInverse {
 }
 
 /// Solved when the rows kept full rank and are met to `tolerance` ·
-/// max(1, |b|∞); degraded otherwise.
-pub(crate) fn pinv_status(info: &PinvInfo, residual: f64, b: &[f64], tolerance: f64) -> Status {
+/// max(1, |b|∞); degraded otherwise, by lost rank or, at full rank, by the
+/// `damping` of the pseudo-inverse.
+pub(crate) fn pinv_status(info: &PinvInfo, residual: f64, b: &[f64], tolerance: f64, damping: f64) -> Status {
     let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-    if info.rank == info.rows && residual <= tolerance * scale {
-        Status::Solved
+    let full = info.rank == info.rows;
+    let cause = if full && residual <= tolerance * scale {
+        return Status::Solved;
+    } else if full && damping > 0.0 {
+        Shortfall::Damped { damping }
     } else {
-        Status::Degraded { level: 0, residual, cause: Shortfall::Rank { rank: info.rank, rows: info.rows } }
-    }
+        // Lost rank, or (undamped, at full rank) rows too ill-conditioned to
+        // be met in floating point.
+        Shortfall::Rank { rank: info.rank, rows: info.rows }
+    };
+    Status::Degraded { level: 0, residual, cause }
 }
 
 fn scratch(rows: usize, cols: usize) -> StackReq {

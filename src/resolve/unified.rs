@@ -95,7 +95,7 @@ impl Resolver for Unified {
         }
         let residual = self.pinv.residual(b, &self.result.qd);
         self.result.residual = residual;
-        self.result.status = pinv_status(&info, residual, b, self.settings.tolerance);
+        self.result.status = pinv_status(&info, residual, b, self.settings.tolerance, self.settings.pinv.damping);
         &self.result
     }
 }

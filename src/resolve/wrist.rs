@@ -274,7 +274,7 @@ impl Resolver for WristPartitioned {
             return self.result.fail(Failure::Numerical);
         }
         self.result.residual = residual;
-        self.result.status = pinv_status(&info, residual, b, self.settings.tolerance);
+        self.result.status = pinv_status(&info, residual, b, self.settings.tolerance, self.settings.pinv.damping);
         &self.result
     }
 }
