@@ -155,3 +155,35 @@ pub(crate) fn pinv_status(info: &PinvInfo, residual: f64, b: &[f64], tolerance: 
 fn scratch(rows: usize, cols: usize) -> StackReq {
     svd_scratch::<f64>(rows, cols, ComputeSvdVectors::Thin, ComputeSvdVectors::Thin, Par::Seq, Default::default())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(rank: usize, rows: usize) -> PinvInfo {
+        PinvInfo { rank, rows, sigma_min: 1.0, sigma_max: 1.0 }
+    }
+
+    #[test]
+    fn the_status_says_what_kept_the_rows_from_being_met() {
+        let rank = |rank, rows| Shortfall::Rank { rank, rows };
+        let cause = |s: Status| match s {
+            Status::Degraded { level: 0, cause, .. } => Some(cause),
+            Status::Solved => None,
+            other => panic!("{other}"),
+        };
+        // Met to tolerance · max(1, |b|∞): 5e-9 passes a tolerance of 1e-9
+        // when |b|∞ is 10, not when it is below 1.
+        assert_eq!(cause(pinv_status(&info(12, 12), 5e-9, &[10.0, -1.0], 1e-9, 0.0)), None);
+        assert_eq!(cause(pinv_status(&info(12, 12), 5e-9, &[0.5, -0.1], 1e-9, 0.0)), Some(rank(12, 12)));
+        // Lost rank is lost rank, damped or not.
+        assert_eq!(cause(pinv_status(&info(9, 12), 1e-3, &[1.0], 1e-9, 0.5)), Some(rank(9, 12)));
+        assert_eq!(cause(pinv_status(&info(9, 12), 0.0, &[1.0], 1e-9, 0.0)), Some(rank(9, 12)));
+        // At full rank a miss is the damping's, if there is one.
+        assert_eq!(
+            cause(pinv_status(&info(12, 12), 1e-3, &[1.0], 1e-9, 0.5)),
+            Some(Shortfall::Damped { damping: 0.5 })
+        );
+        assert_eq!(cause(pinv_status(&info(12, 12), 1e-3, &[1.0], 1e-9, 0.0)), Some(rank(12, 12)));
+    }
+}
