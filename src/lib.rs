@@ -28,6 +28,8 @@ pub use model::{
     FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
 };
 #[cfg(feature = "problem")]
+pub use problem::mjcf::{load_mjcf, load_mjcf_problem, load_mjcf_with, MjcfError, MjcfOptions, MjcfRobot};
+#[cfg(feature = "problem")]
 pub use problem::urdf::{load_urdf, load_urdf_with, parse_urdf, parse_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
 #[cfg(feature = "problem")]
 pub use problem::{

@@ -9,6 +9,7 @@
 
 pub mod collision;
 pub mod input;
+pub mod mjcf;
 pub mod resolver;
 pub mod scenario;
 pub mod srdf;
@@ -67,6 +68,9 @@ pub enum ProblemError {
     /// The URDF the file names could not be imported.
     #[error(transparent)]
     Urdf(#[from] UrdfError),
+    /// The MJCF the file names could not be imported.
+    #[error(transparent)]
+    Mjcf(#[from] mjcf::MjcfError),
 }
 
 /// A loaded problem: the model and the start of the task.
@@ -232,19 +236,24 @@ struct ClearanceSpec {
 }
 
 /// A robot written out (`name`, `branch`, `frame`) or read from a URDF
-/// (`urdf`, with optional `frames` and `joint_order`).
+/// (`urdf`, with optional `frames` and `joint_order`) or an MJCF (`mjcf`,
+/// with optional `frames` and `velocity`).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RobotSpec {
     name: Option<String>,
-    #[serde(default)]
-    gravity: [f64; 3],
+    /// Zero when not given, but for an MJCF, whose `<option gravity>` it overrides.
+    gravity: Option<[f64; 3]>,
     #[serde(default)]
     branch: Vec<Spanned<BranchSpec>>,
     #[serde(default)]
     frame: Vec<Spanned<FrameSpec>>,
     /// A URDF file, relative to this one.
     urdf: Option<String>,
+    /// An MJCF file, relative to this one.
+    mjcf: Option<String>,
+    /// An MJCF's joints' velocity limit (rad/s or m/s); MJCF has none.
+    velocity: Option<f64>,
     /// The URDF's links to keep as frames; default every link.
     frames: Option<Vec<String>>,
     /// The URDF's moving joints in q order; default depth first.
@@ -311,8 +320,8 @@ struct StartSpec {
 }
 
 /// Reads and validates a problem file, or imports a URDF (a file named
-/// `*.urdf`) with the default [`UrdfOptions`], within the default
-/// [`InputLimits`].
+/// `*.urdf`) with the default [`UrdfOptions`] or an MJCF (`*.xml`) with the
+/// default [`mjcf::MjcfOptions`], within the default [`InputLimits`].
 pub fn load_problem(path: impl AsRef<Path>) -> Result<Problem, ProblemError> {
     load_problem_with(path, &InputLimits::default())
 }
@@ -322,6 +331,9 @@ pub fn load_problem_with(path: impl AsRef<Path>, limits: &InputLimits) -> Result
     let path = path.as_ref();
     if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf")) {
         return load_urdf_problem_with(path, &UrdfOptions::default(), limits);
+    }
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")) {
+        return mjcf::load_mjcf_problem_with(path, &mjcf::MjcfOptions::default(), limits);
     }
     let src = read_problem_text(path, limits)?;
     parse_problem_with(&src, path, limits)
@@ -378,7 +390,7 @@ pub fn load_urdf_problem_with(
 /// The bodies a robot brings (link capsules of a written robot, a URDF's
 /// collision primitives), how they pair, and what was left out.
 #[derive(Default)]
-struct RobotBodies {
+pub(crate) struct RobotBodies {
     bodies: Vec<Body>,
     link_pairs: LinkPairs,
     ignored: Vec<(String, String)>,
@@ -415,7 +427,7 @@ pub fn parse_problem_with(src: &str, path: &Path, limits: &InputLimits) -> Resul
 /// How deep includes may nest.
 const MAX_INCLUDES: usize = 8;
 
-type RobotParts = (Model, Vec<Branch>, RobotBodies, Vec<FrameId>);
+pub(crate) type RobotParts = (Model, Vec<Branch>, RobotBodies, Vec<FrameId>);
 
 fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> Result<Problem, ProblemError> {
     let at = Locator { file: path.display().to_string(), src };
@@ -686,7 +698,7 @@ fn joint_def(j: &JointSpec, chained_parent: Option<String>) -> Result<JointDef, 
     })
 }
 
-struct Locator<'a> {
+pub(crate) struct Locator<'a> {
     file: String,
     src: &'a str,
 }
@@ -712,7 +724,7 @@ impl Locator<'_> {
     /// An error at `span`, or more precisely at the line where the field's
     /// own key is written, when it can be found: inside the span, or for a
     /// `[[table]]` (whose span is its header) in the lines up to the next header.
-    fn error(&self, span: &Range<usize>, field: String, message: String) -> ProblemError {
+    pub(crate) fn error(&self, span: &Range<usize>, field: String, message: String) -> ProblemError {
         // The key as written: the last segment of the path, without an index.
         let key = field.rsplit('.').next().unwrap_or_default().split('[').next().unwrap_or_default();
         let text = match self.src.get(span.clone()).unwrap_or_default() {
@@ -751,6 +763,13 @@ fn build_robot(
 ) -> Result<RobotParts, ProblemError> {
     let robot_span = robot.span();
     let robot = robot.into_inner();
+    if robot.mjcf.is_some() {
+        return mjcf::problem::mjcf_robot(at, path, &robot_span, robot, limits);
+    }
+    if robot.velocity.is_some() {
+        let msg = "`velocity` applies to an MJCF robot, which has no velocity limits; give `mjcf` too".to_string();
+        return Err(at.error(&robot_span, "robot.velocity".into(), msg));
+    }
     if robot.urdf.is_some() {
         return urdf_robot(at, path, &robot_span, robot, limits);
     }
@@ -787,7 +806,7 @@ fn build_robot(
         let msg = format!("{} joints, more than the {} a model may have", all.len(), limits.joints);
         return Err(at.error(&span, format!("robot.branch[{b}].joint[{k}]"), msg));
     }
-    let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity));
+    let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity.unwrap_or_default()));
     let mut branches = Vec::new();
     let mut link_shapes: Vec<(String, Shape)> = Vec::new();
     for (b, branch) in robot.branch.iter().enumerate() {
@@ -874,8 +893,11 @@ fn urdf_robot(
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let file = dir.join(urdf);
-    let options =
-        UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity: Vector3::from(robot.gravity) };
+    let options = UrdfOptions {
+        joint_order: robot.joint_order,
+        frames: robot.frames,
+        gravity: Vector3::from(robot.gravity.unwrap_or_default()),
+    };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
         UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),
         other => at.error(span, "robot.urdf".into(), other.to_string()),

@@ -616,7 +616,7 @@ fn link_inertia(at: &Source, link: &urdf_rs::Link, pose: &Se3) -> Result<Inertia
 
 /// One rigid body from several: total mass, joint centre of mass, and the
 /// rotational inertia about it (parallel-axis theorem).
-fn combined(parts: &[Inertia]) -> Inertia {
+pub(super) fn combined(parts: &[Inertia]) -> Inertia {
     let mass: f64 = parts.iter().map(|p| p.mass).sum();
     let com = if mass > 0.0 {
         parts.iter().map(|p| p.com * p.mass).sum::<Vector3<f64>>() / mass
@@ -702,7 +702,7 @@ fn collisions(at: &Source, link: &urdf_rs::Link, link_pose: &Se3) -> Result<Vec<
 
 /// The tree cut into chains: a joint continues its parent's chain when it is
 /// the parent's only child. `ends[j]` names joint j's child link.
-fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
+pub(super) fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
     let mut children = vec![0usize; model.nq()];
     for joint in model.joints() {
         if let Some(p) = joint.parent {

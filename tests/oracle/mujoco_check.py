@@ -1,0 +1,187 @@
+#!/usr/bin/env python3
+"""An independent oracle for trident's MJCF import: MuJoCo itself.
+
+For each MJCF, at random configurations within the limits, compares
+trident's `fk --json` (the pose and spatial Jacobian of every body and
+site), `dyn --json` (mass matrix, bias C(q, q̇) q̇ + g(q), gravity torques
+under the file's <option gravity>) and `bodies --json` (each collision
+geom placed at q) with MuJoCo's `xpos`/`xmat`, `site_xpos`/`site_xmat`,
+`mj_jacBody`/`mj_jacSite`, `mj_fullM`, `qfrc_bias` and `geom_xpos`/
+`geom_xmat`. Joints are matched by name (trident's q order is MuJoCo's
+qpos order; the check does not rely on it). MuJoCo's Jacobians are of the
+point, world-aligned; trident's are spatial (the velocity of the point at
+the world origin): v_s = v_p − ω × p.
+
+The fixtures: the hand-written ones in tests/mjcf/ (default classes, an
+include, degrees, every orientation, inertias from geoms) and the MJCF that
+MuJoCo writes (`mj_saveLastXML`) when it compiles the seed robot's URDF and
+the two-arm fixture's, written to a temporary folder.
+
+`.ci/run` runs it after pinocchio's. By hand, from the repository root:
+
+    python3 -m venv /tmp/mj-venv && /tmp/mj-venv/bin/pip install mujoco numpy
+    cargo build --release
+    /tmp/mj-venv/bin/python tests/oracle/mujoco_check.py
+
+TRIDENT names the binary (default target/release/trident); MJCF paths given
+as arguments replace the fixtures. Exits 1 when a difference exceeds 1e-9
+(relative to 1 + the magnitude), or when the fixtures' files disagree on
+which joints, bodies, sites and collision geoms there are.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import mujoco
+import numpy as np
+
+TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
+HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml"]
+# URDFs MuJoCo compiles and saves as MJCF (no meshes: MuJoCo would load them).
+FROM_URDF = ["problems/trinal16.urdf", "tests/urdf/two_arms.urdf"]
+CONFIGURATIONS = 10
+TOLERANCE = 1e-9
+# The geom types trident watches.
+PRIMITIVES = {int(t) for t in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE,
+                               mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_BOX)}
+
+
+def trident(*args):
+    out = subprocess.run([TRIDENT, *args, "--json"], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"trident {' '.join(args)} failed: {out.stderr.strip()}")
+    return json.loads(out.stdout)
+
+
+def numbers(v):
+    return ",".join(repr(float(x)) for x in v)
+
+
+def relative(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, f"shapes differ: {a.shape} and {b.shape}"
+    return float(np.max(np.abs(a - b) / (1.0 + np.abs(b)))) if a.size else 0.0
+
+
+def pose(p, r):
+    g = np.eye(4)
+    g[:3, :3], g[:3, 3] = np.asarray(r).reshape(3, 3), p
+    return g
+
+
+def spatial(jacp, jacr, p):
+    """MuJoCo's Jacobian of the point p (world-aligned) as trident's spatial one."""
+    return np.vstack([jacp - np.cross(jacr.T, p).T, jacr])
+
+
+def check(path, rng):
+    model = mujoco.MjModel.from_xml_path(path)
+    data = mujoco.MjData(model)
+    listing = trident("joints", path)
+    joints = listing["joints"]
+    n = len(joints)
+    assert n == model.nv == model.nq, f"{n} joints in trident, nq = {model.nq}, nv = {model.nv} in MuJoCo"
+    qadr = [model.joint(j["name"]).qposadr[0] for j in joints]
+    vadr = [model.joint(j["name"]).dofadr[0] for j in joints]
+    bodies = [model.body(i).name or f"body{i}" for i in range(model.nbody)]
+    sites = [model.site(i).name or f"site{i}" for i in range(model.nsite)]
+    frames = set(listing["frames"])
+    missing = [f for f in bodies + sites if f not in frames]
+    assert not missing, f"trident has no frame for {missing}"
+
+    # MuJoCo's collision geoms, named as trident names them: after their body, body[k] for several.
+    per_body = {}
+    for g in range(model.ngeom):
+        watched = model.geom_contype[g] or model.geom_conaffinity[g]
+        if watched and int(model.geom_type[g]) in PRIMITIVES:
+            per_body.setdefault(model.geom_bodyid[g], []).append(g)
+    geoms = {}
+    for b, gs in per_body.items():
+        for k, g in enumerate(gs):
+            geoms[bodies[b] if len(gs) == 1 else f"{bodies[b]}[{k}]"] = g
+
+    worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0, "geoms": 0.0}
+    frame_args = [a for f in bodies + sites for a in ("--frame", f)]
+    for _ in range(CONFIGURATIONS):
+        q = np.array([rng.uniform(max(j["lower"] or -np.pi, -np.pi), min(j["upper"] or np.pi, np.pi)) for j in joints])
+        qd = rng.uniform(-1.0, 1.0, n)
+        data.qpos[:] = 0.0
+        data.qvel[:] = 0.0
+        data.qpos[qadr] = q
+        mujoco.mj_forward(model, data)
+        gravity = data.qfrc_bias.copy()
+        data.qvel[vadr] = qd
+        mujoco.mj_forward(model, data)
+        bias = data.qfrc_bias.copy()
+
+        fk = trident("fk", path, "--q", numbers(q), *frame_args)["frames"]
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        for i, name in enumerate(bodies):
+            p = data.xpos[i]
+            mujoco.mj_jacBody(model, data, jacp, jacr, i)
+            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.xmat[i])))
+            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p)[:, vadr]))
+        for i, name in enumerate(sites):
+            p = data.site_xpos[i]
+            mujoco.mj_jacSite(model, data, jacp, jacr, i)
+            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.site_xmat[i])))
+            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p)[:, vadr]))
+
+        dyn = trident("dyn", path, "--q", numbers(q), "--qd", numbers(qd))
+        mass = np.zeros((model.nv, model.nv))
+        # MuJoCo 4 takes the data (`d.M`); MuJoCo 3 the sparse matrix `d.qM`.
+        try:
+            mujoco.mj_fullM(model, data, mass)
+        except TypeError:
+            mujoco.mj_fullM(model, mass, data.qM)
+        worst["mass_matrix"] = max(worst["mass_matrix"], relative(dyn["mass_matrix"], mass[np.ix_(vadr, vadr)]))
+        worst["bias"] = max(worst["bias"], relative(dyn["bias"], bias[vadr]))
+        worst["gravity"] = max(worst["gravity"], relative(dyn["gravity"], gravity[vadr]))
+
+        placed = trident("bodies", path, "--q", numbers(q))["bodies"]
+        names = {b["name"] for b in placed}
+        assert names == set(geoms), f"collision bodies: trident only {names - set(geoms)}, MuJoCo only {set(geoms) - names}"
+        for body in placed:
+            g = geoms[body["name"]]
+            p, r = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
+            size = model.geom_size[g]
+            kind, s = next(iter(body["shape"].items()))
+            if kind == "sphere":
+                want, got = [*p, size[0]], [*s["center"], s["radius"]]
+            elif kind == "box":
+                want, got = [*pose(p, r).flatten(), *size], [*np.array(s["pose"]).flatten(), *s["half_extents"]]
+            else:  # a capsule, or a cylinder as the capsule of its axis segment
+                want = [*(p - size[1] * r[:, 2]), *(p + size[1] * r[:, 2]), size[0]]
+                got = [*s["a"], *s["b"], s["radius"]]
+            worst["geoms"] = max(worst["geoms"], relative(got, want))
+    print(f"{path}: {n} joints, {len(bodies)} bodies, {len(sites)} sites, {len(geoms)} collision geoms, "
+          f"{CONFIGURATIONS} configurations")
+    for key, value in worst.items():
+        print(f"  {key:<12} max |trident - MuJoCo| / (1 + |MuJoCo|) = {value:.2e}")
+    return max(worst.values())
+
+
+def main():
+    rng = np.random.default_rng(20261218)
+    print(f"MuJoCo {mujoco.__version__}, trident {TRIDENT}")
+    paths = sys.argv[1:]
+    with tempfile.TemporaryDirectory() as tmp:
+        if not paths:
+            paths = list(HAND_WRITTEN)
+            for urdf in FROM_URDF:
+                saved = os.path.join(tmp, os.path.basename(urdf).replace(".urdf", ".xml"))
+                mujoco.mj_saveLastXML(saved, mujoco.MjModel.from_xml_path(urdf))
+                paths.append(saved)
+        worst = max(check(p, rng) for p in paths)
+    if worst > TOLERANCE:
+        print(f"FAILED: a difference of {worst:.2e} exceeds {TOLERANCE:.0e}")
+        return 1
+    print(f"all within {TOLERANCE:.0e}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
