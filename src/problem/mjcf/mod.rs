@@ -215,6 +215,8 @@ struct Walk<'a> {
     bodies: Vec<MjcfBody>,
     /// Per body: where it is written (the world: the first `<worldbody>`).
     body_at: Vec<(usize, usize)>,
+    /// Per body: the joint that moves its parent body (`None` for the world and its children).
+    parent_joint: Vec<Option<JointId>>,
     sites: Vec<String>,
     geoms: Vec<CollisionGeom>,
     notes: Vec<String>,
@@ -241,6 +243,7 @@ impl<'a> Walk<'a> {
             frame_at: Vec::new(),
             bodies: Vec::new(),
             body_at: Vec::new(),
+            parent_joint: Vec::new(),
             sites: Vec::new(),
             geoms: Vec::new(),
             notes: Vec::new(),
@@ -258,6 +261,7 @@ impl<'a> Walk<'a> {
         let at = worlds.first().map_or((0, doc.root.line), |w| (w.file, w.line));
         self.bodies.push(MjcfBody { name: "world".into(), joint: None, pose0: Se3::identity(), leaf: true });
         self.body_at.push(at);
+        self.parent_joint.push(None);
         self.frames.push(FrameDef { name: "world".into(), joint: None, pose0: Se3::identity() });
         self.frame_at.push(at);
         for section in ["equality", "tendon"] {
@@ -315,6 +319,7 @@ impl<'a> Walk<'a> {
         }
         self.bodies.push(MjcfBody { name: name.clone(), joint: carrier, pose0: pose, leaf: true });
         self.body_at.push((node.file, node.line));
+        self.parent_joint.push(parent);
         self.frames.push(FrameDef { name, joint: carrier.map(|j| self.joints[j].name.clone()), pose0: pose });
         self.frame_at.push((node.file, node.line));
 
@@ -687,9 +692,8 @@ impl<'a> Walk<'a> {
             for y in x + 1..out.bodies.len() {
                 let ((bx, tx, ax), (by, ty, ay)) = (owners[x], owners[y]);
                 let (jx, jy) = (joint_of(bx), joint_of(by));
-                let adjacent = jx != jy
-                    && (jx.is_some_and(|j| self.joints_parent(j) == jy)
-                        || jy.is_some_and(|j| self.joints_parent(j) == jx));
+                // A body and its parent body, whatever joints lie between them.
+                let adjacent = self.parent_joint[bx] == jy || self.parent_joint[by] == jx;
                 let bits = tx & ay != 0 || ty & ax != 0;
                 let exclude = excluded.contains(&(bx.min(by), bx.max(by)));
                 if jx != jy && (adjacent || !bits || exclude) {
@@ -699,10 +703,6 @@ impl<'a> Walk<'a> {
         }
         out.ignored = ignored;
         Ok(out)
-    }
-
-    fn joints_parent(&self, j: JointId) -> Option<JointId> {
-        self.joints[j].parent.as_ref().and_then(|p| self.joints.iter().position(|k| &k.name == p))
     }
 }
 
