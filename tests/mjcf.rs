@@ -455,3 +455,25 @@ fn the_command_line_reads_an_mjcf_as_it_reads_a_urdf() {
     assert_eq!(out.code, 2, "{}", out.stderr);
     assert!(out.stderr.contains("m.xml:3: <body name=\"body1\"> <freejoint>"), "{}", out.stderr);
 }
+
+#[test]
+fn the_bundled_mjcf_arm_runs_its_task_end_to_end_with_its_dampers_holding() {
+    let problem = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/arm7_reach.toml");
+    let out_dir = Scratch::new("mjcf-run");
+    let out = trident(&["run", problem, "--out", &out_dir.path("run")]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.0.join("run/summary.json")).unwrap()).unwrap();
+    let m = &summary["metrics"];
+    assert_eq!(m["steps"]["total"], 401);
+    assert_eq!((m["steps"]["degraded"].as_u64(), m["steps"]["failed"].as_u64()), (Some(0), Some(0)), "{m}");
+    for kind in ["position", "velocity", "acceleration"] {
+        assert_eq!(m["violations"][kind]["count"], 0, "{kind}: {m}");
+    }
+    let tool = &m["frames"]["tool"];
+    assert!(tool["max_position_error"].as_f64().unwrap() < 1e-3, "{tool}");
+    assert!(tool["max_orientation_error"].as_f64().unwrap() < 1e-3, "{tool}");
+    // The ball is within the dampers' influence (0.15 m) and they hold the safety distance (0.03 m).
+    let clearance = m["min_clearance"].as_f64().unwrap();
+    assert!((0.029..0.15).contains(&clearance), "min clearance {clearance}");
+}

@@ -13,7 +13,8 @@ point, world-aligned; trident's are spatial (the velocity of the point at
 the world origin): v_s = v_p − ω × p.
 
 The fixtures: the hand-written ones in tests/mjcf/ (default classes, an
-include, degrees, every orientation, inertias from geoms) and the MJCF that
+include, degrees, every orientation, inertias from geoms), the bundled
+problems/arm7.xml, and the MJCF that
 MuJoCo writes (`mj_saveLastXML`) when it compiles the seed robot's URDF and
 the two-arm fixture's, written to a temporary folder.
 
@@ -39,7 +40,7 @@ import mujoco
 import numpy as np
 
 TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
-HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml"]
+HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml", "problems/arm7.xml"]
 # URDFs MuJoCo compiles and saves as MJCF (no meshes: MuJoCo would load them).
 FROM_URDF = ["problems/trinal16.urdf", "tests/urdf/two_arms.urdf"]
 CONFIGURATIONS = 10

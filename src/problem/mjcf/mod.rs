@@ -67,7 +67,7 @@ use crate::math::Se3;
 use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 use document::{boolean, Document, Node};
 use frame::{local_pose, number, numbers, vector};
-use geom::{Geom, Kind};
+use geom::Geom;
 
 /// The velocity limit every joint gets when none is given (rad/s or m/s):
 /// MJCF has none.
@@ -641,7 +641,10 @@ impl<'a> Walk<'a> {
                     Some(mesh) => format!("mesh `{mesh}`"),
                     None => g.geom.type_name.clone(),
                 };
-                let reason = if g.geom.kind == Kind::Ellipsoid { "trident has no ellipsoid" } else { "not loaded" };
+                let reason = match &g.geom.mesh {
+                    Some(_) => "meshes are not loaded".to_string(),
+                    None => format!("trident has no {} primitive", g.geom.type_name),
+                };
                 out.skipped.push(format!(
                     "{}:{}: body `{}`: collision geom {} ({what}) skipped ({reason}; give the body a primitive geom to watch it)",
                     doc.files[g.file], g.line, self.bodies[g.body].name, g.label
