@@ -57,7 +57,9 @@ struct Located {
 fn refused(src: &str) -> Located {
     match parse(src) {
         Ok(_) => panic!("the problem was accepted:\n{src}"),
-        Err(e @ (ProblemError::Io { .. } | ProblemError::Urdf(_))) => panic!("expected a located error, got {e}"),
+        Err(e @ (ProblemError::Io { .. } | ProblemError::Urdf(_) | ProblemError::Mjcf(_))) => {
+            panic!("expected a located error, got {e}")
+        }
         Err(ref e @ ProblemError::Invalid { ref file, line, column, ref field, ref message }) => {
             assert_eq!(file, "x.toml");
             assert!(line >= 1 && column >= 1, "{e}");
