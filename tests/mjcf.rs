@@ -29,9 +29,11 @@ fn arm() -> MjcfRobot {
     load_mjcf(fixture("arm.xml"), &MjcfOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// A scratch folder holding `files`; the first is the model.
+/// A scratch folder holding `files`; the first is the model. Each call has
+/// a folder of its own: the tests run in parallel.
 fn write(tag: &str, files: &[(&str, &str)]) -> (Scratch, PathBuf) {
-    let s = Scratch::new(tag);
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let s = Scratch::new(&format!("{tag}-{}", CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)));
     for (name, text) in files {
         if let Some(dir) = Path::new(name).parent() {
             std::fs::create_dir_all(s.0.join(dir)).unwrap();
@@ -187,6 +189,40 @@ fn the_fixture_s_geoms_become_bodies_and_its_pairs_are_filtered() {
     let tips: Vec<&str> = p.tips.iter().map(|&f| p.model.frame(f).name.as_str()).collect();
     assert_eq!(tips, ["origin", "tool", "camera_mount", "side_tip"]);
     assert!(p.notes.iter().any(|n| n.contains("no joint velocity limits")), "{:?}", p.notes);
+}
+
+#[test]
+fn the_mjcf_mujoco_writes_from_the_seed_urdf_is_the_seed_robot_to_its_six_digits() {
+    let seed = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.urdf");
+    let urdf = trident::load_urdf(seed, &trident::UrdfOptions::default()).unwrap().model;
+    let mjcf = load_mjcf(fixture("trinal16_mujoco.xml"), &MjcfOptions::default()).unwrap().model;
+    let joints = |m: &Model| -> Vec<(String, trident::JointKind, f64, f64)> {
+        m.joints().iter().map(|j| (j.name.clone(), j.kind, j.limits.lower, j.limits.upper)).collect()
+    };
+    assert_eq!(joints(&mjcf), joints(&urdf), "MuJoCo's qpos order is the URDF's depth-first order");
+    // MuJoCo keeps the links that have a joint (link0 … link15) and fuses the tool links away.
+    let links: Vec<String> = (0..16).map(|k| format!("link{k}")).collect();
+    let mut rng = common::Lcg(0x6d6a_6366);
+    for _ in 0..5 {
+        let q: Vec<f64> = (0..16).map(|_| 2.0 * rng.next()).collect();
+        let (mut a, mut b) = (KinData::new(&urdf), KinData::new(&mjcf));
+        forward_kinematics(&urdf, &mut a, &q);
+        forward_kinematics(&mjcf, &mut b, &q);
+        for link in &links {
+            let (fa, fb) = (urdf.frame_id(link).unwrap(), mjcf.frame_id(link).unwrap());
+            let (ga, gb) = (a.frame_pose(fa).to_matrix(), b.frame_pose(fb).to_matrix());
+            // Six digits: MuJoCo writes a quarter turn's quaternion as 0.707107.
+            assert!((ga - gb).amax() < 1e-5, "{link}: {ga} {gb}");
+            let (mut ja, mut jb) = (nalgebra::Matrix6xX::zeros(16), nalgebra::Matrix6xX::zeros(16));
+            trident::kinematics::spatial_jacobian_into(&urdf, &a, fa, &mut ja);
+            trident::kinematics::spatial_jacobian_into(&mjcf, &b, fb, &mut jb);
+            assert!((ja - jb).amax() < 1e-5, "{link}");
+        }
+        let (mut ma, mut mb) = (nalgebra::DMatrix::zeros(16, 16), nalgebra::DMatrix::zeros(16, 16));
+        mass_matrix_into(&urdf, &mut DynData::new(&urdf), &q, &mut ma);
+        mass_matrix_into(&mjcf, &mut DynData::new(&mjcf), &q, &mut mb);
+        assert!((&ma - &mb).amax() < 1e-4 * (1.0 + ma.amax()), "{ma} {mb}");
+    }
 }
 
 // --- closed forms -----------------------------------------------------------------------------------------------
