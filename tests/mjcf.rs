@@ -424,9 +424,12 @@ fn errors_in_included_files_and_default_classes_are_placed_where_they_are_writte
     assert_located("mjcf-inc", &[("m.xml", main), ("inc.xml", inc)], "inc.xml", 4, &["ball joints"]);
     // A missing include: at the <include>.
     assert_located("mjcf-missing", &[("m.xml", main)], "m.xml", 2, &["<include file=", "inc.xml", "cannot read"]);
-    // An include of itself: the nesting bound.
+    // An include of itself, or a file included twice: MuJoCo includes a file once.
     let cycle = "<mujoco>\n<include file=\"m.xml\"/>\n</mujoco>";
-    assert_located("mjcf-cycle", &[("m.xml", cycle)], "m.xml", 2, &["nested includes"]);
+    assert_located("mjcf-cycle", &[("m.xml", cycle)], "m.xml", 2, &["already included"]);
+    let twice = "<mujoco>\n<include file=\"inc.xml\"/>\n<include file=\"./inc.xml\"/>\n</mujoco>";
+    let part = "<mujoco><worldbody><body><joint/></body></worldbody></mujoco>";
+    assert_located("mjcf-twice", &[("m.xml", twice), ("inc.xml", part)], "m.xml", 3, &["inc.xml", "already included"]);
     // Malformed XML: line and column.
     let broken = "<mujoco>\n<worldbody>\n<body>\n</worldbody>\n</mujoco>";
     match import("mjcf-xml", &[("m.xml", broken)]) {
@@ -437,6 +440,18 @@ fn errors_in_included_files_and_default_classes_are_placed_where_they_are_writte
     }
     // A URDF is not an MJCF.
     assert_located("mjcf-urdf", &[("m.xml", "<robot name=\"r\"/>")], "m.xml", 1, &["<robot>", "*.urdf"]);
+}
+
+#[test]
+fn a_mocap_body_is_fixed_where_it_is_written() {
+    let xml = "<mujoco>\n<worldbody>\n<body name=\"arm\"><joint/><geom size=\"0.1\"/></body>\n\
+               <body name=\"target\" mocap=\"true\" pos=\"1 2 3\"><site name=\"goal\"/></body>\n</worldbody>\n</mujoco>";
+    let r = imported(xml);
+    let goal = r.model.frame(r.model.frame_id("goal").unwrap());
+    assert_eq!((goal.joint, goal.pose0.translation), (None, Vector3::new(1.0, 2.0, 3.0)));
+    assert!(r.notes.iter().any(|n| n.contains("m.xml:4: <body name=\"target\">: a mocap body")), "{:?}", r.notes);
+    let nested = one_body("", "", "<joint/>\n<body mocap=\"true\"/>");
+    assert_located("mjcf-mocap", &[("m.xml", &nested)], "m.xml", 6, &["mocap", "hangs from the world"]);
 }
 
 #[test]

@@ -4,8 +4,9 @@
 //! the `<default>` classes an element's attributes fall back on.
 //!
 //! - **Includes** are read relative to the main file's folder, as MuJoCo
-//!   reads them (an include inside an included file too), at most
-//!   [`MAX_INCLUDES`] deep; the included file's root must be `<mujoco>`.
+//!   reads them (an include inside an included file too), each file once
+//!   (as MuJoCo refuses a second include of one), at most [`MAX_INCLUDES`]
+//!   deep; the included file's root must be `<mujoco>`.
 //! - **Defaults**: the top `<default>` is class `main`; a nested
 //!   `<default class="c">` inherits its parent's values. An element takes
 //!   its own attribute, else its class's (its `class`, else the `childclass`
@@ -373,10 +374,20 @@ impl Reader<'_> {
             if self.depth >= MAX_INCLUDES {
                 return Err(fail(
                     files,
-                    format!("<include file=\"{name}\">: more than {MAX_INCLUDES} nested includes (a cycle?)"),
+                    format!("<include file=\"{name}\">: more than {MAX_INCLUDES} nested includes"),
                 ));
             }
             let path = self.dir.join(name);
+            // MuJoCo reads each file once: no cycle, and no file read again and again.
+            let same = |f: &String| match (std::fs::canonicalize(f), std::fs::canonicalize(&path)) {
+                (Ok(a), Ok(b)) => a == b,
+                _ => Path::new(f) == path,
+            };
+            if files.iter().any(same) {
+                let message =
+                    format!("<include file=\"{name}\">: the file is already included (MuJoCo includes a file once)");
+                return Err(fail(files, message));
+            }
             let root = read_file(&path, self.dir, files, self.depth + 1, Some((self.file, e.line)), self.limits)?;
             return Ok(root.children);
         }

@@ -38,6 +38,7 @@
 //!   [`MjcfOptions::gravity`] says otherwise.
 //! - **Refused**, naming the file, the line and the element or attribute:
 //!   `free` and `ball` joints and `<freejoint>` (trident's base is fixed), a
+//!   mocap body anywhere but on the world (one there is fixed, noted), a
 //!   joint `ref` other than 0, `<composite>`, `<flexcomp>`, `<replicate>`,
 //!   `<attach>`, unknown elements in a body, a class that does not exist,
 //!   malformed numbers, zero axes, a range with lower ≥ upper, an inertia
@@ -300,8 +301,15 @@ impl<'a> Walk<'a> {
         let id = self.bodies.len();
         self.bodies[holder].leaf = false;
         let name = node.attribute("name").map_or_else(|| format!("body{id}"), str::to_string);
+        // A mocap body (a target a controller moves, as mink's examples
+        // have) is a fixed body where it is written.
         if node.attribute("mocap").is_some_and(|m| m == "true") {
-            return Err(doc.error(node, format!("{} mocap=\"true\": mocap bodies are not supported", node.label())));
+            if parent.is_some() || holder != 0 || node.all("joint").next().is_some() {
+                let message =
+                    format!("{} mocap=\"true\": a mocap body hangs from the world and has no joint", node.label());
+                return Err(doc.error(node, message));
+            }
+            self.note(node, format!("{}: a mocap body, fixed where it is written", node.label()));
         }
         let pose = *parent_pose * local_pose(doc, node, "main")?;
         let mut carrier = parent;
