@@ -443,6 +443,15 @@ fn errors_in_included_files_and_default_classes_are_placed_where_they_are_writte
 }
 
 #[test]
+fn gravity_is_the_option_s_mujoco_s_default_or_none_when_disabled() {
+    let body = "<worldbody><body><joint/></body></worldbody>";
+    let gravity = |option: &str| imported(&format!("<mujoco>{option}{body}</mujoco>")).model.gravity();
+    assert_eq!(gravity(""), Vector3::new(0.0, 0.0, -9.81));
+    assert_eq!(gravity("<option gravity=\"1 2 3\"/>"), Vector3::new(1.0, 2.0, 3.0));
+    assert_eq!(gravity("<option><flag gravity=\"disable\"/></option>"), Vector3::zeros());
+}
+
+#[test]
 fn a_mocap_body_is_fixed_where_it_is_written() {
     let xml = "<mujoco>\n<worldbody>\n<body name=\"arm\"><joint/><geom size=\"0.1\"/></body>\n\
                <body name=\"target\" mocap=\"true\" pos=\"1 2 3\"><site name=\"goal\"/></body>\n</worldbody>\n</mujoco>";

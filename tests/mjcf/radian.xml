@@ -14,6 +14,7 @@
         <geom type="box" size="0.05 0.1 0.15" euler="1 0.5 -0.3"/>
         <geom type="box" fromto="0 0 0 0.1 0.2 0.05" size="0.02"/>
         <site name="b_tip" pos="0 0 0.3" euler="0.1 0.2 0.3"/>
+        <site name="b_axis" type="capsule" fromto="0.1 0 0 0.1 0.2 0.3" size="0.01"/>
       </body>
     </body>
   </worldbody>

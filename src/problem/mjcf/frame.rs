@@ -55,6 +55,19 @@ pub(super) fn local_pose(doc: &Document, node: &Node, class: &str) -> Result<Se3
     Ok(Se3::new(rotation(doc, node, class)?, pos))
 }
 
+/// The pose a `fromto` gives a geom or site, and half the distance between
+/// its two points; `None` without one. MuJoCo's z points from the second
+/// point back to the first.
+pub(super) fn fromto(doc: &Document, node: &Node, class: &str) -> Result<Option<(Se3, f64)>, MjcfError> {
+    let Some(f) = numbers(doc, node, class, "fromto", 6)? else { return Ok(None) };
+    let (a, b) = (Vector3::new(f[0], f[1], f[2]), Vector3::new(f[3], f[4], f[5]));
+    let d = b - a;
+    if d.norm() < 1e-12 {
+        return Err(doc.error(node, format!("{} fromto: the two points coincide", node.label())));
+    }
+    Ok(Some((Se3::new(z_to(&-d.normalize()), (a + b) / 2.0), d.norm() / 2.0)))
+}
+
 /// The element's orientation: the one attribute of [`ORIENTATIONS`] it gives (its own, else its class's).
 pub(super) fn rotation(doc: &Document, node: &Node, class: &str) -> Result<Matrix3<f64>, MjcfError> {
     let own: Vec<&str> = ORIENTATIONS.iter().copied().filter(|k| node.attribute(k).is_some()).collect();

@@ -23,7 +23,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 
 use super::document::{Document, Node};
-use super::frame::{local_pose, number, numbers, z_to};
+use super::frame::{fromto, local_pose, number, numbers};
 use super::MjcfError;
 use crate::geometry::Shape;
 use crate::math::Se3;
@@ -96,23 +96,15 @@ impl Geom {
             }
             size[..values.len()].copy_from_slice(&values);
         }
-        let fromto = numbers(doc, node, class, "fromto", 6)?;
-        let local = match (&fromto, kind) {
-            (Some(f), Kind::Capsule | Kind::Cylinder | Kind::Box | Kind::Ellipsoid) => {
-                let (a, b) = (Vector3::new(f[0], f[1], f[2]), Vector3::new(f[3], f[4], f[5]));
-                let d = b - a;
-                if d.norm() < 1e-12 {
-                    let message = format!("{} fromto: the two points coincide", node.label());
-                    return Err(doc.error(node, message));
-                }
+        let local = match (fromto(doc, node, class)?, kind) {
+            (Some((pose, half)), Kind::Capsule | Kind::Cylinder | Kind::Box | Kind::Ellipsoid) => {
                 // A box or ellipsoid along `fromto` is as wide as it is deep: size[0].
                 if matches!(kind, Kind::Capsule | Kind::Cylinder) {
-                    size[1] = d.norm() / 2.0;
+                    size[1] = half;
                 } else {
-                    size = [size[0], size[0], d.norm() / 2.0];
+                    size = [size[0], size[0], half];
                 }
-                // MuJoCo's z points from `to` back to `from`.
-                Se3::new(z_to(&-d.normalize()), (a + b) / 2.0)
+                pose
             }
             (Some(_), _) => {
                 let message =

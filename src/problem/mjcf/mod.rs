@@ -409,7 +409,12 @@ impl<'a> Walk<'a> {
                 ("site", Pass::Own) => {
                     let id = self.sites.len();
                     let name = c.attribute("name").map_or_else(|| format!("site{id}"), str::to_string);
-                    let pose0 = *pose * local_pose(doc, c, doc.class_of(c, class)?)?;
+                    let site_class = doc.class_of(c, class)?;
+                    let local = match frame::fromto(doc, c, site_class)? {
+                        Some((at, _)) => at,
+                        None => local_pose(doc, c, site_class)?,
+                    };
+                    let pose0 = *pose * local;
                     self.sites.push(name.clone());
                     self.frames.push(FrameDef { name, joint: carrier.map(|j| self.joints[j].name.clone()), pose0 });
                     self.frame_at.push((c.file, c.line));
@@ -546,10 +551,17 @@ impl<'a> Walk<'a> {
             Some(g) => g,
             None => {
                 let mut g = Vector3::new(0.0, 0.0, -9.81);
+                let mut on = true;
                 for o in doc.root.all("option") {
                     g = vector(doc, o, "main", "gravity", g)?;
+                    // <flag gravity="disable"> turns it off.
+                    on &= !o.all("flag").any(|f| f.attribute("gravity") == Some("disable"));
                 }
-                g
+                if on {
+                    g
+                } else {
+                    Vector3::zeros()
+                }
             }
         };
         let name = doc.root.attribute("model").unwrap_or("MuJoCo Model").to_string();
@@ -733,7 +745,7 @@ fn inertial(doc: &Document, node: &Node, body: &Se3) -> Result<Inertia, MjcfErro
     let tensor = match (numbers(doc, node, "main", "diaginertia", 3)?, numbers(doc, node, "main", "fullinertia", 6)?) {
         (Some(d), None) => Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2])),
         (None, Some(f)) => {
-            if local.rotation != Matrix3::identity() {
+            if ["quat", "axisangle", "euler", "xyaxes", "zaxis"].iter().any(|k| node.attribute(k).is_some()) {
                 return Err(doc.error(node, format!("{label}: give `fullinertia` or an orientation, not both")));
             }
             Matrix3::new(f[0], f[3], f[4], f[3], f[1], f[5], f[4], f[5], f[2])
