@@ -202,6 +202,10 @@ struct CollisionGeom {
     label: String,
 }
 
+/// A geom of the body being read, for its inertia: the geom, the pose of
+/// what holds it (the body or a `<frame>` in it), and its file, line and label.
+type BodyGeom = (Geom, Se3, (usize, usize, String));
+
 /// The import's state while it walks the bodies.
 struct Walk<'a> {
     doc: &'a Document,
@@ -384,7 +388,7 @@ impl<'a> Walk<'a> {
         class: &str,
         body: usize,
         pass: Pass,
-        geoms: &mut Vec<(Geom, Se3, (usize, usize, String))>,
+        geoms: &mut Vec<BodyGeom>,
     ) -> Result<(), MjcfError> {
         let doc = self.doc;
         for c in &node.children {
@@ -393,16 +397,8 @@ impl<'a> Walk<'a> {
                     let geom = Geom::read(doc, c, doc.class_of(c, class)?)?;
                     if geom.collides() {
                         let (file, line, label) = (c.file, c.line, c.label());
-                        let g = geom.clone();
-                        self.geoms.push(CollisionGeom {
-                            body,
-                            joint: carrier,
-                            geom: g,
-                            holder: *pose,
-                            file,
-                            line,
-                            label,
-                        });
+                        let (joint, holder) = (carrier, *pose);
+                        self.geoms.push(CollisionGeom { body, joint, geom: geom.clone(), holder, file, line, label });
                     }
                     geoms.push((geom, *pose, (c.file, c.line, c.label())));
                 }
