@@ -14,9 +14,10 @@ the world origin): v_s = v_p − ω × p.
 
 The fixtures: the hand-written ones in tests/mjcf/ (default classes, an
 include, degrees, every orientation, inertias from geoms), the bundled
-problems/arm7.xml, and the MJCF that
-MuJoCo writes (`mj_saveLastXML`) when it compiles the seed robot's URDF and
-the two-arm fixture's, written to a temporary folder.
+problems/arm7.xml, and the MJCFs MuJoCo writes (`mj_saveLastXML`) when it
+compiles the seed robot's URDF and the two-arm fixture's, written to a
+temporary folder. Joint armature is 0 in all of them: MuJoCo adds it to the
+mass matrix, trident does not model it.
 
 `.ci/run` runs it after pinocchio's. By hand, from the repository root:
 
