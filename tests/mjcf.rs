@@ -469,6 +469,68 @@ fn a_body_and_a_site_of_one_name_are_refused_at_the_second() {
     assert_located("mjcf-dup", &[("m.xml", &xml)], "m.xml", 6, &["`b` names two bodies or sites"]);
 }
 
+#[test]
+fn mutated_fixtures_import_or_are_refused_in_one_located_line() {
+    // Each line of arm.xml removed, doubled, or each attribute value made
+    // wrong, and the text cut at 60 places: never a panic, and every
+    // refusal one line naming a file and a line.
+    let text = std::fs::read_to_string(fixture("arm.xml")).unwrap();
+    let defaults = std::fs::read_to_string(fixture("arm_defaults.xml")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut variants: Vec<String> = Vec::new();
+    for k in 0..lines.len() {
+        let mut removed = lines.clone();
+        removed.remove(k);
+        variants.push(removed.join("\n"));
+        let mut doubled = lines.clone();
+        doubled.insert(k, lines[k]);
+        variants.push(doubled.join("\n"));
+        for bad in ["", "x", "1 2", "nan", "-1 -1 -1 -1", "0 0 0 0 0 0", "1e400"] {
+            let mut changed = lines.clone();
+            let replaced = regex_free_values(lines[k], bad);
+            changed[k] = &replaced;
+            variants.push(changed.join("\n"));
+        }
+    }
+    for cut in (0..text.len()).step_by(text.len() / 60) {
+        let cut = (0..=cut).rev().find(|&i| text.is_char_boundary(i)).expect("0 is a boundary");
+        variants.push(text[..cut].to_string());
+    }
+    let (mut refused, mut imported) = (0, 0);
+    for v in &variants {
+        match import("mjcf-mutant", &[("arm.xml", v), ("arm_defaults.xml", &defaults)]) {
+            Ok(_) => imported += 1,
+            Err(e) => {
+                let message = e.to_string();
+                assert!(!message.contains('\n'), "{message:?}");
+                let MjcfError::Invalid { file, line, .. } = &e else { panic!("not located: {message}") };
+                assert!(file.ends_with("arm.xml") || file.ends_with("arm_defaults.xml"), "{message}");
+                assert!(*line >= 1, "{message}");
+                refused += 1;
+            }
+        }
+    }
+    assert!(refused > 100 && imported > 10, "{refused} refused, {imported} imported");
+}
+
+/// `line` with every attribute value replaced by `bad`.
+fn regex_free_values(line: &str, bad: &str) -> String {
+    let mut out = String::new();
+    let mut inside = false;
+    for c in line.chars() {
+        if c == '"' {
+            if inside {
+                out.push_str(bad);
+            }
+            inside = !inside;
+            out.push(c);
+        } else if !inside {
+            out.push(c);
+        }
+    }
+    out
+}
+
 // --- problem files and the command line ------------------------------------------------------------------------
 
 #[test]
