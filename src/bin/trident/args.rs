@@ -14,7 +14,7 @@ use trident::InputLimits;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
-    /// The largest problem file, include or URDF read, in MiB.
+    /// The largest problem file, include, URDF or MJCF read, in MiB.
     #[arg(long, global = true, default_value_t = InputLimits::default().file_bytes / trident::problem::input::MIB,
           value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
     pub max_file_mib: u64,
@@ -39,8 +39,9 @@ pub enum Command {
         /// Joint positions, comma-separated, in joint order.
         #[arg(long, allow_hyphen_values = true)]
         q: String,
-        /// A frame (for a URDF, any link) to print; repeatable. Default: every
-        /// frame of a problem file, the leaf links of a URDF.
+        /// A frame (for a URDF, any link; for an MJCF, any body or site) to
+        /// print; repeatable. Default: every frame of a problem file, the leaf
+        /// links of a URDF, the sites (else the leaf bodies) of an MJCF.
         #[arg(long = "frame")]
         frames: Vec<String>,
         /// A URDF's moving joints in q order, comma-separated (default: depth first).
@@ -49,8 +50,8 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// The collision bodies placed at q (link shapes, a URDF's collision
-    /// primitives, obstacles), the watched pairs and their distances, and
+    /// The collision bodies placed at q (link shapes, a URDF's or MJCF's
+    /// collision primitives, obstacles), the watched pairs and their distances, and
     /// what the import skipped (meshes).
     #[command(after_help = EXAMPLE_BODIES)]
     Bodies {
