@@ -25,10 +25,13 @@ pub use geometry::{Body, ClearanceSettings, World};
 pub use kinematics::{forward_kinematics, KinData, StackedJacobian};
 pub use math::{Se3, Twist};
 pub use model::{
-    FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
+    Coordinate, FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder,
+    ModelError, Screw,
 };
 #[cfg(feature = "problem")]
-pub use problem::urdf::{load_urdf, load_urdf_with, parse_urdf, parse_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
+pub use problem::urdf::{
+    load_urdf, load_urdf_with, parse_urdf, parse_urdf_with, MimicMode, UrdfError, UrdfOptions, UrdfRobot,
+};
 #[cfg(feature = "problem")]
 pub use problem::{
     load_problem, load_problem_with, load_urdf_problem, load_urdf_problem_with, parse_problem, parse_problem_with,

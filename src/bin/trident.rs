@@ -589,7 +589,8 @@ fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, Bad>
                        "upper": j.limits.upper, "velocity": j.limits.velocity})
             })
             .collect();
-        stdout.json(&json!({"joints": joints, "frames": m.frame_names()}));
+        let followers = followers_json(m);
+        stdout.json(&json!({"joints": joints, "followers": followers, "frames": m.frame_names()}));
     } else {
         say!(stdout, "{} — {} joints", m.name(), m.nq());
         for b in &p.branches {
@@ -611,6 +612,24 @@ fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, Bad>
         say!(stdout, "frames: {}", m.frame_names().join(", "));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The names of the variables, in q order: the Jacobian's columns and the
+/// mass matrix's rows.
+fn variables_json(m: &Model) -> Value {
+    json!(m.joints().iter().map(|j| j.name.as_str()).collect::<Vec<_>>())
+}
+
+/// The mimic followers, which have no coordinate: θ = multiplier · q[variable] + offset.
+fn followers_json(m: &Model) -> Value {
+    let followers: Vec<Value> = (m.nq()..m.tree_joints().len())
+        .map(|f| {
+            let c = m.coordinate(f);
+            json!({"name": m.joint(f).name, "variable": m.joint(c.variable).name,
+                   "multiplier": c.multiplier, "offset": c.offset})
+        })
+        .collect();
+    json!(followers)
 }
 
 fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bool) -> Result<ExitCode, Bad> {
@@ -635,7 +654,7 @@ fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bool) 
         }
     }
     if json {
-        stdout.json(&json!({ "frames": frames }));
+        stdout.json(&json!({ "frames": frames, "variables": variables_json(m), "followers": followers_json(m) }));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -1097,7 +1116,8 @@ fn dynamics(stdout: &mut Output, m: &Model, q: &[f64], qd: &[f64], json: bool) -
     }
     if json {
         let rows: Vec<Vec<f64>> = (0..n).map(|i| mass.row(i).iter().copied().collect()).collect();
-        stdout.json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity}));
+        stdout.json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity,
+                            "variables": variables_json(m), "followers": followers_json(m)}));
     } else {
         say!(stdout, "mass matrix (kg m^2, kg m, kg):");
         for i in 0..n {

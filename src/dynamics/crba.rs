@@ -30,14 +30,17 @@ pub fn mass_matrix_into(model: &Model, data: &mut DynData, q: &[f64], m: &mut DM
     composite_rigid_body(model, data, m);
 }
 
-/// CRBA on the links `place_links` left in `data`.
+/// CRBA on the links `place_links` left in `data`. Each entry M_θ[i, j] of
+/// the tree's joints goes to the reduced M_q[a, b] of their variables a, b
+/// times both multipliers (M_q = Sᵀ M_θ S); without followers a = i, b = j.
 pub(super) fn composite_rigid_body(model: &Model, data: &mut DynData, m: &mut DMatrix<f64>) {
-    let n = model.nq();
-    let joints = model.joints();
+    let joints = model.tree_joints();
+    let n = joints.len();
+    let order = model.tree_order();
     data.composite[..n].copy_from_slice(&data.inertia[..n]);
     // Children after parents: a reverse sweep completes each subtree before
     // it is added to its parent.
-    for j in (0..n).rev() {
+    for &j in order.iter().rev() {
         if let Some(p) = joints[j].parent {
             let child = data.composite[j];
             data.composite[p] += child;
@@ -45,12 +48,18 @@ pub(super) fn composite_rigid_body(model: &Model, data: &mut DynData, m: &mut DM
     }
     m.fill(0.0);
     for j in 0..n {
+        let cj = model.coordinate(j);
         let force = data.composite[j] * data.kin.joint_twist[j];
         let mut ancestor = Some(j);
         while let Some(i) = ancestor {
-            let mij = data.kin.joint_twist[i].dot(&force);
-            m[(i, j)] = mij;
-            m[(j, i)] = mij;
+            let ci = model.coordinate(i);
+            let mij = data.kin.joint_twist[i].dot(&force) * ci.multiplier * cj.multiplier;
+            let (a, b) = (ci.variable, cj.variable);
+            m[(a, b)] += mij;
+            // M_θ[j, i], the other half of the symmetric pair.
+            if i != j {
+                m[(b, a)] += mij;
+            }
             ancestor = joints[i].parent;
         }
     }

@@ -9,6 +9,12 @@
 //! dual to (v, ω) so that power is Fᵀ V. Working in one frame means no
 //! transform between parent and child: subtree quantities simply add.
 //!
+//! A model with mimic followers has the dynamics of its reduced coordinates:
+//! with θ = S q + offset (S holds the multipliers), M_q = Sᵀ M_θ S and
+//! h_q = Sᵀ h_θ, where the tree's algorithms run at θ̇ = S q̇, θ̈ = S q̈. Both
+//! sums are taken as the tree's entries are made, so no θ-sized matrix is
+//! stored.
+//!
 //! The algorithms run [`forward_kinematics`] on
 //! the [`KinData`] inside [`DynData`] themselves, so each call needs only q;
 //! [`mass_matrix_and_bias_into`] runs it once for both. Nothing here
@@ -76,7 +82,7 @@ pub struct DynData {
 impl DynData {
     /// A workspace sized for `model`.
     pub fn new(model: &Model) -> Self {
-        let n = model.nq();
+        let n = model.tree_joints().len();
         Self {
             kin: KinData::new(model),
             inertia: vec![Matrix6::zeros(); n],
@@ -129,7 +135,7 @@ pub fn mass_matrix_and_bias_into(
 /// is: what both algorithms start from.
 fn place_links(model: &Model, data: &mut DynData, q: &[f64]) {
     forward_kinematics(model, &mut data.kin, q);
-    for (j, joint) in model.joints().iter().enumerate() {
+    for (j, joint) in model.tree_joints().iter().enumerate() {
         data.inertia[j] = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
     }
 }

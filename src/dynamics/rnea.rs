@@ -65,7 +65,9 @@ pub fn gravity_into(model: &Model, data: &mut DynData, q: &[f64], out: &mut [f64
 
 /// RNEA on the links `place_links` left in `data`; `None` stands for a zero
 /// velocity or acceleration, so the bias and gravity terms need no
-/// zero-filled buffer.
+/// zero-filled buffer. A joint moves at θ̇ = multiplier · q̇[variable] (a
+/// follower with its variable) and its torque adds to its variable's times
+/// the multiplier (h_q = Sᵀ h_θ).
 pub(super) fn newton_euler(
     model: &Model,
     data: &mut DynData,
@@ -75,27 +77,32 @@ pub(super) fn newton_euler(
 ) {
     let g = model.gravity();
     let base_acceleration = Twist::new(-g.x, -g.y, -g.z, 0.0, 0.0, 0.0);
-    let joints = model.joints();
-    for (j, joint) in joints.iter().enumerate() {
+    let joints = model.tree_joints();
+    let order = model.tree_order();
+    for &j in order {
+        let joint = &joints[j];
+        let c = model.coordinate(j);
         let s = data.kin.joint_twist[j];
         let (v_parent, a_parent) = match joint.parent {
             None => (Twist::zeros(), base_acceleration),
             Some(p) => (data.velocity[p], data.acceleration[p]),
         };
-        let rate = qd.map_or(0.0, |qd| qd[j]);
+        let rate = qd.map_or(0.0, |qd| c.multiplier * qd[c.variable]);
         let v = v_parent + s * rate;
         let mut a = a_parent + bracket(&v, &(s * rate));
         if let Some(qdd) = qdd {
-            a += s * qdd[j];
+            a += s * (c.multiplier * qdd[c.variable]);
         }
         let inertia = data.inertia[j];
         data.velocity[j] = v;
         data.acceleration[j] = a;
         data.wrench[j] = inertia * a - ad_transpose(&v, &(inertia * v));
     }
-    for j in (0..joints.len()).rev() {
+    tau.fill(0.0);
+    for &j in order.iter().rev() {
         let f = data.wrench[j];
-        tau[j] = data.kin.joint_twist[j].dot(&f);
+        let c = model.coordinate(j);
+        tau[c.variable] += c.multiplier * data.kin.joint_twist[j].dot(&f);
         if let Some(p) = joints[j].parent {
             data.wrench[p] += f;
         }

@@ -295,6 +295,10 @@ impl Clearance {
             let (ja, jb) = (self.world.bodies[a].joint, self.world.bodies[b].joint);
             let prox = n.proximity;
             for j in 0..model.nq() {
+                self.gradient[(row, j)] = 0.0;
+            }
+            // Every joint of the tree; a mimic follower's adds to its variable's.
+            for j in 0..model.tree_joints().len() {
                 let tw = kin.joint_twist(j);
                 let (v, w) = (tw.fixed_rows::<3>(0), tw.fixed_rows::<3>(3));
                 let carries = |joint: Option<JointId>| joint.is_some_and(|l| model.is_ancestor(j, l));
@@ -305,7 +309,8 @@ impl Clearance {
                 if carries(ja) {
                     g -= prox.normal.dot(&(v + w.cross(&prox.point_a)));
                 }
-                self.gradient[(row, j)] = g;
+                let c = model.coordinate(j);
+                self.gradient[(row, c.variable)] += c.multiplier * g;
             }
         }
     }

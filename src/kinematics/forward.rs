@@ -20,8 +20,8 @@ impl KinData {
     /// A workspace sized for `model`, holding the zero configuration.
     pub fn new(model: &Model) -> Self {
         Self {
-            joint_prefix: vec![Se3::identity(); model.nq()],
-            joint_twist: model.joints().iter().map(|j| j.twist).collect(),
+            joint_prefix: vec![Se3::identity(); model.tree_joints().len()],
+            joint_twist: model.tree_joints().iter().map(|j| j.twist).collect(),
             frame_pose: model.frames().iter().map(|f| f.pose0).collect(),
         }
     }
@@ -31,7 +31,9 @@ impl KinData {
         &self.frame_pose[frame]
     }
 
-    /// The current spatial twist of joint `j` (its spatial Jacobian column).
+    /// The current spatial twist of joint `j`: its spatial Jacobian column,
+    /// or, for a mimic follower, its part of its variable's column (times
+    /// the multiplier).
     pub fn joint_twist(&self, j: JointId) -> &Twist {
         &self.joint_twist[j]
     }
@@ -49,7 +51,8 @@ impl KinData {
 }
 
 /// Computes every joint's prefix product and spatial twist and every frame's
-/// pose at configuration `q`.
+/// pose at configuration `q`; a mimic follower at the angle its coordinate
+/// gives.
 ///
 /// # Panics
 /// If `q.len() != model.nq()` (a programmer error). Any finite `q` is valid;
@@ -57,8 +60,10 @@ impl KinData {
 #[track_caller]
 pub fn forward_kinematics(model: &Model, data: &mut KinData, q: &[f64]) {
     assert_eq!(q.len(), model.nq(), "q has {} entries, the model {} joints", q.len(), model.nq());
-    for (j, joint) in model.joints().iter().enumerate() {
-        let e = Se3::exp_joint(&joint.twist, q[j]);
+    let joints = model.tree_joints();
+    for &j in model.tree_order() {
+        let joint = &joints[j];
+        let e = Se3::exp_joint(&joint.twist, model.coordinate(j).angle(q));
         match joint.parent {
             None => {
                 data.joint_twist[j] = joint.twist;

@@ -7,13 +7,16 @@ use super::KinData;
 use crate::model::{FrameId, Model};
 
 /// Writes the spatial Jacobian of `frame` into `out` (6 × nq): column j is
-/// the current twist of joint j when j supports the frame, zero otherwise.
+/// the current twist of joint j when j supports the frame, zero otherwise;
+/// plus multiplier × twist of each mimic follower of j on the frame's path.
 #[track_caller]
 pub fn spatial_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &mut Matrix6xX<f64>) {
     assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
     out.fill(0.0);
-    for &j in model.supports(frame) {
-        out.set_column(j, &data.joint_twist[j]);
+    for &j in model.path(frame) {
+        let c = model.coordinate(j);
+        let mut col = out.column_mut(c.variable);
+        col += data.joint_twist[j] * c.multiplier;
     }
 }
 
@@ -23,8 +26,10 @@ pub fn body_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &m
     assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
     out.fill(0.0);
     let ginv = data.frame_pose[frame].inverse();
-    for &j in model.supports(frame) {
-        out.set_column(j, &ginv.act_twist(&data.joint_twist[j]));
+    for &j in model.path(frame) {
+        let c = model.coordinate(j);
+        let mut col = out.column_mut(c.variable);
+        col += ginv.act_twist(&data.joint_twist[j]) * c.multiplier;
     }
 }
 
@@ -35,9 +40,10 @@ pub fn point_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &
     assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
     out.fill(0.0);
     let p = data.frame_pose[frame].translation;
-    for &j in model.supports(frame) {
+    for &j in model.path(frame) {
         let t = &data.joint_twist[j];
-        let col = t.fixed_rows::<3>(0) + t.fixed_rows::<3>(3).cross(&p);
-        out.set_column(j, &col);
+        let c = model.coordinate(j);
+        let mut col = out.column_mut(c.variable);
+        col += (t.fixed_rows::<3>(0) + t.fixed_rows::<3>(3).cross(&p)) * c.multiplier;
     }
 }

@@ -38,21 +38,37 @@ pub fn manipulability_gradient_into(model: &Model, data: &KinData, frame: FrameI
     }
     let Some(chol) = a.cholesky() else { return 0.0 };
     let w = det.sqrt();
-    let path = model.supports(frame);
+    // With mimic followers column a is Σ m_i J_i over the path's joints i
+    // of variable a, and ∂J_i/∂q_b = Σ m_k [J_k, J_i] over those k of b.
+    let path = model.path(frame);
     for (pi, &i) in path.iter().enumerate() {
+        let ci = model.coordinate(i);
         let ji = &data.joint_twist[i];
-        let bi: Twist = chol.solve(ji);
+        let bi: Twist = chol.solve(&column(model, data, frame, ci.variable));
         for &k in &path[..pi] {
-            grad[k] += w * bi.dot(&bracket(&data.joint_twist[k], ji));
+            let ck = model.coordinate(k);
+            grad[ck.variable] += w * ci.multiplier * ck.multiplier * bi.dot(&bracket(&data.joint_twist[k], ji));
         }
     }
     w
 }
 
+/// Column `variable` of the frame's spatial Jacobian.
+fn column(model: &Model, data: &KinData, frame: FrameId, variable: usize) -> Twist {
+    let mut col = Twist::zeros();
+    for &j in model.path(frame) {
+        let c = model.coordinate(j);
+        if c.variable == variable {
+            col += data.joint_twist[j] * c.multiplier;
+        }
+    }
+    col
+}
+
 fn gram(model: &Model, data: &KinData, frame: FrameId) -> Matrix6<f64> {
     let mut a = Matrix6::zeros();
     for &j in model.supports(frame) {
-        let t = &data.joint_twist[j];
+        let t = column(model, data, frame, j);
         a += t * t.transpose();
     }
     a

@@ -8,15 +8,17 @@
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
 use super::KinData;
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 
 /// The 6k × nq stacked spatial Jacobian of k frames, rows (v, ω) per frame,
 /// in its fixed sparse pattern.
 #[derive(Clone, Debug)]
 pub struct StackedJacobian {
     frames: Vec<FrameId>,
-    /// Per column: which frame blocks it enters, in ascending order.
-    blocks: Vec<Vec<usize>>,
+    /// Per column and block it enters (frame blocks ascending): the joints of the
+    /// frame's path that move with the column's variable, with their
+    /// multipliers (one joint, multiplier 1, without mimic followers).
+    terms: Vec<Vec<(JointId, f64)>>,
     matrix: SparseColMat<usize, f64>,
 }
 
@@ -37,7 +39,18 @@ impl StackedJacobian {
         }
         let nnz = row_idx.len();
         let symbolic = SymbolicSparseColMat::new_checked(6 * frames.len(), n, col_ptr, None, row_idx);
-        Self { frames: frames.to_vec(), blocks, matrix: SparseColMat::new(symbolic, vec![0.0; nnz]) }
+        let terms = blocks
+            .iter()
+            .enumerate()
+            .flat_map(|(j, b)| {
+                b.iter().map(move |&k| {
+                    let path = model.path(frames[k]).iter();
+                    let on = path.filter(|&&t| model.coordinate(t).variable == j);
+                    on.map(|&t| (t, model.coordinate(t).multiplier)).collect()
+                })
+            })
+            .collect();
+        Self { frames: frames.to_vec(), terms, matrix: SparseColMat::new(symbolic, vec![0.0; nnz]) }
     }
 
     /// The frames, in block order.
@@ -49,12 +62,12 @@ impl StackedJacobian {
     /// kinematics. No allocation.
     pub fn update(&mut self, data: &KinData) {
         let values = self.matrix.val_mut();
-        let mut at = 0;
-        for (j, b) in self.blocks.iter().enumerate() {
-            let twist = &data.joint_twist[j];
-            for _ in b {
-                values[at..at + 6].copy_from_slice(twist.as_slice());
-                at += 6;
+        for (block, terms) in values.chunks_exact_mut(6).zip(&self.terms) {
+            block.fill(0.0);
+            for &(t, multiplier) in terms {
+                for (v, x) in block.iter_mut().zip(data.joint_twist[t].iter()) {
+                    *v += multiplier * x;
+                }
             }
         }
     }

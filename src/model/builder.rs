@@ -3,7 +3,7 @@
 use nalgebra::{SymmetricEigen, Vector3};
 use thiserror::Error;
 
-use super::{Frame, Inertia, Joint, JointKind, Limits, Model};
+use super::{Coordinate, Frame, Inertia, Joint, JointKind, Limits, Model};
 use crate::math::{so3, Se3, Twist};
 
 /// Tolerance on |ω| = 1, |v| = 1 and ω·v = 0 for joint twists.
@@ -52,6 +52,22 @@ pub struct FrameDef {
     pub joint: Option<String>,
     /// Pose at the zero configuration, in the space frame.
     pub pose0: Se3,
+}
+
+/// A mimic coupling as given to the builder: joint `joint` follows `leader`,
+/// θ = multiplier · θ_leader + offset (URDF `<mimic>`). The follower loses
+/// its coordinate; a follower of a follower follows the first leader through
+/// the composed map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MimicDef {
+    /// The following joint's name.
+    pub joint: String,
+    /// The name of the joint it follows.
+    pub leader: String,
+    /// dθ/dθ_leader; 0 holds the follower at `offset`.
+    pub multiplier: f64,
+    /// θ at θ_leader = 0 (rad or m).
+    pub offset: f64,
 }
 
 /// Why a model was refused. Each error names the joint or frame and the
@@ -211,6 +227,17 @@ pub enum ModelError {
         /// The gravity given, in the space frame (m/s²).
         gravity: [f64; 3],
     },
+    /// A mimic coupling does not fit: an unknown leader, a cycle of
+    /// mimics, a joint that mimics twice, a non-finite multiplier or offset,
+    /// or limits that leave the leader no position; or an operation the
+    /// coupled model does not offer (re-rooting).
+    #[error("joint `{joint}`: {reason}")]
+    Mimic {
+        /// The following joint at fault.
+        joint: String,
+        /// What is wrong, in words.
+        reason: String,
+    },
     /// The builder was given no joints.
     #[error("the model has no joints")]
     Empty,
@@ -232,7 +259,8 @@ impl ModelError {
             | LimitOrder { joint, .. }
             | NoPosition { joint, .. }
             | NonPositive { joint, .. }
-            | BadInertia { joint, .. } => Some(joint),
+            | BadInertia { joint, .. }
+            | Mimic { joint, .. } => Some(joint),
             DuplicateFrame { .. }
             | UnknownFrameJoint { .. }
             | BadRotation { .. }
@@ -276,6 +304,7 @@ impl ModelError {
                 }
             }
             BadInertia { .. } => "inertia",
+            Mimic { .. } => "mimic",
             BadRotation { .. } => "rotation",
             BadPosition { .. } => "position",
             NonFiniteGravity { .. } => "gravity",
@@ -319,6 +348,7 @@ pub struct ModelBuilder {
     gravity: Vector3<f64>,
     joints: Vec<JointDef>,
     frames: Vec<FrameDef>,
+    mimics: Vec<MimicDef>,
 }
 
 impl ModelBuilder {
@@ -336,6 +366,13 @@ impl ModelBuilder {
     /// Adds a joint; its parent, if any, must already have been added.
     pub fn joint(mut self, joint: JointDef) -> Self {
         self.joints.push(joint);
+        self
+    }
+
+    /// Couples joint `mimic.joint` to its leader; both are checked only in
+    /// [`build`](Self::build).
+    pub fn mimic(mut self, mimic: MimicDef) -> Self {
+        self.mimics.push(mimic);
         self
     }
 
@@ -404,9 +441,126 @@ impl ModelBuilder {
             frames.push(Frame { name: def.name.clone(), joint, pose0: def.pose0 });
         }
 
-        let supports = super::supports_of(&joints, &frames);
-        Ok(Model { name: self.name, joints, frames, supports, gravity: self.gravity })
+        let coupled = couple(joints, &self.mimics)?;
+        let (joints, nv, coordinates, new_of_old) = coupled;
+        for f in &mut frames {
+            f.joint = f.joint.map(|j| new_of_old[j]);
+        }
+        Ok(Model::assemble(self.name, joints, nv, coordinates, frames, self.gravity))
     }
+}
+
+/// The joints (in builder order) laid out as a coupled model: the variables
+/// first, each with the limits its followers impose intersected into its
+/// own, then the followers; with each joint's coordinate and, per builder
+/// index, the new index.
+#[allow(clippy::type_complexity)]
+fn couple(
+    mut joints: Vec<Joint>,
+    mimics: &[MimicDef],
+) -> Result<(Vec<Joint>, usize, Vec<Coordinate>, Vec<usize>), ModelError> {
+    let n = joints.len();
+    // Per joint (builder index): the leader it directly follows.
+    let mut follows: Vec<Option<(usize, f64, f64)>> = vec![None; n];
+    let known = || joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ");
+    for m in mimics {
+        let fail = |reason: String| ModelError::Mimic { joint: m.joint.clone(), reason };
+        let Some(f) = joints.iter().position(|j| j.name == m.joint) else {
+            return Err(fail(format!("is not a joint of the model, so it cannot mimic; joints are {}", known())));
+        };
+        let Some(l) = joints.iter().position(|j| j.name == m.leader) else {
+            return Err(fail(format!("mimics unknown joint `{}`; joints are {}", m.leader, known())));
+        };
+        for (field, value) in [("multiplier", m.multiplier), ("offset", m.offset)] {
+            if !value.is_finite() {
+                return Err(fail(format!("the mimic {field} must be finite, got {value}")));
+            }
+        }
+        if follows[f].is_some() {
+            return Err(fail("mimics twice".into()));
+        }
+        follows[f] = Some((l, m.multiplier, m.offset));
+    }
+    // Each follower's map to the variable at the end of its chain, composed:
+    // θ = m₁(m₂ θ₂ + o₂) + o₁.
+    let mut root: Vec<(usize, f64, f64)> = (0..n).map(|j| (j, 1.0, 0.0)).collect();
+    for j in 0..n {
+        let (mut at, mut multiplier, mut offset) = (j, 1.0, 0.0);
+        let mut steps = 0;
+        while let Some((l, m, o)) = follows[at] {
+            offset += multiplier * o;
+            multiplier *= m;
+            at = l;
+            steps += 1;
+            if steps > n {
+                let name = joints[j].name.clone();
+                return Err(ModelError::Mimic {
+                    joint: name,
+                    reason: "mimics itself through a cycle of mimics".into(),
+                });
+            }
+        }
+        root[j] = (at, multiplier, offset);
+    }
+    // A follower's limits bound its variable: θ_lo ≤ m q + o ≤ θ_hi.
+    for j in (0..n).filter(|&j| follows[j].is_some()) {
+        let (v, m, o) = root[j];
+        let own = joints[j].limits;
+        let fail = |reason: String| ModelError::Mimic { joint: joints[j].name.clone(), reason };
+        let mut bound = joints[v].limits;
+        if m == 0.0 {
+            if !(own.lower <= o && o <= own.upper) {
+                return Err(fail(format!(
+                    "multiplier 0 holds it at offset {o}, outside its limits [{}, {}]",
+                    own.lower, own.upper
+                )));
+            }
+        } else {
+            let (a, b) = ((own.lower - o) / m, (own.upper - o) / m);
+            let (lo, hi) = if m > 0.0 { (a, b) } else { (b, a) };
+            bound.lower = bound.lower.max(lo);
+            bound.upper = bound.upper.min(hi);
+            bound.velocity = bound.velocity.min(own.velocity / m.abs());
+            bound.acceleration = match (bound.acceleration, own.acceleration) {
+                (Some(x), Some(y)) => Some(x.min(y / m.abs())),
+                (x, None) => x,
+                (None, Some(y)) => Some(y / m.abs()),
+            };
+            if !(bound.lower <= bound.upper) {
+                return Err(fail(format!(
+                    "its limits [{}, {}] through multiplier {m} and offset {o} leave `{}` no position within \
+                     [{}, {}]",
+                    own.lower, own.upper, joints[v].name, joints[v].limits.lower, joints[v].limits.upper
+                )));
+            }
+        }
+        joints[v].limits = bound;
+    }
+    // Variables first, then followers, each in builder order.
+    let mut old_of_new: Vec<usize> = (0..n).filter(|&j| follows[j].is_none()).collect();
+    let nv = old_of_new.len();
+    old_of_new.extend((0..n).filter(|&j| follows[j].is_some()));
+    let mut new_of_old = vec![0; n];
+    for (k, &o) in old_of_new.iter().enumerate() {
+        new_of_old[o] = k;
+    }
+    let coordinates = old_of_new
+        .iter()
+        .map(|&o| {
+            let (v, multiplier, offset) = root[o];
+            Coordinate { variable: new_of_old[v], multiplier, offset }
+        })
+        .collect();
+    let mut slots: Vec<Option<Joint>> = joints.into_iter().map(Some).collect();
+    let laid_out = old_of_new
+        .iter()
+        .map(|&o| {
+            let mut joint = slots[o].take().expect("each joint is laid out once");
+            joint.parent = joint.parent.map(|p| new_of_old[p]);
+            joint
+        })
+        .collect();
+    Ok((laid_out, nv, coordinates, new_of_old))
 }
 
 fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {

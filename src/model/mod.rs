@@ -1,23 +1,31 @@
 //! The robot model: an immutable tree of 1-DoF joints and the frames attached
 //! to it, built once through [`ModelBuilder`] and shared by every algorithm.
 //!
-//! Joints are stored parent before child (`parent[i] < i`), so one forward
-//! loop visits the whole tree. Every joint is a twist in the space frame at
-//! the zero configuration, so forward kinematics is the product of
-//! exponentials along the path from the base.
+//! Every joint is a twist in the space frame at the zero configuration, so
+//! forward kinematics is the product of exponentials along the path from the
+//! base.
+//!
+//! A joint is either a *variable*, one coordinate of q, or a *mimic follower*
+//! whose angle is θ = multiplier · q[leader] + offset (URDF `<mimic>`): it has
+//! no coordinate of its own, as in pinocchio's `mimic=True` models. The nq
+//! variables come first (`JointId` 0..nq is the coordinate in q), the
+//! followers after them; [`Model::tree_order`] visits every joint parent
+//! before child. Without followers the joints are stored parent before child
+//! (`parent[i] < i`) and the tree order is 0..nq.
 
 mod builder;
 pub mod reroot;
 pub mod synthetic;
 
-pub use builder::{FrameDef, JointDef, ModelBuilder, ModelError, Screw};
+pub use builder::{FrameDef, JointDef, MimicDef, ModelBuilder, ModelError, Screw};
 pub use reroot::{reroot, reroot_with_base, Rerooted};
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::math::{Se3, Twist};
 
-/// Index of a joint in the model, equal to its coordinate in q.
+/// Index of a joint in the model: for a variable (below [`Model::nq`]) its
+/// coordinate in q; the mimic followers come after the variables.
 pub type JointId = usize;
 /// Index of a frame in the model.
 pub type FrameId = usize;
@@ -93,6 +101,31 @@ pub struct Joint {
     pub inertia: Inertia,
 }
 
+/// How a joint's angle follows q: θ = multiplier · q[variable] + offset.
+/// A variable follows itself (multiplier 1, offset 0); a mimic follower its
+/// leader, through a chain of mimics composed into one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coordinate {
+    /// The variable the joint moves with: its index in q.
+    pub variable: JointId,
+    /// dθ/dq[variable].
+    pub multiplier: f64,
+    /// θ at q[variable] = 0 (rad or m).
+    pub offset: f64,
+}
+
+impl Coordinate {
+    /// A variable's own coordinate.
+    pub fn own(variable: JointId) -> Self {
+        Self { variable, multiplier: 1.0, offset: 0.0 }
+    }
+
+    /// The joint's angle (rad) or length (m) at `q`.
+    pub fn angle(&self, q: &[f64]) -> f64 {
+        self.multiplier * q[self.variable] + self.offset
+    }
+}
+
 /// A validated frame of a [`Model`], rigidly attached to one link.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
@@ -110,30 +143,72 @@ pub struct Frame {
 #[derive(Clone, Debug)]
 pub struct Model {
     pub(crate) name: String,
+    /// The variables (0..nq), then the mimic followers.
     pub(crate) joints: Vec<Joint>,
+    /// Number of variables: the length of q.
+    pub(crate) nv: usize,
+    /// Per joint: how its angle follows q.
+    pub(crate) coordinates: Vec<Coordinate>,
+    /// Every joint, parent before child.
+    pub(crate) order: Vec<JointId>,
     pub(crate) frames: Vec<Frame>,
-    /// Per frame: the joints from the base to the frame, ascending.
+    /// Per frame: the variables that move it, ascending.
     pub(crate) supports: Vec<Vec<JointId>>,
+    /// Per frame: the joints from the base to the frame, base first.
+    pub(crate) paths: Vec<Vec<JointId>>,
     /// Gravity acceleration in the space frame (m/s²); zero in orbit.
     pub(crate) gravity: Vector3<f64>,
 }
 
-/// Per frame: the joints from the base to the frame, ascending (parents come
-/// before children, so walking up and reversing sorts them).
-pub(crate) fn supports_of(joints: &[Joint], frames: &[Frame]) -> Vec<Vec<JointId>> {
-    frames
-        .iter()
-        .map(|f| {
-            let mut path = Vec::new();
-            let mut j = f.joint;
-            while let Some(i) = j {
-                path.push(i);
-                j = joints[i].parent;
-            }
-            path.reverse();
-            path
-        })
-        .collect()
+impl Model {
+    /// A model of validated parts: `joints` the variables (`nv` of them), then
+    /// the followers, with each joint's coordinate; joints and frames refer
+    /// to joints by index in `joints`.
+    pub(crate) fn assemble(
+        name: String,
+        joints: Vec<Joint>,
+        nv: usize,
+        coordinates: Vec<Coordinate>,
+        frames: Vec<Frame>,
+        gravity: Vector3<f64>,
+    ) -> Self {
+        // Parents before children: depth first from the base joints, each
+        // joint's children in index order.
+        let n = joints.len();
+        let mut order = Vec::with_capacity(n);
+        let mut stack: Vec<JointId> = (0..n).rev().filter(|&j| joints[j].parent.is_none()).collect();
+        while let Some(j) = stack.pop() {
+            order.push(j);
+            stack.extend((0..n).rev().filter(|&c| joints[c].parent == Some(j)));
+        }
+        if nv == n {
+            // No followers: keep the stored order, already parents first.
+            order = (0..n).collect();
+        }
+        let paths: Vec<Vec<JointId>> = frames
+            .iter()
+            .map(|f| {
+                let mut path = Vec::new();
+                let mut j = f.joint;
+                while let Some(i) = j {
+                    path.push(i);
+                    j = joints[i].parent;
+                }
+                path.reverse();
+                path
+            })
+            .collect();
+        let supports = paths
+            .iter()
+            .map(|path| {
+                let mut vars: Vec<JointId> = path.iter().map(|&j| coordinates[j].variable).collect();
+                vars.sort_unstable();
+                vars.dedup();
+                vars
+            })
+            .collect();
+        Self { name, joints, nv, coordinates, order, frames, supports, paths, gravity }
+    }
 }
 
 impl Model {
@@ -142,19 +217,42 @@ impl Model {
         &self.name
     }
 
-    /// Number of joints, the length of q.
+    /// Number of variables, the length of q: the joints less the mimic
+    /// followers.
     pub fn nq(&self) -> usize {
-        self.joints.len()
+        self.nv
     }
 
-    /// All joints, parent before child, indexed by [`JointId`].
+    /// The variables, indexed by [`JointId`] = coordinate in q. Without
+    /// mimic followers, every joint, parent before child.
     pub fn joints(&self) -> &[Joint] {
+        &self.joints[..self.nv]
+    }
+
+    /// The joint `id`, a variable or a follower; panics if out of range.
+    pub fn joint(&self, id: JointId) -> &Joint {
+        &self.joints[id]
+    }
+
+    /// Every joint of the tree: the variables, then the mimic followers.
+    pub fn tree_joints(&self) -> &[Joint] {
         &self.joints
     }
 
-    /// The joint `id`; panics if out of range.
-    pub fn joint(&self, id: JointId) -> &Joint {
-        &self.joints[id]
+    /// The mimic followers: joints `nq()..`, which have no coordinate of
+    /// their own.
+    pub fn followers(&self) -> &[Joint] {
+        &self.joints[self.nv..]
+    }
+
+    /// How joint `id`'s angle follows q; panics if out of range.
+    pub fn coordinate(&self, id: JointId) -> &Coordinate {
+        &self.coordinates[id]
+    }
+
+    /// Every joint of the tree, parent before child.
+    pub fn tree_order(&self) -> &[JointId] {
+        &self.order
     }
 
     /// All frames, in the order given to the builder, indexed by [`FrameId`].
@@ -172,14 +270,28 @@ impl Model {
         self.gravity
     }
 
-    /// The joints on the path from the base to `frame`, in ascending order:
-    /// the only columns of its Jacobian that can be non-zero.
+    /// The variables that move `frame`, in ascending order: the only columns
+    /// of its Jacobian that can be non-zero. Without followers, the joints
+    /// on the path from the base to the frame.
     pub fn supports(&self, frame: FrameId) -> &[JointId] {
         &self.supports[frame]
     }
 
-    /// The joint called `name`, if any.
+    /// Every joint (variables and followers) on the path from the base to
+    /// `frame`, base first. A variable's Jacobian column is the sum of
+    /// multiplier × twist over the joints of the path that follow it.
+    pub fn path(&self, frame: FrameId) -> &[JointId] {
+        &self.paths[frame]
+    }
+
+    /// The variable called `name`, if any (a follower has no coordinate:
+    /// see [`tree_joint_id`](Self::tree_joint_id)).
     pub fn joint_id(&self, name: &str) -> Option<JointId> {
+        self.joints().iter().position(|j| j.name == name)
+    }
+
+    /// The joint called `name`, variable or follower, if any.
+    pub fn tree_joint_id(&self, name: &str) -> Option<JointId> {
         self.joints.iter().position(|j| j.name == name)
     }
 
@@ -206,7 +318,8 @@ impl Model {
             if i == ancestor {
                 return true;
             }
-            if i < ancestor {
+            // Without followers parents come first: nothing below can match.
+            if i < ancestor && self.nv == self.joints.len() {
                 return false;
             }
             j = self.joints[i].parent;
@@ -214,7 +327,7 @@ impl Model {
         false
     }
 
-    /// The middle of each joint's range (0 for an unbounded side).
+    /// The middle of joint `j`'s range (0 for an unbounded side).
     pub fn mid_range(&self, j: JointId) -> f64 {
         let l = &self.joints[j].limits;
         if l.lower.is_finite() && l.upper.is_finite() {

@@ -106,6 +106,10 @@ pub fn reroot(model: &Model, q: &[f64], at: FrameId) -> Result<Rerooted, ModelEr
 #[track_caller]
 pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -> Result<Rerooted, ModelError> {
     assert_eq!(q.len(), model.nq(), "q has {} entries, the model {} joints", q.len(), model.nq());
+    if let Some(follower) = model.followers().first() {
+        let reason = "mimics another joint, and a model with mimic joints cannot be re-rooted".into();
+        return Err(ModelError::Mimic { joint: follower.name.clone(), reason });
+    }
     if at >= model.frames().len() {
         let known = model.frame_names().join(", ");
         return Err(ModelError::UnknownFrame { name: format!("#{at}"), known });
@@ -173,10 +177,10 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
         .iter()
         .map(|f| Frame { name: f.name.clone(), joint: mover(f.joint).map(|m| new_of_old[m]), pose0: t * f.pose0 })
         .collect();
-    let supports = super::supports_of(&joints, &frames);
     let old_base_mover = mover(None).map(|m| new_of_old[m]);
     let reversed = order.iter().map(|&o| on_path(o)).collect();
     let base_inertia = carry(new_base.map_or(base, |a| &model.joint(a).inertia));
-    let model = Model { name: model.name.clone(), joints, frames, supports, gravity: model.gravity };
+    let coordinates = (0..n).map(super::Coordinate::own).collect();
+    let model = Model::assemble(model.name.clone(), joints, n, coordinates, frames, model.gravity);
     Ok(Rerooted { model, old_of_new: order, reversed, base_pose: t, base_inertia, mover_of_old, old_base_mover })
 }

@@ -29,7 +29,7 @@ use toml::Spanned;
 use crate::geometry::{Body, ClearanceSettings, LinkPairs, Shape, World};
 use crate::math::{so3, Se3, Twist};
 use crate::model::{
-    FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
+    FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder, ModelError, Screw,
 };
 use crate::resolve::PoseTarget;
 use crate::scenario::Scenario;
@@ -37,7 +37,7 @@ use collision::collision_model;
 use input::read_text;
 use resolver::ResolverSpec;
 use scenario::ScenarioSpec;
-use urdf::{load_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
+use urdf::{load_urdf_with, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -256,6 +256,30 @@ struct RobotSpec {
     srdf: Option<String>,
     /// More pairs of the URDF's links never watched.
     disable_collisions: Option<Vec<[String; 2]>>,
+    /// What the URDF's `<mimic>` elements do; default coupled.
+    mimic: Option<MimicModeSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum MimicModeSpec {
+    Coupled,
+    Independent,
+}
+
+/// A joint that follows another: θ = multiplier · θ_joint + offset.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MimicSpec {
+    joint: String,
+    #[serde(default = "unit")]
+    multiplier: f64,
+    #[serde(default)]
+    offset: f64,
+}
+
+fn unit() -> f64 {
+    1.0
 }
 
 /// A branch may be empty (`joint = []`): it mounts nothing, but its `parent`,
@@ -290,6 +314,8 @@ struct JointSpec {
     inertia: [f64; 6],
     /// The link's collision capsule, for clearance.
     capsule: Option<CapsuleSpec>,
+    /// The joint it follows, with no coordinate of its own.
+    mimic: Option<MimicSpec>,
 }
 
 #[derive(Deserialize)]
@@ -760,6 +786,7 @@ fn build_robot(
         ("collision", robot.collision.is_some()),
         ("srdf", robot.srdf.is_some()),
         ("disable_collisions", robot.disable_collisions.is_some()),
+        ("mimic", robot.mimic.is_some()),
     ];
     for (key, given) in urdf_keys {
         if given {
@@ -788,7 +815,7 @@ fn build_robot(
         return Err(at.error(&span, format!("robot.branch[{b}].joint[{k}]"), msg));
     }
     let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity));
-    let mut branches = Vec::new();
+    let mut branch_joints: Vec<(String, Vec<String>)> = Vec::new();
     let mut link_shapes: Vec<(String, Shape)> = Vec::new();
     for (b, branch) in robot.branch.iter().enumerate() {
         let (branch_span, branch) = (branch.span(), branch.get_ref());
@@ -803,8 +830,7 @@ fn build_robot(
             };
             return Err(at.error(&branch_span, format!("robot.branch[{b}].parent"), message));
         }
-        let first = joints.len();
-        branches.push(Branch { name: branch.name.clone(), joints: (first..first + branch.joint.len()).collect() });
+        branch_joints.push((branch.name.clone(), branch.joint.iter().map(|j| j.get_ref().name.clone()).collect()));
         let mut previous = branch.parent.clone();
         for (k, joint) in branch.joint.iter().enumerate() {
             let key = format!("robot.branch[{b}].joint[{k}]");
@@ -819,6 +845,11 @@ fn build_robot(
             joints.push((&j.name, key, span));
             previous = Some(j.name.clone());
             builder = builder.joint(def);
+            if let Some(m) = &j.mimic {
+                let (multiplier, offset) = (m.multiplier, m.offset);
+                builder =
+                    builder.mimic(MimicDef { joint: j.name.clone(), leader: m.joint.clone(), multiplier, offset });
+            }
         }
     }
     if let Some(past) = robot.frame.get(limits.frames) {
@@ -849,10 +880,15 @@ fn build_robot(
         let (key, span) = place.map_or(("robot", &robot_span), |(_, key, span)| (key.as_str(), span));
         at.error(span, format!("{key}.{}", e.field()), e.to_string())
     })?;
+    // A branch lists its variables: a mimic follower has no coordinate.
+    let branches = branch_joints
+        .into_iter()
+        .map(|(name, joints)| Branch { name, joints: joints.iter().filter_map(|j| model.joint_id(j)).collect() })
+        .collect();
     let tips = (0..model.frames().len()).collect();
     let bodies = link_shapes
         .into_iter()
-        .map(|(name, shape)| Body { joint: model.joint_id(&name), name: format!("link {name}"), shape })
+        .map(|(name, shape)| Body { joint: model.tree_joint_id(&name), name: format!("link {name}"), shape })
         .collect();
     Ok((model, branches, RobotBodies { bodies, ..RobotBodies::default() }, tips))
 }
@@ -874,8 +910,12 @@ fn urdf_robot(
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let file = dir.join(urdf);
-    let options =
-        UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity: Vector3::from(robot.gravity) };
+    let mimic = match robot.mimic {
+        None | Some(MimicModeSpec::Coupled) => MimicMode::Coupled,
+        Some(MimicModeSpec::Independent) => MimicMode::Independent,
+    };
+    let gravity = Vector3::from(robot.gravity);
+    let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
         UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),
         other => at.error(span, "robot.urdf".into(), other.to_string()),

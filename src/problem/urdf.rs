@@ -21,9 +21,21 @@
 //!   child joints taken in the order the file writes them; or the order of
 //!   [`UrdfOptions::joint_order`], which must list each parent before its
 //!   children.
-//! - **Mimic joints** stay independent joints (pinocchio's default);
-//!   [`UrdfRobot::mimics`] says which joint each would follow. Coupling them
-//!   is not supported.
+//! - **Mimic joints** are coupled by default, as pinocchio's
+//!   `buildModelFromUrdf(path, mimic=True)` couples them: a follower has no
+//!   coordinate of its own, θ = multiplier · θ_leader + offset, so q holds
+//!   only the independent joints; the follower's twist enters its leader's
+//!   Jacobian column times the multiplier, the dynamics are those of the
+//!   reduced coordinates, and the follower's position, velocity and
+//!   acceleration limits bound its leader (divided by the multiplier, its
+//!   sign and offset applied), intersected with the leader's own; effort is
+//!   not used. A follower of a follower follows the first leader through the
+//!   composed map; multiplier 0 holds the follower at its offset, which must
+//!   be within its limits. [`MimicMode::Independent`] keeps followers as
+//!   joints of their own (pinocchio's default). [`UrdfRobot::mimics`] lists
+//!   the couplings either way. Refused at the follower's line: a leader
+//!   that is not a moving joint, a cycle of mimics, a non-finite
+//!   multiplier or offset, limits that leave the leader no position.
 //! - **Collision shapes.** Each `<collision>` sphere, box, cylinder and
 //!   capsule, placed by its `<origin>` in its link's frame, is kept in
 //!   [`UrdfLink::collisions`] in the space frame at the zero configuration;
@@ -52,7 +64,9 @@ use super::urdf_outline::Outline;
 use super::Branch;
 use crate::geometry::Shape;
 use crate::math::{so3, Se3};
-use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
+use crate::model::{
+    FrameDef, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder, ModelError, Screw,
+};
 
 /// How a URDF becomes a model. The default: every link a frame, depth-first
 /// joint order, no gravity.
@@ -67,6 +81,30 @@ pub struct UrdfOptions {
     /// Gravity in the root link's frame (m/s²). URDF does not say; zero, as
     /// for every trident model, unless given.
     pub gravity: Vector3<f64>,
+    /// What `<mimic>` does; coupled by default.
+    pub mimic: MimicMode,
+}
+
+/// What a URDF's `<mimic>` elements do to the model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MimicMode {
+    /// A follower moves with its leader and has no coordinate of its own
+    /// (pinocchio's `mimic=True`).
+    #[default]
+    Coupled,
+    /// A follower is a joint of its own, the `<mimic>` only reported
+    /// (pinocchio's default).
+    Independent,
+}
+
+impl MimicMode {
+    /// `"coupled"` or `"independent"`, as written in problem files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MimicMode::Coupled => "coupled",
+            MimicMode::Independent => "independent",
+        }
+    }
 }
 
 /// A URDF robot as a model, with what the model itself does not keep.
@@ -80,7 +118,9 @@ pub struct UrdfRobot {
     /// Chains of joints between branch points, each named after the link at
     /// its end.
     pub branches: Vec<Branch>,
-    /// The mimic joints, kept independent.
+    /// The `<mimic>` couplings as the URDF declares them (each to its own
+    /// leader, before chains are composed); coupled followers are the
+    /// model's joints from `nq()` on.
     pub mimics: Vec<Mimic>,
 }
 
@@ -120,8 +160,9 @@ pub enum CollisionGeometry {
     Mesh(String),
 }
 
-/// A joint the URDF declares as following `leader`: q = multiplier · q_leader + offset.
-/// trident keeps it an independent joint.
+/// A joint the URDF declares as following `leader`:
+/// θ = multiplier · θ_leader + offset. Coupled, `joint` is a follower of the
+/// model (see [`crate::model::Model::coordinate`]); independent, a variable.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mimic {
     /// The following joint.
@@ -415,7 +456,6 @@ impl<'a> Tree<'a> {
             Some(names) => self.requested_order(at, &moving, &owner, names)?,
         };
         let name_of = |j: usize| robot.joints[j].name.clone();
-        let position = |j: usize| order.iter().position(|&k| k == j).expect("every moving joint is ordered");
 
         // Each moving joint's body: its child link and every link fixed to it.
         let mut bodies: HashMap<usize, Vec<Inertia>> = HashMap::new();
@@ -449,16 +489,11 @@ impl<'a> Tree<'a> {
             let name = robot.links[l].name.clone();
             builder = builder.frame(FrameDef { name, joint: owner[l].map(name_of), pose0: pose[l] });
         }
-        let model = builder.build().map_err(|e| match (&e, e.joint()) {
-            (ModelError::Empty, _) => at.whole("the robot has no revolute, continuous or prismatic joint".into()),
-            (_, Some(joint)) => at.error("joint", joint, e.to_string()),
-            _ => at.whole(e.to_string()),
-        })?;
-
-        let mut mimics = Vec::new();
+        // The leaders first, checked here to place the error at the follower.
+        let mut declared = Vec::new();
         for &j in &order {
             let Some(m) = &robot.joints[j].mimic else { continue };
-            let Some(leader) = order.iter().find(|&&k| robot.joints[k].name == m.joint) else {
+            let Some(&leader) = order.iter().find(|&&k| robot.joints[k].name == m.joint) else {
                 let name = &robot.joints[j].name;
                 let message = format!(
                     "joint `{name}`: mimics `{}`, which is not a revolute, continuous or prismatic joint",
@@ -466,13 +501,31 @@ impl<'a> Tree<'a> {
                 );
                 return Err(at.error("joint", name, message));
             };
-            mimics.push(Mimic {
-                joint: position(j),
-                leader: position(*leader),
-                multiplier: m.multiplier.unwrap_or(1.0),
-                offset: m.offset.unwrap_or(0.0),
-            });
+            declared.push((j, leader, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)));
         }
+        if options.mimic == MimicMode::Coupled {
+            for &(j, leader, multiplier, offset) in &declared {
+                builder = builder.mimic(MimicDef { joint: name_of(j), leader: name_of(leader), multiplier, offset });
+            }
+        }
+        let model = builder.build().map_err(|e| match (&e, e.joint()) {
+            (ModelError::Empty, _) => at.whole("the robot has no revolute, continuous or prismatic joint".into()),
+            (_, Some(joint)) => at.error("joint", joint, e.to_string()),
+            _ => at.whole(e.to_string()),
+        })?;
+
+        // The model's index of URDF joint j: variables first, then followers.
+        let position =
+            |j: usize| model.tree_joint_id(&robot.joints[j].name).expect("every moving joint is in the model");
+        let mimics = declared
+            .iter()
+            .map(|&(j, leader, multiplier, offset)| Mimic {
+                joint: position(j),
+                leader: position(leader),
+                multiplier,
+                offset,
+            })
+            .collect();
         let mut links = Vec::with_capacity(self.order.len());
         for &l in &self.order {
             links.push(UrdfLink {
@@ -484,7 +537,10 @@ impl<'a> Tree<'a> {
                 collisions: collisions(at, &robot.links[l], &pose[l])?,
             });
         }
-        let ends: Vec<String> = order.iter().map(|&j| robot.links[self.ends[j].1].name.clone()).collect();
+        let mut ends = vec![String::new(); order.len()];
+        for &j in &order {
+            ends[position(j)] = robot.links[self.ends[j].1].name.clone();
+        }
         let branches = branches(&model, &ends);
         Ok(UrdfRobot { model, links, branches, mimics })
     }
@@ -701,16 +757,20 @@ fn collisions(at: &Source, link: &urdf_rs::Link, link_pose: &Se3) -> Result<Vec<
 }
 
 /// The tree cut into chains: a joint continues its parent's chain when it is
-/// the parent's only child. `ends[j]` names joint j's child link.
+/// the parent's only child. `ends[j]` names joint j's child link. A branch
+/// lists variables: mimic followers are left out, and a chain of followers
+/// only is no branch.
 fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
-    let mut children = vec![0usize; model.nq()];
-    for joint in model.joints() {
+    let joints = model.tree_joints();
+    let mut children = vec![0usize; joints.len()];
+    for joint in joints {
         if let Some(p) = joint.parent {
             children[p] += 1;
         }
     }
     let mut chains: Vec<Vec<JointId>> = Vec::new();
-    for (j, joint) in model.joints().iter().enumerate() {
+    for &j in model.tree_order() {
+        let joint = &joints[j];
         let chain =
             joint.parent.filter(|&p| children[p] == 1).and_then(|p| chains.iter_mut().find(|c| c.last() == Some(&p)));
         match chain {
@@ -720,6 +780,10 @@ fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
     }
     chains
         .into_iter()
-        .map(|joints| Branch { name: ends[*joints.last().expect("chains are not empty")].clone(), joints })
+        .filter_map(|chain| {
+            let name = ends[*chain.last().expect("chains are not empty")].clone();
+            let joints: Vec<JointId> = chain.into_iter().filter(|&j| j < model.nq()).collect();
+            (!joints.is_empty()).then_some(Branch { name, joints })
+        })
         .collect()
 }

@@ -159,12 +159,15 @@ fn solve_from(model: &Model, targets: &[PoseTarget], seed: &[f64], settings: &Ik
         jac.fill(0.0);
         for (k, t) in targets.iter().enumerate() {
             let p = data.frame_pose(t.frame).translation;
-            for &j in model.supports(t.frame) {
+            for &j in model.path(t.frame) {
+                let c = model.coordinate(j);
                 let tw = data.joint_twist(j);
                 let w = tw.fixed_rows::<3>(3);
                 let v = tw.fixed_rows::<3>(0) + w.cross(&p);
-                jac.fixed_view_mut::<3, 1>(6 * k, j).copy_from(&v);
-                jac.fixed_view_mut::<3, 1>(6 * k + 3, j).copy_from(&w);
+                let mut col = jac.fixed_view_mut::<3, 1>(6 * k, c.variable);
+                col += v * c.multiplier;
+                let mut col = jac.fixed_view_mut::<3, 1>(6 * k + 3, c.variable);
+                col += w * c.multiplier;
             }
         }
         let mut improved = false;

@@ -78,8 +78,15 @@ impl Resolver for Unified {
         let mut a = self.pinv.matrix_mut(rows);
         for (k, t) in targets.iter().enumerate() {
             for &j in model.supports(t.frame) {
+                for r in 0..6 {
+                    a[(6 * k + r, j)] = 0.0;
+                }
+            }
+            // A mimic follower's twist adds to its variable's column.
+            for &j in model.path(t.frame) {
+                let c = model.coordinate(j);
                 for (r, v) in self.data.joint_twist(j).iter().enumerate() {
-                    a[(6 * k + r, j)] = *v;
+                    a[(6 * k + r, c.variable)] += c.multiplier * *v;
                 }
             }
             let v = reference_twist(t, self.data.frame_pose(t.frame), self.settings.gain);

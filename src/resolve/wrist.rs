@@ -144,6 +144,14 @@ pub enum NotAWrist {
         /// Distance of that axis from the point (m).
         offset: f64,
     },
+    /// A mimic follower moves the frame: its wrist is not three free joints.
+    #[error("frame `{frame}`: mimic joint `{joint}` moves it, and a coupled wrist is not partitioned")]
+    Mimic {
+        /// The frame at fault.
+        frame: String,
+        /// The follower.
+        joint: String,
+    },
     /// Two consecutive wrist axes are parallel.
     #[error("frame `{frame}`: adjacent wrist axes are parallel, not a spherical wrist")]
     AdjacentParallel {
@@ -154,6 +162,9 @@ pub enum NotAWrist {
 
 fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, NotAWrist> {
     let name = || model.frame(frame).name.clone();
+    if let Some(&f) = model.path(frame).iter().find(|&&j| j >= model.nq()) {
+        return Err(NotAWrist::Mimic { frame: name(), joint: model.joint(f).name.clone() });
+    }
     let path = model.supports(frame);
     if path.len() < 3 {
         return Err(NotAWrist::TooFewJoints { frame: name() });

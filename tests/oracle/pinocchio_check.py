@@ -7,7 +7,10 @@ trident's `fk --json` (every link's pose and spatial Jacobian) and
 Earth gravity) with pinocchio's forward kinematics, world-frame Jacobians,
 CRBA, RNEA and generalized gravity. Joints are matched by name; a continuous
 joint is one angle in trident and (cos, sin) in pinocchio. Mimic joints are
-independent in both (pinocchio's default).
+coupled in both (trident's default, pinocchio's `mimic=True`): the
+Jacobians' columns, the mass matrix and the bias are those of the
+independent joints only. The gripper fixture is checked once more with
+`mimic = "independent"` in trident against pinocchio's default.
 
 `.ci/run` runs it after the main job. By hand, from the repository root:
 
@@ -43,12 +46,15 @@ import numpy as np
 import pinocchio as pin
 
 TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
-DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf"]
+DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf", "tests/urdf/gripper.urdf"]
+# URDFs checked again with their mimic joints independent in both.
+INDEPENDENT_URDFS = ["tests/urdf/gripper.urdf"]
 # (URDF, SRDF or None) whose collision models are compared.
 COLLISION_FIXTURES = [
     ("tests/urdf/shapes.urdf", "tests/urdf/shapes.srdf"),
     ("tests/urdf/two_arms.urdf", None),
     ("tests/urdf/dual_arm.urdf", None),
+    ("tests/urdf/gripper.urdf", None),
 ]
 CONFIGURATIONS = 10
 TOLERANCE = 1e-9
@@ -67,11 +73,15 @@ def numbers(v):
 class Robot:
     """A URDF in both libraries, with the map between their coordinates."""
 
-    def __init__(self, path):
+    def __init__(self, path, source=None):
+        """`source` is what trident reads (default the URDF itself, whose
+        mimic joints it couples); pinocchio couples them when trident does."""
         self.path = os.path.abspath(path)
-        self.model = pin.buildModelFromUrdf(self.path)
+        self.source = source or self.path
+        listing = trident("joints", self.source)
+        self.coupled = bool(listing["followers"])
+        self.model = pin.buildModelFromUrdf(self.path, mimic=self.coupled)
         self.data = self.model.createData()
-        listing = trident("joints", self.path)
         self.joints = listing["joints"]
         self.links = listing["frames"]
         self.n = len(self.joints)
@@ -112,13 +122,18 @@ def relative(a, b):
     return float(np.max(np.abs(a - b) / (1.0 + np.abs(b)))) if a.size else 0.0
 
 
-def check(path, rng):
-    robot = Robot(path)
+def check(path, rng, independent=False):
+    # The URDF as a problem file: its mimic joints independent or coupled.
+    mimic = "independent" if independent else "coupled"
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+        f.write(f'[robot]\nurdf = "{os.path.abspath(path)}"\nmimic = "{mimic}"\n')
+        source = f.name
+    robot = Robot(path, source if independent else None)
     model, data = robot.model, robot.data
     worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0}
     # The same URDF under Earth gravity, through a problem file naming it.
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
-        f.write(f'[robot]\nurdf = "{robot.path}"\ngravity = {EARTH}\n')
+        f.write(f'[robot]\nurdf = "{robot.path}"\ngravity = {EARTH}\nmimic = "{mimic}"\n')
         on_earth = f.name
     try:
         for _ in range(CONFIGURATIONS):
@@ -129,7 +144,9 @@ def check(path, rng):
             vp[robot.perm] = qd
 
             frames_args = [a for link in robot.links for a in ("--frame", link)]
-            fk = trident("fk", robot.path, "--q", numbers(q), *frames_args)["frames"]
+            fk = trident("fk", robot.source, "--q", numbers(q), *frames_args)
+            assert fk["variables"] == [j["name"] for j in robot.joints], "fk's columns are the joints' variables"
+            fk = fk["frames"]
             pin.computeJointJacobians(model, data, qp)
             pin.framesForwardKinematics(model, data, qp)
             for link in robot.links:
@@ -140,8 +157,11 @@ def check(path, rng):
                 worst["jacobian"] = max(worst["jacobian"], relative(fk[link]["jacobian"], jac[:, robot.perm]))
 
             dyn = trident("dyn", on_earth, "--q", numbers(q), "--qd", numbers(qd))
+            assert dyn["variables"] == [j["name"] for j in robot.joints], "dyn's rows are the joints' variables"
             model.gravity.linear = np.array(EARTH)
-            mass = pin.crba(model, data, qp)
+            # pinocchio 4.1's CRBA of a mimic model depends on what the data
+            # held before (up to 2e-4 here): fresh data each time.
+            mass = pin.crba(model, model.createData() if robot.coupled else data, qp)
             mass = np.triu(mass) + np.triu(mass, 1).T
             bias = pin.rnea(model, data, qp, vp, np.zeros(model.nv))
             gravity = pin.computeGeneralizedGravity(model, data, qp)
@@ -150,7 +170,9 @@ def check(path, rng):
             worst["gravity"] = max(worst["gravity"], relative(dyn["gravity"], robot.to_trident(gravity)))
     finally:
         os.unlink(on_earth)
-    print(f"{path}: {robot.n} joints, {len(robot.links)} links, {CONFIGURATIONS} configurations")
+        os.unlink(source)
+    followers = f", {model.njoints - 1 - robot.n} mimic joints coupled" if robot.coupled else ""
+    print(f"{path}: {robot.n} joints{followers}, {len(robot.links)} links, {CONFIGURATIONS} configurations")
     for key, value in worst.items():
         print(f"  {key:<12} max |trident - pinocchio| / (1 + |pinocchio|) = {value:.2e}")
     return max(worst.values())
@@ -245,6 +267,8 @@ def main():
     print(f"pinocchio {pin.__version__}, trident {TRIDENT}")
     worst = max(check(p, rng) for p in paths)
     if not sys.argv[1:]:
+        print("mimic joints independent:")
+        worst = max(worst, *(check(p, rng, independent=True) for p in INDEPENDENT_URDFS))
         worst = max(worst, *(check_collision(u, s, rng) for u, s in COLLISION_FIXTURES))
     if worst > TOLERANCE:
         print(f"FAILED: a difference of {worst:.2e} exceeds {TOLERANCE:.0e}")

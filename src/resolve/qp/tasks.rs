@@ -137,12 +137,19 @@ impl Task for FrameTask {
         let p = g.translation;
         // The spatial Jacobian's columns are the twists of the joints that
         // support the frame; the others stay zero.
+        // A mimic follower's twist adds to its variable's column.
         for &j in ctx.model.supports(self.frame) {
+            for r in 0..self.rows.len() {
+                a[(r, j)] = 0.0;
+            }
+        }
+        for &j in ctx.model.path(self.frame) {
+            let c = ctx.model.coordinate(j);
             let tw = ctx.kin.joint_twist[j].as_slice();
             let w = nalgebra::Vector3::new(tw[3], tw[4], tw[5]);
             let point = nalgebra::Vector3::new(tw[0], tw[1], tw[2]) + w.cross(&p);
             for (r, &(k, is_point)) in self.rows.iter().enumerate() {
-                a[(r, j)] = if is_point { point[k] } else { tw[k] };
+                a[(r, c.variable)] += c.multiplier * if is_point { point[k] } else { tw[k] };
             }
         }
         match self.axes {
@@ -179,9 +186,12 @@ pub struct RelativeTask {
     frame: FrameId,
     reference: FrameId,
     gain: f64,
-    /// Per joint: +1 if it moves only `frame`, −1 only `reference`, 0 both
-    /// or neither (the shared trunk moves them alike: its columns cancel).
+    /// Per joint of the tree: +1 if it moves only `frame`, −1 only
+    /// `reference`, 0 both or neither (the shared trunk moves them alike:
+    /// its columns cancel).
     signs: Vec<f64>,
+    /// Per variable: whether any joint of its moves one frame only.
+    moves: Vec<bool>,
     held: Option<crate::math::Se3>,
 }
 
@@ -189,15 +199,19 @@ impl RelativeTask {
     /// Tracks `frame`'s pose in `reference`'s with pose feedback `gain` (1/s).
     pub fn new(model: &Model, frame: FrameId, reference: FrameId, gain: f64) -> Self {
         let name = format!("{} in {}", model.frame(frame).name, model.frame(reference).name);
-        let (on, on_ref) = (model.supports(frame), model.supports(reference));
-        let signs = (0..model.nq())
+        let (on, on_ref) = (model.path(frame), model.path(reference));
+        let signs: Vec<f64> = (0..model.tree_joints().len())
             .map(|j| match (on.contains(&j), on_ref.contains(&j)) {
                 (true, false) => 1.0,
                 (false, true) => -1.0,
                 _ => 0.0,
             })
             .collect();
-        Self { name, frame, reference, gain, signs, held: None }
+        let mut moves = vec![false; model.nq()];
+        for (j, &s) in signs.iter().enumerate() {
+            moves[model.coordinate(j).variable] |= s != 0.0;
+        }
+        Self { name, frame, reference, gain, signs, moves, held: None }
     }
 }
 
@@ -209,7 +223,7 @@ impl Task for RelativeTask {
         6
     }
     fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
-        self.signs[joint] != 0.0
+        self.moves[joint]
     }
     fn frame(&self) -> Option<FrameId> {
         Some(self.frame)
@@ -217,10 +231,16 @@ impl Task for RelativeTask {
     fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
         let inv = ctx.kin.frame_pose(self.reference).inverse();
         let rel = inv * *ctx.kin.frame_pose(self.frame);
-        for (j, &sign) in self.signs.iter().enumerate().filter(|(_, &s)| s != 0.0) {
-            let col = inv.act_twist(ctx.kin.joint_twist(j)) * sign;
+        for (j, _) in self.moves.iter().enumerate().filter(|(_, &m)| m) {
             for r in 0..6 {
-                a[(r, j)] = col[r];
+                a[(r, j)] = 0.0;
+            }
+        }
+        for (j, &sign) in self.signs.iter().enumerate().filter(|(_, &s)| s != 0.0) {
+            let c = ctx.model.coordinate(j);
+            let col = inv.act_twist(ctx.kin.joint_twist(j)) * (sign * c.multiplier);
+            for r in 0..6 {
+                a[(r, c.variable)] += col[r];
             }
         }
         let find = |f: FrameId| ctx.targets.iter().find(|t| t.frame == f);
