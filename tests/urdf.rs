@@ -14,14 +14,14 @@ use std::f64::consts::{FRAC_1_SQRT_2, FRAC_PI_2, FRAC_PI_4, PI};
 use std::path::{Path, PathBuf};
 
 use approx::assert_relative_eq;
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Matrix6xX, Rotation3, Translation3, Unit, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Matrix4, Matrix6xX, Rotation3, Translation3, Unit, Vector3};
 use serde_json::Value;
 use trident::dynamics::{gravity_into, inverse_dynamics_into, mass_matrix_into, DynData};
 use trident::kinematics::spatial_jacobian_into;
 use trident::problem::urdf::Mimic;
 use trident::{
-    forward_kinematics, load_problem, parse_problem, parse_urdf, JointKind, KinData, Limits, Model, Problem, Se3,
-    Twist, UrdfError, UrdfOptions, UrdfRobot,
+    forward_kinematics, load_problem, parse_problem, parse_urdf, JointKind, KinData, Limits, MimicMode, Model, Problem,
+    Se3, Twist, UrdfError, UrdfOptions, UrdfRobot,
 };
 
 use common::{trident, Lcg};
@@ -154,8 +154,20 @@ fn assert_same_robot(a: &Model, b: &Model, states: usize, tol: f64) {
 /// Every link's pose the way the URDF specification composes it, link by
 /// link: T_child = T_parent · origin · motion(q), origin = translation ·
 /// Rz(yaw) Ry(pitch) Rx(roll), motion a rotation about or a translation along
-/// the normalised axis of the child frame. Only nalgebra, no trident code.
+/// the normalised axis of the child frame. A joint `q` does not name and
+/// that has a `<mimic>` moves as the URDF says, multiplier · leader +
+/// offset (through chains of mimics). Only nalgebra, no trident code.
 fn urdf_fk(robot: &urdf_rs::Robot, q: &HashMap<String, f64>) -> HashMap<String, Matrix4<f64>> {
+    fn angle_of(robot: &urdf_rs::Robot, q: &HashMap<String, f64>, name: &str) -> f64 {
+        if let Some(&x) = q.get(name) {
+            return x;
+        }
+        let joint = robot.joints.iter().find(|j| j.name == name).expect("a joint");
+        joint
+            .mimic
+            .as_ref()
+            .map_or(0.0, |m| m.multiplier.unwrap_or(1.0) * angle_of(robot, q, &m.joint) + m.offset.unwrap_or(0.0))
+    }
     let children: Vec<&str> = robot.joints.iter().map(|j| j.child.link.as_str()).collect();
     let root = robot.links.iter().find(|l| !children.contains(&l.name.as_str())).expect("a root link");
     let mut poses = HashMap::from([(root.name.clone(), Matrix4::identity())]);
@@ -164,7 +176,7 @@ fn urdf_fk(robot: &urdf_rs::Robot, q: &HashMap<String, f64>) -> HashMap<String, 
             let Some(parent) = poses.get(&joint.parent.link).copied() else { continue };
             let origin = origin_matrix(&joint.origin);
             let axis = Unit::new_normalize(Vector3::from(joint.axis.xyz.0));
-            let angle = q.get(&joint.name).copied().unwrap_or(0.0);
+            let angle = angle_of(robot, q, &joint.name);
             let motion = match joint.joint_type {
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                     Rotation3::from_axis_angle(&axis, angle).to_homogeneous()
@@ -718,9 +730,12 @@ const DUAL_ARM_ORDER: [&str; 15] = [
 fn the_dual_arm_joints_come_depth_first_in_file_order() {
     let robot = dual_arm();
     let m = &robot.model;
+    // The mirror finger mimics its leader: the variables are the others.
     let names: Vec<&str> = m.joints().iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, DUAL_ARM_ORDER);
-    let parent = |j: &str| m.joint(m.joint_id(j).unwrap()).parent.map(|p| m.joint(p).name.as_str());
+    let variables: Vec<&str> = DUAL_ARM_ORDER.into_iter().filter(|&j| j != "left_finger_mirror_joint").collect();
+    assert_eq!(names, variables);
+    assert_eq!(m.followers().iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), ["left_finger_mirror_joint"]);
+    let parent = |j: &str| m.joint(m.tree_joint_id(j).unwrap()).parent.map(|p| m.joint(p).name.as_str());
     assert_eq!(parent("torso_yaw"), None);
     assert_eq!(parent("left_shoulder_pitch"), Some("torso_yaw")); // through the merged chest
     assert_eq!(parent("right_shoulder_pitch"), Some("torso_yaw"));
@@ -733,10 +748,14 @@ fn the_dual_arm_joints_come_depth_first_in_file_order() {
     let elbow = m.joint(m.joint_id("left_elbow").unwrap());
     assert_eq!(elbow.limits, Limits { lower: -2.6, upper: 0.2, velocity: 2.0, acceleration: None });
     let branches: Vec<(&str, usize)> = robot.branches.iter().map(|b| (b.name.as_str(), b.joints.len())).collect();
-    assert_eq!(
-        branches,
-        [("torso_link", 1), ("left_hand", 6), ("left_finger", 1), ("left_finger_mirror", 1), ("right_hand", 6)]
-    );
+    assert_eq!(branches, [("torso_link", 1), ("left_hand", 6), ("left_finger", 1), ("right_hand", 6)]);
+    // Independent, the mirror finger is a variable and a branch of its own.
+    let options = UrdfOptions { mimic: MimicMode::Independent, ..UrdfOptions::default() };
+    let independent = trident::load_urdf(fixture("dual_arm.urdf"), &options).unwrap();
+    let names: Vec<&str> = independent.model.joints().iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, DUAL_ARM_ORDER);
+    assert!(independent.model.followers().is_empty());
+    assert_eq!(independent.branches.len(), 5);
 }
 
 #[test]
@@ -753,20 +772,30 @@ fn the_dual_arm_keeps_every_link_as_a_frame_and_its_meshes_and_mimic() {
     assert_eq!(leaves, ["camera_optical", "left_tool", "left_finger", "left_finger_mirror", "right_tool"]);
     let base = &robot.links[0];
     assert_eq!(base.meshes, ["package://dual_arm/meshes/base.dae", "package://dual_arm/meshes/base_collision.stl"]);
-    let id = |j: &str| m.joint_id(j).unwrap();
+    let id = |j: &str| m.tree_joint_id(j).unwrap();
     let mimic =
         Mimic { joint: id("left_finger_mirror_joint"), leader: id("left_finger_joint"), multiplier: 1.0, offset: 0.0 };
     assert_eq!(robot.mimics, [mimic]);
-    // Kept independent: the mirror finger moves alone.
+    assert_eq!(id("left_finger_mirror_joint"), m.nq(), "the follower comes after the variables");
+    // Coupled: the mirror finger moves with its leader, 3 cm each.
     let mut q = vec![0.0; m.nq()];
     q[id("left_finger_joint")] = 0.03;
-    let (moved, still) = (pose_of(m, &q, "left_finger"), pose_of(m, &q, "left_finger_mirror"));
-    assert_relative_eq!(
-        (moved.translation - pose_of(m, &vec![0.0; m.nq()], "left_finger").translation).norm(),
-        0.03,
-        epsilon = 1e-15
-    );
-    assert_eq!(still, pose_of(m, &vec![0.0; m.nq()], "left_finger_mirror"));
+    let moved = |model: &Model, q: &[f64], link: &str| {
+        (pose_of(model, q, link).translation - pose_of(model, &vec![0.0; model.nq()], link).translation).norm()
+    };
+    assert_relative_eq!(moved(m, &q, "left_finger"), 0.03, epsilon = 1e-15);
+    assert_relative_eq!(moved(m, &q, "left_finger_mirror"), 0.03, epsilon = 1e-15);
+    // Independent: the mirror finger moves alone.
+    let options = UrdfOptions { mimic: MimicMode::Independent, ..UrdfOptions::default() };
+    let independent = trident::load_urdf(fixture("dual_arm.urdf"), &options).unwrap();
+    let (mi, id) = (&independent.model, |j: &str| independent.model.joint_id(j).unwrap());
+    let mimic =
+        Mimic { joint: id("left_finger_mirror_joint"), leader: id("left_finger_joint"), multiplier: 1.0, offset: 0.0 };
+    assert_eq!(independent.mimics, [mimic]);
+    let mut q = vec![0.0; mi.nq()];
+    q[id("left_finger_joint")] = 0.03;
+    assert_relative_eq!(moved(mi, &q, "left_finger"), 0.03, epsilon = 1e-15);
+    assert_eq!(moved(mi, &q, "left_finger_mirror"), 0.0);
 }
 
 #[test]
@@ -885,8 +914,9 @@ fn a_requested_joint_order_permutes_q_and_nothing_else() {
     let options = UrdfOptions { joint_order: Some(order.clone()), ..UrdfOptions::default() };
     let reordered = trident::load_urdf(fixture("dual_arm.urdf"), &options).unwrap();
     let (a, b) = (&dual_arm().model, &reordered.model);
-    assert_eq!(b.joints().iter().map(|j| j.name.clone()).collect::<Vec<_>>(), order);
-    let id = |j: &str| b.joint_id(j).unwrap();
+    let variables: Vec<String> = order.iter().filter(|&j| j != "left_finger_mirror_joint").cloned().collect();
+    assert_eq!(b.joints().iter().map(|j| j.name.clone()).collect::<Vec<_>>(), variables);
+    let id = |j: &str| b.tree_joint_id(j).unwrap();
     assert_eq!(reordered.mimics[0].joint, id("left_finger_mirror_joint"));
     assert_eq!(reordered.mimics[0].leader, id("left_finger_joint"));
     let mut rng = Lcg(11);
@@ -926,7 +956,7 @@ joint_order = ["torso_yaw", "right_shoulder_pitch", "right_shoulder_roll", "righ
   "left_elbow", "left_wrist_roll", "left_wrist_pitch", "left_finger_joint", "left_finger_mirror_joint"]
 
 [start]
-seed = [0.1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+seed = [0.1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
 "#;
     let p = problem(src).unwrap();
     let m = &p.model;
@@ -943,7 +973,7 @@ seed = [0.1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     let bare = trident::load_urdf(
         fixture("dual_arm.urdf"),
         &UrdfOptions {
-            joint_order: Some(m.joints().iter().map(|j| j.name.clone()).collect()),
+            joint_order: Some(m.tree_joints().iter().map(|j| j.name.clone()).collect()),
             gravity: EARTH,
             ..UrdfOptions::default()
         },
@@ -1259,15 +1289,20 @@ fn matrix(v: &Value) -> DMatrix<f64> {
 }
 
 /// A configuration of the dual arm with both arms raised and bent, away from
-/// singularities and limits.
-const DUAL_Q: [f64; 15] = [0.3, 0.4, 0.5, 0.2, -1.2, 0.3, 0.4, 0.01, 0.01, -0.4, -0.5, -0.2, -1.1, -0.3, 0.5];
+/// singularities and limits; the mirror finger, which mimics the left
+/// finger, at 0.01 with it.
+const DUAL_Q: [f64; 14] = [0.3, 0.4, 0.5, 0.2, -1.2, 0.3, 0.4, 0.01, -0.4, -0.5, -0.2, -1.1, -0.3, 0.5];
 
 #[test]
 fn cli_joints_of_the_dual_arm() {
     let json = cli_json(&["joints", &dual_arm_path()]);
     let joints = json["joints"].as_array().unwrap();
     let names: Vec<&str> = joints.iter().map(|j| j["name"].as_str().unwrap()).collect();
-    assert_eq!(names, DUAL_ARM_ORDER);
+    let variables: Vec<&str> = DUAL_ARM_ORDER.into_iter().filter(|&j| j != "left_finger_mirror_joint").collect();
+    assert_eq!(names, variables);
+    let mirror = serde_json::json!([{"name": "left_finger_mirror_joint", "variable": "left_finger_joint",
+                                     "multiplier": 1.0, "offset": 0.0}]);
+    assert_eq!(json["followers"], mirror);
     // A continuous joint has no position limits: null in JSON.
     assert_eq!(
         joints[0],
@@ -1280,7 +1315,10 @@ fn cli_joints_of_the_dual_arm() {
     assert_eq!(json["frames"].as_array().unwrap().len(), 21);
     let text = trident(&["joints", &dual_arm_path()]);
     assert_eq!(text.code, 0);
-    assert!(text.stdout.starts_with("dual_arm — 15 joints\ntorso_link:\n  q[ 0] torso_yaw"), "{}", text.stdout);
+    assert!(text.stdout.starts_with("dual_arm — 14 joints and 1 mimic follower\ntorso_link:\n  q[ 0] torso_yaw"));
+    let follower =
+        "mimic followers (no coordinate of their own):\n  left_finger_mirror_joint = 1 × left_finger_joint + 0\n";
+    assert!(text.stdout.contains(follower), "{}", text.stdout);
     // The order can be chosen.
     let order = [&DUAL_ARM_ORDER[..1], &DUAL_ARM_ORDER[9..], &DUAL_ARM_ORDER[1..9]].concat().join(",");
     let json = cli_json(&["joints", &dual_arm_path(), "--joint-order", &order]);
@@ -1305,7 +1343,7 @@ fn cli_fk_of_the_dual_arm_prints_the_named_links_or_the_leaves() {
             DMatrix::from_column_slice(4, 4, expected[name].as_slice()),
             epsilon = 1e-12
         );
-        assert_eq!(matrix(&frame["jacobian"]).shape(), (6, 15));
+        assert_eq!(matrix(&frame["jacobian"]).shape(), (6, 14));
     }
     let json = cli_json(&["fk", &dual_arm_path(), "--q", &q]);
     let names: Vec<&String> = json["frames"].as_object().unwrap().keys().collect();
@@ -1346,7 +1384,7 @@ fn cli_ik_and_a_qp_step_on_the_dual_arm() {
         "qp",
     ]);
     assert_eq!(step["status"], "solved", "{step}");
-    let qd = DVector::from_iterator(15, step["qd"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()));
+    let qd = DVector::from_iterator(14, step["qd"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()));
     for (tool, twist) in [("left_tool", vl), ("right_tool", vr)] {
         let jac = matrix(&fk["frames"][tool]["jacobian"]);
         assert_relative_eq!(jac * &qd, DVector::from_column_slice(&twist), epsilon = 1e-7);
@@ -1355,7 +1393,7 @@ fn cli_ik_and_a_qp_step_on_the_dual_arm() {
 
 #[test]
 fn cli_dyn_of_the_dual_arm_is_the_kinetic_energy_of_its_links() {
-    let json = cli_json(&["dyn", &dual_arm_path(), "--q", &numbers(&DUAL_Q), "--qd", &numbers(&[0.1; 15])]);
+    let json = cli_json(&["dyn", &dual_arm_path(), "--q", &numbers(&DUAL_Q), "--qd", &numbers(&[0.1; 14])]);
     let m = dual_arm().model;
     let expected = urdf_mass_matrix(&urdf_rs::read_file(fixture("dual_arm.urdf")).unwrap(), &m, &DUAL_Q);
     assert_relative_eq!(matrix(&json["mass_matrix"]), expected, epsilon = 1e-8);
@@ -1381,4 +1419,363 @@ fn cli_refuses_a_bad_urdf_in_one_line() {
     let message = cli_refused(&["joints", &dir.join("absent.urdf").display().to_string()]);
     assert!(message.contains("absent.urdf: cannot read"), "{message}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------------------------------------------------------------- mimic joints: the gripper
+
+const GRIPPER_VARIABLES: [&str; 5] = ["lift", "wrist", "left_finger_joint", "index_joint", "thumb_tip_joint"];
+
+fn gripper(mimic: MimicMode) -> UrdfRobot {
+    let options = UrdfOptions { gravity: EARTH, mimic, ..UrdfOptions::default() };
+    trident::load_urdf(fixture("gripper.urdf"), &options).expect("the gripper imports")
+}
+
+/// θ = S q + offset for the coupled gripper, in the independent model's
+/// joint order; S as a matrix.
+fn expanded(coupled: &Model, independent: &Model, q: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
+    let mut theta = vec![0.0; independent.nq()];
+    let mut s = DMatrix::zeros(independent.nq(), coupled.nq());
+    for (i, joint) in independent.joints().iter().enumerate() {
+        let c = coupled.coordinate(coupled.tree_joint_id(&joint.name).unwrap());
+        theta[i] = c.multiplier * q[c.variable] + c.offset;
+        s[(i, c.variable)] = c.multiplier;
+    }
+    (theta, s)
+}
+
+#[test]
+fn the_gripper_followers_have_no_coordinate_of_their_own() {
+    let robot = gripper(MimicMode::Coupled);
+    let m = &robot.model;
+    assert_eq!(m.joints().iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), GRIPPER_VARIABLES);
+    assert_eq!(
+        m.followers().iter().map(|j| j.name.as_str()).collect::<Vec<_>>(),
+        ["right_finger_joint", "thumb_joint"]
+    );
+    let coordinate = |j: &str| *m.coordinate(m.tree_joint_id(j).unwrap());
+    let own = |v: usize| trident::Coordinate { variable: v, multiplier: 1.0, offset: 0.0 };
+    assert_eq!(coordinate("right_finger_joint"), trident::Coordinate { variable: 2, multiplier: -1.0, offset: 0.0 });
+    assert_eq!(coordinate("thumb_joint"), trident::Coordinate { variable: 3, multiplier: -1.5, offset: 0.2 });
+    assert_eq!(coordinate("thumb_tip_joint"), own(4));
+    // A variable below a follower: the thumb tip hangs from the thumb.
+    let tip = m.joint(m.joint_id("thumb_tip_joint").unwrap());
+    assert_eq!(tip.parent.map(|p| m.joint(p).name.as_str()), Some("thumb_joint"));
+    // The thumb tip moves with the index (through the thumb) and with itself.
+    assert_eq!(m.supports(m.frame_id("thumb_tip").unwrap()), [0, 1, 3, 4]);
+    assert_eq!(robot.mimics.len(), 2);
+    let independent = gripper(MimicMode::Independent);
+    assert_eq!(independent.model.nq(), 7);
+    assert!(independent.model.followers().is_empty());
+}
+
+/// A follower's limits bound its leader: thumb = −1.5 index + 0.2 within
+/// [−1, 0.9] puts the index within [−0.4667, 0.8], which cuts its own
+/// [−0.5, 1]; its speed limit 1.5 gives the index 1.5 / 1.5 = 1 < 2. The
+/// right finger (−1 × left, within [−0.03, 0], 0.08 m/s) bounds the left
+/// one to its own range and 0.08 m/s < 0.1.
+#[test]
+fn a_followers_limits_bound_its_leader_intersected_with_the_leaders_own() {
+    let robot = gripper(MimicMode::Coupled);
+    let m = &robot.model;
+    let limits = |j: &str| m.joint(m.tree_joint_id(j).unwrap()).limits;
+    let index = limits("index_joint");
+    assert_relative_eq!(index.lower, (0.9 - 0.2) / -1.5, epsilon = 1e-15);
+    assert_relative_eq!(index.upper, (-1.0 - 0.2) / -1.5, epsilon = 1e-15);
+    assert_eq!(index.velocity, 1.0);
+    let left = limits("left_finger_joint");
+    assert_eq!((left.lower, left.upper, left.velocity), (0.0, 0.03, 0.08));
+    // The followers keep their own, as written.
+    assert_eq!(limits("thumb_joint"), Limits { lower: -1.0, upper: 0.9, velocity: 1.5, acceleration: None });
+    // Independent: each joint its own limits.
+    let independent = gripper(MimicMode::Independent).model;
+    let own = independent.joint(independent.joint_id("index_joint").unwrap()).limits;
+    assert_eq!((own.lower, own.upper, own.velocity), (-0.5, 1.0, 2.0));
+}
+
+#[test]
+fn the_gripper_frames_follow_the_urdf_with_each_follower_moved_by_its_mimic() {
+    let m = gripper(MimicMode::Coupled).model;
+    let independent = gripper(MimicMode::Independent).model;
+    let urdf = urdf_rs::read_file(fixture("gripper.urdf")).unwrap();
+    let mut rng = Lcg(17);
+    for _ in 0..10 {
+        let q = configuration(&m, &mut rng);
+        // urdf_fk moves the followers itself, from the URDF's <mimic>.
+        let expected = urdf_fk(&urdf, &by_name(&m, &q));
+        let (theta, _) = expanded(&m, &independent, &q);
+        for frame in m.frames() {
+            let got = pose_of(&m, &q, &frame.name);
+            assert_relative_eq!(got.to_matrix(), expected[&frame.name], epsilon = 1e-14);
+            assert_relative_eq!(
+                got.to_matrix(),
+                pose_of(&independent, &theta, &frame.name).to_matrix(),
+                epsilon = 1e-15
+            );
+        }
+    }
+}
+
+/// Column k of each frame's spatial Jacobian is the derivative on the group,
+/// log(g(q + ε e_k) g(q − ε e_k)⁻¹) / 2ε, and equals the independent
+/// model's Jacobian times S: a follower's twist in its leader's column.
+#[test]
+fn the_gripper_jacobians_are_derivatives_on_the_group_and_fold_the_followers_in() {
+    let m = gripper(MimicMode::Coupled).model;
+    let independent = gripper(MimicMode::Independent).model;
+    let eps = 1e-6;
+    let mut rng = Lcg(23);
+    for _ in 0..5 {
+        let q = configuration(&m, &mut rng);
+        let data = poses(&m, &q);
+        let (theta, s) = expanded(&m, &independent, &q);
+        let data_ind = poses(&independent, &theta);
+        for f in 0..m.frames().len() {
+            let jac = jacobian(&m, &data, f);
+            let folded = jacobian(&independent, &data_ind, f) * &s;
+            assert_relative_eq!(jac, folded, epsilon = 1e-15);
+            for k in 0..m.nq() {
+                let at = |t: f64| {
+                    let mut q = q.clone();
+                    q[k] += t;
+                    *poses(&m, &q).frame_pose(f)
+                };
+                let fd = (at(eps) * at(-eps).inverse()).log() / (2.0 * eps);
+                assert_relative_eq!(jac.column(k).into_owned(), fd, epsilon = 1e-8);
+            }
+        }
+        // The right finger's column of the left finger's variable is its own
+        // twist times −1: the fingers close towards each other.
+        let right = m.frame_id("right_finger").unwrap();
+        let ind_right = jacobian(&independent, &data_ind, right);
+        let col = independent.joint_id("right_finger_joint").unwrap();
+        assert_relative_eq!(jacobian(&m, &data, right).column(2).into_owned(), -ind_right.column(col).into_owned());
+    }
+}
+
+/// M and h of the reduced coordinates: M = Sᵀ M_θ S and h = Sᵀ h_θ(θ, S q̇);
+/// M is the links' kinetic energy from the URDF alone (each follower moved
+/// by its <mimic>), M's columns are RNEA's at unit accelerations, and the
+/// gravity torques are the potential's gradient.
+#[test]
+fn the_gripper_dynamics_are_those_of_the_reduced_coordinates() {
+    let m = gripper(MimicMode::Coupled).model;
+    let independent = gripper(MimicMode::Independent).model;
+    let urdf = urdf_rs::read_file(fixture("gripper.urdf")).unwrap();
+    let mut rng = Lcg(29);
+    for _ in 0..5 {
+        let q = configuration(&m, &mut rng);
+        let qd: Vec<f64> = (0..m.nq()).map(|_| rng.next()).collect();
+        let (theta, s) = expanded(&m, &independent, &q);
+        let theta_d: Vec<f64> = (&s * DVector::from_column_slice(&qd)).iter().copied().collect();
+        let mass = mass_matrix(&m, &q);
+        let scale = 1.0 + mass.amax();
+        assert_relative_eq!(mass, s.transpose() * mass_matrix(&independent, &theta) * &s, epsilon = 1e-15 * scale);
+        assert_relative_eq!(mass, urdf_mass_matrix(&urdf, &m, &q), epsilon = 1e-8 * scale);
+        let zero = vec![0.0; m.nq()];
+        let bias = inverse_dynamics(&m, &q, &qd, &zero);
+        let bias_theta = inverse_dynamics(&independent, &theta, &theta_d, &vec![0.0; independent.nq()]);
+        assert_relative_eq!(bias, s.transpose() * bias_theta, epsilon = 1e-14);
+        for k in 0..m.nq() {
+            let mut e = zero.clone();
+            e[k] = 1.0;
+            let column = inverse_dynamics(&m, &q, &qd, &e) - &bias;
+            assert_relative_eq!(column, mass.column(k).into_owned(), epsilon = 1e-13 * scale);
+        }
+        let g = gravity_torques(&m, &q);
+        let potential = |q: &[f64]| -> f64 {
+            let links = urdf_fk(&urdf, &by_name(&m, q));
+            urdf.links
+                .iter()
+                .map(|l| {
+                    let c = links[&l.name] * origin_matrix(&l.inertial.origin);
+                    -l.inertial.mass.value * EARTH.dot(&c.fixed_view::<3, 1>(0, 3))
+                })
+                .sum()
+        };
+        for k in 0..m.nq() {
+            let mut e = zero.clone();
+            e[k] = 1.0;
+            let fd = (potential(&along(&q, &e, 1e-6)) - potential(&along(&q, &e, -1e-6))) / 2e-6;
+            assert_relative_eq!(g[k], fd, epsilon = 1e-7 * (1.0 + g.amax()));
+        }
+    }
+}
+
+/// A QP step that drives the index as fast as it can towards its own upper
+/// limit (1 rad) stops it at 0.8, where the thumb reaches −1, the bottom of
+/// the thumb's own range.
+#[test]
+fn a_qp_step_keeps_a_follower_inside_its_own_limits() {
+    let dir = common::Scratch::new("mimic-step");
+    let problem = dir.file(
+        "p.toml",
+        &format!(
+            "[robot]\nurdf = \"{}\"\n\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [{{ frame = \"index\" }}]\n\n\
+             [[resolver.level]]\ntasks = [\"min_velocity\"]\n",
+            fixture("gripper.urdf").display()
+        ),
+    );
+    let problem = problem.to_str().unwrap();
+    let q = [0.0, 0.2, 0.01, 0.79, 0.0];
+    let q_arg = q.map(|x| x.to_string()).join(",");
+    let fk = trident(&["fk", problem, "--q", &q_arg, "--frame", "index", "--json"]);
+    let fk: Value = serde_json::from_str(&fk.stdout).unwrap();
+    assert_eq!(fk["variables"], serde_json::json!(GRIPPER_VARIABLES));
+    assert_eq!(fk["followers"][1]["name"], "thumb_joint");
+    // The index frame spinning about the index axis at 5 rad/s.
+    let jac = &fk["frames"]["index"]["jacobian"];
+    let twist: Vec<String> = (0..6).map(|r| (5.0 * jac[r][3].as_f64().unwrap()).to_string()).collect();
+    let twist = format!("index={}", twist.join(","));
+    // Step after step, the index slowing into its (coupled) limit zone.
+    let (mut q, mut qd) = (q.to_vec(), vec![0.0; 5]);
+    for _ in 0..60 {
+        let (q_arg, qd_arg) = (numbers(&q), numbers(&qd));
+        let args = ["step", problem, "--q", &q_arg, "--qd", &qd_arg, "--twist", &twist, "--dt", "0.01", "--json"];
+        let out = trident(&args);
+        let v: Value = serde_json::from_str(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", out.stderr));
+        qd = v["qd"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        q.iter_mut().zip(&qd).for_each(|(q, qd)| *q += qd * 0.01);
+        assert!(q[3] <= 0.8 + 1e-9, "the index stops at 0.8, got {}", q[3]);
+        let thumb = -1.5 * q[3] + 0.2;
+        assert!(thumb >= -1.0 - 1e-9, "the thumb stays within its own limits, at {thumb}");
+    }
+    // Its own upper limit, 1, would have let it on: it is held at 0.8.
+    assert!(q[3] > 0.8 - 1e-3, "the index went as far as the thumb lets it: {}", q[3]);
+}
+
+const TWO_MIMICS: &str = r#"<robot name="r">
+  <link name="base"/>
+  <link name="a"/>
+  <link name="b"/>
+  <link name="c"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/>
+    <child link="a"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <joint name="j2" type="revolute">
+    <parent link="a"/>
+    <child link="b"/>
+    <origin xyz="1 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="4"/>
+    <mimic joint="j1" multiplier="2" offset="0.1"/>
+  </joint>
+  <joint name="j3" type="revolute">
+    <parent link="b"/>
+    <child link="c"/>
+    <origin xyz="1 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="4"/>
+    <mimic joint="j2" multiplier="-0.5" offset="0.3"/>
+  </joint>
+</robot>"#;
+
+/// j3 follows j2, which follows j1: θ3 = −0.5 (2 θ1 + 0.1) + 0.3 = −θ1 + 0.25,
+/// a planar chain whose tip is at a closed form.
+#[test]
+fn a_follower_of_a_follower_follows_the_first_leader_through_the_composed_map() {
+    let robot = import(TWO_MIMICS);
+    let m = &robot.model;
+    assert_eq!(m.nq(), 1);
+    let c = *m.coordinate(m.tree_joint_id("j3").unwrap());
+    assert_eq!((c.variable, c.multiplier), (0, -1.0));
+    assert_relative_eq!(c.offset, 0.25, epsilon = 1e-15);
+    // Limits: j2 = 2 q + 0.1 within [−3, 3] and j3 = −q + 0.25 within [−3, 3] leave [−1, 1];
+    // speeds 4 / 2 and 4 / 1 leave j1's own 1.
+    assert_eq!(m.joint(0).limits.velocity, 1.0);
+    let q1: f64 = 0.4;
+    let (t1, t2) = (q1, 2.0 * q1 + 0.1);
+    let t3 = -0.5 * t2 + 0.3;
+    let tip = Vector3::new(t1.cos() + (t1 + t2).cos(), t1.sin() + (t1 + t2).sin(), 0.0);
+    let g = pose_of(m, &[q1], "c");
+    assert_relative_eq!(g.translation, tip, epsilon = 1e-15);
+    assert_relative_eq!(g.rotation, rotation(Vector3::z(), t1 + t2 + t3), epsilon = 1e-15);
+    // The tip's speed: d/dq of the closed form.
+    let data = poses(m, &[q1]);
+    let mut jac = Matrix3xX::zeros(1);
+    trident::kinematics::point_jacobian_into(m, &data, m.frame_id("c").unwrap(), &mut jac);
+    let d = Vector3::new(-t1.sin() - 3.0 * (t1 + t2).sin(), t1.cos() + 3.0 * (t1 + t2).cos(), 0.0);
+    assert_relative_eq!(jac.column(0).into_owned(), d, epsilon = 1e-14);
+}
+
+#[test]
+fn multiplier_zero_holds_a_follower_at_its_offset() {
+    let src = TWO_MIMICS.replace(r#"multiplier="-0.5" offset="0.3""#, r#"multiplier="0" offset="0.3""#);
+    let m = import(&src).model;
+    let g = |q: f64| pose_of(&m, &[q], "c").rotation;
+    // c turns with j1 and j2 only: θ1 + θ2 + 0.3.
+    assert_relative_eq!(g(0.4), rotation(Vector3::z(), 0.4 + 0.9 + 0.3), epsilon = 1e-15);
+    let outside = TWO_MIMICS.replace(r#"multiplier="-0.5" offset="0.3""#, r#"multiplier="0" offset="3.5""#);
+    assert_eq!(
+        refused(&outside),
+        "robot.urdf:20: joint `j3`: multiplier 0 holds it at offset 3.5, outside its limits [-3, 3]"
+    );
+}
+
+#[test]
+fn mimics_that_form_a_cycle_or_leave_no_position_are_refused_at_the_follower() {
+    let cycle = TWO_MIMICS.replace(
+        r#"<limit lower="-1" upper="1" effort="1" velocity="1"/>"#,
+        r#"<limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <mimic joint="j3"/>"#,
+    );
+    assert_eq!(refused(&cycle), "robot.urdf:6: joint `j1`: mimics itself through a cycle of mimics");
+    let selfish = TWO_MIMICS.replace(r#"<mimic joint="j1" multiplier="2""#, r#"<mimic joint="j2" multiplier="2""#);
+    assert_eq!(refused(&selfish), "robot.urdf:12: joint `j2`: mimics itself through a cycle of mimics");
+    // j2 = 2 q + 0.1 within [2, 3] needs q ≥ 0.95, j3 = −q + 0.25 within [−3, −0.8] needs q ≥ 1.05 > 1.
+    let narrow = TWO_MIMICS
+        .replacen(
+            r#"<limit lower="-3" upper="3" effort="1" velocity="4"/>"#,
+            r#"<limit lower="2" upper="3" effort="1" velocity="4"/>"#,
+            1,
+        )
+        .replacen(
+            r#"<limit lower="-3" upper="3" effort="1" velocity="4"/>"#,
+            r#"<limit lower="-3" upper="-0.8" effort="1" velocity="4"/>"#,
+            1,
+        );
+    let message = refused(&narrow);
+    assert!(message.starts_with("robot.urdf:20: joint `j3`: its limits [-3, -0.8] through multiplier -1"), "{message}");
+    assert!(message.contains("leave `j1` no position"), "{message}");
+    let infinite = TWO_MIMICS.replace(r#"multiplier="2""#, r#"multiplier="inf""#);
+    assert_eq!(refused(&infinite), "robot.urdf:12: joint `j2`: the mimic multiplier must be finite, got inf");
+    // Independent, none of this is the model's concern.
+    let options = UrdfOptions { mimic: MimicMode::Independent, ..UrdfOptions::default() };
+    assert_eq!(import_with(&cycle, &options).unwrap().model.nq(), 3);
+}
+
+#[test]
+fn a_problem_file_couples_written_out_joints_and_says_what_mimic_does_to_a_urdf() {
+    let written = |mimic: &str| {
+        format!(
+            "[robot]\nname = \"r\"\n\n[[robot.branch]]\nname = \"arm\"\n\n[[robot.branch.joint]]\nname = \"a\"\n\
+             kind = \"revolute\"\naxis = [0, 0, 1]\npoint = [0, 0, 0]\nlower = -1.0\nupper = 1.0\nvelocity = 1.0\n\n\
+             [[robot.branch.joint]]\nname = \"b\"\nkind = \"revolute\"\naxis = [0, 0, 1]\npoint = [1, 0, 0]\n\
+             lower = -1.0\nupper = 1.0\nvelocity = 3.0\n{mimic}\n\n[[robot.frame]]\nname = \"tip\"\njoint = \"b\"\n\
+             position = [2.0, 0.0, 0.0]\n"
+        )
+    };
+    let p = parse_problem(&written("mimic = { joint = \"a\", multiplier = 2.0 }"), Path::new("r.toml")).unwrap();
+    assert_eq!((p.model.nq(), p.branches[0].joints.clone()), (1, vec![0]));
+    // b = 2 a within [−1, 1] halves a's range; 3 / 2 rad/s bounds a's speed at 1 still.
+    assert_eq!(p.model.joint(0).limits, Limits { lower: -0.5, upper: 0.5, velocity: 1.0, acceleration: None });
+    let tip = pose_of(&p.model, &[0.3], "tip");
+    assert_relative_eq!(tip.translation, Vector3::new(0.3f64.cos() + 0.9f64.cos(), 0.3f64.sin() + 0.9f64.sin(), 0.0));
+    common::assert_refused(
+        parse_problem(&written("mimic = { joint = \"z\" }"), Path::new("r.toml")),
+        24,
+        "robot.branch[0].joint[1].mimic",
+        &["joint `b`: mimics unknown joint `z`; joints are a, b"],
+    );
+    let urdf = |mimic: &str| format!("[robot]\nurdf = \"{}\"\n{mimic}", fixture("gripper.urdf").display());
+    assert_eq!(parse_problem(&urdf(""), Path::new("p.toml")).unwrap().model.nq(), 5);
+    assert_eq!(parse_problem(&urdf("mimic = \"coupled\""), Path::new("p.toml")).unwrap().model.nq(), 5);
+    assert_eq!(parse_problem(&urdf("mimic = \"independent\""), Path::new("p.toml")).unwrap().model.nq(), 7);
+    let bad = parse_problem(&urdf("mimic = \"loose\""), Path::new("p.toml")).err().unwrap().to_string();
+    assert!(bad.contains("robot.mimic") && bad.contains("coupled") && bad.contains("independent"), "{bad}");
+    let stray = written("").replace("name = \"r\"\n", "name = \"r\"\nmimic = \"independent\"\n");
+    let stray = parse_problem(&stray, Path::new("r.toml")).err().unwrap().to_string();
+    assert!(stray.contains("`mimic` applies to a URDF robot"), "{stray}");
 }

@@ -592,7 +592,12 @@ fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, Bad>
         let followers = followers_json(m);
         stdout.json(&json!({"joints": joints, "followers": followers, "frames": m.frame_names()}));
     } else {
-        say!(stdout, "{} — {} joints", m.name(), m.nq());
+        let followers = m.followers().len();
+        match followers {
+            0 => say!(stdout, "{} — {} joints", m.name(), m.nq()),
+            1 => say!(stdout, "{} — {} joints and 1 mimic follower", m.name(), m.nq()),
+            _ => say!(stdout, "{} — {} joints and {followers} mimic followers", m.name(), m.nq()),
+        }
         for b in &p.branches {
             say!(stdout, "{}:", b.name);
             for &i in &b.joints {
@@ -608,6 +613,14 @@ fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, Bad>
                     l.velocity
                 );
             }
+        }
+        if followers > 0 {
+            say!(stdout, "mimic followers (no coordinate of their own):");
+        }
+        for f in m.nq()..m.tree_joints().len() {
+            let c = m.coordinate(f);
+            let leader = &m.joint(c.variable).name;
+            say!(stdout, "  {} = {} × {leader} + {}", m.joint(f).name, c.multiplier, c.offset);
         }
         say!(stdout, "frames: {}", m.frame_names().join(", "));
     }

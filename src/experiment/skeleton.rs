@@ -36,8 +36,11 @@ pub(crate) struct Piece {
 /// else to its parent's point), or for a prismatic joint its capsule's middle
 /// (else its parent's point). The root's parent point is the origin.
 pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
-    let mut out: Vec<Vector3<f64>> = Vec::with_capacity(model.nq());
-    for (j, joint) in model.joints().iter().enumerate() {
+    // Every joint of the tree, mimic followers too, parents first.
+    let joints = model.tree_joints();
+    let mut out: Vec<Vector3<f64>> = vec![Vector3::zeros(); joints.len()];
+    for &j in model.tree_order() {
+        let joint = &joints[j];
         let parent = joint.parent.map_or(Vector3::zeros(), |p| out[p]);
         let capsule = world.bodies.iter().find_map(|b| match (b.joint, b.shape) {
             (Some(k), Shape::Capsule { a, b, .. }) if k == j => Some((a, b)),
@@ -58,7 +61,7 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
             }
             _ => capsule.map_or(parent, |(a, b)| (a + b) / 2.0),
         };
-        out.push(point);
+        out[j] = point;
     }
     out
 }
@@ -66,7 +69,7 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
 /// The index in `effectors` of the one end effector joint `joint` moves
 /// alone, if there is one: the drawings give its link that one's colour.
 pub(crate) fn sole_effector(model: &Model, effectors: &[FrameId], joint: JointId) -> Option<usize> {
-    let mut served = (0..effectors.len()).filter(|&e| model.supports(effectors[e]).contains(&joint));
+    let mut served = (0..effectors.len()).filter(|&e| model.path(effectors[e]).contains(&joint));
     match (served.next(), served.next()) {
         (Some(e), None) => Some(e),
         _ => None,
@@ -107,8 +110,9 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
             })
             .unwrap_or(DEFAULT_RADIUS)
     };
-    for (j, joint) in model.joints().iter().enumerate() {
-        for (c, child) in model.joints().iter().enumerate().filter(|(_, c)| c.parent == Some(j)) {
+    let joints = model.tree_joints();
+    for (j, joint) in joints.iter().enumerate() {
+        for (c, child) in joints.iter().enumerate().filter(|(_, c)| c.parent == Some(j)) {
             let (start, end) = (points[j], points[c]);
             if (end - start).norm() < SAME || covered(j, &start, &end) {
                 continue;

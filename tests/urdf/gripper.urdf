@@ -72,7 +72,7 @@
     <child link="right_finger"/>
     <origin xyz="0 -0.035 0.05" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.03" upper="0.0" velocity="0.12" effort="20"/>
+    <limit lower="-0.03" upper="0.0" velocity="0.08" effort="20"/>
     <mimic joint="left_finger_joint" multiplier="-1" offset="0"/>
   </joint>
   <link name="right_finger">
