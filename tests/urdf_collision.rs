@@ -3,8 +3,9 @@
 //! joint motions composed by hand), the watched pairs with adjacent links,
 //! an SRDF's and the problem file's disabled pairs left out, a run on
 //! tests/urdf/two_arms.toml whose dampers keep two arms apart with no
-//! hand-written shapes (and the same run without them, which collides), and
-//! the errors, each naming its file and line.
+//! hand-written shapes (and the same run without them, which collides), a
+//! run of problems/gripper.toml whose dampers stop two mimic-coupled fingers
+//! d_s apart, and the errors, each naming its file and line.
 
 #![cfg(feature = "cli")]
 
@@ -445,4 +446,38 @@ fn two_bodies_of_one_name_are_refused() {
         message.contains(&format!("clash.urdf:{line}: link `link2`: its collision body would be named `link2[0]`")),
         "{message}"
     );
+}
+
+/// The gripper's left finger is sent all the way closed; its mimic follower,
+/// the right finger, closes with it (−1 × q_left, no coordinate of its own),
+/// and the dampers on the URDF's finger boxes, counting both fingers' motion
+/// in the one column, stop them d_s = 2 cm apart: q_left = (7 − 2) / 2 cm.
+/// Counting the leader's motion alone, they would close twice as fast as
+/// the dampers allow for and cross d_s.
+#[test]
+fn self_collision_dampers_stop_two_mimic_coupled_fingers() {
+    let scratch = Scratch::new("gripper-run");
+    let problem = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gripper.toml");
+    let out = scratch.0.join("run");
+    let run = trident(&["run", problem, "--out", &out.display().to_string()]);
+    assert_eq!(run.code, 0, "stdout: {}\nstderr: {}", run.stdout, run.stderr);
+    let p = load_problem(problem).unwrap();
+    assert_eq!((p.model.nq(), p.model.followers().len()), (5, 2));
+    let pairs = watched(&p);
+    assert!(pairs.contains(&("left_finger".into(), "right_finger".into())), "{pairs:?}");
+    let closest = clearance_column(&out).into_iter().fold(f64::INFINITY, f64::min);
+    assert!(closest >= 0.02 - 1e-4, "closest approach {closest}");
+    let q = q_columns(&out, 5);
+    let left: Vec<f64> = q.iter().map(|q| q[2]).collect();
+    let last = *left.last().unwrap();
+    assert!((last - 0.025).abs() < 1e-4, "the fingers stop at q_left = 2.5 cm: {last}");
+    // The follower within its own limits [−0.03, 0] all along.
+    assert!(left.iter().all(|&x| (-0.03..=0.0).contains(&-x)), "{left:?}");
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let metrics = &summary["metrics"];
+    assert_eq!(metrics["steps"]["failed"], 0, "{metrics}");
+    assert!(metrics["frames"]["grasp"]["max_position_error"].as_f64().unwrap() < 2e-4, "{metrics}");
+    // The left finger falls 5 mm short of closed: the dampers, not its limit.
+    let short = metrics["frames"]["left_finger"]["max_position_error"].as_f64().unwrap();
+    assert!((short - 0.005).abs() < 2e-4, "{short}");
 }
