@@ -197,3 +197,58 @@ fn a_qp_among_twenty_thousand_obstacles_stays_small() {
     assert_eq!(n, 0, "a step among 20,000 obstacles allocated");
     println!("20,000 obstacles: {} MB at set-up, {near} pairs in influence", bytes >> 20);
 }
+
+/// A model with mimic followers (problems/gripper.toml: five variables,
+/// seven joints) folds them in without allocating: kinematics, the reduced
+/// dynamics, and its QP step with the finger dampers in influence.
+#[test]
+fn a_mimic_gripper_steps_without_allocating() {
+    use trident::dynamics::{mass_matrix_and_bias_into, DynData};
+    let p = trident::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gripper.toml")).unwrap();
+    let model = &p.model;
+    assert_eq!((model.nq(), model.followers().len()), (5, 2));
+    let frames: Vec<usize> =
+        ["grasp", "left_finger", "right_finger", "thumb_tip"].iter().map(|f| model.frame_id(f).unwrap()).collect();
+    // The fingers 2.1 cm apart: their pair is within influence (4 cm).
+    let q = vec![0.01, 0.2, 0.0245, 0.1, 0.3];
+    let mut data = KinData::new(model);
+    let mut j6 = Matrix6xX::zeros(model.nq());
+    let mut j3 = Matrix3xX::zeros(model.nq());
+    let mut grad = vec![0.0; model.nq()];
+    let mut stacked = StackedJacobian::new(model, &frames);
+    let mut dyn_data = DynData::new(model);
+    let mut mass = nalgebra::DMatrix::zeros(model.nq(), model.nq());
+    let mut bias = vec![0.0; model.nq()];
+    let qd = vec![0.01; model.nq()];
+    let n = allocations(|| {
+        for _ in 0..10 {
+            forward_kinematics(model, &mut data, &q);
+            for &f in &frames {
+                spatial_jacobian_into(model, &data, f, &mut j6);
+                body_jacobian_into(model, &data, f, &mut j6);
+                point_jacobian_into(model, &data, f, &mut j3);
+                manipulability_gradient_into(model, &data, f, &mut grad);
+            }
+            stacked.update(&data);
+            mass_matrix_and_bias_into(model, &mut dyn_data, &q, &qd, &mut mass, &mut bias);
+        }
+    });
+    assert_eq!(n, 0, "kinematics and dynamics allocated");
+    let spec = p.resolver.as_ref().unwrap();
+    let tracked = [model.frame_id("grasp").unwrap(), model.frame_id("left_finger").unwrap()];
+    let mut qp = spec.build_qp(model, &tracked, &p.world).unwrap();
+    forward_kinematics(model, &mut data, &q);
+    let targets: Vec<Target> = tracked
+        .iter()
+        .map(|&f| Target { frame: f, twist: Twist::new(0.0, -0.02, 0.01, 0.0, 0.0, 0.0), pose: None })
+        .collect();
+    let state = State::at_rest(q.clone());
+    qp.step(model, &state, &targets, 0.01);
+    assert!(qp.clearance().near().len() > 0, "the finger pair is within influence");
+    let n = allocations(|| {
+        for _ in 0..5 {
+            qp.step(model, &state, &targets, 0.01);
+        }
+    });
+    assert_eq!(n, 0, "the QP step allocated");
+}
