@@ -244,7 +244,7 @@ fn a_mimic_gripper_steps_without_allocating() {
         .collect();
     let state = State::at_rest(q.clone());
     qp.step(model, &state, &targets, 0.01);
-    assert!(qp.clearance().near().len() > 0, "the finger pair is within influence");
+    assert!(!qp.clearance().near().is_empty(), "the finger pair is within influence");
     let n = allocations(|| {
         for _ in 0..5 {
             qp.step(model, &state, &targets, 0.01);

@@ -220,21 +220,32 @@ impl Model {
     ///
     /// Imports a URDF: `joint_order` the moving joints in q order (default
     /// depth first), `frames` the links kept as frames (default every link),
-    /// `gravity` in the root link's frame (default zero). Raises UrdfError.
+    /// `gravity` in the root link's frame (default zero), `mimic` what
+    /// `<mimic>` does: "coupled" (default; a follower has no coordinate of
+    /// its own) or "independent". Raises UrdfError.
     #[staticmethod]
-    #[pyo3(signature = (path, joint_order=None, frames=None, gravity=None))]
+    #[pyo3(signature = (path, joint_order=None, frames=None, gravity=None, mimic=None))]
     fn from_urdf(
         py: Python<'_>,
         path: PathBuf,
         joint_order: Option<Vec<String>>,
         frames: Option<Vec<String>>,
         gravity: Option<&Bound<'_, PyAny>>,
+        mimic: Option<&str>,
     ) -> PyResult<Self> {
         let gravity = match gravity {
             Some(g) => read_vector3(g, "gravity")?,
             None => Vector3::zeros(),
         };
-        let options = UrdfOptions { joint_order, frames, gravity };
+        let mimic = match mimic {
+            None | Some("coupled") => trident::MimicMode::Coupled,
+            Some("independent") => trident::MimicMode::Independent,
+            Some(other) => {
+                let message = format!("mimic must be \"coupled\" or \"independent\", got {other:?}");
+                return Err(pyo3::exceptions::PyValueError::new_err(message));
+            }
+        };
+        let options = UrdfOptions { joint_order, frames, gravity, mimic };
         let p = py.detach(|| trident::load_urdf_problem(&path, &options)).map_err(problem_error)?;
         Ok(Self::of(p))
     }

@@ -271,6 +271,15 @@ def test_urdf_model_matches_the_cli():
         trident.Model.from_urdf(urdf, joint_order=["no_such_joint"])
 
 
+def test_urdf_mimic_joints_are_coupled_unless_asked_otherwise():
+    urdf = REPO / "tests" / "urdf" / "gripper.urdf"
+    coupled = trident.Model.from_urdf(urdf)
+    assert coupled.joint_names == ["lift", "wrist", "left_finger_joint", "index_joint", "thumb_tip_joint"]
+    assert trident.Model.from_urdf(urdf, mimic="independent").nq == 7
+    with pytest.raises(ValueError, match="coupled"):
+        trident.Model.from_urdf(urdf, mimic="loose")
+
+
 def test_run_returns_the_summary(tmp_path):
     out = tmp_path / "cabinet"
     summary = trident.run(REPO / "problems" / "cabinet.toml", out=out)

@@ -40,6 +40,7 @@ class Model:
         joint_order: Optional[Sequence[str]] = None,
         frames: Optional[Sequence[str]] = None,
         gravity: Optional[_Vector] = None,
+        mimic: Optional[str] = None,
     ) -> Model: ...
     @property
     def name(self) -> str: ...

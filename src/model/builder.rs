@@ -509,7 +509,7 @@ fn couple(
         let fail = |reason: String| ModelError::Mimic { joint: joints[j].name.clone(), reason };
         let mut bound = joints[v].limits;
         if m == 0.0 {
-            if !(own.lower <= o && o <= own.upper) {
+            if o < own.lower || o > own.upper {
                 return Err(fail(format!(
                     "multiplier 0 holds it at offset {o}, outside its limits [{}, {}]",
                     own.lower, own.upper
@@ -526,7 +526,7 @@ fn couple(
                 (x, None) => x,
                 (None, Some(y)) => Some(y / m.abs()),
             };
-            if !(bound.lower <= bound.upper) {
+            if bound.lower > bound.upper {
                 return Err(fail(format!(
                     "its limits [{}, {}] through multiplier {m} and offset {o} leave `{}` no position within \
                      [{}, {}]",

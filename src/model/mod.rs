@@ -6,7 +6,7 @@
 //! base.
 //!
 //! A joint is either a *variable*, one coordinate of q, or a *mimic follower*
-//! whose angle is θ = multiplier · q[leader] + offset (URDF `<mimic>`): it has
+//! whose angle is θ = multiplier · q_leader + offset (URDF `<mimic>`): it has
 //! no coordinate of its own, as in pinocchio's `mimic=True` models. The nq
 //! variables come first (`JointId` 0..nq is the coordinate in q), the
 //! followers after them; [`Model::tree_order`] visits every joint parent
@@ -101,16 +101,16 @@ pub struct Joint {
     pub inertia: Inertia,
 }
 
-/// How a joint's angle follows q: θ = multiplier · q[variable] + offset.
+/// How a joint's angle follows q: θ = multiplier · q_variable + offset.
 /// A variable follows itself (multiplier 1, offset 0); a mimic follower its
 /// leader, through a chain of mimics composed into one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coordinate {
     /// The variable the joint moves with: its index in q.
     pub variable: JointId,
-    /// dθ/dq[variable].
+    /// dθ/dq_variable.
     pub multiplier: f64,
-    /// θ at q[variable] = 0 (rad or m).
+    /// θ at q_variable = 0 (rad or m).
     pub offset: f64,
 }
 
