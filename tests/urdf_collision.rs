@@ -450,10 +450,8 @@ fn two_bodies_of_one_name_are_refused() {
 
 /// The gripper's left finger is sent all the way closed; its mimic follower,
 /// the right finger, closes with it (−1 × q_left, no coordinate of its own),
-/// and the dampers on the URDF's finger boxes, counting both fingers' motion
-/// in the one column, stop them d_s = 2 cm apart: q_left = (7 − 2) / 2 cm.
-/// Counting the leader's motion alone, they would close twice as fast as
-/// the dampers allow for and cross d_s.
+/// and the dampers on the URDF's finger boxes stop them d_s = 2 cm apart:
+/// q_left = (7 − 2) / 2 cm.
 #[test]
 fn self_collision_dampers_stop_two_mimic_coupled_fingers() {
     let scratch = Scratch::new("gripper-run");
@@ -480,4 +478,42 @@ fn self_collision_dampers_stop_two_mimic_coupled_fingers() {
     // The left finger falls 5 mm short of closed: the dampers, not its limit.
     let short = metrics["frames"]["left_finger"]["max_position_error"].as_f64().unwrap();
     assert!((short - 0.005).abs() < 2e-4, "{short}");
+}
+
+/// The gripper's damper rows are ∂d/∂q by central differences, a follower's
+/// motion in its leader's column: the fingers' boxes face each other across
+/// the hand, so closing the left finger (and its mirror with it) shrinks
+/// their gap twice as fast, ∂d/∂q_left = −2.
+#[test]
+fn damper_rows_of_mimic_coupled_fingers_count_the_follower() {
+    let p = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gripper.toml")).unwrap();
+    let m = &p.model;
+    let updated = |q: &[f64]| {
+        let mut kin = KinData::new(m);
+        forward_kinematics(m, &mut kin, q);
+        let mut c = Clearance::new(m, p.world.clone());
+        c.update(m, &kin);
+        c
+    };
+    let q = [0.01, 0.3, 0.0235, 0.2, -0.4];
+    let clearance = updated(&q);
+    let fingers = (0..clearance.len())
+        .find(|&k| clearance.pair_names(k) == ("left_finger", "right_finger"))
+        .expect("the finger pair is watched");
+    let near = clearance.near();
+    let row = near.iter().position(|n| n.pair == fingers).expect("the fingers are within influence");
+    assert!((near[row].proximity.distance - 0.023).abs() < 1e-12, "{:?}", near[row].proximity);
+    let h = 1e-7;
+    for (r, n) in near.iter().enumerate() {
+        let distance = |q: &[f64]| updated(q).near().iter().find(|x| x.pair == n.pair).unwrap().proximity.distance;
+        for j in 0..m.nq() {
+            let (mut plus, mut minus) = (q, q);
+            plus[j] += h;
+            minus[j] -= h;
+            let fd = (distance(&plus) - distance(&minus)) / (2.0 * h);
+            let g = clearance.gradient[(r, j)];
+            assert!((g - fd).abs() < 1e-6, "pair {} joint {j}: {g} vs {fd}", n.pair);
+        }
+    }
+    assert!((clearance.gradient[(row, 2)] + 2.0).abs() < 1e-12, "{}", clearance.gradient[(row, 2)]);
 }
