@@ -1779,3 +1779,66 @@ fn a_problem_file_couples_written_out_joints_and_says_what_mimic_does_to_a_urdf(
     let stray = parse_problem(&stray, Path::new("r.toml")).err().unwrap().to_string();
     assert!(stray.contains("`mimic` applies to a URDF robot"), "{stray}");
 }
+
+/// Frames a follower moves, through every resolver: the thumb tip (index →
+/// thumb, −1.5 × the index, → tip) and the right finger (−1 × the left).
+/// A QP step and a unified step meet twists that some q̇ makes, J q̇ = V
+/// with J the finite-difference-checked Jacobian, and IK reaches poses fk
+/// gave.
+#[test]
+fn every_resolver_moves_frames_through_their_followers() {
+    let dir = common::Scratch::new("mimic-resolvers");
+    let problem = dir.file(
+        "p.toml",
+        &format!(
+            "[robot]\nurdf = \"{}\"\n\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\n\
+             tasks = [{{ frame = \"thumb_tip\" }}, {{ frame = \"right_finger\", position = [true, true, true] }}]\n\n\
+             [[resolver.level]]\ntasks = [\"min_velocity\"]\n",
+            fixture("gripper.urdf").display()
+        ),
+    );
+    let problem = problem.to_str().unwrap();
+    let q = [0.05, 0.3, 0.012, 0.2, -0.3];
+    let fk = cli_json(&["fk", problem, "--q", &numbers(&q), "--frame", "thumb_tip", "--frame", "right_finger"]);
+    let jac = |f: &str| matrix(&fk["frames"][f]["jacobian"]);
+    let rate = DVector::from_column_slice(&[0.01, -0.05, 0.004, 0.08, 0.1]);
+    let v_tip = jac("thumb_tip") * &rate;
+    let v_finger = jac("right_finger") * &rate;
+    // Only the position of the right finger is tracked: its point velocity.
+    let p = matrix(&fk["frames"]["right_finger"]["pose"]).fixed_view::<3, 1>(0, 3).into_owned();
+    let (v, w) = (v_finger.fixed_rows::<3>(0).into_owned(), v_finger.fixed_rows::<3>(3).into_owned());
+    let point = v + w.cross(&p);
+    for resolver in ["qp", "unified"] {
+        let args = [
+            "step",
+            problem,
+            "--q",
+            &numbers(&q),
+            "--twist",
+            &format!("thumb_tip={}", numbers(v_tip.as_slice())),
+            "--twist",
+            &format!("right_finger={}", numbers(v_finger.as_slice())),
+            "--resolver",
+            resolver,
+        ];
+        let step = cli_json(&args);
+        // The unified resolver stacks both frames' six rows: 12 of rank 5,
+        // met exactly though it reports the lost rank.
+        let met = step["status"] == "solved" || step["residual"].as_f64().is_some_and(|r| r < 1e-12);
+        assert!(met, "{resolver}: {step}");
+        let qd = DVector::from_iterator(5, step["qd"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()));
+        assert_relative_eq!(jac("thumb_tip") * &qd, v_tip, epsilon = 1e-7);
+        let got = jac("right_finger") * &qd;
+        let (gv, gw) = (got.fixed_rows::<3>(0).into_owned(), got.fixed_rows::<3>(3).into_owned());
+        assert_relative_eq!(gv + gw.cross(&p), point, epsilon = 1e-7);
+    }
+    let target = |f: &str| {
+        let pose = matrix(&fk["frames"][f]["pose"]);
+        format!("{f}={}", numbers(pose.transpose().as_slice()))
+    };
+    let ik = cli_json(&["ik", problem, "--target", &target("thumb_tip"), "--q", &numbers(&[0.0, 0.2, 0.0, 0.1, 0.0])]);
+    assert_eq!(ik["status"], "converged", "{ik}");
+    let reached: Vec<f64> = ik["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let at = cli_json(&["fk", problem, "--q", &numbers(&reached), "--frame", "thumb_tip"]);
+    assert_close(&at["frames"]["thumb_tip"]["pose"], &fk["frames"]["thumb_tip"]["pose"], 1e-8);
+}
