@@ -1529,10 +1529,18 @@ fn the_gripper_jacobians_are_derivatives_on_the_group_and_fold_the_followers_in(
         let data = poses(&m, &q);
         let (theta, s) = expanded(&m, &independent, &q);
         let data_ind = poses(&independent, &theta);
+        // The stacked sparse Jacobian of every frame, block by block.
+        let all: Vec<usize> = (0..m.frames().len()).collect();
+        let mut stacked = trident::StackedJacobian::new(&m, &all);
+        stacked.update(&data);
+        let dense = stacked.matrix().to_dense();
         for f in 0..m.frames().len() {
             let jac = jacobian(&m, &data, f);
             let folded = jacobian(&independent, &data_ind, f) * &s;
             assert_relative_eq!(jac, folded, epsilon = 1e-15);
+            for (r, k) in (0..6).flat_map(|r| (0..m.nq()).map(move |k| (r, k))) {
+                assert_eq!(dense[(6 * f + r, k)], jac[(r, k)], "frame {f} row {r} column {k}");
+            }
             for k in 0..m.nq() {
                 let at = |t: f64| {
                     let mut q = q.clone();
