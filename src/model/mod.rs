@@ -172,19 +172,20 @@ impl Model {
         frames: Vec<Frame>,
         gravity: Vector3<f64>,
     ) -> Self {
-        // Parents before children: depth first from the base joints, each
-        // joint's children in index order.
+        // Parents before children. Without followers the stored order is;
+        // with them, depth first from the base joints, children in index order.
         let n = joints.len();
-        let mut order = Vec::with_capacity(n);
-        let mut stack: Vec<JointId> = (0..n).rev().filter(|&j| joints[j].parent.is_none()).collect();
-        while let Some(j) = stack.pop() {
-            order.push(j);
-            stack.extend((0..n).rev().filter(|&c| joints[c].parent == Some(j)));
-        }
-        if nv == n {
-            // No followers: keep the stored order, already parents first.
-            order = (0..n).collect();
-        }
+        let order: Vec<JointId> = if nv == n {
+            (0..n).collect()
+        } else {
+            let mut order = Vec::with_capacity(n);
+            let mut stack: Vec<JointId> = (0..n).rev().filter(|&j| joints[j].parent.is_none()).collect();
+            while let Some(j) = stack.pop() {
+                order.push(j);
+                stack.extend((0..n).rev().filter(|&c| joints[c].parent == Some(j)));
+            }
+            order
+        };
         let paths: Vec<Vec<JointId>> = frames
             .iter()
             .map(|f| {
