@@ -3,8 +3,9 @@
 //! joint motions composed by hand), the watched pairs with adjacent links,
 //! an SRDF's and the problem file's disabled pairs left out, a run on
 //! tests/urdf/two_arms.toml whose dampers keep two arms apart with no
-//! hand-written shapes (and the same run without them, which collides), and
-//! the errors, each naming its file and line.
+//! hand-written shapes (and the same run without them, which collides), a
+//! run of problems/gripper.toml whose dampers stop two mimic-coupled fingers
+//! d_s apart, and the errors, each naming its file and line.
 
 #![cfg(feature = "cli")]
 
@@ -445,4 +446,74 @@ fn two_bodies_of_one_name_are_refused() {
         message.contains(&format!("clash.urdf:{line}: link `link2`: its collision body would be named `link2[0]`")),
         "{message}"
     );
+}
+
+/// The gripper's left finger is sent all the way closed; its mimic follower,
+/// the right finger, closes with it (−1 × q_left, no coordinate of its own),
+/// and the dampers on the URDF's finger boxes stop them d_s = 2 cm apart:
+/// q_left = (7 − 2) / 2 cm.
+#[test]
+fn self_collision_dampers_stop_two_mimic_coupled_fingers() {
+    let scratch = Scratch::new("gripper-run");
+    let problem = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gripper.toml");
+    let out = scratch.0.join("run");
+    let run = trident(&["run", problem, "--out", &out.display().to_string()]);
+    assert_eq!(run.code, 0, "stdout: {}\nstderr: {}", run.stdout, run.stderr);
+    let p = load_problem(problem).unwrap();
+    assert_eq!((p.model.nq(), p.model.followers().len()), (5, 2));
+    let pairs = watched(&p);
+    assert!(pairs.contains(&("left_finger".into(), "right_finger".into())), "{pairs:?}");
+    let closest = clearance_column(&out).into_iter().fold(f64::INFINITY, f64::min);
+    assert!(closest >= 0.02 - 1e-4, "closest approach {closest}");
+    let q = q_columns(&out, 5);
+    let left: Vec<f64> = q.iter().map(|q| q[2]).collect();
+    let last = *left.last().unwrap();
+    assert!((last - 0.025).abs() < 1e-4, "the fingers stop at q_left = 2.5 cm: {last}");
+    // The follower within its own limits [−0.03, 0] all along.
+    assert!(left.iter().all(|&x| (-0.03..=0.0).contains(&-x)), "{left:?}");
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let metrics = &summary["metrics"];
+    assert_eq!(metrics["steps"]["failed"], 0, "{metrics}");
+    assert!(metrics["frames"]["grasp"]["max_position_error"].as_f64().unwrap() < 2e-4, "{metrics}");
+    // The left finger falls 5 mm short of closed: the dampers, not its limit.
+    let short = metrics["frames"]["left_finger"]["max_position_error"].as_f64().unwrap();
+    assert!((short - 0.005).abs() < 2e-4, "{short}");
+}
+
+/// The gripper's damper rows are ∂d/∂q by central differences, a follower's
+/// motion in its leader's column: the fingers' boxes face each other across
+/// the hand, so closing the left finger (and its mirror with it) shrinks
+/// their gap twice as fast, ∂d/∂q_left = −2.
+#[test]
+fn damper_rows_of_mimic_coupled_fingers_count_the_follower() {
+    let p = load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gripper.toml")).unwrap();
+    let m = &p.model;
+    let updated = |q: &[f64]| {
+        let mut kin = KinData::new(m);
+        forward_kinematics(m, &mut kin, q);
+        let mut c = Clearance::new(m, p.world.clone());
+        c.update(m, &kin);
+        c
+    };
+    let q = [0.01, 0.3, 0.0235, 0.2, -0.4];
+    let clearance = updated(&q);
+    let fingers = (0..clearance.len())
+        .find(|&k| clearance.pair_names(k) == ("left_finger", "right_finger"))
+        .expect("the finger pair is watched");
+    let near = clearance.near();
+    let row = near.iter().position(|n| n.pair == fingers).expect("the fingers are within influence");
+    assert!((near[row].proximity.distance - 0.023).abs() < 1e-12, "{:?}", near[row].proximity);
+    let h = 1e-7;
+    for (r, n) in near.iter().enumerate() {
+        let distance = |q: &[f64]| updated(q).near().iter().find(|x| x.pair == n.pair).unwrap().proximity.distance;
+        for j in 0..m.nq() {
+            let (mut plus, mut minus) = (q, q);
+            plus[j] += h;
+            minus[j] -= h;
+            let fd = (distance(&plus) - distance(&minus)) / (2.0 * h);
+            let g = clearance.gradient[(r, j)];
+            assert!((g - fd).abs() < 1e-6, "pair {} joint {j}: {g} vs {fd}", n.pair);
+        }
+    }
+    assert!((clearance.gradient[(row, 2)] + 2.0).abs() < 1e-12, "{}", clearance.gradient[(row, 2)]);
 }

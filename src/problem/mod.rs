@@ -30,7 +30,7 @@ use toml::Spanned;
 use crate::geometry::{Body, ClearanceSettings, LinkPairs, Shape, World};
 use crate::math::{so3, Se3, Twist};
 use crate::model::{
-    FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
+    FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder, ModelError, Screw,
 };
 use crate::resolve::PoseTarget;
 use crate::scenario::Scenario;
@@ -38,7 +38,7 @@ use collision::collision_model;
 use input::read_text;
 use resolver::ResolverSpec;
 use scenario::ScenarioSpec;
-use urdf::{load_urdf_with, UrdfError, UrdfOptions, UrdfRobot};
+use urdf::{load_urdf_with, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -265,6 +265,30 @@ struct RobotSpec {
     srdf: Option<String>,
     /// More pairs of the URDF's links never watched.
     disable_collisions: Option<Vec<[String; 2]>>,
+    /// What the URDF's `<mimic>` elements do; default coupled.
+    mimic: Option<MimicModeSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum MimicModeSpec {
+    Coupled,
+    Independent,
+}
+
+/// A joint that follows another: θ = multiplier · θ_joint + offset.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MimicSpec {
+    joint: String,
+    #[serde(default = "unit")]
+    multiplier: f64,
+    #[serde(default)]
+    offset: f64,
+}
+
+fn unit() -> f64 {
+    1.0
 }
 
 /// A branch may be empty (`joint = []`): it mounts nothing, but its `parent`,
@@ -303,6 +327,8 @@ struct JointSpec {
     /// must reach each of their first joints.
     #[serde(default)]
     capsules: Vec<CapsuleSpec>,
+    /// The joint it follows, with no coordinate of its own.
+    mimic: Option<MimicSpec>,
 }
 
 #[derive(Deserialize)]
@@ -783,6 +809,7 @@ fn build_robot(
         ("collision", robot.collision.is_some()),
         ("srdf", robot.srdf.is_some()),
         ("disable_collisions", robot.disable_collisions.is_some()),
+        ("mimic", robot.mimic.is_some()),
     ];
     for (key, given) in urdf_keys {
         if given {
@@ -811,7 +838,7 @@ fn build_robot(
         return Err(at.error(&span, format!("robot.branch[{b}].joint[{k}]"), msg));
     }
     let mut builder = ModelBuilder::new(name).gravity(Vector3::from(robot.gravity.unwrap_or_default()));
-    let mut branches = Vec::new();
+    let mut branch_joints: Vec<(String, Vec<String>)> = Vec::new();
     // (joint, body name, shape)
     let mut link_shapes: Vec<(String, String, Shape)> = Vec::new();
     for (b, branch) in robot.branch.iter().enumerate() {
@@ -827,8 +854,7 @@ fn build_robot(
             };
             return Err(at.error(&branch_span, format!("robot.branch[{b}].parent"), message));
         }
-        let first = joints.len();
-        branches.push(Branch { name: branch.name.clone(), joints: (first..first + branch.joint.len()).collect() });
+        branch_joints.push((branch.name.clone(), branch.joint.iter().map(|j| j.get_ref().name.clone()).collect()));
         let mut previous = branch.parent.clone();
         for (k, joint) in branch.joint.iter().enumerate() {
             let key = format!("robot.branch[{b}].joint[{k}]");
@@ -852,6 +878,11 @@ fn build_robot(
             joints.push((&j.name, key, span));
             previous = Some(j.name.clone());
             builder = builder.joint(def);
+            if let Some(m) = &j.mimic {
+                let (multiplier, offset) = (m.multiplier, m.offset);
+                builder =
+                    builder.mimic(MimicDef { joint: j.name.clone(), leader: m.joint.clone(), multiplier, offset });
+            }
         }
     }
     if let Some(past) = robot.frame.get(limits.frames) {
@@ -882,10 +913,15 @@ fn build_robot(
         let (key, span) = place.map_or(("robot", &robot_span), |(_, key, span)| (key.as_str(), span));
         at.error(span, format!("{key}.{}", e.field()), e.to_string())
     })?;
+    // A branch lists its variables: a mimic follower has no coordinate.
+    let branches = branch_joints
+        .into_iter()
+        .map(|(name, joints)| Branch { name, joints: joints.iter().filter_map(|j| model.joint_id(j)).collect() })
+        .collect();
     let tips = (0..model.frames().len()).collect();
     let bodies = link_shapes
         .into_iter()
-        .map(|(joint, name, shape)| Body { joint: model.joint_id(&joint), name, shape })
+        .map(|(joint, name, shape)| Body { joint: model.tree_joint_id(&joint), name, shape })
         .collect();
     Ok((model, branches, RobotBodies { bodies, ..RobotBodies::default() }, tips))
 }
@@ -907,11 +943,12 @@ fn urdf_robot(
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let file = dir.join(urdf);
-    let options = UrdfOptions {
-        joint_order: robot.joint_order,
-        frames: robot.frames,
-        gravity: Vector3::from(robot.gravity.unwrap_or_default()),
+    let mimic = match robot.mimic {
+        None | Some(MimicModeSpec::Coupled) => MimicMode::Coupled,
+        Some(MimicModeSpec::Independent) => MimicMode::Independent,
     };
+    let gravity = Vector3::from(robot.gravity.unwrap_or_default());
+    let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
         UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),
         other => at.error(span, "robot.urdf".into(), other.to_string()),

@@ -27,9 +27,15 @@ pub fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, 
                        "upper": j.limits.upper, "velocity": j.limits.velocity})
             })
             .collect();
-        stdout.json(&json!({"joints": joints, "frames": m.frame_names()}));
+        let followers = followers_json(m);
+        stdout.json(&json!({"joints": joints, "followers": followers, "frames": m.frame_names()}));
     } else {
-        say!(stdout, "{} — {} joints", m.name(), m.nq());
+        let followers = m.followers().len();
+        match followers {
+            0 => say!(stdout, "{} — {} joints", m.name(), m.nq()),
+            1 => say!(stdout, "{} — {} joints and 1 mimic follower", m.name(), m.nq()),
+            _ => say!(stdout, "{} — {} joints and {followers} mimic followers", m.name(), m.nq()),
+        }
         for b in &p.branches {
             say!(stdout, "{}:", b.name);
             for &i in &b.joints {
@@ -46,9 +52,35 @@ pub fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, 
                 );
             }
         }
+        if followers > 0 {
+            say!(stdout, "mimic followers (no coordinate of their own):");
+        }
+        for f in m.nq()..m.tree_joints().len() {
+            let c = m.coordinate(f);
+            let leader = &m.joint(c.variable).name;
+            say!(stdout, "  {} = {} × {leader} + {}", m.joint(f).name, c.multiplier, c.offset);
+        }
         say!(stdout, "frames: {}", m.frame_names().join(", "));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The names of the variables, in q order: the Jacobian's columns and the
+/// mass matrix's rows.
+fn variables_json(m: &Model) -> Value {
+    json!(m.joints().iter().map(|j| j.name.as_str()).collect::<Vec<_>>())
+}
+
+/// The mimic followers, which have no coordinate: θ = multiplier · q[variable] + offset.
+fn followers_json(m: &Model) -> Value {
+    let followers: Vec<Value> = (m.nq()..m.tree_joints().len())
+        .map(|f| {
+            let c = m.coordinate(f);
+            json!({"name": m.joint(f).name, "variable": m.joint(c.variable).name,
+                   "multiplier": c.multiplier, "offset": c.offset})
+        })
+        .collect();
+    json!(followers)
 }
 
 /// `trident fk`: each shown frame's pose and spatial Jacobian at q.
@@ -74,7 +106,7 @@ pub fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bo
         }
     }
     if json {
-        stdout.json(&json!({ "frames": frames }));
+        stdout.json(&json!({ "frames": frames, "variables": variables_json(m), "followers": followers_json(m) }));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -232,7 +264,8 @@ pub fn dynamics(stdout: &mut Output, m: &Model, q: &[f64], qd: &[f64], json: boo
     }
     if json {
         let rows: Vec<Vec<f64>> = (0..n).map(|i| mass.row(i).iter().copied().collect()).collect();
-        stdout.json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity}));
+        stdout.json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity,
+                            "variables": variables_json(m), "followers": followers_json(m)}));
     } else {
         say!(stdout, "mass matrix (kg m^2, kg m, kg):");
         for i in 0..n {
