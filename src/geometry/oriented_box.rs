@@ -194,3 +194,41 @@ pub(crate) fn segment_box_proximity(a: &Vector3<f64>, b: &Vector3<f64>, pose: &S
         normal: -(pose.rotation * contact.normal),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The face `point_box` leaves through, as (axis, side).
+    fn face(p: [f64; 3], h: [f64; 3], along: [f64; 3]) -> (usize, f64) {
+        let c = point_box(&Vector3::from(p), &Vector3::from(h), &Vector3::from(along));
+        let k = c.normal.iamax();
+        (k, c.normal[k])
+    }
+
+    #[test]
+    fn faces_within_the_tie_tolerance_of_the_shallowest_are_equally_shallow() {
+        // +x is deeper than +y by d. The tolerance is 1e-10 · (1 + the largest
+        // half extent): within it the first face (+x) is taken, past it +y.
+        let (h, e) = (1.0, 0.1);
+        assert_eq!(face([h - e - 1.5e-10, h - e, 0.0], [h; 3], [0.0; 3]), (0, 1.0));
+        assert_eq!(face([h - e - 2.5e-10, h - e, 0.0], [h; 3], [0.0; 3]), (1, 1.0));
+        // The tolerance grows with the box: 5e-9 ties on a 1000 m box.
+        let h = 1000.0;
+        assert_eq!(face([h - e - 5e-9, h - e, 0.0], [h; 3], [0.0; 3]), (0, 1.0));
+        assert_eq!(face([h - e - 5e-7, h - e, 0.0], [h; 3], [0.0; 3]), (1, 1.0));
+    }
+
+    #[test]
+    fn of_equally_shallow_faces_the_one_the_segment_runs_along_wins() {
+        // Equally deep under +x and +y: a segment along x runs along +y's
+        // face, one along y along +x's.
+        let p = [0.9, 0.9, 0.0];
+        assert_eq!(face(p, [1.0; 3], [1.0, 0.1, 0.0]), (1, 1.0));
+        assert_eq!(face(p, [1.0; 3], [0.1, 1.0, 0.0]), (0, 1.0));
+        // Directions alike to 1e-10 of their length do not choose: the first
+        // face wins. The slack scales with the direction's length (here 3).
+        assert_eq!(face(p, [1.0; 3], [3.0, 3.0 - 2e-10, 0.0]), (0, 1.0));
+        assert_eq!(face(p, [1.0; 3], [3.0, 3.0 - 6e-10, 0.0]), (1, 1.0));
+    }
+}
