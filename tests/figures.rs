@@ -291,7 +291,7 @@ fn trident_plot_redraws_the_plots_of_a_run_folder_as_the_run_drew_them() {
     let dir = std::env::temp_dir().join(format!("trident-figures-plot-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let files = ["joints.svg", "tracking.svg", "manipulability.svg", "torque.svg", "clearance.svg"];
+    let files = ["joints.svg", "tracking.svg", "manipulability.svg", "torque.svg", "clearance.svg", "snapshots.svg"];
     for f in files.iter().chain(&["trajectory.csv", "summary.json"]) {
         std::fs::copy(cabinet_dir().join(f), dir.join(f)).unwrap();
     }
@@ -314,6 +314,26 @@ fn trident_plot_redraws_the_plots_of_a_run_folder_as_the_run_drew_them() {
     let o = trident(&["plot", dir.to_str().unwrap(), "--problem", problem]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(read("tracking.svg") == std::fs::read_to_string(dir.join("tracking.svg")).unwrap());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn trident_plot_redraws_the_snapshots_of_a_walk_whose_base_moves() {
+    // The base pose and the targets come back from the CSV's rotation
+    // vectors, and targets are absent while a frame is the base.
+    let dir = std::env::temp_dir().join(format!("trident-figures-walk-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let o = trident_at(root, &["run", "problems/walk.toml", "--out", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let drawn = std::fs::read_to_string(dir.join("snapshots.svg")).unwrap();
+    std::fs::write(dir.join("snapshots.svg"), "stale").unwrap();
+    let o = trident_at(root, &["plot", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(std::fs::read_to_string(dir.join("snapshots.svg")).unwrap() == drawn, "the snapshots differ");
+    let header = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    assert!(header.contains(",target_x_E1,") && header.contains(",target_rz_E2,"), "{header}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -101,6 +101,11 @@ fn trajectory_csv(csv: &mut dyn Write, model: &Model, log: &RunLog) -> io::Resul
     // Where the model's base is (a base switch moves it), so that q says where
     // every link is: position and rotation vector.
     write!(csv, ",base_x,base_y,base_z,base_rx,base_ry,base_rz")?;
+    // Each frame's target pose likewise (empty while it is not tracked), so
+    // that the snapshots can be redrawn from the file.
+    for f in &log.frames {
+        write!(csv, ",target_x_{f},target_y_{f},target_z_{f},target_rx_{f},target_ry_{f},target_rz_{f}")?;
+    }
     for f in &log.frames {
         write!(csv, ",position_error_{f},orientation_error_{f}")?;
     }
@@ -122,6 +127,16 @@ fn trajectory_csv(csv: &mut dyn Write, model: &Model, log: &RunLog) -> io::Resul
         }
         for x in s.base.translation.iter().chain(&so3::log(&s.base.rotation)) {
             write!(csv, ",{x}")?;
+        }
+        for target in &s.target {
+            match target {
+                Some(g) => {
+                    for x in g.translation.iter().chain(&so3::log(&g.rotation)) {
+                        write!(csv, ",{x}")?;
+                    }
+                }
+                None => write!(csv, ",,,,,,")?,
+            }
         }
         for (p, o) in s.position_error.iter().zip(&s.orientation_error) {
             write!(csv, ",{p},{o}")?;

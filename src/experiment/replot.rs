@@ -1,10 +1,12 @@
 //! `trident plot RUN_DIR`: the plots of a run redrawn from its
 //! `trajectory.csv`, without rerunning it.
 //!
-//! The CSV holds every number the plots draw (its floats are written in
-//! Rust's shortest round-trip form, so they read back exactly and the plots
-//! come out as the run wrote them). It does not hold the targets' poses, so
-//! `snapshots.svg` and `animation.html`, which draw them, are not redrawn.
+//! The CSV holds every number the plots and the snapshots draw (its floats
+//! are written in Rust's shortest round-trip form, so they read back exactly
+//! and the figures come out as the run wrote them). It does not hold each
+//! step's status in full (only its kind and its words), so
+//! `animation.html`, which shows it, is not redrawn; nor are the snapshots
+//! of a CSV written before it held the targets.
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -13,6 +15,7 @@ use nalgebra::Vector3;
 
 use super::output::{naming, write_atomically};
 use super::{RunLog, StepRecord};
+use crate::geometry::World;
 use crate::math::{so3, Se3};
 use crate::model::Model;
 use crate::resolve::Status;
@@ -22,10 +25,10 @@ fn bad(path: &Path, message: String) -> io::Error {
 }
 
 /// The run in `dir` of `model`, as far as `trajectory.csv` records it: the
-/// steps' times, q, q̇, base pose, errors, torques, manipulability, grasp
-/// errors and clearance. Not recorded, so left empty: the targets, the
-/// status (every step reads as solved), the resolver's name and the free
-/// spans. `grasps` are the grasps' names (`E3 in E2`); the CSV writes their
+/// steps' times, q, q̇, base pose, targets, errors, torques, manipulability,
+/// grasp errors and clearance. Not recorded, so left empty: the status
+/// (every step reads as solved), the resolver's name and the free spans; and
+/// the targets of a CSV written without them. `grasps` are the grasps' names (`E3 in E2`); the CSV writes their
 /// spaces as `_`, and a column no name matches keeps the CSV's spelling.
 pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Result<RunLog> {
     let path = dir.join("trajectory.csv");
@@ -61,6 +64,14 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
         .iter()
         .map(|c| column(c))
         .collect::<io::Result<_>>()?;
+    // Each frame's target pose, where the CSV has them (a run of this version).
+    let targets: Option<Vec<Vec<usize>>> = frames
+        .iter()
+        .map(|f| {
+            let axes = ["x", "y", "z", "rx", "ry", "rz"];
+            axes.iter().map(|a| header.iter().position(|h| *h == format!("target_{a}_{f}"))).collect()
+        })
+        .collect();
     let (t, clearance) = (column("t")?, column("min_clearance")?);
     // The quoted detail, which may hold commas, comes after every column read here but step_us.
     let numeric = clearance + 1;
@@ -78,6 +89,16 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
         };
         let numbers = |cs: &[usize]| cs.iter().map(|&c| number(c)).collect::<io::Result<Vec<f64>>>();
         let b = numbers(&base)?;
+        let target = match &targets {
+            Some(columns) => columns
+                .iter()
+                .map(|cs| match fields.get(cs[0]).copied() {
+                    Some("") | None => Ok(None),
+                    Some(_) => numbers(cs).map(|g| Some(pose(&g))),
+                })
+                .collect::<io::Result<Vec<_>>>()?,
+            None => vec![None; frames.len()],
+        };
         let min_clearance = match fields.get(clearance).copied() {
             Some("") | None => f64::INFINITY,
             Some(_) => number(clearance)?,
@@ -95,8 +116,8 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
             grasp_position_error: numbers(&grasp_position)?,
             grasp_orientation_error: numbers(&grasp_orientation)?,
             min_clearance,
-            base: Se3::new(so3::exp(&Vector3::new(b[3], b[4], b[5])), Vector3::new(b[0], b[1], b[2])),
-            target: vec![None; frames.len()],
+            base: pose(&b),
+            target,
             status: Status::Solved,
             clarabel: false,
             step_us,
@@ -106,11 +127,13 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
     Ok(RunLog { resolver: "", dt, frames, grasps: grasp_names, stopped: None, free: Vec::new(), steps })
 }
 
-/// Redraws the plots of the run in `dir` of `model` (joints, tracking,
-/// manipulability, torque, clearance with the safety distance `safety`) from
-/// its `trajectory.csv`, and returns the files written. The grasps' names
-/// come from `summary.json` if it is there.
-pub fn replot(dir: &Path, model: &Model, safety: f64) -> io::Result<Vec<PathBuf>> {
+/// Redraws the plots of the run in `dir` of `model` among `world`'s bodies
+/// (joints, tracking, manipulability, torque, clearance with the world's
+/// safety distance) and its snapshots from its `trajectory.csv`, and returns
+/// the files written. The grasps' names come from `summary.json` if it is
+/// there. A CSV that records no target (one written before it held them)
+/// leaves the snapshots as they are.
+pub fn replot(dir: &Path, model: &Model, world: &World) -> io::Result<Vec<PathBuf>> {
     let summary = dir.join("summary.json");
     let grasps: Vec<String> = std::fs::read_to_string(&summary)
         .ok()
@@ -118,11 +141,20 @@ pub fn replot(dir: &Path, model: &Model, safety: f64) -> io::Result<Vec<PathBuf>
         .and_then(|v| v["metrics"]["grasps"].as_object().map(|m| m.keys().cloned().collect()))
         .unwrap_or_default();
     let log = read_trajectory(dir, model, &grasps)?;
+    let mut figures = super::plots::plots(model, &log, world.settings.safety);
+    if log.steps.iter().flat_map(|s| &s.target).any(Option::is_some) {
+        figures.push(("snapshots.svg", super::snapshots(model, &log, world)));
+    }
     let mut written = Vec::new();
-    for (name, svg) in super::plots::plots(model, &log, safety) {
+    for (name, svg) in figures {
         let path = dir.join(name);
         write_atomically(&path, &svg)?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// A pose from its position and rotation vector, as the CSV writes it.
+fn pose(g: &[f64]) -> Se3 {
+    Se3::new(so3::exp(&Vector3::new(g[3], g[4], g[5])), Vector3::new(g[0], g[1], g[2]))
 }

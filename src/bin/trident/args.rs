@@ -104,9 +104,9 @@ pub enum Command {
         dir: PathBuf,
     },
     /// Redraw the plots of a run (joints, tracking, manipulability, torque,
-    /// clearance .svg) from RUN_DIR/trajectory.csv, without rerunning it; the
-    /// robot and the safety distance come from the problem that
-    /// RUN_DIR/summary.json names, or --problem.
+    /// clearance .svg) and its snapshots from RUN_DIR/trajectory.csv, without
+    /// rerunning it; the robot, its obstacles and the safety distance come
+    /// from the problem that RUN_DIR/summary.json names, or --problem.
     #[command(after_help = EXAMPLE_PLOT)]
     Plot {
         run_dir: PathBuf,

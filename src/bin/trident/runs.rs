@@ -143,7 +143,7 @@ pub fn plot(stdout: &mut Output, dir: &Path, problem: Option<PathBuf>, limits: &
         }
     };
     let p = load_problem_with(&problem, limits)?;
-    let written = trident::experiment::replot(dir, &p.model, p.world.settings.safety)
+    let written = trident::experiment::replot(dir, &p.model, &p.world)
         .map_err(|e| Bad(format!("cannot redraw the plots: {e}")))?;
     for path in written {
         say!(stdout, "{}", path.display());
