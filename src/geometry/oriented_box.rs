@@ -230,5 +230,7 @@ mod tests {
         // face wins. The slack scales with the direction's length (here 3).
         assert_eq!(face(p, [1.0; 3], [3.0, 3.0 - 2e-10, 0.0]), (0, 1.0));
         assert_eq!(face(p, [1.0; 3], [3.0, 3.0 - 6e-10, 0.0]), (1, 1.0));
+        // Shorter by the slack exactly is still alike.
+        assert_eq!(face(p, [1.0; 3], [1.0, 1.0 - 1e-10, 0.0]), (0, 1.0));
     }
 }
