@@ -549,8 +549,9 @@ fn a_problem_file_names_an_mjcf_with_its_options() {
     let ignored = |x: &str, y: &str| p.world.ignored.iter().any(|(a, b)| (a == x && b == y) || (a == y && b == x));
     assert!(ignored("base", "slider"));
 
-    let cases: [(&str, usize, &str, &[&str]); 5] = [
+    let cases: [(&str, usize, &str, &[&str]); 6] = [
         ("[robot]\nmjcf = \"arm.xml\"\njoint_order = [\"yaw\"]\n", 3, "robot.joint_order", &["qpos order"]),
+        ("[robot]\nmjcf = \"arm.xml\"\nmimic = \"independent\"\n", 3, "robot.mimic", &["<equality>", "not read"]),
         ("[robot]\nurdf = \"x.urdf\"\nvelocity = 1.0\n", 3, "robot.velocity", &["MJCF"]),
         ("[robot]\nmjcf = \"arm.xml\"\nvelocity = -1.0\n", 3, "robot.velocity", &["finite and positive"]),
         ("[robot]\nmjcf = \"arm.xml\"\nframes = [\"elbow\"]\n", 3, "robot.frames", &["unknown body or site `elbow`"]),
@@ -598,4 +599,22 @@ fn the_bundled_mjcf_arm_runs_its_task_end_to_end_with_its_dampers_holding() {
     // The ball is within the dampers' influence (0.15 m) and they hold the safety distance (0.03 m).
     let clearance = m["min_clearance"].as_f64().unwrap();
     assert!((0.029..0.15).contains(&clearance), "min clearance {clearance}");
+}
+
+#[test]
+fn a_geom_on_the_world_is_watched_against_the_first_links() {
+    // MuJoCo filters a body against its parent only when neither is welded
+    // to the world: a wall in <worldbody> is an obstacle for l1 too.
+    let r = load_mjcf(fixture("wall.xml"), &MjcfOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let c = &r.collision;
+    let names: Vec<&str> = c.bodies.iter().map(|b| b.name.as_str()).collect();
+    // A body's geoms are named after it: the wall is `world`'s.
+    assert_eq!(names, ["world", "l1", "l2"]);
+    let wall = 0;
+    assert_eq!(c.bodies[wall].joint, None);
+    let watched_against =
+        |x: &str| !c.ignored.iter().any(|(a, b)| (a == x && b == names[wall]) || (b == x && a == names[wall]));
+    assert!(watched_against("l1") && watched_against("l2"), "{:?}", c.ignored);
+    // The two links are still a body and its parent.
+    assert!(c.ignored.iter().any(|(a, b)| (a, b) == (&"l1".to_string(), &"l2".to_string())), "{:?}", c.ignored);
 }

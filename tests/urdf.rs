@@ -1769,6 +1769,12 @@ fn a_problem_file_couples_written_out_joints_and_says_what_mimic_does_to_a_urdf(
     assert_eq!((p.model.nq(), p.branches[0].joints.clone()), (1, vec![0]));
     // b = 2 a within [−1, 1] halves a's range; 3 / 2 rad/s bounds a's speed at 1 still.
     assert_eq!(p.model.joint(0).limits, Limits { lower: -0.5, upper: 0.5, velocity: 1.0, acceleration: None });
+    // A follower's acceleration bound through a tiny multiplier would be
+    // infinite on its leader (and NaN in the joint box): no bound instead.
+    let tiny = written("acceleration = 2.0\nmimic = { joint = \"a\", multiplier = 1e-320 }");
+    assert_eq!(parse_problem(&tiny, Path::new("r.toml")).unwrap().model.joint(0).limits.acceleration, None);
+    let halved = written("acceleration = 2.0\nmimic = { joint = \"a\", multiplier = 4.0 }");
+    assert_eq!(parse_problem(&halved, Path::new("r.toml")).unwrap().model.joint(0).limits.acceleration, Some(0.5));
     let tip = pose_of(&p.model, &[0.3], "tip");
     assert_relative_eq!(tip.translation, Vector3::new(0.3f64.cos() + 0.9f64.cos(), 0.3f64.sin() + 0.9f64.sin(), 0.0));
     common::assert_refused(

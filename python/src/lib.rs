@@ -1103,8 +1103,12 @@ fn body(obj: &Bound<'_, PyAny>, model: &trident::Model, k: usize) -> PyResult<Bo
         }
     };
     let name: String = get_opt(d, "name", &what)?.unwrap_or_else(|| format!("obstacle{k}"));
+    // Carried by any joint's link, a mimic follower's too.
     let joint = match get_opt::<String>(d, "joint", &what)? {
-        Some(j) => Some(joint_id(model, &j)?),
+        Some(j) => Some(model.tree_joint_id(&j).ok_or_else(|| {
+            let known: Vec<&str> = model.tree_joints().iter().map(|j| j.name.as_str()).collect();
+            invalid(format!("{what}: no joint `{j}`; joints are {}", known.join(", ")))
+        })?),
         None => None,
     };
     let radius = |d: &Bound<'_, PyDict>| -> PyResult<f64> {

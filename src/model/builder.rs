@@ -524,7 +524,8 @@ fn couple(
             bound.acceleration = match (bound.acceleration, own.acceleration) {
                 (Some(x), Some(y)) => Some(x.min(y / m.abs())),
                 (x, None) => x,
-                (None, Some(y)) => Some(y / m.abs()),
+                // A tiny multiplier makes the follower's bound infinite: none.
+                (None, Some(y)) => Some(y / m.abs()).filter(|a| a.is_finite()),
             };
             if bound.lower > bound.upper {
                 return Err(fail(format!(

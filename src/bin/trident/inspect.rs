@@ -117,7 +117,8 @@ pub fn bodies(stdout: &mut Output, p: &Problem, q: &[f64], json: bool) -> Result
     let m = &p.model;
     let mut data = KinData::new(m);
     forward_kinematics(m, &mut data, q);
-    if !(0..m.nq()).all(|j| data.joint_prefix(j).translation.iter().all(|x| x.is_finite())) {
+    // Every joint of the tree, the mimic followers too.
+    if !(0..m.tree_joints().len()).all(|j| data.joint_prefix(j).translation.iter().all(|x| x.is_finite())) {
         return Err(Bad("--q is too large: forward kinematics overflowed".into()));
     }
     let mut clearance = Clearance::new(m, p.world.clone());

@@ -712,7 +712,10 @@ impl<'a> Walk<'a> {
                 let ((bx, tx, ax), (by, ty, ay)) = (owners[x], owners[y]);
                 let (jx, jy) = (joint_of(bx), joint_of(by));
                 // A body and its parent body, whatever joints lie between them.
-                let adjacent = self.parent_joint[bx] == jy || self.parent_joint[by] == jx;
+                // The world is no one's parent here: MuJoCo filters a body against
+                // its parent only when neither is welded to the world.
+                let adjacent =
+                    jx.is_some() && jy.is_some() && (self.parent_joint[bx] == jy || self.parent_joint[by] == jx);
                 let bits = tx & ay != 0 || ty & ax != 0;
                 let exclude = excluded.contains(&(bx.min(by), bx.max(by)));
                 if jx != jy && (adjacent || !bits || exclude) {

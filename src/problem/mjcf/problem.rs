@@ -97,6 +97,7 @@ pub(crate) fn mjcf_robot(
         ("urdf", robot.urdf.is_some()),
         ("joint_order", robot.joint_order.is_some()),
         ("srdf", robot.srdf.is_some()),
+        ("mimic", robot.mimic.is_some()),
     ];
     if let Some((key, _)) = written.iter().find(|(_, given)| *given) {
         let msg = match *key {
@@ -105,6 +106,7 @@ pub(crate) fn mjcf_robot(
                 "an MJCF robot's pairs are filtered by its <contact><exclude> and `disable_collisions`; remove `srdf`"
                     .to_string()
             }
+            "mimic" => "MJCF couplings (<equality>) are not read; remove `mimic`".to_string(),
             _ => format!("a [robot] with `mjcf` takes its name, joints and frames from the MJCF; remove `{key}`"),
         };
         return Err(at.error(span, format!("robot.{key}"), msg));
