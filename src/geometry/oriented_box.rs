@@ -232,5 +232,9 @@ mod tests {
         assert_eq!(face(p, [1.0; 3], [3.0, 3.0 - 6e-10, 0.0]), (1, 1.0));
         // Shorter by the slack exactly is still alike.
         assert_eq!(face(p, [1.0; 3], [1.0, 1.0 - 1e-10, 0.0]), (0, 1.0));
+        // Three faces tie at a corner: the least component of the direction
+        // wins, here y's over x's, then over z's.
+        assert_eq!(face([0.9, 0.9, 0.9], [1.0; 3], [1.0, 0.5, 0.7]), (1, 1.0));
+        assert_eq!(face([0.9, 0.9, 0.9], [1.0; 3], [1.0, 0.7, 0.5]), (2, 1.0));
     }
 }
