@@ -35,9 +35,9 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
     let text = std::fs::read_to_string(&path).map_err(naming(&path))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().ok_or_else(|| bad(&path, "empty".into()))?.split(',').collect();
-    let column = |name: &str| -> io::Result<usize> {
-        header.iter().position(|h| *h == name).ok_or_else(|| bad(&path, format!("no column `{name}`")))
-    };
+    let optional = |name: &str| header.iter().position(|h| *h == name);
+    let column =
+        |name: &str| -> io::Result<usize> { optional(name).ok_or_else(|| bad(&path, format!("no column `{name}`"))) };
     let joints: Vec<usize> =
         model.joints().iter().map(|j| column(&format!("q_{}", j.name))).collect::<io::Result<_>>()?;
     let speeds: Vec<usize> =
@@ -69,7 +69,7 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
         .iter()
         .map(|f| {
             let axes = ["x", "y", "z", "rx", "ry", "rz"];
-            axes.iter().map(|a| header.iter().position(|h| *h == format!("target_{a}_{f}"))).collect()
+            axes.iter().map(|a| optional(&format!("target_{a}_{f}"))).collect()
         })
         .collect();
     let (t, clearance) = (column("t")?, column("min_clearance")?);

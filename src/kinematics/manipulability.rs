@@ -55,6 +55,11 @@ pub fn manipulability_gradient_into(model: &Model, data: &KinData, frame: FrameI
 
 /// Column `variable` of the frame's spatial Jacobian.
 fn column(model: &Model, data: &KinData, frame: FrameId, variable: usize) -> Twist {
+    // Without followers it is the variable's own twist: no walk of the path
+    // per column (the Gram matrix and the gradient take every column).
+    if model.followers().is_empty() {
+        return data.joint_twist[variable];
+    }
     let mut col = Twist::zeros();
     for &j in model.path(frame) {
         let c = model.coordinate(j);

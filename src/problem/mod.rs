@@ -399,22 +399,7 @@ pub fn load_urdf_problem_with(
         );
         return Err(UrdfError::Invalid { file, line: 1, column: None, message }.into());
     }
-    let robot_bodies = parts.bodies.len();
-    let world =
-        World { bodies: parts.bodies, link_pairs: parts.link_pairs, ignored: parts.ignored, ..World::default() };
-    Ok(Problem {
-        path: path.to_path_buf(),
-        model: robot.model,
-        branches: robot.branches,
-        start: Start::default(),
-        resolver: None,
-        world,
-        scenario: None,
-        compare: Vec::new(),
-        tips,
-        robot_bodies,
-        notes: parts.notes,
-    })
+    Ok(parts.into_problem(path, robot.model, robot.branches, tips, Vec::new()))
 }
 
 /// The bodies a robot brings (link capsules of a written robot, a URDF's
@@ -425,6 +410,38 @@ pub(crate) struct RobotBodies {
     link_pairs: LinkPairs,
     ignored: Vec<(String, String)>,
     notes: Vec<String>,
+}
+
+impl RobotBodies {
+    /// A robot file read as a problem: its robot among these bodies, with
+    /// the import's `notes` before the bodies' own; no start, resolver,
+    /// obstacles or scenario.
+    pub(crate) fn into_problem(
+        self,
+        path: &Path,
+        model: Model,
+        branches: Vec<Branch>,
+        tips: Vec<FrameId>,
+        mut notes: Vec<String>,
+    ) -> Problem {
+        notes.extend(self.notes);
+        let robot_bodies = self.bodies.len();
+        let world =
+            World { bodies: self.bodies, link_pairs: self.link_pairs, ignored: self.ignored, ..World::default() };
+        Problem {
+            path: path.to_path_buf(),
+            model,
+            branches,
+            start: Start::default(),
+            resolver: None,
+            world,
+            scenario: None,
+            compare: Vec::new(),
+            tips,
+            robot_bodies,
+            notes,
+        }
+    }
 }
 
 /// A URDF's collision model, every two links paired but the adjacent and

@@ -31,41 +31,21 @@ as arguments replace the fixtures. Exits 1 when a difference exceeds 1e-9
 which joints, bodies, sites and collision geoms there are.
 """
 
-import json
 import os
-import subprocess
 import sys
 import tempfile
 
 import mujoco
 import numpy as np
 
-TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
+from common import CONFIGURATIONS, TRIDENT, numbers, relative, trident, verdict
+
 HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml", "problems/arm7.xml"]
 # URDFs MuJoCo compiles and saves as MJCF (no meshes: MuJoCo would load them).
 FROM_URDF = ["problems/trinal16.urdf", "tests/urdf/two_arms.urdf"]
-CONFIGURATIONS = 10
-TOLERANCE = 1e-9
 # The geom types trident watches.
 PRIMITIVES = {int(t) for t in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE,
                                mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_BOX)}
-
-
-def trident(*args):
-    out = subprocess.run([TRIDENT, *args, "--json"], capture_output=True, text=True)
-    if out.returncode != 0:
-        raise RuntimeError(f"trident {' '.join(args)} failed: {out.stderr.strip()}")
-    return json.loads(out.stdout)
-
-
-def numbers(v):
-    return ",".join(repr(float(x)) for x in v)
-
-
-def relative(a, b):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape, f"shapes differ: {a.shape} and {b.shape}"
-    return float(np.max(np.abs(a - b) / (1.0 + np.abs(b)))) if a.size else 0.0
 
 
 def pose(p, r):
@@ -178,11 +158,7 @@ def main():
                 mujoco.mj_saveLastXML(saved, mujoco.MjModel.from_xml_path(urdf))
                 paths.append(saved)
         worst = max(check(p, rng) for p in paths)
-    if worst > TOLERANCE:
-        print(f"FAILED: a difference of {worst:.2e} exceeds {TOLERANCE:.0e}")
-        return 1
-    print(f"all within {TOLERANCE:.0e}")
-    return 0
+    return verdict(worst)
 
 
 if __name__ == "__main__":

@@ -35,17 +35,16 @@ and skip the collision check.
 Exits 1 when a difference exceeds 1e-9 (relative to 1 + the magnitude).
 """
 
-import json
 import os
 import re
-import subprocess
 import sys
 import tempfile
 
 import numpy as np
 import pinocchio as pin
 
-TRIDENT = os.environ.get("TRIDENT", "target/release/trident")
+from common import CONFIGURATIONS, TRIDENT, numbers, relative, trident, verdict
+
 DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf", "tests/urdf/gripper.urdf"]
 # URDFs checked again with their mimic joints independent in both.
 INDEPENDENT_URDFS = ["tests/urdf/gripper.urdf"]
@@ -56,18 +55,7 @@ COLLISION_FIXTURES = [
     ("tests/urdf/dual_arm.urdf", None),
     ("tests/urdf/gripper.urdf", None),
 ]
-CONFIGURATIONS = 10
-TOLERANCE = 1e-9
 EARTH = [0.0, 0.0, -9.81]
-
-
-def trident(*args):
-    out = subprocess.run([TRIDENT, *args, "--json"], capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
-
-
-def numbers(v):
-    return ",".join(repr(float(x)) for x in v)
 
 
 class Robot:
@@ -115,11 +103,6 @@ class Robot:
     def to_trident(self, m):
         """A pinocchio matrix (v order) in trident's joint order."""
         return m[np.ix_(self.perm, self.perm)] if m.ndim == 2 else m[self.perm]
-
-
-def relative(a, b):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return float(np.max(np.abs(a - b) / (1.0 + np.abs(b)))) if a.size else 0.0
 
 
 def check(path, rng, independent=False):
@@ -270,11 +253,7 @@ def main():
         print("mimic joints independent:")
         worst = max(worst, *(check(p, rng, independent=True) for p in INDEPENDENT_URDFS))
         worst = max(worst, *(check_collision(u, s, rng) for u, s in COLLISION_FIXTURES))
-    if worst > TOLERANCE:
-        print(f"FAILED: a difference of {worst:.2e} exceeds {TOLERANCE:.0e}")
-        return 1
-    print(f"all within {TOLERANCE:.0e}")
-    return 0
+    return verdict(worst)
 
 
 if __name__ == "__main__":

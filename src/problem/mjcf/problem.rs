@@ -8,10 +8,10 @@ use std::path::Path;
 use nalgebra::Vector3;
 
 use super::{load_mjcf_with, MjcfError, MjcfOptions, MjcfRobot};
-use crate::geometry::{LinkPairs, World};
+use crate::geometry::LinkPairs;
 use crate::model::FrameId;
 use crate::problem::collision::CollisionModel;
-use crate::problem::{InputLimits, Locator, Problem, ProblemError, RobotBodies, RobotParts, RobotSpec, Start};
+use crate::problem::{InputLimits, Locator, Problem, ProblemError, RobotBodies, RobotParts, RobotSpec};
 
 /// An MJCF as a problem: its robot, no start, resolver, obstacles or scenario.
 pub fn load_mjcf_problem(path: impl AsRef<Path>, options: &MjcfOptions) -> Result<Problem, ProblemError> {
@@ -28,24 +28,7 @@ pub fn load_mjcf_problem_with(
     let robot = load_mjcf_with(path, options, limits)?;
     let tips = tips(&robot, options);
     let parts = bodies(robot.collision.clone(), &[]);
-    let robot_bodies = parts.bodies.len();
-    let world =
-        World { bodies: parts.bodies, link_pairs: parts.link_pairs, ignored: parts.ignored, ..World::default() };
-    let mut notes = robot.notes;
-    notes.extend(parts.notes);
-    Ok(Problem {
-        path: path.to_path_buf(),
-        model: robot.model,
-        branches: robot.branches,
-        start: Start::default(),
-        resolver: None,
-        world,
-        scenario: None,
-        compare: Vec::new(),
-        tips,
-        robot_bodies,
-        notes,
-    })
+    Ok(parts.into_problem(path, robot.model, robot.branches, tips, robot.notes))
 }
 
 /// Every frame when `frames` chose them, else the sites, else the leaf bodies.
