@@ -291,7 +291,15 @@ fn trident_plot_redraws_the_plots_of_a_run_folder_as_the_run_drew_them() {
     let dir = std::env::temp_dir().join(format!("trident-figures-plot-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let files = ["joints.svg", "tracking.svg", "manipulability.svg", "torque.svg", "clearance.svg", "snapshots.svg"];
+    let files = [
+        "joints.svg",
+        "tracking.svg",
+        "manipulability.svg",
+        "torque.svg",
+        "clearance.svg",
+        "snapshots.svg",
+        "animation.html",
+    ];
     for f in files.iter().chain(&["trajectory.csv", "summary.json"]) {
         std::fs::copy(cabinet_dir().join(f), dir.join(f)).unwrap();
     }
@@ -326,14 +334,42 @@ fn trident_plot_redraws_the_snapshots_of_a_walk_whose_base_moves() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let o = trident_at(root, &["run", "problems/walk.toml", "--out", dir.to_str().unwrap()]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let drawn = std::fs::read_to_string(dir.join("snapshots.svg")).unwrap();
-    std::fs::write(dir.join("snapshots.svg"), "stale").unwrap();
+    let drawn = ["snapshots.svg", "animation.html"].map(|f| std::fs::read_to_string(dir.join(f)).unwrap());
+    for f in ["snapshots.svg", "animation.html"] {
+        std::fs::write(dir.join(f), "stale").unwrap();
+    }
     let o = trident_at(root, &["plot", dir.to_str().unwrap()]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    assert!(std::fs::read_to_string(dir.join("snapshots.svg")).unwrap() == drawn, "the snapshots differ");
+    assert!(std::fs::read_to_string(dir.join("snapshots.svg")).unwrap() == drawn[0], "the snapshots differ");
+    assert!(std::fs::read_to_string(dir.join("animation.html")).unwrap() == drawn[1], "the animation differs");
     let header = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     let header = header.lines().next().unwrap();
     assert!(header.contains(",target_x_E1,") && header.contains(",target_rz_E2,"), "{header}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn trident_plot_redraws_an_animation_with_the_words_of_its_degraded_steps() {
+    // The faults' run degrades at a few steps; the page shows their status in
+    // full, which the CSV keeps only as words.
+    let dir = run_into("problems/cabinet_faults.toml", "-faults");
+    let page = std::fs::read_to_string(dir.join("animation.html")).unwrap();
+    let status = animation_data(&dir)["status"].as_array().unwrap().clone();
+    let degraded: Vec<&str> = status.iter().filter_map(Value::as_str).filter(|s| s.starts_with("degraded:")).collect();
+    assert!(!degraded.is_empty() && degraded.iter().all(|s| s.contains("level 1")), "{degraded:?}");
+    std::fs::write(dir.join("animation.html"), "stale").unwrap();
+    let o = trident_at(Path::new(env!("CARGO_MANIFEST_DIR")), &["plot", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(o.stdout.contains("animation.html"), "{}", o.stdout);
+    assert!(std::fs::read_to_string(dir.join("animation.html")).unwrap() == page, "the animation differs");
+    // A status the CSV cannot have written is refused, naming the row.
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let spoiled = csv.replacen(",solved,,", ",sorted,,", 1);
+    assert_ne!(spoiled, csv);
+    std::fs::write(dir.join("trajectory.csv"), spoiled).unwrap();
+    let o = trident_at(Path::new(env!("CARGO_MANIFEST_DIR")), &["plot", dir.to_str().unwrap()]);
+    assert_eq!(o.code, 2, "{}", o.stdout);
+    assert!(o.stderr.contains("row 2: `sorted` is not a status"), "{}", o.stderr);
     std::fs::remove_dir_all(&dir).ok();
 }
 

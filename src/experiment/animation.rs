@@ -52,7 +52,21 @@ const TEMPLATE: &str = include_str!("animation.html");
 
 /// `animation.html` for the run `log` of `model` among `world`'s bodies.
 pub fn animation(model: &Model, log: &RunLog, world: &World) -> String {
-    let json = serde_json::to_string(&data(model, log, world)).expect("JSON serialises");
+    let status = |k: usize| {
+        let s: &Status = &log.steps[k].status;
+        (severity(s), s.to_string())
+    };
+    page(model, log, world, &status)
+}
+
+/// How bad a step's status is (0 solved, 1 degraded, 2 failed) and its
+/// words, by the step's index: what the page shows of it.
+pub(super) type StatusOf<'a> = &'a dyn Fn(usize) -> (u8, String);
+
+/// The page of the run `log`, the steps' statuses told by `status` (a run
+/// redrawn from its CSV has their words, not the statuses themselves).
+pub(super) fn page(model: &Model, log: &RunLog, world: &World, status: StatusOf) -> String {
+    let json = serde_json::to_string(&data(model, log, world, status)).expect("JSON serialises");
     // Inside <script>, only `</` could end the element early; `<\/` is the same JSON string.
     TEMPLATE.replacen("__RUN_DATA__", &json.replace("</", "<\\/"), 1)
 }
@@ -73,10 +87,11 @@ fn frame_steps(n: usize, dt: f64) -> Vec<usize> {
     out
 }
 
-/// `x` to `digits` decimals; `None` (JSON null) when not finite.
+/// `x` to `digits` decimals; `None` (JSON null) when not finite. A value
+/// that rounds to zero is 0, not −0: the sign of 1e-17 is rounding's.
 fn round(x: f64, digits: i32) -> Option<f64> {
     let scale = 10f64.powi(digits);
-    x.is_finite().then(|| (x * scale).round() / scale)
+    x.is_finite().then(|| (x * scale).round() / scale + 0.0)
 }
 
 /// `x` to three significant digits, for errors spanning many decades.
@@ -105,7 +120,7 @@ fn shape_points(shape: &Shape) -> (&'static str, Vec<Vector3<f64>>, f64) {
 }
 
 /// How bad a status is, to keep the worst of several steps.
-fn severity(s: &Status) -> u8 {
+pub(super) fn severity(s: &Status) -> u8 {
     match s {
         Status::Solved => 0,
         Status::Degraded { .. } => 1,
@@ -113,7 +128,7 @@ fn severity(s: &Status) -> u8 {
     }
 }
 
-fn data(model: &Model, log: &RunLog, world: &World) -> Value {
+fn data(model: &Model, log: &RunLog, world: &World, status_of: StatusOf) -> Value {
     let frames = frame_steps(log.steps.len(), log.dt);
     let links = super::skeleton::pieces(model, world);
     let effector_ids: Vec<FrameId> =
@@ -138,8 +153,8 @@ fn data(model: &Model, log: &RunLog, world: &World) -> Value {
             actual[e].push(points(&[(step.base * *kin.frame_pose(frame)).translation]));
         }
         let since = previous.map_or(k, |p: usize| p + 1);
-        let worst = log.steps[since..=k].iter().map(|s| &s.status).max_by_key(|s| severity(s)).expect("k ≥ since");
-        status.push(worst.to_string());
+        let worst = (since..=k).map(status_of).max_by_key(|s| s.0).expect("k ≥ since");
+        status.push(worst.1);
         clearance.push(round(step.min_clearance, 4));
         previous = Some(k);
     }
@@ -220,6 +235,8 @@ mod tests {
     #[test]
     fn non_finite_numbers_become_null_and_others_are_rounded() {
         assert_eq!((round(f64::NAN, 3), round(f64::INFINITY, 3), round(1.23456, 3)), (None, None, Some(1.235)));
+        assert!(round(-1e-17, 3).unwrap().is_sign_positive() && round(-0.0, 3).unwrap().is_sign_positive());
+        assert_eq!(round(-0.0006, 3), Some(-0.001));
         assert_eq!((significant(1.23456e-5), significant(f64::NEG_INFINITY)), (Some(1.23e-5), None));
     }
 }

@@ -1,12 +1,12 @@
-//! `trident plot RUN_DIR`: the plots of a run redrawn from its
+//! `trident plot RUN_DIR`: the figures of a run redrawn from its
 //! `trajectory.csv`, without rerunning it.
 //!
-//! The CSV holds every number the plots and the snapshots draw (its floats
-//! are written in Rust's shortest round-trip form, so they read back exactly
-//! and the figures come out as the run wrote them). It does not hold each
-//! step's status in full (only its kind and its words), so
-//! `animation.html`, which shows it, is not redrawn; nor are the snapshots
-//! of a CSV written before it held the targets.
+//! The CSV holds every number the plots, the snapshots and the animation
+//! draw (its floats are written in Rust's shortest round-trip form, so they
+//! read back exactly and the figures come out as the run wrote them), and
+//! each step's status in words, which is what the animation shows of it. A
+//! CSV written before it held the targets leaves the snapshots and the
+//! animation as they are.
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -18,19 +18,30 @@ use super::{RunLog, StepRecord};
 use crate::geometry::World;
 use crate::math::{so3, Se3};
 use crate::model::Model;
+use crate::problem::resolver::ResolverKind;
 use crate::resolve::Status;
 
 fn bad(path: &Path, message: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidData, format!("{}: {message}", path.display()))
 }
 
-/// The run in `dir` of `model`, as far as `trajectory.csv` records it: the
-/// steps' times, q, q̇, base pose, targets, errors, torques, manipulability,
-/// grasp errors and clearance. Not recorded, so left empty: the status
-/// (every step reads as solved), the resolver's name and the free spans; and
-/// the targets of a CSV written without them. `grasps` are the grasps' names (`E3 in E2`); the CSV writes their
+/// A run as its `trajectory.csv` records it.
+pub struct Recorded {
+    /// The steps' times, q, q̇, base pose, targets, errors, torques,
+    /// manipulability, grasp errors and clearance. Not recorded, so left
+    /// empty: the resolver's name, the free spans, and the targets of a CSV
+    /// written without them; each step's `status` reads as solved, its words
+    /// being in `statuses`.
+    pub log: RunLog,
+    /// Each step's status as the CSV writes it: how bad (0 solved, 1
+    /// degraded, 2 failed) and its words (`solved`, or the status in full).
+    pub statuses: Vec<(u8, String)>,
+}
+
+/// The run in `dir` of `model`, as far as `trajectory.csv` records it.
+/// `grasps` are the grasps' names (`E3 in E2`); the CSV writes their
 /// spaces as `_`, and a column no name matches keeps the CSV's spelling.
-pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Result<RunLog> {
+pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Result<Recorded> {
     let path = dir.join("trajectory.csv");
     let text = std::fs::read_to_string(&path).map_err(naming(&path))?;
     let mut lines = text.lines();
@@ -75,7 +86,7 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
     let (t, clearance) = (column("t")?, column("min_clearance")?);
     // The quoted detail, which may hold commas, comes after every column read here but step_us.
     let numeric = clearance + 1;
-    let mut steps = Vec::new();
+    let (mut steps, mut statuses) = (Vec::new(), Vec::new());
     for (k, line) in lines.enumerate() {
         if line.is_empty() {
             continue;
@@ -103,8 +114,19 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
             Some("") | None => f64::INFINITY,
             Some(_) => number(clearance)?,
         };
-        // step_us is the last column, after the detail.
-        let step_us = line.rsplit(',').next().and_then(|s| s.parse().ok()).unwrap_or(f64::NAN);
+        // The status, the detail (quoted when not empty) and step_us, the last column.
+        let rest = fields.get(numeric).copied().unwrap_or("");
+        let (kind, rest) = rest.split_once(',').unwrap_or((rest, ""));
+        let (detail, step_us) = rest.rsplit_once(',').unwrap_or(("", rest));
+        let severity = match kind {
+            "solved" => 0,
+            "degraded" => 1,
+            "failed" => 2,
+            _ => return Err(bad(&path, format!("row {}: `{kind}` is not a status", k + 2))),
+        };
+        let words = detail.strip_prefix('"').and_then(|d| d.strip_suffix('"')).unwrap_or(kind);
+        statuses.push((severity, words.to_string()));
+        let step_us = step_us.parse().unwrap_or(f64::NAN);
         steps.push(StepRecord {
             t: number(t)?,
             q: numbers(&joints)?,
@@ -124,26 +146,36 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
         });
     }
     let dt = if steps.len() > 1 { steps[1].t - steps[0].t } else { f64::NAN };
-    Ok(RunLog { resolver: "", dt, frames, grasps: grasp_names, stopped: None, free: Vec::new(), steps })
+    let log = RunLog { resolver: "", dt, frames, grasps: grasp_names, stopped: None, free: Vec::new(), steps };
+    Ok(Recorded { log, statuses })
 }
 
-/// Redraws the plots of the run in `dir` of `model` among `world`'s bodies
-/// (joints, tracking, manipulability, torque, clearance with the world's
-/// safety distance) and its snapshots from its `trajectory.csv`, and returns
-/// the files written. The grasps' names come from `summary.json` if it is
-/// there. A CSV that records no target (one written before it held them)
-/// leaves the snapshots as they are.
+/// Redraws the figures of the run in `dir` of `model` among `world`'s bodies
+/// (the plots of joints, tracking, manipulability, torque and clearance with
+/// the world's safety distance, the snapshots and the animation) from its
+/// `trajectory.csv`, and returns the files written. The grasps' and the
+/// resolver's names come from `summary.json` if it is there. A CSV that
+/// records no target (one written before it held them) leaves the snapshots
+/// and the animation as they are.
 pub fn replot(dir: &Path, model: &Model, world: &World) -> io::Result<Vec<PathBuf>> {
-    let summary = dir.join("summary.json");
-    let grasps: Vec<String> = std::fs::read_to_string(&summary)
+    let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
         .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .and_then(|v| v["metrics"]["grasps"].as_object().map(|m| m.keys().cloned().collect()))
+        .and_then(|s| serde_json::from_str(&s).ok())
         .unwrap_or_default();
-    let log = read_trajectory(dir, model, &grasps)?;
+    let grasps: Vec<String> =
+        summary["metrics"]["grasps"].as_object().map(|m| m.keys().cloned().collect()).unwrap_or_default();
+    let Recorded { mut log, statuses } = read_trajectory(dir, model, &grasps)?;
+    let resolver = summary["settings"]["resolver"].as_str();
+    log.resolver = [ResolverKind::Unified, ResolverKind::Wrist, ResolverKind::Qp]
+        .into_iter()
+        .map(ResolverKind::as_str)
+        .find(|&name| Some(name) == resolver)
+        .unwrap_or("");
     let mut figures = super::plots::plots(model, &log, world.settings.safety);
     if log.steps.iter().flat_map(|s| &s.target).any(Option::is_some) {
         figures.push(("snapshots.svg", super::snapshots(model, &log, world)));
+        let status = |k: usize| statuses[k].clone();
+        figures.push(("animation.html", super::animation::page(model, &log, world, &status)));
     }
     let mut written = Vec::new();
     for (name, svg) in figures {

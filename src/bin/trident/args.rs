@@ -104,8 +104,8 @@ pub enum Command {
         dir: PathBuf,
     },
     /// Redraw the plots of a run (joints, tracking, manipulability, torque,
-    /// clearance .svg) and its snapshots from RUN_DIR/trajectory.csv, without
-    /// rerunning it; the robot, its obstacles and the safety distance come
+    /// clearance .svg), its snapshots and its animation.html from
+    /// RUN_DIR/trajectory.csv, without rerunning it; the robot, its obstacles and the safety distance come
     /// from the problem that RUN_DIR/summary.json names, or --problem.
     #[command(after_help = EXAMPLE_PLOT)]
     Plot {
@@ -258,7 +258,7 @@ Example: after the shards of a sweep, all writing into runs/faults
   trident run problems/cabinet_fault_sweep.toml --out runs/faults --shard 2/2
   trident index runs/faults";
 pub const EXAMPLE_PLOT: &str = "\
-Example: the paper's task, then its plots drawn again from its trajectory.csv
+Example: the paper's task, then its figures drawn again from its trajectory.csv
   trident run problems/cabinet.toml --out runs/cabinet
   trident plot runs/cabinet";
 pub const EXAMPLE_COMPARE: &str = "\
