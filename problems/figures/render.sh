@@ -3,16 +3,21 @@
 # the cabinet, walk, carry and faults problems with the release build and
 # renders their SVG plots and animation pages to PNG in headless Chromium
 # (Debian's `chromium`, as CI installs it). Run from anywhere:
-#   problems/figures/render.sh
+#   problems/figures/render.sh [OUT]
+# OUT (default problems/figures) also gets sources.sha256, the checksums of
+# the pages it rendered: CI renders into a folder of its own and compares
+# them with the committed ones, so a change that moves a figure without
+# rendering it again fails there.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+out="$(realpath -m "${1:-problems/figures}")"
+mkdir -p "$out"
 trident="${CARGO_TARGET_DIR:-target}/release/trident"
 [ -x "$trident" ] || cargo build --release
 browser="$(command -v chromium || command -v chromium-browser || command -v google-chrome || true)"
 [ -n "$browser" ] || { echo "render.sh: no chromium on PATH" >&2; exit 1; }
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-out=problems/figures
 
 # shot PNG URL WIDTH HEIGHT: a screenshot of URL at that window size.
 shot() {
@@ -45,4 +50,9 @@ shot "$out/carry-animation.png" "file://$work/carry/animation.html#t=6" 1100 700
 
 "$trident" run problems/cabinet_faults.toml --out "$work/faults" >/dev/null
 cp "$work/faults/tracking.svg" "$out/faults-tracking.svg"
+(
+  cd "$work"
+  sha256sum cabinet/{tracking,joints,torque,clearance,manipulability,snapshots}.svg cabinet/animation.html \
+    walk/{tracking.svg,animation.html} carry/{tracking.svg,animation.html} faults/tracking.svg
+) >"$out/sources.sha256"
 echo "render.sh: figures written to $out"
