@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every fuzz target for SECONDS (default 60) each, from the seed
 # corpora: problems/ and tests/urdf/ for the problem-file parser and the URDF
-# importer, the empty input for the QP step. New inputs go to
+# importer, tests/mjcf/ and problems/ for the MJCF importer, the empty input
+# for the QP step. New inputs go to
 # ${CARGO_TARGET_DIR:-target}/fuzz-corpus/TARGET (kept between runs); a
 # crash stops the run, its input in tests/fuzz/artifacts/TARGET/.
 #
@@ -14,9 +15,10 @@ seconds=${1:-60}
 # CI sets CARGO_PROFILE_RELEASE_OPT_LEVEL=1 to spend less time building.
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --quiet
 corpus=${CARGO_TARGET_DIR:-target}/fuzz-corpus
-for target in problem_file urdf qp_step; do
+for target in problem_file urdf mjcf qp_step; do
   case $target in
     problem_file | urdf) seeds=(problems tests/urdf) ;;
+    mjcf) seeds=(tests/mjcf problems) ;;
     qp_step) seeds=() ;;
   esac
   mkdir -p "$corpus/$target"
