@@ -48,6 +48,19 @@ use faer::{Mat, MatRef};
 use super::dense::{dot, FaceBasis, MinNormLeastSquares};
 use super::normal::{cholesky, lower_solve, upper_solve, NormalEquations};
 
+/// The rows [first, last) of an m-row column widened to whole chunks of
+/// `dot` (multiples of 4, or on to the last row past the last whole
+/// chunk), so that `dot` over them groups the products as over the whole
+/// column, the rows it skips holding exact zeros: the same number, bit for
+/// bit.
+fn aligned((first, last): (usize, usize), m: usize) -> (usize, usize) {
+    if first >= last {
+        return (0, 0);
+    }
+    let end = last.div_ceil(4) * 4;
+    (first / 4 * 4, if end > m / 4 * 4 { m } else { end })
+}
+
 /// An inequality of a level's problem.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub(crate) enum Constraint {
@@ -152,6 +165,10 @@ pub(crate) struct ActiveSet {
     res: Vec<f64>,
     /// Σ_c |a_ic x_c| per row, the size of what `res` sums.
     terms: Vec<f64>,
+    /// Per column of A, the rows [first, last) outside which it is zero: a
+    /// tree's column touches only the blocks of the end effectors its joint
+    /// moves.
+    reach: Vec<(usize, usize)>,
     column: Vec<f64>,
     u: Vec<f64>,
     w: Vec<f64>,
@@ -212,6 +229,7 @@ impl ActiveSet {
             bz: vec![0.0; m * vars],
             res: vec![0.0; m],
             terms: vec![0.0; m],
+            reach: vec![(0, 0); vars],
             column: vec![0.0; vars.max(1)],
             u: vec![0.0; vars.max(1)],
             w: vec![0.0; vars.max(1)],
@@ -361,6 +379,9 @@ impl ActiveSet {
             b_max = b_max.max(norm.sqrt());
         }
         self.b_max = b_max;
+        if let Some(a) = level.a {
+            self.reach(a);
+        }
         let mut run = Run { done: 0, stalls: 0, left: None };
         if let (Some(blocks), Some(a)) = (level.blocks, level.a) {
             if let Some(solved) = self.on_free_joints(ineq, level, a, blocks, x, budget, &mut run) {
@@ -533,7 +554,8 @@ impl ActiveSet {
             let res = &self.res[..m];
             let g = &mut self.w[..nz];
             for (j, gj) in g.iter_mut().enumerate() {
-                *gj = dot(a.col(j).try_as_col_major()?.as_slice(), res);
+                let (first, last) = aligned(self.reach[j], m);
+                *gj = dot(&a.col(j).try_as_col_major()?.as_slice()[first..last], &res[first..last]);
             }
             let h_norm = self.w[..nz].iter().map(|v| v * v).sum::<f64>().sqrt();
             if h_norm <= ROUNDING * scale * self.b_max * (m as f64).sqrt() || self.working.is_empty() {
@@ -692,12 +714,14 @@ impl ActiveSet {
         let m = level.b.len();
         let (res, terms) = (&mut self.res[..m], &mut self.terms[..m]);
         match level.a {
-            // Column by column: A is column-major.
+            // Column by column (A is column-major), each over its reach.
             Some(a) => {
                 res.fill(0.0);
                 terms.fill(0.0);
                 for (c, &xc) in x.iter().enumerate().filter(|(_, &xc)| xc != 0.0) {
-                    for ((r, t), aic) in res.iter_mut().zip(terms.iter_mut()).zip(a.col(c).iter()) {
+                    let (first, last) = self.reach[c];
+                    let column = a.col(c).subrows(first, last - first);
+                    for ((r, t), aic) in res[first..last].iter_mut().zip(&mut terms[first..last]).zip(column.iter()) {
                         let term = aic * xc;
                         *r += term;
                         *t += term.abs();
@@ -717,6 +741,17 @@ impl ActiveSet {
             scale = scale.max(t + b.abs());
         }
         scale
+    }
+
+    /// Each column's reach in A: the rows outside which it is zero.
+    fn reach(&mut self, a: MatRef<'_, f64>) {
+        let m = a.nrows();
+        for (c, reach) in self.reach[..a.ncols()].iter_mut().enumerate() {
+            let column = a.col(c);
+            let first = (0..m).find(|&i| column[i] != 0.0).unwrap_or(m);
+            let last = (first..m).rev().find(|&i| column[i] != 0.0).map_or(first, |i| i + 1);
+            *reach = (first, last);
+        }
     }
 
     /// The face basis of W's normals within span(Z) from scratch, with the
@@ -824,6 +859,30 @@ mod tests {
         let b = (0..6 * branches).map(|_| 3.0 * noise(seed)).collect();
         let bound = (0..n).map(|_| 0.1 + 0.4 * noise(seed).abs()).collect();
         (a, b, bound)
+    }
+
+    /// A column zero outside rows [first, last): `dot` over its aligned
+    /// reach gives the whole column's dot bit for bit, for every reach of
+    /// columns of up to 13 rows (every remainder of the chunks of 4).
+    #[test]
+    fn a_dot_over_the_aligned_reach_is_the_whole_columns_bit_for_bit() {
+        let mut seed = 7;
+        for m in 0..14 {
+            for first in 0..=m {
+                for last in first..=m {
+                    let column: Vec<f64> =
+                        (0..m).map(|i| if (first..last).contains(&i) { noise(&mut seed) } else { 0.0 }).collect();
+                    let other: Vec<f64> = (0..m).map(|_| noise(&mut seed)).collect();
+                    let (lo, hi) = aligned((first, last), m);
+                    assert!(lo <= first.min(hi) && (first >= last || last <= hi) && hi <= m, "{m} {first} {last}");
+                    let whole = dot(&column, &other);
+                    let part = dot(&column[lo..hi], &other[lo..hi]);
+                    assert!(whole.to_bits() == part.to_bits() || whole == 0.0 && part == 0.0, "{m} {first} {last}");
+                }
+            }
+        }
+        // Inside the whole chunks it stops at the chunk's end; past them it takes the rest.
+        assert_eq!((aligned((5, 6), 13), aligned((5, 10), 13), aligned((5, 13), 13)), ((4, 8), (4, 12), (4, 13)));
     }
 
     /// Two equal columns in two rows: as many free joints as rows, so the QR
