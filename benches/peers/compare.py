@@ -18,7 +18,9 @@ then lag, and trident's active set works hard).
 
 - trident: `trident run` on a problem file written from problem.toml.in, a
   strict two-level QP (level 1 the frame tasks, level 2 the secondary term,
-  the limits hard). Its step time is what trident records per step in
+  the limits hard); with --trident-mode weighted, mink's formulation
+  instead: one weighted QP, the secondary term at weight 1e-6 (the square
+  of mink's cost, as trident weighs squared residuals and mink residuals). Its step time is what trident records per step in
   trajectory.csv: the wall time of `resolver.step` (its forward kinematics,
   tasks, limits and solve), nothing of the process or the file output.
 - mink + daqp: mink_loop.py in a fresh Python process per run, as trident
@@ -152,7 +154,7 @@ def versions(trident):
 # --- one robot's set-up, shared by every run -------------------------------------------------
 
 
-def prepare(name, cfg, trident, work, steps, secondary, motion_seed=MOTION_SEED):
+def prepare(name, cfg, trident, work, steps, secondary, motion_seed=MOTION_SEED, mode="strict"):
     """Writes the robot's URDF, trident's problem file and mink's spec into
     work/name/; checks that trident and MuJoCo see the same robot."""
     import mujoco
@@ -253,6 +255,8 @@ def prepare(name, cfg, trident, work, steps, secondary, motion_seed=MOTION_SEED)
         seed=num(q0),
         poses="\n".join(f"pose.{e} = [{', '.join('[' + num(r) + ']' for r in poses[e])}]" for e in effectors),
         gain=repr(1.0 / DT),
+        mode=mode,
+        weight="" if mode == "strict" else f"weight = {SECONDARY_COST**2!r}",
         secondary=sec_task,
         secondary_note=sec_note,
         dt=repr(DT),
@@ -309,12 +313,15 @@ def run_trident(trident, robot, steps, k):
     if max(abs(a - b) for a, b in zip(q_first, robot["q0"])) > 1e-9:
         raise SystemExit("trident's run did not start at the start configuration")
     pos_excess = vel_excess = 0.0
+    reversals, previous = 0, [0.0] * len(names)
     for r in rows:
-        for n, lo, hi, v in zip(names, robot["lower"], robot["upper"], robot["velocity"]):
+        for j, (n, lo, hi, v) in enumerate(zip(names, robot["lower"], robot["upper"], robot["velocity"])):
             q, qd = float(r[f"q_{n}"]), float(r[f"qd_{n}"])
             nxt = q + qd * DT
             pos_excess = max(pos_excess, lo - nxt, nxt - hi)
             vel_excess = max(vel_excess, abs(qd) - v)
+            reversals += qd * previous[j] < 0 and abs(qd - previous[j]) > v
+            previous[j] = qd
     return {
         "step_us": [float(r["step_us"]) for r in rows],
         "max_position_error": max(float(r[f"position_error_{e}"]) for r in rows for e in effectors),
@@ -323,6 +330,7 @@ def run_trident(trident, robot, steps, k):
         "velocity_excess": vel_excess,
         "degraded": sum(r["status"] == "degraded" for r in rows),
         "failures": sum(r["status"] == "failed" for r in rows),
+        "reversals": reversals,
     }
 
 
@@ -365,15 +373,17 @@ def report(name, robot, pairs, steps):
         f"start: stacked Jacobian sigma_min {s['sigma_min']:.3g} (max {s['sigma_max']:.3g}), "
         f"closest limit {s['closest_limit']:.3g}; trident/MuJoCo FK gap {robot['fk_gap']:.1e}",
         "",
-        "| | median µs | p99 µs | max pos err m | max rot err rad | limit excess pos / vel | degraded+failed, all runs |",
-        "|---|---|---|---|---|---|---|",
+        "| | median µs | p99 µs | max pos err m | max rot err rad | limit excess pos / vel "
+        "| degraded+failed, all runs | velocity reversals per run |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for label, runs in (("trident", tr), ("mink + daqp", mk)):
         bad = sum(r["failures"] + r.get("degraded", 0) for r in runs)
         lines.append(
             f"| {label} | {spread([r['median_us'] for r in runs])} | {spread([r['p99_us'] for r in runs])} "
             f"| {max(r['max_position_error'] for r in runs):.2e} | {max(r['max_orientation_error'] for r in runs):.2e} "
-            f"| {max(r['position_excess'] for r in runs):.1e} / {max(r['velocity_excess'] for r in runs):.1e} | {bad} |"
+            f"| {max(r['position_excess'] for r in runs):.1e} / {max(r['velocity_excess'] for r in runs):.1e} | {bad} "
+            f"| {spread([r['reversals'] for r in runs], '{:.0f}')} |"
         )
     lines += [
         "",
@@ -397,6 +407,12 @@ def main():
     p.add_argument("--steps", type=int, default=400, help="steps per run (default 400: out and back)")
     p.add_argument("--robots", default=",".join(ROBOTS), help=f"comma-separated, of {', '.join(ROBOTS)}")
     p.add_argument("--secondary", choices=["velocity", "posture"], default="velocity")
+    p.add_argument(
+        "--trident-mode",
+        choices=["strict", "weighted"],
+        default="strict",
+        help="trident's strict hierarchy (default), or mink's one weighted QP",
+    )
     p.add_argument(
         "--motion-seed",
         type=int,
@@ -427,12 +443,13 @@ def main():
         "distance": DISTANCE,
         "angle": ANGLE,
         "secondary": a.secondary,
+        "trident_mode": a.trident_mode,
         "motion_seed": a.motion_seed,
         "secondary_cost_mink": SECONDARY_COST,
     }
     results, texts = {}, []
     for name in robots:
-        robot = prepare(name, ROBOTS[name], trident, work, a.steps, a.secondary, a.motion_seed)
+        robot = prepare(name, ROBOTS[name], trident, work, a.steps, a.secondary, a.motion_seed, a.trident_mode)
         pairs = []
         for k in range(a.repeats):
             order = ("trident", "mink") if k % 2 == 0 else ("mink", "trident")
@@ -455,7 +472,10 @@ def main():
     info.update(load_after=load_after, seconds=round(time.time() - started, 1), work=str(work), robots=results)
 
     m, v = info["machine"], info["versions"]
-    print(f"# trident vs mink + daqp ({a.secondary} as the low priority), dt {DT} s, wall clock per step")
+    print(
+        f"# trident ({a.trident_mode}) vs mink + daqp ({a.secondary} as the low priority), dt {DT} s, "
+        "wall clock per step"
+    )
     print(f"machine: {m['nproc']} cores, {m['cpu']}; load average before {' '.join(f'{x:.2f}' for x in load_before)}, "
           f"after {' '.join(f'{x:.2f}' for x in load_after)}")
     print(f"versions: {', '.join(f'{k} {x}' for k, x in v.items())}; python {m['python']}")

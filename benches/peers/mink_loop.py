@@ -102,6 +102,7 @@ def main():
 
     step_us, cpu_us, failures = [], [], 0
     max_pos = max_rot = pos_excess = vel_excess = 0.0
+    reversals, previous = 0, np.zeros(model.nv)
     for k in range(steps):
         t = k * dt
         for i, task in enumerate(frame_tasks):
@@ -128,7 +129,8 @@ def main():
         nxt = q + v * dt  # hinge and slide joints only: mj_integratePos is this sum
         pos_excess = max(pos_excess, float(np.max(np.maximum(lower - nxt, nxt - upper))))
         vel_excess = max(vel_excess, float(np.max(np.abs(v) - vmax)))
-        q = nxt
+        reversals += int(np.sum((v * previous < 0) & (np.abs(v - previous) > vmax)))
+        q, previous = nxt, v
 
     out = {
         "step_us": step_us,
@@ -138,6 +140,7 @@ def main():
         "position_excess": max(0.0, pos_excess),
         "velocity_excess": max(0.0, vel_excess),
         "failures": failures,
+        "reversals": reversals,
     }
     json.dump(out, open(sys.argv[2], "w"))
 
