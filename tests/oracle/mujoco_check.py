@@ -7,7 +7,10 @@ site), `dyn --json` (mass matrix, bias C(q, q̇) q̇ + g(q), gravity torques
 under the file's <option gravity>) and `bodies --json` (each collision
 geom placed at q) with MuJoCo's `xpos`/`xmat`, `site_xpos`/`site_xmat`,
 `mj_jacBody`/`mj_jacSite`, `mj_fullM`, `qfrc_bias` and `geom_xpos`/
-`geom_xmat`. Joints are matched by name (trident's q order is MuJoCo's
+`geom_xmat`, and the pairs of collision geoms trident watches with those
+MuJoCo's collision detection takes (on the model piled up at the origin,
+where it reports a contact for each pair its filters let through). Joints are
+matched by name (trident's q order is MuJoCo's
 qpos order; the check does not rely on it). MuJoCo's Jacobians are of the
 point, world-aligned; trident's are spatial (the velocity of the point at
 the world origin): v_s = v_p − ω × p.
@@ -40,9 +43,13 @@ import numpy as np
 
 from common import CONFIGURATIONS, TRIDENT, numbers, relative, trident, verdict
 
-HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml", "problems/arm7.xml"]
+HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml", "tests/mjcf/wall.xml", "problems/arm7.xml"]
 # URDFs MuJoCo compiles and saves as MJCF (no meshes: MuJoCo would load them).
 FROM_URDF = ["problems/trinal16.urdf", "tests/urdf/two_arms.urdf"]
+# Pairs of collision geoms nearer than this at the zero configuration are not
+# compared: trident's safety distance by default, 0.03 m, plus 0.1 m for a
+# cylinder taken as a capsule (see check_pairs).
+NEAR_ZERO = 0.13
 # The geom types trident watches.
 PRIMITIVES = {int(t) for t in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE,
                                mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_BOX)}
@@ -85,6 +92,7 @@ def check(path, rng):
         for k, g in enumerate(gs):
             geoms[bodies[b] if len(gs) == 1 else f"{bodies[b]}[{k}]"] = g
 
+    pairs = check_pairs(path, model, geoms)
     worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0, "geoms": 0.0}
     frame_args = [a for f in bodies + sites for a in ("--frame", f)]
     for _ in range(CONFIGURATIONS):
@@ -140,10 +148,47 @@ def check(path, rng):
                 got = [*s["a"], *s["b"], s["radius"]]
             worst["geoms"] = max(worst["geoms"], relative(got, want))
     print(f"{path}: {n} joints, {len(bodies)} bodies, {len(sites)} sites, {len(geoms)} collision geoms, "
-          f"{CONFIGURATIONS} configurations")
+          f"{pairs} pairs watched as MuJoCo collides them, {CONFIGURATIONS} configurations")
     for key, value in worst.items():
         print(f"  {key:<12} max |trident - MuJoCo| / (1 + |MuJoCo|) = {value:.2e}")
     return max(worst.values())
+
+
+def check_pairs(path, model, geoms):
+    """The pairs trident watches are those MuJoCo collides: contype and
+    conaffinity, the parent filter, welded bodies and <exclude>, as MuJoCo
+    applies them. The model edited (MjSpec) so that every body sits at the
+    origin and every geom is a sphere of 1 m there: then mj_collision makes
+    a contact for every pair of geoms its filters let through and for no
+    other; compared with trident's watched pairs of the same geoms. Except
+    near each other: trident leaves out, by design, pairs closer than its
+    safety distance at the zero configuration (parts that touch there, as a
+    base against the first link), and takes a cylinder as the capsule of
+    its axis, up to its radius longer; so only the pairs at least
+    NEAR_ZERO apart at zero (by mj_geomDistance, on the model as written)
+    are compared. Returns how many were."""
+    spec = mujoco.MjSpec.from_file(path)
+    for placed in [*spec.bodies, *spec.frames]:
+        placed.pos = [0.0, 0.0, 0.0]
+    for g in spec.geoms:
+        if int(g.type) in PRIMITIVES:
+            g.type, g.size, g.pos, g.fromto = mujoco.mjtGeom.mjGEOM_SPHERE, [1.0, 0.0, 0.0], [0.0] * 3, [np.nan] * 6
+    piled = spec.compile()
+    assert piled.ngeom == model.ngeom, f"{path}: the edited model has {piled.ngeom} geoms, not {model.ngeom}"
+    data = mujoco.MjData(piled)
+    mujoco.mj_forward(piled, data)
+    at_zero = mujoco.MjData(model)
+    mujoco.mj_forward(model, at_zero)
+    ours = set(geoms.values())
+    apart = {frozenset((g, h)) for g in ours for h in ours
+             if g < h and mujoco.mj_geomDistance(model, at_zero, g, h, NEAR_ZERO, None) >= NEAR_ZERO}
+    collided = {frozenset((int(c.geom1), int(c.geom2))) for c in data.contact[:data.ncon]} & apart
+    watched = {frozenset((geoms[p["a"]], geoms[p["b"]])) for p in trident("bodies", path)["pairs"]} & apart
+    name = lambda g: model.geom(g).name or f"geom {g}"  # noqa: E731
+    show = lambda ps: sorted(tuple(sorted(map(name, p))) for p in ps)  # noqa: E731
+    assert watched == collided, (f"{path}: pairs trident alone watches {show(watched - collided)}, "
+                                 f"MuJoCo alone collides {show(collided - watched)}")
+    return len(watched)
 
 
 def main():
