@@ -24,7 +24,7 @@ pub use error::{CampaignError, CompareError, PrepareError, SweepError};
 pub use metrics::{FrameMetrics, Metrics, Violations};
 pub use output::write_run;
 pub use play::{prepare, Prepared};
-pub use replot::{read_trajectory, replot};
+pub use replot::{read_trajectory, replot, Recorded};
 pub use runner::{
     run_scenario, run_scenario_switching, run_scenario_with, FreeSpan, ResolverFactory, RunLog, StepRecord,
 };
