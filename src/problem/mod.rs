@@ -8,6 +8,7 @@
 //! in q. See `problems/trinal16.toml` for every key.
 
 pub mod collision;
+mod description;
 pub mod input;
 pub mod mjcf;
 pub mod resolver;
@@ -16,6 +17,7 @@ pub mod srdf;
 pub mod urdf;
 mod urdf_outline;
 
+pub use description::DescriptionError;
 pub use input::InputLimits;
 
 use std::collections::BTreeMap;
@@ -67,10 +69,10 @@ pub enum ProblemError {
     },
     /// The URDF the file names could not be imported.
     #[error(transparent)]
-    Urdf(#[from] UrdfError),
+    Urdf(UrdfError),
     /// The MJCF the file names could not be imported.
     #[error(transparent)]
-    Mjcf(#[from] mjcf::MjcfError),
+    Mjcf(mjcf::MjcfError),
 }
 
 /// A loaded problem: the model and the start of the task.
@@ -386,10 +388,10 @@ pub fn load_urdf_problem_with(
     limits: &InputLimits,
 ) -> Result<Problem, ProblemError> {
     let path = path.as_ref();
-    let robot = load_urdf_with(path, options, limits)?;
+    let robot = load_urdf_with(path, options, limits).map_err(ProblemError::Urdf)?;
     let tips = urdf_tips(&robot, options);
     let file = path.display().to_string();
-    let parts = urdf_bodies(&robot, &file, &[])?;
+    let parts = urdf_bodies(&robot, &file, &[]).map_err(ProblemError::Urdf)?;
     if let Some(past) = parts.bodies.get(limits.bodies) {
         let message = format!(
             "{} collision primitives, more than the {} bodies a problem may have (the first past it is on `{}`)",
@@ -397,7 +399,7 @@ pub fn load_urdf_problem_with(
             limits.bodies,
             past.name
         );
-        return Err(UrdfError::Invalid { file, line: 1, column: None, message }.into());
+        return Err(ProblemError::Urdf(UrdfError::Invalid { file, line: 1, column: None, message }));
     }
     Ok(parts.into_problem(path, robot.model, robot.branches, tips, Vec::new()))
 }

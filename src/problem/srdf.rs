@@ -9,35 +9,12 @@
 
 use std::path::Path;
 
-use thiserror::Error;
-
 use super::input::read_text;
 use super::urdf_outline::Outline;
 
-/// An SRDF that could not be read, or that does not fit the robot.
-#[derive(Debug, Error)]
-pub enum SrdfError {
-    /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        /// The file, as named.
-        file: String,
-        /// Why it could not be read.
-        source: std::io::Error,
-    },
-    /// The SRDF is at fault at `line` (and `column`, for malformed XML).
-    #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
-    Invalid {
-        /// The file, as named.
-        file: String,
-        /// 1-based line of the element at fault.
-        line: usize,
-        /// 1-based column, for malformed XML.
-        column: Option<usize>,
-        /// What is wrong, naming the element.
-        message: String,
-    },
-}
+/// An SRDF that could not be read, or that does not fit the robot (it
+/// gives no import option, so never [`Option`](super::DescriptionError::Option)).
+pub type SrdfError = super::description::DescriptionError;
 
 /// Two links declared never to collide.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -56,7 +56,6 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
-use thiserror::Error;
 use urdf_rs::{Geometry, JointType};
 
 use super::input::{read_text, InputLimits};
@@ -176,41 +175,7 @@ pub struct Mimic {
 }
 
 /// A URDF that could not be imported.
-#[derive(Debug, Error)]
-pub enum UrdfError {
-    /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        /// The file, as named.
-        file: String,
-        /// Why it could not be read.
-        source: std::io::Error,
-    },
-    /// The URDF is at fault: the message names the element, `line` places
-    /// it (the `<robot>` line for the robot as a whole), and `column` too for
-    /// malformed XML.
-    #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
-    Invalid {
-        /// The file, as named.
-        file: String,
-        /// 1-based line of the element at fault.
-        line: usize,
-        /// 1-based column, for malformed XML.
-        column: Option<usize>,
-        /// What is wrong, naming the element.
-        message: String,
-    },
-    /// An import option (`joint_order`, `frames`, `gravity`) does not fit.
-    #[error("{file}: {option}: {message}")]
-    Option {
-        /// The URDF the option was given for.
-        file: String,
-        /// `joint_order`, `frames` or `gravity`.
-        option: &'static str,
-        /// Why it does not fit.
-        message: String,
-    },
-}
+pub type UrdfError = super::description::DescriptionError;
 
 /// Reads and imports a URDF file within the default [`InputLimits`].
 pub fn load_urdf(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<UrdfRobot, UrdfError> {

@@ -57,7 +57,6 @@ use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
-use thiserror::Error;
 
 use super::collision::CollisionModel;
 use super::input::InputLimits;
@@ -117,42 +116,7 @@ pub struct MjcfBody {
 }
 
 /// An MJCF model that could not be imported.
-#[derive(Debug, Error)]
-pub enum MjcfError {
-    /// The main file could not be read.
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        /// The file, as named.
-        file: String,
-        /// Why it could not be read.
-        source: std::io::Error,
-    },
-    /// The model is at fault: the message names the element and attribute,
-    /// `line` places it in `file` (the main file or one it includes, or
-    /// the default class the value comes from), and `column` too for
-    /// malformed XML.
-    #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
-    Invalid {
-        /// The file, as named.
-        file: String,
-        /// 1-based line of the element at fault.
-        line: usize,
-        /// 1-based column, for malformed XML.
-        column: Option<usize>,
-        /// What is wrong, naming the element.
-        message: String,
-    },
-    /// An import option (`frames`, `gravity`, `velocity`) does not fit.
-    #[error("{file}: {option}: {message}")]
-    Option {
-        /// The MJCF the option was given for.
-        file: String,
-        /// `frames`, `gravity` or `velocity`.
-        option: &'static str,
-        /// Why it does not fit.
-        message: String,
-    },
-}
+pub type MjcfError = super::description::DescriptionError;
 
 /// Reads and imports an MJCF file (and the files it includes) within the
 /// default [`InputLimits`].

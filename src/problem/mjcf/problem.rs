@@ -25,7 +25,7 @@ pub fn load_mjcf_problem_with(
     limits: &InputLimits,
 ) -> Result<Problem, ProblemError> {
     let path = path.as_ref();
-    let robot = load_mjcf_with(path, options, limits)?;
+    let robot = load_mjcf_with(path, options, limits).map_err(ProblemError::Mjcf)?;
     let tips = tips(&robot, options);
     let parts = bodies(robot.collision.clone(), &[]);
     Ok(parts.into_problem(path, robot.model, robot.branches, tips, robot.notes))
