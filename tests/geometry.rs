@@ -411,6 +411,34 @@ fn boxes_face_to_face_and_edge_to_edge() {
 }
 
 #[test]
+fn crossing_edges_are_found_whichever_edges_of_the_cubes_they_are() {
+    // The crossing of a's edge along y and b's edge along z, 0.5 apart, as above. A rotation
+    // mapping the cube onto itself leaves either box where it is but makes a different one of
+    // its twelve edges the crossing one: over all 24 of them, for each box, every edge of a
+    // meets every edge of b, and the closest pair is the same.
+    let mut symmetries = Vec::new();
+    for (i, j, k) in [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)] {
+        for signs in 0..8 {
+            let sign = |bit: usize| if signs & bit == 0 { 1.0 } else { -1.0 };
+            let mut s = Matrix3::zeros();
+            (s[(i, 0)], s[(j, 1)], s[(k, 2)]) = (sign(1), sign(2), sign(4));
+            if s.determinant() > 0.0 {
+                symmetries.push(s);
+            }
+        }
+    }
+    assert_eq!(symmetries.len(), 24);
+    let (turn_a, turn_b) = (rotation_about(Vector3::y(), PI / 4.0), rotation_about(Vector3::z(), PI / 4.0));
+    for sa in &symmetries {
+        for sb in &symmetries {
+            let a = cuboid(Se3::new(turn_a * sa, Vector3::zeros()), v(1.0, 1.0, 1.0));
+            let b = cuboid(Se3::new(turn_b * sb, v(2.0 * SQRT_2 + 0.5, 0.0, 0.0)), v(1.0, 1.0, 1.0));
+            check(&proximity(&a, &b), 0.5, v(SQRT_2, 0.0, 0.0), v(SQRT_2 + 0.5, 0.0, 0.0), Vector3::x());
+        }
+    }
+}
+
+#[test]
 fn overlapping_boxes_are_negative() {
     let p = proximity(&unit_cube(), &cuboid(Se3::from_translation(v(1.5, 0.2, -0.1)), v(1.0, 1.0, 1.0)));
     assert_finite(&p);
@@ -428,6 +456,25 @@ fn overlapping_boxes_are_negative() {
     let p = proximity(&unit_cube(), &unit_cube());
     assert_finite(&p);
     assert_relative_eq!(p.distance, -2.0, epsilon = 1e-12);
+}
+
+#[test]
+fn a_small_box_deep_inside_a_large_one_leaves_through_the_nearest_face() {
+    // b (half extent 0.01, a corner first: turned about x then z by π/4) sits 0.2 off the
+    // centre of a (half extent 0.5). Its corner (−1, 1, −1) reaches 0.01 (1 + 1/√2) toward −x,
+    // the least overlap is along x, 0.3 + that reach (the next of the 15 axes, 35° or more off
+    // x, overlap by 0.51 or more). Lifting b out along the normal must clear a whatever the
+    // sizes: the large box is a here, then b.
+    let turn = rotation_about(Vector3::z(), PI / 4.0) * rotation_about(Vector3::x(), PI / 4.0);
+    let (small, large) = (0.01, 0.5);
+    let corner = v(-1.0 - FRAC_1_SQRT_2, 1.0 - FRAC_1_SQRT_2, 0.0) * small;
+    let deepest = v(0.2, 0.0, 0.0) + corner;
+    let depth = large - deepest.x;
+    let on_face = v(large, deepest.y, deepest.z);
+    let a = cuboid(Se3::identity(), v(large, large, large));
+    let b = cuboid(Se3::new(turn, v(0.2, 0.0, 0.0)), v(small, small, small));
+    check(&proximity(&a, &b), -depth, on_face, deepest, Vector3::x());
+    check(&proximity(&b, &a), -depth, deepest, on_face, -Vector3::x());
 }
 
 // ---------------------------------------------------------------- degenerate input
