@@ -362,6 +362,15 @@ fn capsule_through_a_box_is_negative() {
 }
 
 #[test]
+fn a_core_through_a_box_is_inside_though_its_face_crossings_round_outside() {
+    // Along x from −2.78 to 3.36 the crossings of x = ∓1 are parameters whose points round to
+    // just outside the box (|x| = 1 + 2⁻⁵² or so): the core is inside between them all the
+    // same, 0.5 under +y along −0.5 ≤ x ≤ 0.5, whose middle is the deepest point taken.
+    let p = proximity(&capsule(v(-2.78, 0.5, 0.0), v(3.36, 0.5, 0.0), 0.1), &unit_cube());
+    check(&p, -0.6, v(0.0, 0.4, 0.0), v(0.0, 1.0, 0.0), -Vector3::y());
+}
+
+#[test]
 fn a_core_equally_deep_under_two_faces_leaves_through_the_first() {
     // The core (0.4, 0, 0.6)–(0.6, 0, 0.4) is deepest at its middle, 0.5 under +x and +z
     // alike, and runs as nearly along either face: the first, +x, is the way out.

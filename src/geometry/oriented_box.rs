@@ -206,6 +206,22 @@ mod tests {
         (k, c.normal[k])
     }
 
+    /// The parameter `segment_box` takes on the segment [a, b].
+    fn parameter(a: [f64; 3], b: [f64; 3], h: [f64; 3]) -> f64 {
+        segment_box(&Vector3::from(a), &Vector3::from(b), &Vector3::from(h)).0
+    }
+
+    #[test]
+    fn depths_within_the_tie_tolerance_of_the_least_are_one_flat_bottom() {
+        // Inside the unit cube, 0.5 under +x at t = 0 and shallower by δ at t = 1, no two
+        // faces' depths crossing between: within the tolerance, 1e-10 · (1 + 1), the bottom is
+        // flat and its middle is taken; past it, the deeper end. δ = 5e-10 leaves the middle
+        // (δ/2) past it too, so the answer does not hang on which point of the segment, all
+        // in the box, segment_box_outside returns.
+        assert_eq!(parameter([0.5, 0.1, 0.0], [0.5 + 1.5e-10, 0.4, 0.0], [1.0; 3]), 0.5);
+        assert_eq!(parameter([0.5, 0.1, 0.0], [0.5 + 5e-10, 0.4, 0.0], [1.0; 3]), 0.0);
+    }
+
     #[test]
     fn faces_within_the_tie_tolerance_of_the_shallowest_are_equally_shallow() {
         // +x is deeper than +y by d. The tolerance is 1e-10 · (1 + the largest
