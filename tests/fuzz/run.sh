@@ -12,7 +12,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds=${1:-60}
-# CI sets CARGO_PROFILE_RELEASE_OPT_LEVEL=1 to spend less time building.
+# FUZZ_FLAGS go to cargo fuzz; CI sets --dev, a build of less optimisation
+# (see tests/fuzz/Cargo.toml).
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --quiet
 corpus=${CARGO_TARGET_DIR:-target}/fuzz-corpus
 for target in problem_file urdf mjcf qp_step; do
@@ -24,7 +25,7 @@ for target in problem_file urdf mjcf qp_step; do
   mkdir -p "$corpus/$target"
   log=$corpus/$target.log
   # 16 codegen units: the same CPU time as one (8 min here), but spread over the cores.
-  if ! cargo fuzz run --fuzz-dir tests/fuzz -s none --codegen-units 16 "$target" "$corpus/$target" "${seeds[@]}" -- \
+  if ! cargo fuzz run ${FUZZ_FLAGS:-} --fuzz-dir tests/fuzz -s none --codegen-units 16 "$target" "$corpus/$target" "${seeds[@]}" -- \
       -max_total_time="$seconds" -max_len=65536 -timeout=10 -print_final_stats=1 >"$log" 2>&1; then
     tail -40 "$log" >&2
     echo "fuzz $target: crashed; the input is in tests/fuzz/artifacts/$target/" >&2
