@@ -39,7 +39,6 @@ use super::RunLog;
 use crate::geometry::{Shape, World};
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::{FrameId, Model};
-use crate::resolve::Status;
 
 /// At most this many frames per second of run time and this many frames in
 /// all (plus the last step), so the page stays small; the page interpolates
@@ -52,20 +51,23 @@ const TEMPLATE: &str = include_str!("animation.html");
 
 /// `animation.html` for the run `log` of `model` among `world`'s bodies.
 pub fn animation(model: &Model, log: &RunLog, world: &World) -> String {
-    let status = |k: usize| {
-        let s: &Status = &log.steps[k].status;
-        (severity(s), s.to_string())
+    let status = Statuses {
+        severity: &|k| severity(log.steps[k].status.as_str()).expect("a status's own kind"),
+        words: &|k| log.steps[k].status.to_string(),
     };
     page(model, log, world, &status)
 }
 
-/// How bad a step's status is (0 solved, 1 degraded, 2 failed) and its
-/// words, by the step's index: what the page shows of it.
-pub(super) type StatusOf<'a> = &'a dyn Fn(usize) -> (u8, String);
+/// What the page shows of the steps' statuses, by step index: how bad each
+/// is ([`severity`]) and, for the worst of a frame's steps only, its words.
+pub(super) struct Statuses<'a> {
+    pub severity: &'a dyn Fn(usize) -> u8,
+    pub words: &'a dyn Fn(usize) -> String,
+}
 
 /// The page of the run `log`, the steps' statuses told by `status` (a run
 /// redrawn from its CSV has their words, not the statuses themselves).
-pub(super) fn page(model: &Model, log: &RunLog, world: &World, status: StatusOf) -> String {
+pub(super) fn page(model: &Model, log: &RunLog, world: &World, status: &Statuses) -> String {
     let json = serde_json::to_string(&data(model, log, world, status)).expect("JSON serialises");
     // Inside <script>, only `</` could end the element early; `<\/` is the same JSON string.
     TEMPLATE.replacen("__RUN_DATA__", &json.replace("</", "<\\/"), 1)
@@ -119,16 +121,13 @@ fn shape_points(shape: &Shape) -> (&'static str, Vec<Vector3<f64>>, f64) {
     }
 }
 
-/// How bad a status is, to keep the worst of several steps.
-pub(super) fn severity(s: &Status) -> u8 {
-    match s {
-        Status::Solved => 0,
-        Status::Degraded { .. } => 1,
-        Status::Failed(_) => 2,
-    }
+/// How bad a status of kind `kind` ([`Status::as_str`](crate::resolve::Status::as_str)) is, to keep the
+/// worst of several steps; `None` for a word that is no kind.
+pub(super) fn severity(kind: &str) -> Option<u8> {
+    ["solved", "degraded", "failed"].iter().position(|k| *k == kind).map(|i| i as u8)
 }
 
-fn data(model: &Model, log: &RunLog, world: &World, status_of: StatusOf) -> Value {
+fn data(model: &Model, log: &RunLog, world: &World, statuses: &Statuses) -> Value {
     let frames = frame_steps(log.steps.len(), log.dt);
     let links = super::skeleton::pieces(model, world);
     let effector_ids: Vec<FrameId> =
@@ -153,8 +152,8 @@ fn data(model: &Model, log: &RunLog, world: &World, status_of: StatusOf) -> Valu
             actual[e].push(points(&[(step.base * *kin.frame_pose(frame)).translation]));
         }
         let since = previous.map_or(k, |p: usize| p + 1);
-        let worst = (since..=k).map(status_of).max_by_key(|s| s.0).expect("k ≥ since");
-        status.push(worst.1);
+        let worst = (since..=k).max_by_key(|&i| (statuses.severity)(i)).expect("k ≥ since");
+        status.push((statuses.words)(worst));
         clearance.push(round(step.min_clearance, 4));
         previous = Some(k);
     }

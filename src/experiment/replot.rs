@@ -118,11 +118,8 @@ pub fn read_trajectory(dir: &Path, model: &Model, grasps: &[String]) -> io::Resu
         let rest = fields.get(numeric).copied().unwrap_or("");
         let (kind, rest) = rest.split_once(',').unwrap_or((rest, ""));
         let (detail, step_us) = rest.rsplit_once(',').unwrap_or(("", rest));
-        let severity = match kind {
-            "solved" => 0,
-            "degraded" => 1,
-            "failed" => 2,
-            _ => return Err(bad(&path, format!("row {}: `{kind}` is not a status", k + 2))),
+        let Some(severity) = super::animation::severity(kind) else {
+            return Err(bad(&path, format!("row {}: `{kind}` is not a status", k + 2)));
         };
         let words = detail.strip_prefix('"').and_then(|d| d.strip_suffix('"')).unwrap_or(kind);
         statuses.push((severity, words.to_string()));
@@ -174,7 +171,7 @@ pub fn replot(dir: &Path, model: &Model, world: &World) -> io::Result<Vec<PathBu
     let mut figures = super::plots::plots(model, &log, world.settings.safety);
     if log.steps.iter().flat_map(|s| &s.target).any(Option::is_some) {
         figures.push(("snapshots.svg", super::snapshots(model, &log, world)));
-        let status = |k: usize| statuses[k].clone();
+        let status = super::animation::Statuses { severity: &|k| statuses[k].0, words: &|k| statuses[k].1.clone() };
         figures.push(("animation.html", super::animation::page(model, &log, world, &status)));
     }
     let mut written = Vec::new();
