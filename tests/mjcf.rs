@@ -377,8 +377,10 @@ fn unsupported_joints_are_refused_at_their_line() {
 
 #[test]
 fn malformed_values_are_refused_naming_the_attribute() {
-    let cases: [(&str, &str, &[&str]); 10] = [
+    let cases: [(&str, &str, &[&str]); 11] = [
         ("pos=\"1 2\"", "<joint/>", &["<body name=\"b\"> pos=\"1 2\"", "expected 3 numbers, got 2"]),
+        // A value over several lines is quoted on one (a fuzzer's find).
+        ("pos=\"1  \n  x\r\n2\"", "<joint/>", &["pos=\"1 x 2\"", "expected 3 numbers"]),
         ("pos=\"1 x 2\"", "<joint/>", &["pos=\"1 x 2\"", "expected 3 numbers"]),
         ("pos=\"1 inf 2\"", "<joint/>", &["non-finite"]),
         ("quat=\"0 0 0 0\"", "<joint/>", &["quat", "zero quaternion"]),
@@ -485,7 +487,7 @@ fn mutated_fixtures_import_or_are_refused_in_one_located_line() {
         let mut doubled = lines.clone();
         doubled.insert(k, lines[k]);
         variants.push(doubled.join("\n"));
-        for bad in ["", "x", "1 2", "nan", "-1 -1 -1 -1", "0 0 0 0 0 0", "1e400"] {
+        for bad in ["", "x", "1 2", "nan", "-1 -1 -1 -1", "0 0 0 0 0 0", "1e400", "0 0\nx 0"] {
             let mut changed = lines.clone();
             let replaced = regex_free_values(lines[k], bad);
             changed[k] = &replaced;

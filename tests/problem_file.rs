@@ -50,6 +50,8 @@ struct Located {
     column: usize,
     field: String,
     message: String,
+    /// The error as displayed.
+    shown: String,
 }
 
 /// The error `src` must be refused with; also checks its one-line display format.
@@ -63,9 +65,11 @@ fn refused(src: &str) -> Located {
         Err(ref e @ ProblemError::Invalid { ref file, line, column, ref field, ref message }) => {
             assert_eq!(file, "x.toml");
             assert!(line >= 1 && column >= 1, "{e}");
-            assert_eq!(e.to_string(), format!("x.toml:{line}:{column}: {field}: {message}"));
+            if !message.contains('\n') {
+                assert_eq!(e.to_string(), format!("x.toml:{line}:{column}: {field}: {message}"));
+            }
             assert!(!e.to_string().contains('\n'), "the error spans several lines: {e}");
-            Located { line, column, field: field.clone(), message: message.clone() }
+            Located { line, column, field: field.clone(), message: message.clone(), shown: e.to_string() }
         }
     }
 }
@@ -440,6 +444,16 @@ fn duplicate_joint_name() {
     let src = edit(TRINAL16, "name = \"j12\"", "name = \"j11\"");
     let line = key_line(&src, "twist = [-0.67", "name");
     assert_refused(&src, line, "robot.branch[2].joint[1].name", &["`j11`", "used twice"]);
+}
+
+#[test]
+fn a_name_over_two_lines_is_refused_in_one() {
+    // A TOML string may hold a line break; the refusal that quotes it is still one line.
+    let src = edit(TRINAL16, "name = \"j11\"", "name = \"j\\n11\"");
+    let src = edit(&src, "name = \"j12\"", "name = \"j\\n11\"");
+    let line = key_line(&src, "twist = [-0.67", "name");
+    let e = assert_refused(&src, line, "robot.branch[2].joint[1].name", &["used twice"]);
+    assert!(e.shown.contains("joint `j 11`"), "{}", e.shown);
 }
 
 // --- frames ----------------------------------------------------------------------------------------------------------

@@ -4,13 +4,15 @@
 //! ([`UrdfError`](super::UrdfError), [`MjcfError`](super::mjcf::MjcfError),
 //! [`SrdfError`](super::srdf::SrdfError)).
 
+use std::borrow::Cow;
+
 use thiserror::Error;
 
 /// A robot description that could not be read or imported.
 #[derive(Debug, Error)]
 pub enum DescriptionError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{}: cannot read: {source}", one_line(file))]
     Io {
         /// The file, as named.
         file: String,
@@ -22,7 +24,7 @@ pub enum DescriptionError {
     /// includes, or an MJCF's default class the value comes from; a URDF's
     /// `<robot>` line for the robot as a whole), and `column` too for
     /// malformed XML.
-    #[error("{file}:{line}{}: {message}", column.map_or(String::new(), |c| format!(":{c}")))]
+    #[error("{}:{line}{}: {}", one_line(file), column.map_or(String::new(), |c| format!(":{c}")), one_line(message))]
     Invalid {
         /// The file, as named.
         file: String,
@@ -36,7 +38,7 @@ pub enum DescriptionError {
     /// An import option does not fit the description (a URDF's
     /// `joint_order`, `frames` or `gravity`; an MJCF's `frames`, `gravity`
     /// or `velocity`).
-    #[error("{file}: {option}: {message}")]
+    #[error("{}: {option}: {}", one_line(file), one_line(message))]
     Option {
         /// The file the option was given for.
         file: String,
@@ -45,4 +47,15 @@ pub enum DescriptionError {
         /// Why it does not fit.
         message: String,
     },
+}
+
+/// `text` on one line: a refusal is one line of a log, even when it quotes
+/// a value or a name that spans several (the white space around each line
+/// break becomes one space).
+pub(crate) fn one_line(text: &str) -> Cow<'_, str> {
+    if !text.contains(['\n', '\r']) {
+        return text.into();
+    }
+    let lines: Vec<&str> = text.split(['\n', '\r']).map(str::trim).filter(|l| !l.is_empty()).collect();
+    lines.join(" ").into()
 }

@@ -17,6 +17,7 @@ pub mod srdf;
 pub mod urdf;
 mod urdf_outline;
 
+use description::one_line;
 pub use description::DescriptionError;
 pub use input::InputLimits;
 
@@ -46,7 +47,7 @@ use urdf::{load_urdf_with, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
 #[derive(Debug, Error)]
 pub enum ProblemError {
     /// The file (or one it includes) could not be read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{}: cannot read: {source}", one_line(file))]
     Io {
         /// The file, as named.
         file: String,
@@ -54,7 +55,7 @@ pub enum ProblemError {
         source: std::io::Error,
     },
     /// A value is malformed or inconsistent: where, which field, and why.
-    #[error("{file}:{line}:{column}: {field}: {message}")]
+    #[error("{}:{line}:{column}: {}: {}", one_line(file), one_line(field), one_line(message))]
     Invalid {
         /// The file, as named.
         file: String,
