@@ -54,6 +54,7 @@ fn arm() -> Result<Model, trident::ModelError> {
         screw: Screw::Axis { axis, point: Vector3::new(0.0, 0.0, z) },
         limits: Limits { lower: -2.5, upper: 2.5, velocity: 1.0, acceleration: None },
         inertia: Inertia::zero(),
+        armature: 0.0,
     };
     ModelBuilder::new("arm")
         .joint(hinge("yaw", None, Vector3::z(), 0.0))

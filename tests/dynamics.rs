@@ -20,7 +20,7 @@ use trident::dynamics::{
 };
 use trident::math::{adjoint, so3};
 use trident::{
-    forward_kinematics, Inertia, JointDef, JointKind, KinData, Limits, Model, ModelBuilder, Screw, Se3, Twist,
+    forward_kinematics, Inertia, JointDef, JointKind, KinData, Limits, MimicDef, Model, ModelBuilder, Screw, Se3, Twist,
 };
 
 const SEED_PROBLEM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
@@ -62,7 +62,12 @@ fn build(name: &str, gravity: Vector3<f64>, joints: Vec<JointDef>) -> Model {
 
 /// The same robot under another gravity, rebuilt through the builder.
 fn with_gravity(model: &Model, gravity: Vector3<f64>) -> Model {
-    let joints = model
+    build(model.name(), gravity, definitions(model))
+}
+
+/// The builder's definitions of `model`'s joints.
+fn definitions(model: &Model) -> Vec<JointDef> {
+    model
         .joints()
         .iter()
         .map(|j| JointDef {
@@ -72,9 +77,9 @@ fn with_gravity(model: &Model, gravity: Vector3<f64>) -> Model {
             screw: Screw::Twist(j.twist),
             limits: j.limits,
             inertia: j.inertia,
+            armature: j.armature,
         })
-        .collect();
-    build(model.name(), gravity, joints)
+        .collect()
 }
 
 /// A configuration of the seed robot inside its limits, from unit numbers.
@@ -122,6 +127,8 @@ fn random_model(joints: &[JointChoice], gravity: Vector3<f64>) -> Model {
                 screw: Screw::Axis { axis, point },
                 limits: limits(),
                 inertia: box_inertia(mass, com, size, rot),
+                // A drive on every other joint, so M's diagonal carries both.
+                armature: if i % 2 == 0 { 0.02 * mass } else { 0.0 },
             }
         })
         .collect();
@@ -283,8 +290,9 @@ fn check_bias_at_rest_is_gravity(model: &Model, q: &[f64], qd: &[f64]) {
 }
 
 /// Each link's Jacobian has the current twists of its ancestors as columns;
-/// its spatial inertia is Ad_G⁻ᵀ I(0) Ad_G⁻¹. Written out from the
-/// definitions, not from the CRBA's composite inertias.
+/// its spatial inertia is Ad_G⁻ᵀ I(0) Ad_G⁻¹; each drive adds its armature
+/// to its own joint's kinetic energy. Written out from the definitions, not
+/// from the CRBA's composite inertias.
 fn check_mass_matrix_is_sum_over_links(model: &Model, q: &[f64]) {
     let data = kin(model, q);
     let n = model.nq();
@@ -297,6 +305,7 @@ fn check_mass_matrix_is_sum_over_links(model: &Model, q: &[f64]) {
         let ad_inv = adjoint(&data.joint_prefix(j).inverse());
         let inertia: Matrix6<f64> = ad_inv.transpose() * spatial_inertia(&joint.inertia) * ad_inv;
         expected += jac.transpose() * inertia * &jac;
+        expected[(j, j)] += joint.armature;
     }
     let m = mass_matrix(model, q);
     assert_relative_eq!(m, expected, epsilon = EXACT_TOL * (1.0 + expected.amax()));
@@ -390,11 +399,19 @@ struct TwoLink {
     m2: f64,
     i1: f64,
     i2: f64,
+    /// The drives' inertias, kg·m².
+    armature: [f64; 2],
     g: f64,
     model: Model,
 }
 
 fn two_link() -> TwoLink {
+    two_link_with_drives([0.0, 0.0])
+}
+
+/// The arm with a drive of inertia `armature[k]` (kg·m², reflected to the
+/// joint) at each joint.
+fn two_link_with_drives(armature: [f64; 2]) -> TwoLink {
     let (l1, l2, lc1, lc2, m1, m2, r) = (1.1, 0.8, 0.45, 0.5, 3.0, 1.7, 0.03);
     let rod = |m: f64, l: f64, com: f64| Inertia {
         mass: m,
@@ -405,21 +422,22 @@ fn two_link() -> TwoLink {
             m * (3.0 * r * r + l * l) / 12.0,
         )),
     };
-    let hinge = |name: &str, parent: Option<&str>, x: f64, inertia: Inertia| JointDef {
+    let hinge = |name: &str, parent: Option<&str>, x: f64, inertia: Inertia, armature: f64| JointDef {
         name: name.into(),
         kind: JointKind::Revolute,
         parent: parent.map(Into::into),
         screw: Screw::Axis { axis: -Vector3::y(), point: Vector3::new(x, 0.0, 0.0) },
         limits: limits(),
         inertia,
+        armature,
     };
     let joints = vec![
-        hinge("shoulder", None, 0.0, rod(m1, l1, lc1)),
-        hinge("elbow", Some("shoulder"), l1, rod(m2, l2, l1 + lc2)),
+        hinge("shoulder", None, 0.0, rod(m1, l1, lc1), armature[0]),
+        hinge("elbow", Some("shoulder"), l1, rod(m2, l2, l1 + lc2), armature[1]),
     ];
     let model = build("planar 2-link", EARTH, joints);
     let inertia_y = |m: f64, l: f64| m * (3.0 * r * r + l * l) / 12.0;
-    TwoLink { l1, lc1, lc2, m1, m2, i1: inertia_y(m1, l1), i2: inertia_y(m2, l2), g: 9.81, model }
+    TwoLink { l1, lc1, lc2, m1, m2, i1: inertia_y(m1, l1), i2: inertia_y(m2, l2), armature, g: 9.81, model }
 }
 
 impl TwoLink {
@@ -432,7 +450,10 @@ impl TwoLink {
             + self.m2 * (self.l1 * self.l1 + self.lc2 * self.lc2 + 2.0 * self.l1 * self.lc2 * c2)
             + self.i1
             + self.i2;
-        DMatrix::from_row_slice(2, 2, &[m11, m12, m12, m22])
+        // Each drive turns with its own joint alone (its gyroscopic
+        // coupling neglected, as Spong's §7.4 model of a geared drive does).
+        let [a1, a2] = self.armature;
+        DMatrix::from_row_slice(2, 2, &[m11 + a1, m12, m12, m22 + a2])
     }
 
     fn coriolis(&self, q: [f64; 2], qd: [f64; 2]) -> DVector<f64> {
@@ -459,7 +480,12 @@ const TWO_LINK_STATES: [([f64; 2], [f64; 2], [f64; 2]); 6] = [
 
 #[test]
 fn planar_two_link_matches_closed_form() {
-    let arm = two_link();
+    for arm in [two_link(), two_link_with_drives([0.35, 0.08])] {
+        check_two_link(&arm);
+    }
+}
+
+fn check_two_link(arm: &TwoLink) {
     let model = &arm.model;
     for (q, qd, qdd) in TWO_LINK_STATES {
         let m = arm.mass_matrix(q);
@@ -469,6 +495,27 @@ fn planar_two_link_matches_closed_form() {
         assert_relative_eq!(bias(model, &q, &qd), h, epsilon = 1e-12);
         let tau = m * DVector::from_column_slice(&qdd) + h;
         assert_relative_eq!(inverse_dynamics(model, &q, &qd, &qdd), tau, epsilon = 1e-12);
+    }
+}
+
+/// A drive on a mimic follower reaches its leader's coordinate through the
+/// coupling squared: the follower's model is the independent one reduced,
+/// M = Sᵀ M_θ S and τ = Sᵀ τ_θ(θ, S q̇, S q̈), drives included.
+#[test]
+fn a_follower_s_drive_adds_to_its_leader_through_the_coupling() {
+    let (multiplier, offset) = (-2.0, 0.3);
+    let arm = two_link_with_drives([0.35, 0.08]);
+    let mimic = MimicDef { joint: "elbow".into(), leader: "shoulder".into(), multiplier, offset };
+    let coupled =
+        definitions(&arm.model).into_iter().fold(ModelBuilder::new("coupled").gravity(EARTH), ModelBuilder::joint);
+    let coupled = coupled.mimic(mimic).build().expect("valid model");
+    let s = DVector::from_column_slice(&[1.0, multiplier]);
+    for (q, qd, qdd) in TWO_LINK_STATES {
+        let theta = [q[0], multiplier * q[0] + offset];
+        let m = mass_matrix(&arm.model, &theta);
+        assert_relative_eq!(mass_matrix(&coupled, &q[..1])[(0, 0)], s.dot(&(&m * &s)), epsilon = 1e-12);
+        let tau = inverse_dynamics(&arm.model, &theta, &[qd[0], multiplier * qd[0]], &[qdd[0], multiplier * qdd[0]]);
+        assert_relative_eq!(inverse_dynamics(&coupled, &q[..1], &qd[..1], &qdd[..1])[0], s.dot(&tau), epsilon = 1e-12);
     }
 }
 

@@ -36,6 +36,7 @@ fn revolute(name: &str, parent: Option<&str>, axis: [f64; 3], point: [f64; 3], t
         screw: Screw::Axis { axis: Vector3::from(axis), point: a },
         limits: Limits { lower: -2.0, upper: 2.0, velocity: 1.0, acceleration: Some(4.0) },
         inertia: Inertia { mass: 1.0, com: (a + b) * 0.5, rotational: Matrix3::identity() * 0.01 },
+        armature: 0.0,
     }
 }
 

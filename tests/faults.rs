@@ -73,6 +73,7 @@ fn pendulum() -> trident::Model {
             screw: Screw::Axis { axis: -Vector3::y(), point: Vector3::zeros() },
             limits: Limits { lower: -4.0, upper: 1.0, velocity: 10.0, acceleration: Some(1.0) },
             inertia: Inertia { mass: 1.0, com: Vector3::x(), rotational: Matrix3::identity() * 1e-6 },
+            armature: 0.0,
         })
         .build()
         .unwrap()

@@ -27,6 +27,7 @@ fn joints(limits: &[Limits]) -> Model {
             screw: Screw::Axis { axis: Vector3::x(), point: Vector3::zeros() },
             limits: l,
             inertia: Inertia::zero(),
+            armature: 0.0,
         });
     }
     b.build().unwrap()

@@ -56,6 +56,7 @@ fn joint(name: &str, kind: JointKind, parent: Option<&str>, screw: Screw) -> Joi
         screw,
         limits: limits(),
         inertia: Inertia::zero(),
+        armature: 0.0,
     }
 }
 

@@ -107,6 +107,9 @@ fn the_fixture_s_joints_take_their_classes_limits_in_degrees_and_mujoco_s_order(
     assert_eq!(limits[4], (-0.05, 0.1), "a slide's range is in metres");
     assert_eq!(limits[5], (f64::NEG_INFINITY, f64::INFINITY), "limited=\"false\"");
     assert!(m.joints().iter().all(|j| j.limits.velocity == 1.0 && j.limits.acceleration.is_none()));
+    // Armature: the default class's, or the joint's own.
+    let armature: Vec<f64> = m.joints().iter().map(|j| j.armature).collect();
+    assert_eq!(armature, [0.01, 0.01, 0.01, 0.25, 0.5, 0.01]);
     // Two joints in `upper`: a chain at that body, the inertia on the last.
     assert_eq!(m.joint(2).parent, Some(1));
     assert_eq!(m.joint(1).inertia.mass, 0.0);
@@ -377,7 +380,7 @@ fn unsupported_joints_are_refused_at_their_line() {
 
 #[test]
 fn malformed_values_are_refused_naming_the_attribute() {
-    let cases: [(&str, &str, &[&str]); 11] = [
+    let cases: [(&str, &str, &[&str]); 12] = [
         ("pos=\"1 2\"", "<joint/>", &["<body name=\"b\"> pos=\"1 2\"", "expected 3 numbers, got 2"]),
         // A value over several lines is quoted on one (a fuzzer's find).
         ("pos=\"1  \n  x\r\n2\"", "<joint/>", &["pos=\"1 x 2\"", "expected 3 numbers"]),
@@ -389,6 +392,7 @@ fn malformed_values_are_refused_naming_the_attribute() {
         ("", "<joint axis=\"0 0 0\"/>", &["zero axis"]),
         ("", "<joint range=\"1 -1\" limited=\"true\"/>", &["range[0] < range[1]"]),
         ("", "<joint limited=\"maybe\"/>", &["limited=\"maybe\""]),
+        ("", "<joint armature=\"-0.1\"/>", &["armature must be non-negative, got -0.1"]),
         ("", "<joint/><geom type=\"blob\"/>", &["type=\"blob\"", "unknown geom type"]),
     ];
     for (body, inside, words) in cases {

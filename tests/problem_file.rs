@@ -305,6 +305,25 @@ fn zero_velocity_limit() {
 }
 
 #[test]
+fn negative_armature() {
+    let src = edit(ONE_JOINT, "velocity = 1", "velocity = 1\narmature = -0.5");
+    assert_refused(
+        &src,
+        key_line(&src, A, "armature"),
+        "robot.branch[0].joint[0].armature",
+        &["`a`", "armature must be finite and non-negative, got -0.5"],
+    );
+}
+
+#[test]
+fn armature_is_the_joint_s_and_defaults_to_none() {
+    let src = edit(ONE_JOINT, "velocity = 1", "velocity = 1\narmature = 0.25");
+    let with = parse(&src).unwrap_or_else(|e| panic!("{e}")).model;
+    assert_eq!(with.joint(0).armature, 0.25);
+    assert_eq!(parse(ONE_JOINT).unwrap_or_else(|e| panic!("{e}")).model.joint(0).armature, 0.0);
+}
+
+#[test]
 fn non_unit_omega() {
     let src = edit_after(TRINAL16, "name = \"j3\"", "twist = [0, 0, 0, 0, 0, 1]", "twist = [0, 0, 0, 0, 0, 2]");
     let line = key_line(&src, "name = \"j3\"", "twist");

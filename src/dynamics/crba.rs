@@ -11,8 +11,9 @@ use crate::model::Model;
 /// Composite-rigid-body algorithm in spatial coordinates: the composite
 /// inertia I^c_j of the subtree carried by joint j is the sum of its links'
 /// spatial inertias, and M_ij = S_iᵀ I^c_j S_j for i an ancestor of j or
-/// i = j; entries between joints on different branches are zero. The matrix
-/// is filled symmetrically. Also refreshes the forward kinematics in `data`.
+/// i = j; entries between joints on different branches are zero; each
+/// joint's armature adds to its diagonal entry. The matrix is filled
+/// symmetrically. Also refreshes the forward kinematics in `data`.
 ///
 /// M is symmetric positive semi-definite for any model, and positive definite
 /// when every joint moves some inertia it can excite (a massless link at the
@@ -62,5 +63,7 @@ pub(super) fn composite_rigid_body(model: &Model, data: &mut DynData, m: &mut DM
             }
             ancestor = joints[i].parent;
         }
+        // The drive's own inertia, I_a θ̇_j², in the variable's coordinate.
+        m[(cj.variable, cj.variable)] += joints[j].armature * cj.multiplier * cj.multiplier;
     }
 }

@@ -36,6 +36,7 @@
 //!         screw: Screw::Axis { axis: -Vector3::y(), point: Vector3::zeros() },
 //!         limits: Limits { lower: -3.0, upper: 3.0, velocity: 1.0, acceleration: None },
 //!         inertia: Inertia { mass: 1.0, com: Vector3::x(), rotational: Matrix3::identity() * 1e-6 },
+//!         armature: 0.0,
 //!     })
 //!     .build()?;
 //! let mut data = DynData::new(&model);

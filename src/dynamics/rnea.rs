@@ -15,7 +15,8 @@ use crate::model::Model;
 /// acceleration (−g, 0) so that gravity enters as an upward acceleration of
 /// the base; each link's net wrench is F_j = I_j A_j − ad_{V_j}ᵀ I_j V_j,
 /// the rate of change of its spatial momentum. Backward pass: each link's
-/// wrench is added into its parent's, and τ_j = S_jᵀ F_j. Also refreshes the
+/// wrench is added into its parent's, and τ_j = S_jᵀ F_j + I_a,j q̈_j (the
+/// joint's armature). Also refreshes the
 /// forward kinematics in `data`.
 ///
 /// # Panics
@@ -102,7 +103,9 @@ pub(super) fn newton_euler(
     for &j in order.iter().rev() {
         let f = data.wrench[j];
         let c = model.coordinate(j);
-        tau[c.variable] += c.multiplier * data.kin.joint_twist[j].dot(&f);
+        // The drive's own inertia turns with the joint alone: I_a θ̈_j.
+        let drive = qdd.map_or(0.0, |qdd| joints[j].armature * c.multiplier * qdd[c.variable]);
+        tau[c.variable] += c.multiplier * (data.kin.joint_twist[j].dot(&f) + drive);
         if let Some(p) = joints[j].parent {
             data.wrench[p] += f;
         }

@@ -41,6 +41,10 @@ pub struct JointDef {
     pub limits: Limits,
     /// Inertia of the link the joint moves.
     pub inertia: Inertia,
+    /// The joint's own inertia about its axis, reflected through its drive
+    /// (a motor's rotor times the gear ratio squared), kg·m² or kg; 0 for
+    /// none. It adds to the mass matrix's diagonal (MuJoCo's `armature`).
+    pub armature: f64,
 }
 
 /// One frame as given to the builder.
@@ -209,6 +213,14 @@ pub enum ModelError {
         /// What is wrong, in words.
         reason: String,
     },
+    /// A joint's armature is negative or not finite.
+    #[error("joint `{joint}`: armature must be finite and non-negative, got {value}")]
+    BadArmature {
+        /// The joint at fault.
+        joint: String,
+        /// The value given (kg·m² or kg).
+        value: f64,
+    },
     /// A frame's rotation is not orthonormal with determinant 1 (tolerance 1e-9).
     #[error("frame `{frame}`: the rotation is not orthonormal with determinant 1")]
     BadRotation {
@@ -260,6 +272,7 @@ impl ModelError {
             | NoPosition { joint, .. }
             | NonPositive { joint, .. }
             | BadInertia { joint, .. }
+            | BadArmature { joint, .. }
             | Mimic { joint, .. } => Some(joint),
             DuplicateFrame { .. }
             | UnknownFrameJoint { .. }
@@ -304,6 +317,7 @@ impl ModelError {
                 }
             }
             BadInertia { .. } => "inertia",
+            BadArmature { .. } => "armature",
             Mimic { .. } => "mimic",
             BadRotation { .. } => "rotation",
             BadPosition { .. } => "position",
@@ -328,6 +342,7 @@ impl ModelError {
 ///     screw: Screw::Axis { axis: Vector3::z(), point: Vector3::new(x, 0.0, 0.0) },
 ///     limits,
 ///     inertia: Inertia::zero(),
+///     armature: 0.0,
 /// };
 /// let model = ModelBuilder::new("planar 2R")
 ///     .joint(revolute("shoulder", None, 0.0))
@@ -418,6 +433,7 @@ impl ModelBuilder {
                 twist: joint_twist(def)?,
                 limits: check_limits(&def.name, &def.limits)?,
                 inertia: check_inertia(&def.name, &def.inertia)?,
+                armature: check_armature(&def.name, def.armature)?,
             });
         }
 
@@ -647,6 +663,14 @@ fn check_limits(joint: &str, l: &Limits) -> Result<Limits, ModelError> {
         }
     }
     Ok(*l)
+}
+
+fn check_armature(joint: &str, armature: f64) -> Result<f64, ModelError> {
+    if armature.is_finite() && armature >= 0.0 {
+        Ok(armature)
+    } else {
+        Err(ModelError::BadArmature { joint: joint.into(), value: armature })
+    }
 }
 
 fn check_inertia(joint: &str, i: &Inertia) -> Result<Inertia, ModelError> {

@@ -99,6 +99,9 @@ pub struct Joint {
     pub limits: Limits,
     /// Inertia of the link the joint moves.
     pub inertia: Inertia,
+    /// The drive's inertia reflected to the joint, on the mass matrix's
+    /// diagonal ([`JointDef::armature`](crate::JointDef::armature)).
+    pub armature: f64,
 }
 
 /// How a joint's angle follows q: θ = multiplier · q_variable + offset.

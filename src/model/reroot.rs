@@ -168,6 +168,7 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
                 twist: t.act_twist(&old.twist) * sign,
                 limits: old.limits,
                 inertia,
+                armature: old.armature,
             }
         })
         .collect();

@@ -145,6 +145,7 @@ fn chain(
             screw: Screw::Axis { axis, point },
             limits,
             inertia: rod(point, end),
+            armature: 0.0,
         });
         parent = Some(name.clone());
         point = end;

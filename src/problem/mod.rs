@@ -324,6 +324,9 @@ struct JointSpec {
     /// [ixx, iyy, izz, ixy, ixz, iyz] about the centre of mass.
     #[serde(default)]
     inertia: [f64; 6],
+    /// The drive's inertia reflected to the joint.
+    #[serde(default)]
+    armature: f64,
     /// The link's collision capsule, for clearance.
     capsule: Option<CapsuleSpec>,
     /// Or its capsules, for a link that carries several branches and so
@@ -745,6 +748,7 @@ fn joint_def(j: &JointSpec, chained_parent: Option<String>) -> Result<JointDef, 
             com: Vector3::from(j.com),
             rotational: Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]),
         },
+        armature: j.armature,
     })
 }
 

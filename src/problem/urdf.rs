@@ -444,6 +444,8 @@ impl<'a> Tree<'a> {
                 screw: screw(at, joint, &pose[c])?,
                 limits: limits(at, joint)?,
                 inertia: combined(&bodies[&j]),
+                // URDF has no drive inertia.
+                armature: 0.0,
             });
         }
         let frames: Vec<usize> = match &options.frames {

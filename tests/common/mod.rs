@@ -70,6 +70,7 @@ pub fn fork(limits: [Limits; 3]) -> Model {
         screw: Screw::Axis { axis, point },
         limits,
         inertia: Inertia::zero(),
+        armature: 0.0,
     };
     [
         hinge("j0", None, Vector3::z(), Vector3::zeros(), limits[0]),

@@ -1,8 +1,8 @@
 <!-- A hand-written arm for the MJCF import: default classes (nested, by
      childclass and class) from an included file, angles in degrees (MuJoCo's
-     default), every way of writing an orientation, two joints in one body, a
-     slide joint inside a <frame>, a body welded to its parent, inertias
-     written and from geoms, sites, and a contact exclusion. -->
+     default), every orientation, two joints in one body, a slide joint inside
+     a <frame>, a body welded to its parent, inertias written and from geoms,
+     armature (by class and by joint), sites, and a contact exclusion. -->
 <mujoco model="arm">
   <option gravity="0 0 -9.81"/>
   <include file="arm_defaults.xml"/>
@@ -18,12 +18,12 @@
         <inertial pos="0 0 0.15" quat="1 0.2 0 0" mass="1.5" diaginertia="0.02 0.021 0.003"/>
         <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.04"/>
         <body name="fore" pos="0 0 0.3" axisangle="1 0 0 20">
-          <joint name="elbow" axis="0 1 1" pos="0 0 0.01"/>
+          <joint name="elbow" axis="0 1 1" pos="0 0 0.01" armature="0.25"/>
           <geom class="link"/>
           <geom type="box" size="0.02 0.03 0.04" pos="0 0 0.1" euler="10 20 30" mass="0.3"/>
           <frame pos="0 0 0.25" euler="0 90 0">
             <body name="slider">
-              <joint name="extend" type="slide" axis="1 0 0" range="-0.05 0.1"/>
+              <joint name="extend" type="slide" axis="1 0 0" range="-0.05 0.1" armature="0.5"/>
               <inertial pos="0.01 0 0" mass="0.2" fullinertia="0.001 0.002 0.0015 0.0001 0 0.00005"/>
               <site name="tool" pos="0.05 0 0" zaxis="1 1 0"/>
               <geom type="sphere" size="0.03"/>

@@ -1,7 +1,7 @@
 <!-- The default classes of arm.xml, which includes this file. -->
 <mujoco>
   <default>
-    <joint damping="0" armature="0"/>
+    <joint damping="0" armature="0.01"/>
     <geom density="800"/>
     <default class="arm">
       <joint range="-170 170"/>

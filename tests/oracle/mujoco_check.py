@@ -19,8 +19,8 @@ The fixtures: the hand-written ones in tests/mjcf/ (default classes, an
 include, degrees, every orientation, inertias from geoms), the bundled
 problems/arm7.xml, and the MJCFs MuJoCo writes (`mj_saveLastXML`) when it
 compiles the seed robot's URDF and the two-arm fixture's, written to a
-temporary folder. Joint armature is 0 in all of them: MuJoCo adds it to the
-mass matrix, trident does not model it.
+temporary folder. arm.xml gives its joints armature (by default class and
+by joint), which both add to the mass matrix's diagonal.
 
 `.ci/run` runs it after pinocchio's. By hand, from the repository root:
 

@@ -16,8 +16,9 @@
 //!   true); MuJoCo's refusal of a `range` with `limited="auto"` and
 //!   `autolimits="false"` is kept. MJCF has no velocity limits: every joint
 //!   gets [`MjcfOptions::velocity`] (default 1 rad/s or m/s), said in
-//!   [`MjcfRobot::notes`]. `armature`, which MuJoCo adds to the mass
-//!   matrix, is not modelled: a note says so. q order is MuJoCo's qpos order.
+//!   [`MjcfRobot::notes`]. `armature` is the joint's
+//!   [`armature`](crate::JointDef::armature), on the mass matrix's diagonal
+//!   as in MuJoCo. q order is MuJoCo's qpos order.
 //! - **Inertias.** `<inertial>` (`pos`, an orientation, `mass`,
 //!   `diaginertia` or `fullinertia`), or from the body's geoms as
 //!   `<compiler inertiafromgeom>` says (`auto`: when a body has no
@@ -457,9 +458,9 @@ impl<'a> Walk<'a> {
             );
             return Err(doc.error(node, message));
         }
-        if number(doc, node, class, "armature", 0.0)? != 0.0 {
-            let message = format!("{label}: armature not modelled (MuJoCo adds it to the mass matrix's diagonal)");
-            self.note(node, message);
+        let armature = number(doc, node, class, "armature", 0.0)?;
+        if armature < 0.0 {
+            return Err(doc.error(node, format!("{label}: armature must be non-negative, got {armature}")));
         }
         let range = numbers(doc, node, class, "range", 2)?;
         let limited_value = doc.value(node, class, "limited");
@@ -498,6 +499,7 @@ impl<'a> Walk<'a> {
             screw: Screw::Axis { axis: pose.rotation * axis.normalize(), point: pose.transform_point(&point) },
             limits: Limits { lower, upper, velocity: self.velocity, acceleration: None },
             inertia: Inertia::zero(),
+            armature,
         });
         self.parts.push(Vec::new());
         self.joint_at.push((node.file, node.line));
