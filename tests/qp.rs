@@ -826,6 +826,15 @@ fn problem_files_set_the_qp_rank_cut_off_and_task_tolerance() {
 
 /// A `[resolver]` key that the chosen resolver would not read, or a NaN
 /// where a number is read, is refused rather than ignored.
+/// `key` under a QP `[resolver]` of the seed robot's file loads.
+#[track_caller]
+fn ok_qp(seed: &str, key: &str) {
+    let text = format!("{seed}\n[resolver]\nkind = \"qp\"\n{key}\n");
+    if let Err(e) = trident::parse_problem(&text, "ok.toml".as_ref()) {
+        panic!("{key}: {e}");
+    }
+}
+
 #[test]
 fn problem_files_refuse_resolver_keys_that_would_be_ignored_or_are_not_numbers() {
     let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
@@ -843,6 +852,31 @@ fn problem_files_refuse_resolver_keys_that_would_be_ignored_or_are_not_numbers()
     assert!(e.contains("resolver.null_space: is for the unified and wrist resolvers"), "{e}");
     let e = refused("kind = \"unified\"\n[[resolver.level]]\ntasks = [\"E2\"]");
     assert!(e.contains("resolver.level: only the QP resolver"), "{e}");
+    // Every QP setting, given to a pseudo-inverse resolver; damping to the QP.
+    for key in [
+        "mode = \"weighted\"",
+        "limit_zone = 0.1",
+        "level_tolerance = 1e-6",
+        "regularization = 1e-8",
+        "max_iterations = 50",
+        "tolerance = 1e-8",
+        "task_tolerance = 1e-6",
+        "iterative_refinement = false",
+        "solver = \"clarabel\"",
+        "warm_start = false",
+    ] {
+        let name = key.split(' ').next().unwrap();
+        let e = refused(&format!("kind = \"wrist\"\n{key}"));
+        let expected =
+            format!("resolver.{name}: is read only by the QP resolver (kind = \"qp\"), not by kind = \"wrist\"");
+        assert!(e.contains(&expected), "{e}");
+        ok_qp(&seed, key);
+    }
+    let e = refused("kind = \"qp\"\ndamping = 0.01");
+    assert!(
+        e.contains("resolver.damping: is read only by the unified and wrist resolvers, not by kind = \"qp\""),
+        "{e}"
+    );
     // The same keys where they are read.
     let ok = |keys: &str| trident::parse_problem(&format!("{seed}\n[resolver]\n{keys}\n"), "ok.toml".as_ref());
     ok("kind = \"unified\"\ndamping = 0.01\nnull_space = { kind = \"joint_centering\", gain = 0.5 }").unwrap();

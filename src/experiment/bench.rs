@@ -346,7 +346,7 @@ pub struct SeedBench {
 }
 
 /// Gain of the frame tasks (1/s).
-const GAIN: f64 = 10.0;
+const GAIN: f64 = crate::resolve::DEFAULT_GAIN;
 
 impl SeedBench {
     /// The seed robot from the copy of `problems/trinal16.toml` built into

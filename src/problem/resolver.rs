@@ -42,6 +42,7 @@ use crate::resolve::qp::{
 };
 use crate::resolve::{
     NullSpace, PinvSettings, Resolver, ResolverError, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    DEFAULT_GAIN,
 };
 
 /// Why a resolver spec could not build its resolver: a value of the spec
@@ -328,7 +329,7 @@ impl ResolverSpec {
             Some(NullSpaceSpec::JointCentering { gain }) => NullSpace::JointCentering { gain },
             Some(NullSpaceSpec::Manipulability { gain }) => NullSpace::Manipulability { gain },
         };
-        (pinv, self.gain.unwrap_or(10.0), null_space)
+        (pinv, self.gain.unwrap_or(DEFAULT_GAIN), null_space)
     }
 
     /// Checks every name and number against `model`; the error gives the
@@ -377,6 +378,31 @@ impl ResolverSpec {
                 "resolver.level",
                 "only the QP resolver (kind = \"qp\") has levels; the unified and wrist resolvers take a null_space",
                 Some(self.level[0].span()),
+            ));
+        }
+        let qp_only = [
+            ("mode", self.mode.is_some()),
+            ("limit_zone", self.limit_zone.is_some()),
+            ("level_tolerance", self.level_tolerance.is_some()),
+            ("regularization", self.regularization.is_some()),
+            ("max_iterations", self.max_iterations.is_some()),
+            ("tolerance", self.tolerance.is_some()),
+            ("task_tolerance", self.task_tolerance.is_some()),
+            ("iterative_refinement", self.iterative_refinement.is_some()),
+            ("solver", self.solver.is_some()),
+            ("warm_start", self.warm_start.is_some()),
+        ];
+        let pinv_only = [("damping", self.damping.is_some())];
+        let (unread, readers) = if qp {
+            (&pinv_only[..], "the unified and wrist resolvers")
+        } else {
+            (&qp_only[..], "the QP resolver (kind = \"qp\")")
+        };
+        if let Some((key, _)) = unread.iter().find(|(_, given)| *given) {
+            return Err(FieldError::new(
+                format!("resolver.{key}"),
+                format!("is read only by {readers}, not by kind = \"{}\"", self.kind.as_str()),
+                None,
             ));
         }
         if self.max_iterations == Some(0) {
@@ -449,7 +475,7 @@ impl ResolverSpec {
             solver: self.solver.unwrap_or(d.solver),
             warm_start: self.warm_start.unwrap_or(d.warm_start),
         };
-        let gain = self.gain.unwrap_or(10.0);
+        let gain = self.gain.unwrap_or(DEFAULT_GAIN);
         let levels = if self.level.is_empty() {
             let tasks = frames
                 .iter()

@@ -29,6 +29,10 @@ use thiserror::Error;
 use crate::math::{Se3, Twist};
 use crate::model::{FrameId, JointId, Model};
 
+/// The pose feedback gain K (1/s) of every resolver and frame task when
+/// none is given: a pose error decays as e^(−K t), to 1/e in 0.1 s.
+pub const DEFAULT_GAIN: f64 = 10.0;
+
 /// The robot's state at the start of a step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct State {

@@ -25,7 +25,7 @@ pub struct UnifiedSettings {
 
 impl Default for UnifiedSettings {
     fn default() -> Self {
-        Self { pinv: PinvSettings::default(), gain: 10.0, null_space: NullSpace::Zero, tolerance: 1e-9 }
+        Self { pinv: PinvSettings::default(), gain: super::DEFAULT_GAIN, null_space: NullSpace::Zero, tolerance: 1e-9 }
     }
 }
 

@@ -34,7 +34,7 @@ pub struct WristSettings {
 
 impl Default for WristSettings {
     fn default() -> Self {
-        Self { pinv: PinvSettings::default(), gain: 10.0, null_space: NullSpace::Zero, tolerance: 1e-9 }
+        Self { pinv: PinvSettings::default(), gain: super::DEFAULT_GAIN, null_space: NullSpace::Zero, tolerance: 1e-9 }
     }
 }
 
