@@ -6,7 +6,12 @@
 //!    and damper it is the answer, in closed form.
 //! 2. A feasible start: the cascade in the face of the last step's answer
 //!    (the bounds and dampers it sat on, held as equalities) when that keeps
-//!    every constraint, else the cascade's θ̇ clamped onto the box.
+//!    every constraint, else the cascade's θ̇ clamped onto the box. The face
+//!    is a start only while it is steady: where the answers of the last two
+//!    steps sat on faces that differ in more than a few constraints (targets
+//!    out of reach, the least squares jumping between faces from step to
+//!    step), the next step starts from the clamped cascade, which there
+//!    takes fewer iterations than a face that will not hold.
 //! 3. Feasibility first (only when the start breaks a damper or a free
 //!    joint's row): the least squared violation of those, by the same
 //!    active-set method with one slack per broken damper. What cannot be
@@ -31,6 +36,15 @@ use super::report::{Conflicts, LevelOutcome, LevelReport};
 use super::tolerance::{active_set_budget, ACTIVE};
 use super::Level;
 use crate::model::JointId;
+
+/// Whether a step's face `now` nearly repeats the last step's, `before`: a
+/// few constraints a step come and go as the motion goes on, but in a
+/// chattering loop most of a face changes every step.
+fn steady(now: &[Held], before: &[Held]) -> bool {
+    let changed =
+        now.iter().filter(|h| !before.contains(h)).count() + before.iter().filter(|h| !now.contains(h)).count();
+    2 * changed <= 4 + now.len() + before.len()
+}
 
 /// A constraint the answer sat on, kept from one step to the next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +82,11 @@ pub(crate) struct Hierarchy {
     engine: ActiveSet,
     /// The face of the last step's answer.
     pub face: Vec<Held>,
+    /// The face of the answer before it, to see whether faces hold.
+    last_face: Vec<Held>,
+    /// Whether the last two faces were nearly the same, so that the next
+    /// step starts in the face.
+    steady: bool,
     face_a: Mat<f64>,
     face_b: Vec<f64>,
     x: Vec<f64>,
@@ -89,6 +108,8 @@ impl Hierarchy {
             has_projected: vec![false; level_rows.len()],
             engine: ActiveSet::new(n + dampers, dampers, max_rows.max(free + dampers).max(n)),
             face: Vec::with_capacity(n + dampers),
+            last_face: Vec::with_capacity(n + dampers),
+            steady: true,
             face_a: Mat::zeros(n + dampers, n),
             face_b: vec![0.0; n + dampers],
             x: vec![0.0; n],
@@ -249,7 +270,7 @@ impl Hierarchy {
     fn start(&mut self, hard: &Hard, levels: &[Level]) {
         let n = hard.n();
         self.face.retain(|c| !matches!(*c, Held::Damper(p) if hard.damper_of(p).is_none()));
-        let from_face = !self.face.is_empty() && self.in_face(hard, levels);
+        let from_face = self.steady && !self.face.is_empty() && self.in_face(hard, levels);
         if from_face {
             self.x.copy_from_slice(&self.y);
         }
@@ -307,10 +328,12 @@ impl Hierarchy {
         ok
     }
 
-    /// The constraints the answer sits on, for the next step's start.
+    /// The constraints the answer sits on, for the next step's start, and
+    /// whether they are nearly the last step's.
     fn keep_face(&mut self, hard: &Hard) {
         let ineq = hard.inequalities();
         let n = hard.n();
+        std::mem::swap(&mut self.face, &mut self.last_face);
         self.face.clear();
         for j in 0..n {
             let eps = ACTIVE * (1.0 + hard.upper[j].abs().max(hard.lower[j].abs()));
@@ -325,6 +348,7 @@ impl Hierarchy {
                 self.face.push(Held::Damper(hard.pair[i]));
             }
         }
+        self.steady = steady(&self.face, &self.last_face);
     }
 }
 
@@ -356,7 +380,7 @@ fn push(cascade: &mut EqualityCascade, level: &Level, x: &mut [f64]) -> Option<s
 
 #[cfg(test)]
 mod tests {
-    use super::identity_scale;
+    use super::{identity_scale, steady, Held};
     use faer::Mat;
 
     #[test]
@@ -377,5 +401,26 @@ mod tests {
         let mut locked = scaled(1.0, 3);
         locked[(1, 1)] = 0.0;
         assert_eq!(identity_scale(locked.as_ref()), None, "a locked joint's zero column");
+    }
+
+    #[test]
+    fn a_face_is_steady_while_most_of_it_stays() {
+        let uppers = |range: std::ops::Range<usize>| range.map(Held::Upper).collect::<Vec<_>>();
+        let ten = uppers(0..10);
+        assert!(steady(&ten, &ten));
+        // One bound more, or one fewer, or two swapped: the motion going on.
+        assert!(steady(&uppers(0..11), &ten) && steady(&uppers(0..9), &ten));
+        let mut swapped = ten.clone();
+        swapped[3] = Held::Lower(3);
+        swapped[7] = Held::Damper(0);
+        assert!(steady(&swapped, &ten));
+        // From no face (a free step) to a few bounds.
+        assert!(steady(&uppers(0..4), &[]) && !steady(&uppers(0..5), &[]));
+        // Most of a face of 17 gone and as many others come: chattering.
+        let other: Vec<Held> = (0..17).map(|j| if j < 5 { Held::Upper(j) } else { Held::Lower(j) }).collect();
+        assert!(!steady(&other, &uppers(0..17)));
+        // At the line, 2 · 10 changed against 4 + 8 + 8, and past it.
+        assert!(steady(&uppers(0..8), &uppers(5..13)));
+        assert!(!steady(&uppers(0..8), &uppers(6..14)));
     }
 }
