@@ -114,7 +114,8 @@ pub struct QpSettings {
     /// clarabel's iterative refinement of the KKT solves. Default on.
     pub iterative_refinement: bool,
     /// Start the active-set method from the face the last step's answer sat
-    /// on (off: from the cascade's answer clamped onto the box). Default on.
+    /// on, while faces hold from step to step (off: from the cascade's
+    /// answer clamped onto the box). Default on.
     pub warm_start: bool,
 }
 
