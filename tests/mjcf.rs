@@ -263,6 +263,29 @@ fn a_hinge_turns_about_its_axis_through_its_pos() {
     assert_relative_eq!(s.translation, Vector3::new(1.5, 0.5, 0.0), epsilon = 1e-15);
 }
 
+/// A joint's `ref` is the qpos at which the body sits as written: q = ref
+/// gives the written pose, q = 0 that pose turned (or slid) back by ref, with
+/// everything the joint carries; ranges stay in qpos.
+#[test]
+fn a_reference_position_is_the_q_of_the_pose_as_written() {
+    let hinge = "<joint axis=\"0 0 1\" pos=\"0.5 0 0\" ref=\"90\" range=\"0 120\"/><site name=\"s\" pos=\"1 0 0\"/>\n\
+                 <body name=\"c\" pos=\"1 0 0\"><joint name=\"k\" type=\"slide\" axis=\"1 0 0\" ref=\"0.25\"/>\
+                 <site name=\"t\" pos=\"0.5 0 0\"/></body>";
+    let m = imported(&one_body("", "pos=\"1 0 0\"", hinge)).model;
+    // As written (q = ref): s at (2, 0, 0), t at (2.5, 0, 0) in the world.
+    let written = [FRAC_PI_2, 0.25];
+    assert_relative_eq!(pose_at(&m, &written, "s").translation, Vector3::new(2.0, 0.0, 0.0), epsilon = 1e-15);
+    assert_relative_eq!(pose_at(&m, &written, "t").translation, Vector3::new(2.5, 0.0, 0.0), epsilon = 1e-15);
+    // At q = 0 the hinge is a quarter turn back about z through (1.5, 0, 0),
+    // and the slide 0.25 back along its axis, now -y.
+    let s = pose_at(&m, &[0.0, 0.0], "s");
+    assert_relative_eq!(s.translation, Vector3::new(1.5, -0.5, 0.0), epsilon = 1e-15);
+    assert_relative_eq!(s.rotation, rotation(Vector3::z(), -FRAC_PI_2), epsilon = 1e-15);
+    assert_relative_eq!(pose_at(&m, &[0.0, 0.0], "t").translation, Vector3::new(1.5, -0.75, 0.0), epsilon = 1e-15);
+    assert_relative_eq!(pose_at(&m, &[FRAC_PI_2, 0.0], "t").translation, Vector3::new(2.25, 0.0, 0.0), epsilon = 1e-15);
+    assert_eq!((m.joint(0).limits.lower, m.joint(0).limits.upper), (0.0, 120f64.to_radians()));
+}
+
 #[test]
 fn limits_follow_limited_and_autolimits() {
     let limits = |compiler: &str, joint: &str| {
@@ -366,12 +389,11 @@ fn defaults_cascade_through_nested_classes_childclass_and_class() {
 
 #[test]
 fn unsupported_joints_are_refused_at_their_line() {
-    let cases: [(&str, &[&str]); 5] = [
+    let cases: [(&str, &[&str]); 4] = [
         ("<joint name=\"j\" type=\"ball\"/>", &["type=\"ball\"", "ball joints are not supported"]),
         ("<joint name=\"j\" type=\"free\"/>", &["type=\"free\"", "base is fixed"]),
         ("<freejoint/>", &["<freejoint>", "not supported"]),
         ("<joint name=\"j\" type=\"spiral\"/>", &["type=\"spiral\"", "unknown joint type"]),
-        ("<joint name=\"j\" ref=\"0.5\"/>", &["ref", "reference position"]),
     ];
     for (joint, words) in cases {
         assert_located("mjcf-joint", &[("m.xml", &one_body("", "", joint))], "m.xml", 5, words);

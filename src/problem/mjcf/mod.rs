@@ -18,7 +18,9 @@
 //!   gets [`MjcfOptions::velocity`] (default 1 rad/s or m/s), said in
 //!   [`MjcfRobot::notes`]. `armature` is the joint's
 //!   [`armature`](crate::JointDef::armature), on the mass matrix's diagonal
-//!   as in MuJoCo. q order is MuJoCo's qpos order.
+//!   as in MuJoCo. q order is MuJoCo's qpos order, and q is qpos: a joint's
+//!   `ref` is the q at which its body sits as written, so the zero
+//!   configuration turns (or slides) each such joint back by its `ref`.
 //! - **Inertias.** `<inertial>` (`pos`, an orientation, `mass`,
 //!   `diaginertia` or `fullinertia`), or from the body's geoms as
 //!   `<compiler inertiafromgeom>` says (`auto`: when a body has no
@@ -39,8 +41,8 @@
 //!   [`MjcfOptions::gravity`] says otherwise.
 //! - **Refused**, naming the file, the line and the element or attribute:
 //!   `free` and `ball` joints and `<freejoint>` (trident's base is fixed), a
-//!   mocap body anywhere but on the world (one there is fixed, noted), a
-//!   joint `ref` other than 0, `<composite>`, `<flexcomp>`, `<replicate>`,
+//!   mocap body anywhere but on the world (one there is fixed, noted),
+//!   `<composite>`, `<flexcomp>`, `<replicate>`,
 //!   `<attach>`, unknown elements in a body, a class that does not exist,
 //!   malformed numbers, zero axes, a range with lower ≥ upper, an inertia
 //!   that would need a mesh, compiler switches that rescale inertias, and
@@ -64,7 +66,7 @@ use super::input::InputLimits;
 use super::urdf::{branches, combined};
 use super::Branch;
 use crate::geometry::Body;
-use crate::math::Se3;
+use crate::math::{Se3, Twist};
 use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 use document::{boolean, Document, Node};
 use frame::{local_pose, number, numbers, vector};
@@ -280,11 +282,17 @@ impl<'a> Walk<'a> {
             }
             self.note(node, format!("{}: a mocap body, fixed where it is written", node.label()));
         }
-        let pose = *parent_pose * local_pose(doc, node, "main")?;
+        let mut pose = *parent_pose * local_pose(doc, node, "main")?;
         let mut carrier = parent;
         for j in &node.children {
             match j.name.as_str() {
-                "joint" => carrier = Some(self.joint(j, class, &pose, carrier, &name)?),
+                "joint" => {
+                    let (joint, to_zero) = self.joint(j, class, &pose, carrier, &name)?;
+                    // What the file writes is the pose at qpos = ref; q = 0 is
+                    // that joint turned back by ref, and all it carries with it.
+                    pose = to_zero * pose;
+                    carrier = Some(joint);
+                }
                 "freejoint" => {
                     let message = format!(
                         "<body name=\"{name}\"> <freejoint>: free joints are not supported (trident's base is fixed)"
@@ -406,7 +414,9 @@ impl<'a> Walk<'a> {
         Ok(())
     }
 
-    /// A `<joint>` of the body `body` at `pose`, mounted on `parent`: its index.
+    /// A `<joint>` of the body `body` at `pose`, mounted on `parent`: its
+    /// index, and the motion (in space) from the pose as written, at the
+    /// joint's `ref`, to the one at 0.
     fn joint(
         &mut self,
         node: &Node,
@@ -414,7 +424,7 @@ impl<'a> Walk<'a> {
         pose: &Se3,
         parent: Option<JointId>,
         body: &str,
-    ) -> Result<JointId, MjcfError> {
+    ) -> Result<(JointId, Se3), MjcfError> {
         let doc = self.doc;
         let class = doc.class_of(node, inherited)?;
         let id = self.joints.len();
@@ -452,12 +462,7 @@ impl<'a> Walk<'a> {
             return Err(doc.error(node, format!("{label}: zero axis")));
         }
         let point = vector(doc, node, class, "pos", Vector3::zeros())?;
-        if number(doc, node, class, "ref", 0.0)? != 0.0 {
-            let message = format!(
-                "{label} ref: a reference position other than 0 is not supported (trident's zero is the pose written)"
-            );
-            return Err(doc.error(node, message));
-        }
+        let reference = number(doc, node, class, "ref", 0.0)?;
         let armature = number(doc, node, class, "armature", 0.0)?;
         if armature < 0.0 {
             return Err(doc.error(node, format!("{label}: armature must be non-negative, got {armature}")));
@@ -492,18 +497,24 @@ impl<'a> Walk<'a> {
         } else {
             (f64::NEG_INFINITY, f64::INFINITY)
         };
+        let (axis, point) = (pose.rotation * axis.normalize(), pose.transform_point(&point));
+        let (v, w, reference) = match kind {
+            JointKind::Revolute => (-axis.cross(&point), axis, doc.compiler.radians(reference)),
+            JointKind::Prismatic => (axis, Vector3::zeros(), reference),
+        };
+        let twist = Twist::new(v.x, v.y, v.z, w.x, w.y, w.z);
         self.joints.push(JointDef {
             name,
             kind,
             parent: parent.map(|p| self.joints[p].name.clone()),
-            screw: Screw::Axis { axis: pose.rotation * axis.normalize(), point: pose.transform_point(&point) },
+            screw: Screw::Axis { axis, point },
             limits: Limits { lower, upper, velocity: self.velocity, acceleration: None },
             inertia: Inertia::zero(),
             armature,
         });
         self.parts.push(Vec::new());
         self.joint_at.push((node.file, node.line));
-        Ok(id)
+        Ok((id, Se3::exp_joint(&twist, -reference)))
     }
 
     /// The model and the rest, once every body is read.
