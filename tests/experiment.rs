@@ -157,6 +157,30 @@ fn a_problem_without_a_scenario_or_with_a_bad_one_writes_nothing() {
     assert!(!out.exists());
 }
 
+/// Start poses out of reach (E2 3 m up): the run refuses with the IK's
+/// words, and so does a campaign on the problem, with the same error.
+#[test]
+fn start_poses_out_of_reach_are_refused_by_the_run_and_the_campaign() {
+    let (file, out) = problem("reach", "");
+    let text =
+        std::fs::read_to_string(&file).unwrap().replace("0.8660254037844386, 0.76]", "0.8660254037844386, 3.76]");
+    std::fs::write(&file, text).unwrap();
+    let (code, _, stderr) = run(&file, &out);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("the start poses are out of reach (IK"), "{stderr}");
+    assert!(!out.exists());
+    let p = trident::load_problem(&file).unwrap();
+    match trident::experiment::campaign::Robot::from_problem(&p) {
+        Err(trident::experiment::CampaignError::Start(trident::experiment::PrepareError::StartOutOfReach {
+            file: f,
+            residual,
+            ..
+        })) => assert!(f == file && residual > 1.0, "{f:?} {residual}"),
+        Err(e) => panic!("another error: {e}"),
+        Ok(_) => panic!("a campaign robot from start poses out of reach"),
+    }
+}
+
 #[test]
 fn the_papers_cabinet_task_with_the_qp_is_tracked_to_1e_4_within_every_limit() {
     let out = std::env::temp_dir().join(format!("trident-experiment-{}-cabinet", std::process::id()));

@@ -25,7 +25,7 @@ use crate::problem::resolver::{
 };
 use crate::problem::Problem;
 use crate::resolve::qp::QpResolver;
-use crate::resolve::{solve_pose, IkSettings, IkStatus, Resolver, State, Status, Target};
+use crate::resolve::{Resolver, State, Status, Target};
 use crate::{Se3, Twist};
 
 /// A robot the campaign drives.
@@ -55,11 +55,7 @@ impl Robot {
     /// are out of reach.
     pub fn from_problem(p: &Problem) -> Result<Self, CampaignError> {
         let m = &p.model;
-        let seed = p.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
-        let ik = solve_pose(m, &p.start.pose_targets(), &seed, &IkSettings::default());
-        if ik.status != IkStatus::Converged {
-            return Err(CampaignError::StartOutOfReach { file: p.path.clone() });
-        }
+        let q_start = super::play::start(p)?;
         let frames: Vec<FrameId> =
             if p.start.poses.is_empty() { p.tips.clone() } else { p.start.poses.iter().map(|&(f, _)| f).collect() };
         let spec = match &p.resolver {
@@ -67,7 +63,7 @@ impl Robot {
             _ => ResolverSpec::of_kind(ResolverKind::Qp),
         };
         let name = p.path.file_stem().map_or_else(|| m.name().to_string(), |s| s.to_string_lossy().into_owned());
-        Ok(Self { name, model: m.clone(), world: p.world.clone(), frames, spec, q_start: ik.q })
+        Ok(Self { name, model: m.clone(), world: p.world.clone(), frames, spec, q_start })
     }
 
     /// A synthetic tree of `joints` joints and `effectors` end effectors

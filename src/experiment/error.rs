@@ -183,12 +183,10 @@ pub enum SweepError {
 /// ([`campaign`](super::campaign)).
 #[derive(Debug, Error)]
 pub enum CampaignError {
-    /// The IK of the problem's start poses did not converge.
-    #[error("{}: the start poses are out of reach", file.display())]
-    StartOutOfReach {
-        /// The problem file.
-        file: PathBuf,
-    },
+    /// The IK of the problem's start poses did not converge
+    /// ([`PrepareError::StartOutOfReach`]).
+    #[error(transparent)]
+    Start(#[from] PrepareError),
     /// A random scenario's QP does not build from the robot's spec.
     #[error(transparent)]
     Qp(#[from] BuildError),

@@ -26,6 +26,22 @@ pub struct Prepared<'a> {
     pub q0: Vec<f64>,
 }
 
+/// The problem's start configuration: the IK of its start poses from its
+/// seed (default zero).
+pub(crate) fn start(problem: &Problem) -> Result<Vec<f64>, PrepareError> {
+    let m = &problem.model;
+    let seed = problem.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
+    let ik = solve_pose(m, &problem.start.pose_targets(), &seed, &IkSettings::default());
+    if ik.status != IkStatus::Converged {
+        return Err(PrepareError::StartOutOfReach {
+            file: problem.path.clone(),
+            status: ik.status,
+            residual: ik.residual,
+        });
+    }
+    Ok(ik.q)
+}
+
 /// Checks that `problem` can run with `spec` (its own `[resolver]` when
 /// `None`, else the QP tracking its scenario's frames): it has a scenario,
 /// its start poses are in reach and the resolver builds. The error names the
@@ -34,11 +50,7 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
     let m = &problem.model;
     let file = || problem.path.clone();
     let scenario = problem.scenario.as_ref().ok_or_else(|| PrepareError::NoScenario { file: file() })?;
-    let seed = problem.start.seed.clone().unwrap_or_else(|| vec![0.0; m.nq()]);
-    let start = solve_pose(m, &problem.start.pose_targets(), &seed, &IkSettings::default());
-    if start.status != IkStatus::Converged {
-        return Err(PrepareError::StartOutOfReach { file: file(), status: start.status, residual: start.residual });
-    }
+    let q_start = start(problem)?;
     let spec = match spec {
         Some(s) => s.clone(),
         None => problem.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Qp)),
@@ -60,7 +72,7 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
     if !scenario.faults.is_empty() && spec.kind != ResolverKind::Qp {
         return Err(PrepareError::FaultsNeedQp { file: file() });
     }
-    Ok(Prepared { scenario, spec, resolver, q0: start.q })
+    Ok(Prepared { scenario, spec, resolver, q0: q_start })
 }
 
 impl Prepared<'_> {
