@@ -245,3 +245,41 @@ fn segments_run_back_to_back_and_the_frame_holds_before_and_after_them() {
     assert_ne!(segs[0].at(2.0).2, segs[1].at(2.0).2);
     assert_eq!(Trajectory::new(start()).at(1.0), still(start()));
 }
+
+/// A walking scenario's phases: each switch's trajectories start where the
+/// switch finds their frames and play their own segments; a switch ends
+/// after its longest frame's segments, and the scenario with the last of
+/// its trajectories and phases.
+#[test]
+fn a_switch_s_phase_starts_at_its_poses_and_ends_after_its_longest_frame() {
+    use trident::scenario::{Scenario, Switch};
+    let line = Motion::Line { by: Vector3::new(0.0, 0.3, 0.0) };
+    let quintic = TimeScaling::Quintic;
+    let switch = Switch {
+        at: 2.5,
+        base: 0,
+        frames: vec![(1, vec![(Motion::Hold, 1.0, quintic), (line, 2.0, quintic)]), (2, vec![(line, 1.5, quintic)])],
+    };
+    assert_eq!(switch.end_time(), 5.5);
+    let elsewhere = Se3::new(Matrix3::identity(), Vector3::new(1.0, 2.0, 3.0));
+    let pose_of = |f: usize| if f == 1 { start() } else { elsewhere };
+    let phase = switch.trajectories(pose_of).unwrap();
+    assert_eq!(phase.iter().map(|(f, t)| (*f, t.duration())).collect::<Vec<_>>(), [(1, 3.0), (2, 1.5)]);
+    assert!(distance(&phase[0].1.at(0.0).0, &start()) < 1e-15);
+    let end = phase[1].1.end_pose();
+    assert!((end.translation - Vector3::new(1.0, 2.3, 3.0)).norm() < 1e-15, "{:?}", end.translation);
+    let mut scenario = Scenario {
+        dt: 0.01,
+        trajectories: vec![(1, chain(quintic))],
+        faults: Vec::new(),
+        grasps: Vec::new(),
+        switches: vec![switch.clone()],
+    };
+    // The chain takes 12.5 s, past the phase's end; a later switch outlasts it.
+    assert_eq!(scenario.duration(), 12.5);
+    scenario.switches.push(Switch { at: 11.0, ..switch });
+    assert_eq!(scenario.duration(), 14.0);
+    scenario.trajectories.clear();
+    scenario.switches.truncate(1);
+    assert_eq!(scenario.duration(), 5.5);
+}
