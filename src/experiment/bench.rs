@@ -22,6 +22,7 @@ use crate::kinematics::spatial_jacobian_into;
 use crate::model::synthetic::{tree, TreeShape};
 use crate::model::FrameId;
 use crate::resolve::qp::{FrameAxes, FrameTask, JointCentering, Manipulability, MinTorque, Task};
+use crate::resolve::DEFAULT_GAIN;
 use crate::{
     forward_kinematics, parse_problem, solve_pose, IkSettings, IkStatus, KinData, LevelSpec, Model, PinvSettings,
     QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned,
@@ -345,9 +346,6 @@ pub struct SeedBench {
     pub q_start: Vec<f64>,
 }
 
-/// Gain of the frame tasks (1/s).
-const GAIN: f64 = crate::resolve::DEFAULT_GAIN;
-
 impl SeedBench {
     /// The seed robot from the copy of `problems/trinal16.toml` built into
     /// the crate, at the IK of its start poses.
@@ -422,7 +420,7 @@ impl SeedBench {
         let tracking: Vec<Box<dyn Task>> = self
             .frames
             .iter()
-            .map(|&f| Box::new(FrameTask::new(m, f, FrameAxes::Full, GAIN)) as Box<dyn Task>)
+            .map(|&f| Box::new(FrameTask::new(m, f, FrameAxes::Full, DEFAULT_GAIN)) as Box<dyn Task>)
             .collect();
         let lower: [Box<dyn Task>; 3] = [
             Box::new(MinTorque),
@@ -542,7 +540,7 @@ pub const TREE_SEED: u64 = 1;
 /// number of joints but the columns.
 pub fn scaling_qp(model: &Model) -> QpResolver {
     let tasks = (0..model.frames().len())
-        .map(|f| Box::new(FrameTask::new(model, f, FrameAxes::Full, GAIN)) as Box<dyn Task>)
+        .map(|f| Box::new(FrameTask::new(model, f, FrameAxes::Full, DEFAULT_GAIN)) as Box<dyn Task>)
         .collect();
     QpResolver::new(model, vec![LevelSpec::new(tasks)], QpSettings::default()).expect("one frame task per effector")
 }

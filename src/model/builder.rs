@@ -600,14 +600,7 @@ fn joint_twist(def: &JointDef) -> Result<Twist, ModelError> {
             if n < 1e-12 {
                 return Err(ModelError::ZeroAxis { joint: name(), field: "axis" });
             }
-            let a = axis / n;
-            match def.kind {
-                JointKind::Revolute => {
-                    let v = -a.cross(&point);
-                    Twist::new(v.x, v.y, v.z, a.x, a.y, a.z)
-                }
-                JointKind::Prismatic => Twist::new(a.x, a.y, a.z, 0.0, 0.0, 0.0),
-            }
+            def.kind.unit_twist(&(axis / n), &point)
         }
     };
     // Only a given twist can fail from here on: one made from an axis is unit.

@@ -48,6 +48,19 @@ impl JointKind {
             JointKind::Prismatic => "prismatic",
         }
     }
+
+    /// The unit twist (v, ω) of a joint of this kind along the unit `axis`:
+    /// a rotation about the line through `point`, or a translation (which
+    /// has no line, so `point` is not used).
+    pub fn unit_twist(self, axis: &Vector3<f64>, point: &Vector3<f64>) -> Twist {
+        match self {
+            JointKind::Revolute => {
+                let v = -axis.cross(point);
+                Twist::new(v.x, v.y, v.z, axis.x, axis.y, axis.z)
+            }
+            JointKind::Prismatic => Twist::new(axis.x, axis.y, axis.z, 0.0, 0.0, 0.0),
+        }
+    }
 }
 
 /// Position limits (rad or m), velocity limit (rad/s or m/s) and an optional

@@ -66,7 +66,7 @@ use super::input::InputLimits;
 use super::urdf::{branches, combined};
 use super::Branch;
 use crate::geometry::Body;
-use crate::math::{Se3, Twist};
+use crate::math::Se3;
 use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
 use document::{boolean, Document, Node};
 use frame::{local_pose, number, numbers, vector};
@@ -498,11 +498,10 @@ impl<'a> Walk<'a> {
             (f64::NEG_INFINITY, f64::INFINITY)
         };
         let (axis, point) = (pose.rotation * axis.normalize(), pose.transform_point(&point));
-        let (v, w, reference) = match kind {
-            JointKind::Revolute => (-axis.cross(&point), axis, doc.compiler.radians(reference)),
-            JointKind::Prismatic => (axis, Vector3::zeros(), reference),
+        let reference = match kind {
+            JointKind::Revolute => doc.compiler.radians(reference),
+            JointKind::Prismatic => reference,
         };
-        let twist = Twist::new(v.x, v.y, v.z, w.x, w.y, w.z);
         self.joints.push(JointDef {
             name,
             kind,
@@ -514,7 +513,7 @@ impl<'a> Walk<'a> {
         });
         self.parts.push(Vec::new());
         self.joint_at.push((node.file, node.line));
-        Ok((id, Se3::exp_joint(&twist, -reference)))
+        Ok((id, Se3::exp_joint(&kind.unit_twist(&axis, &point), -reference)))
     }
 
     /// The model and the rest, once every body is read.

@@ -84,9 +84,6 @@ pub(crate) struct Hierarchy {
     pub face: Vec<Held>,
     /// The face of the answer before it, to see whether faces hold.
     last_face: Vec<Held>,
-    /// Whether the last two faces were nearly the same, so that the next
-    /// step starts in the face.
-    steady: bool,
     face_a: Mat<f64>,
     face_b: Vec<f64>,
     x: Vec<f64>,
@@ -109,7 +106,6 @@ impl Hierarchy {
             engine: ActiveSet::new(n + dampers, dampers, max_rows.max(free + dampers).max(n)),
             face: Vec::with_capacity(n + dampers),
             last_face: Vec::with_capacity(n + dampers),
-            steady: true,
             face_a: Mat::zeros(n + dampers, n),
             face_b: vec![0.0; n + dampers],
             x: vec![0.0; n],
@@ -269,8 +265,9 @@ impl Hierarchy {
     /// on and the bounds it was clamped to.
     fn start(&mut self, hard: &Hard, levels: &[Level]) {
         let n = hard.n();
+        let holds = steady(&self.face, &self.last_face);
         self.face.retain(|c| !matches!(*c, Held::Damper(p) if hard.damper_of(p).is_none()));
-        let from_face = self.steady && !self.face.is_empty() && self.in_face(hard, levels);
+        let from_face = holds && !self.face.is_empty() && self.in_face(hard, levels);
         if from_face {
             self.x.copy_from_slice(&self.y);
         }
@@ -328,8 +325,8 @@ impl Hierarchy {
         ok
     }
 
-    /// The constraints the answer sits on, for the next step's start, and
-    /// whether they are nearly the last step's.
+    /// The constraints the answer sits on, for the next step's start (the
+    /// last step's kept to compare).
     fn keep_face(&mut self, hard: &Hard) {
         let ineq = hard.inequalities();
         let n = hard.n();
@@ -348,7 +345,6 @@ impl Hierarchy {
                 self.face.push(Held::Damper(hard.pair[i]));
             }
         }
-        self.steady = steady(&self.face, &self.last_face);
     }
 }
 
