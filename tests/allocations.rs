@@ -236,7 +236,7 @@ fn a_mimic_gripper_steps_without_allocating() {
     assert_eq!(n, 0, "kinematics and dynamics allocated");
     let spec = p.resolver.as_ref().unwrap();
     let tracked = [model.frame_id("grasp").unwrap(), model.frame_id("left_finger").unwrap()];
-    let mut qp = spec.build_qp(model, &tracked, &p.world).unwrap();
+    let mut qp = spec.as_qp().expect("a QP").build(model, &tracked, &p.world).unwrap();
     forward_kinematics(model, &mut data, &q);
     let targets: Vec<Target> = tracked
         .iter()

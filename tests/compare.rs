@@ -36,10 +36,11 @@ fn the_solvers_comparison_pairs_each_variant_with_clarabel() {
     // The cabinet comparison's scenario and obstacles, its own variants.
     assert_eq!((p.world.bodies.len(), p.compare.len()), (base.world.bodies.len(), 4));
     for pair in p.compare.chunks(2) {
-        let (exact, reference) = (&pair[0].resolver, &pair[1].resolver);
-        assert_eq!((exact.solver, reference.solver), (Some(QpSolver::ActiveSet), Some(QpSolver::Clarabel)));
+        let qp = |k: usize| pair[k].resolver.as_qp().expect("a QP variant");
+        let (exact, reference) = (qp(0), qp(1));
+        assert_eq!((exact.settings.solver, reference.settings.solver), (QpSolver::ActiveSet, QpSolver::Clarabel));
         assert_eq!(
-            exact.level, reference.level,
+            exact.levels, reference.levels,
             "`{}` and `{}` differ in more than the solver",
             pair[0].name, pair[1].name
         );

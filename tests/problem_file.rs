@@ -6,9 +6,14 @@
 
 #![cfg(feature = "problem")]
 
+mod common;
+
 use std::path::Path;
 
-use trident::{parse_problem, JointKind, Problem, ProblemError, Twist};
+use common::seed_robot_at_start;
+use trident::{
+    parse_problem, JointKind, Model, Problem, ProblemError, QpResolver, QpSettings, Resolver, State, Status, Twist,
+};
 
 const TRINAL16: &str = include_str!("../problems/trinal16.toml");
 
@@ -633,8 +638,8 @@ fn resolver_obstacles_and_clearance_load() {
     );
     let p = parse(&src).unwrap();
     let r = p.resolver.expect("a [resolver] table");
-    assert_eq!(r.kind.as_str(), "qp");
-    assert_eq!(r.level.len(), 1);
+    let qp = r.as_qp().expect("kind = \"qp\"");
+    assert_eq!((qp.settings.mode, qp.levels.len()), (trident::resolve::qp::Mode::Weighted, 1));
     let names: Vec<&str> = p.world.bodies.iter().map(|b| b.name.as_str()).collect();
     assert_eq!(names, ["link a", "wall", "ball"]);
     assert_eq!(p.world.bodies[0].joint, Some(0));
@@ -768,4 +773,191 @@ fn a_frame_tracked_after_a_switch_moves_along_segments_of_its_own() {
     // Nor does a frame listed without segments hold still in silence.
     let bare = edit(&walk, after, &format!("[[scenario.switch.frame]]\nframe = \"E3\"\n\n{after}"));
     assert_refused(&bare, switch, "scenario.switch[0].frame[0].segments", &["give the frame's `segments`"]);
+}
+
+/// A `[resolver]` table read by serde alone (as a library user's own file
+/// would be) becomes the chosen resolver's settings over its defaults, and
+/// a key that resolver does not read is refused there too.
+#[test]
+fn a_resolver_table_deserializes_into_its_resolvers_own_settings() {
+    use trident::problem::resolver::{QpSpec, ResolverSpec};
+    use trident::{NullSpace, PinvSettings, QpSettings, UnifiedSettings};
+    let qp: ResolverSpec = toml::from_str("kind = \"qp\"\nwarm_start = false\ngain = 4.0\nlocked = [\"j1\"]").unwrap();
+    let settings = QpSettings { warm_start: false, ..QpSettings::default() };
+    assert_eq!(qp, ResolverSpec::Qp(QpSpec { settings, gain: 4.0, locked: vec!["j1".into()], levels: Vec::new() }));
+    // Without `kind`, the paper's unified resolver.
+    let unified: ResolverSpec =
+        toml::from_str("damping = 0.1\nnull_space = { kind = \"manipulability\", gain = 0.5 }").unwrap();
+    let expected = UnifiedSettings {
+        pinv: PinvSettings { damping: 0.1, ..PinvSettings::default() },
+        null_space: NullSpace::Manipulability { gain: 0.5 },
+        ..UnifiedSettings::default()
+    };
+    assert_eq!(unified, ResolverSpec::Unified(expected));
+    let e = toml::from_str::<ResolverSpec>("kind = \"qp\"\ndamping = 0.1").unwrap_err().to_string();
+    assert!(e.contains("resolver.damping: is read only by the unified and wrist resolvers"), "{e}");
+    let e = toml::from_str::<ResolverSpec>("kind = \"wrist\"\nlocked = [\"j1\"]").unwrap_err().to_string();
+    assert!(e.contains("resolver.locked[0]: only the QP resolver"), "{e}");
+}
+
+/// In problem files the gradient objectives are directional unless
+/// `form = "full"` (the levels below keep one row, or all of them), and
+/// `form` is refused where it means nothing.
+#[test]
+fn problem_files_choose_the_form_of_a_gradient_objective() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let rows = |objective: &str| {
+        let text = format!(
+            "{seed}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\"]\n[[resolver.level]]\ntasks = [{objective}]\n"
+        );
+        let p = trident::parse_problem(&text, "form.toml".as_ref()).map_err(|e| e.to_string())?;
+        let frames = [p.model.frame_id("E2").unwrap()];
+        let qp =
+            p.resolver.unwrap().as_qp().expect("a QP").build(&p.model, &frames, &p.world).map_err(|e| e.to_string())?;
+        Ok::<_, String>(qp.problem().levels[1].kept.nrows())
+    };
+    assert_eq!(rows("\"manipulability\""), Ok(1));
+    assert_eq!(rows("{ objective = \"joint_centering\", form = \"directional\" }"), Ok(1));
+    assert_eq!(rows("{ objective = \"clearance\", form = \"full\" }"), Ok(16));
+    let err = rows("{ objective = \"torque\", form = \"full\" }").unwrap_err();
+    assert!(err.contains("`form` is for the gradient objectives"), "{err}");
+}
+
+/// `posture` in a problem file: towards `q`, or without `q` towards the
+/// configuration of the first step. Alone at level 1, with every joint far
+/// from its bounds, the step is θ̇ = K (q_ref − q).
+#[test]
+fn problem_files_give_a_posture_towards_q_or_towards_the_start() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let (_, _, q0) = seed_robot_at_start();
+    let build = |task: &str| {
+        let text = format!("{seed}\n[resolver]\nkind = \"qp\"\n[[resolver.level]]\ntasks = [{task}]\n");
+        let p = trident::parse_problem(&text, "posture.toml".as_ref()).map_err(|e| e.to_string())?;
+        let qp =
+            p.resolver.unwrap().as_qp().expect("a QP").build(&p.model, &[], &p.world).map_err(|e| e.to_string())?;
+        Ok::<_, String>((p.model, qp))
+    };
+    let step = |model: &Model, qp: &mut QpResolver, q: &[f64]| {
+        let r = qp.step(model, &State { q: q.to_vec(), qd: vec![0.0; q.len()] }, &[], 0.01);
+        assert_eq!(r.status, Status::Solved);
+        r.qd.clone()
+    };
+    // Small offsets, so that no velocity or acceleration bound binds.
+    let offset: Vec<f64> = (0..q0.len()).map(|j| 1e-4 * (j as f64 - 7.5)).collect();
+    let moved: Vec<f64> = q0.iter().zip(&offset).map(|(q, d)| q + d).collect();
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", ");
+
+    let (model, mut qp) =
+        build(&format!("{{ objective = \"posture\", gain = 2.0, form = \"full\", q = [{}] }}", list(&moved))).unwrap();
+    let qd = step(&model, &mut qp, &q0);
+    for j in 0..q0.len() {
+        assert!((qd[j] - 2.0 * offset[j]).abs() < 1e-12, "joint {j}: {} for {}", qd[j], 2.0 * offset[j]);
+    }
+
+    let (model, mut qp) = build("{ objective = \"posture\", gain = 2.0, form = \"full\" }").unwrap();
+    assert!(step(&model, &mut qp, &q0).iter().all(|v| v.abs() < 1e-12), "the first step holds its posture");
+    let qd = step(&model, &mut qp, &moved);
+    for j in 0..q0.len() {
+        assert!((qd[j] + 2.0 * offset[j]).abs() < 1e-12, "joint {j}: {} for {}", qd[j], -2.0 * offset[j]);
+    }
+
+    let refused = |task: &str| build(task).err().expect("refused");
+    let e = refused("{ objective = \"posture\", q = [0.0, 1.0] }");
+    assert!(e.contains("resolver.level[0].tasks[0]") && e.contains("`q` has 2 values; the robot has 16 joints"), "{e}");
+    let e = refused(&format!("{{ objective = \"joint_centering\", q = [{}] }}", list(&q0)));
+    assert!(e.contains("`q` is for `posture`, not `joint_centering`"), "{e}");
+    let e = refused(&format!("{{ objective = \"posture\", q = [nan, {}] }}", list(&q0[1..])));
+    assert!(e.contains("`q` must be finite, got NaN"), "{e}");
+}
+
+/// Every QP setting can be set from a problem file, `rcond` and
+/// `task_tolerance` too, and is checked where it is read.
+#[test]
+fn problem_files_set_the_qp_rank_cut_off_and_task_tolerance() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let settings = |keys: &str| {
+        let text = format!("{seed}\n[resolver]\nkind = \"qp\"\n{keys}\n");
+        let p = trident::parse_problem(&text, "settings.toml".as_ref()).map_err(|e| e.to_string())?;
+        let qp =
+            p.resolver.unwrap().as_qp().expect("a QP").build(&p.model, &[p.model.frame_id("E2").unwrap()], &p.world);
+        Ok::<_, String>(*qp.map_err(|e| e.to_string())?.settings())
+    };
+    let s = settings("rcond = 1e-6\ntask_tolerance = 2e-5").unwrap();
+    assert_eq!((s.rcond, s.task_tolerance), (1e-6, 2e-5));
+    let d = settings("").unwrap();
+    assert_eq!((d.rcond, d.task_tolerance), (QpSettings::default().rcond, QpSettings::default().task_tolerance));
+    for (key, value) in [("rcond", "0.0"), ("task_tolerance", "-1e-3")] {
+        let e = settings(&format!("{key} = {value}")).unwrap_err();
+        assert!(e.contains(&format!("resolver.{key}")) && e.contains("must be finite and positive"), "{e}");
+    }
+}
+
+/// A `[resolver]` key that the chosen resolver would not read, or a NaN
+/// where a number is read, is refused rather than ignored.
+/// `key` under a QP `[resolver]` of the seed robot's file loads.
+#[track_caller]
+fn ok_qp(seed: &str, key: &str) {
+    let text = format!("{seed}\n[resolver]\nkind = \"qp\"\n{key}\n");
+    if let Err(e) = trident::parse_problem(&text, "ok.toml".as_ref()) {
+        panic!("{key}: {e}");
+    }
+}
+
+#[test]
+fn problem_files_refuse_resolver_keys_that_would_be_ignored_or_are_not_numbers() {
+    let seed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
+    let refused = |keys: &str| {
+        let text = format!("{seed}\n[resolver]\n{keys}\n");
+        trident::parse_problem(&text, "keys.toml".as_ref()).map(|_| ()).unwrap_err().to_string()
+    };
+    let e = refused("kind = \"unified\"\ndamping = nan");
+    assert!(e.contains("resolver.damping: must be finite and not negative, got NaN"), "{e}");
+    let e = refused("kind = \"wrist\"\ndamping = -0.1");
+    assert!(e.contains("resolver.damping: must be finite and not negative, got -0.1"), "{e}");
+    let e = refused("kind = \"unified\"\nnull_space = { kind = \"joint_centering\", gain = inf }");
+    assert!(e.contains("resolver.null_space.gain: must be finite and not negative, got inf"), "{e}");
+    let e = refused("kind = \"qp\"\nnull_space = { kind = \"manipulability\", gain = 0.5 }");
+    assert!(e.contains("resolver.null_space: is for the unified and wrist resolvers"), "{e}");
+    let e = refused("kind = \"unified\"\n[[resolver.level]]\ntasks = [\"E2\"]");
+    assert!(e.contains("resolver.level: only the QP resolver"), "{e}");
+    // Every QP setting, given to a pseudo-inverse resolver; damping to the QP.
+    for key in [
+        "mode = \"weighted\"",
+        "limit_zone = 0.1",
+        "level_tolerance = 1e-6",
+        "regularization = 1e-8",
+        "max_iterations = 50",
+        "tolerance = 1e-8",
+        "iterative_refinement = false",
+        "solver = \"clarabel\"",
+        "warm_start = false",
+    ] {
+        let name = key.split(' ').next().unwrap();
+        let e = refused(&format!("kind = \"wrist\"\n{key}"));
+        let expected =
+            format!("resolver.{name}: is read only by the QP resolver (kind = \"qp\"), not by kind = \"wrist\"");
+        assert!(e.contains(&expected), "{e}");
+        ok_qp(&seed, key);
+    }
+    let e = refused("kind = \"qp\"\ndamping = 0.01");
+    assert!(
+        e.contains("resolver.damping: is read only by the unified and wrist resolvers, not by kind = \"qp\""),
+        "{e}"
+    );
+    // The same keys where they are read.
+    let ok = |keys: &str| trident::parse_problem(&format!("{seed}\n[resolver]\n{keys}\n"), "ok.toml".as_ref());
+    ok("kind = \"unified\"\ndamping = 0.01\nnull_space = { kind = \"joint_centering\", gain = 0.5 }").unwrap();
+    ok("kind = \"qp\"\n[[resolver.level]]\ntasks = [\"E2\"]").unwrap();
+    // Every kind reads task_tolerance: the paper's resolvers as their
+    // residual's tolerance, the QP as its level 1's; the rest stay defaults.
+    use trident::problem::resolver::ResolverSpec;
+    use trident::{UnifiedSettings, WristSettings};
+    let unified = ok("kind = \"unified\"\ntask_tolerance = 1e-6").unwrap().resolver.unwrap();
+    assert_eq!(unified, ResolverSpec::Unified(UnifiedSettings { tolerance: 1e-6, ..UnifiedSettings::default() }));
+    let wrist = ok("kind = \"wrist\"\ntask_tolerance = 1e-5\nrcond = 1e-7").unwrap().resolver.unwrap();
+    let mut expected = WristSettings { tolerance: 1e-5, ..WristSettings::default() };
+    expected.pinv.rcond = 1e-7;
+    assert_eq!(wrist, ResolverSpec::Wrist(expected));
+    let qp = ok("kind = \"qp\"\ntask_tolerance = 1e-6").unwrap().resolver.unwrap();
+    assert_eq!(qp.as_qp().unwrap().settings, QpSettings { task_tolerance: 1e-6, ..QpSettings::default() });
 }

@@ -73,8 +73,8 @@ fn the_grid_varies_the_last_key_fastest_and_sets_each_key() {
     assert_eq!(case.params[1].1, toml::Value::Array(vec![toml::Value::String("j4".into())]));
     let problem = sweep.problem(&sweep.case(2)).expect("case 2 is a valid problem");
     let spec = problem.resolver.expect("the case has a resolver");
-    assert_eq!(spec.gain, Some(50.0));
-    assert!(spec.locked.is_empty());
+    assert_eq!(spec.gain(), 50.0);
+    assert!(spec.as_qp().expect("a QP case").locked.is_empty());
     // The included robot, obstacles and start are kept.
     assert_eq!(problem.model.nq(), 16);
     assert!(problem.world.bodies.iter().any(|b| b.joint.is_none()));

@@ -21,7 +21,7 @@ use trident::kinematics::{body_jacobian_into, manipulability, spatial_jacobian_i
 use trident::nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3};
 use trident::problem::resolver::{
     FrameEntry, LevelEntry, ModeSpec, NullSpaceSpec, ObjectiveEntry, RelativeEntry, ResolverKind, ResolverSpec,
-    TaskEntry,
+    ResolverTable, TaskEntry,
 };
 use trident::problem::{pose_from_rows, ProblemError};
 use trident::resolve::qp::QpReport;
@@ -543,26 +543,25 @@ fn build_engine(
     spec.check(m).map_err(|e| ResolverError::new_err(e.to_string()))?;
     let need_frames = || {
         if frames.is_empty() {
-            Err(invalid(format!("the {} resolver needs the frames it tracks", spec.kind.as_str())))
+            Err(invalid(format!("the {} resolver needs the frames it tracks", spec.kind().as_str())))
         } else {
             Ok(())
         }
     };
-    Ok(match spec.kind {
-        ResolverKind::Unified => {
+    Ok(match spec {
+        ResolverSpec::Unified(s) => {
             need_frames()?;
-            Engine::Unified(Unified::new(m, frames, spec.unified_settings()))
+            Engine::Unified(Unified::new(m, frames, *s))
         }
-        ResolverKind::Wrist => {
+        ResolverSpec::Wrist(s) => {
             need_frames()?;
-            let s = spec.wrist_settings();
-            Engine::Wrist(WristPartitioned::new(m, frames, s).map_err(|e| ResolverError::new_err(e.to_string()))?)
+            Engine::Wrist(WristPartitioned::new(m, frames, *s).map_err(|e| ResolverError::new_err(e.to_string()))?)
         }
-        ResolverKind::Qp => {
-            if spec.level.is_empty() {
+        ResolverSpec::Qp(s) => {
+            if s.levels.is_empty() {
                 need_frames()?;
             }
-            let qp = spec.build_qp(m, frames, world).map_err(|e| ResolverError::new_err(e.to_string()))?;
+            let qp = s.build(m, frames, world).map_err(|e| ResolverError::new_err(e.to_string()))?;
             Engine::Qp(Box::new(qp))
         }
     })
@@ -700,14 +699,14 @@ impl PyResolverBase {
         let spec = p.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Qp));
         let ids: Vec<FrameId> = match frames {
             Some(f) => f.iter().map(|n| model.frame(n)).collect::<PyResult<_>>()?,
-            None => match (&p.scenario, spec.kind, spec.level.is_empty()) {
-                (_, ResolverKind::Qp, false) => Vec::new(),
-                (Some(s), _, _) => s.trajectories.iter().map(|&(f, _)| f).collect(),
-                (None, _, _) => Vec::new(),
+            None => match (&p.scenario, spec.as_qp()) {
+                (_, Some(qp)) if !qp.levels.is_empty() => Vec::new(),
+                (Some(s), _) => s.trajectories.iter().map(|&(f, _)| f).collect(),
+                (None, _) => Vec::new(),
             },
         };
         let engine = build_engine(&p, &spec, &ids, &p.world)?;
-        Ok(Self::new(py, Arc::clone(&p), engine, spec.kind)?.with_frames(&ids))
+        Ok(Self::new(py, Arc::clone(&p), engine, spec.kind())?.with_frames(&ids))
     }
 
     /// "unified", "wrist" or "qp".
@@ -880,7 +879,7 @@ fn pinv_resolver(
 ) -> PyResult<PyResolverBase> {
     let (gain, rcond, damping, null_space, null_space_gain) = options;
     let ids = frames_of(model, frames)?;
-    let mut spec = ResolverSpec::of_kind(kind);
+    let mut spec = ResolverTable::of_kind(kind);
     spec.gain = gain;
     spec.rcond = rcond;
     if let Some(d) = damping {
@@ -890,6 +889,7 @@ fn pinv_resolver(
         spec.damping = Some(d);
     }
     spec.null_space = null_space_spec(null_space, null_space_gain)?;
+    let spec = ResolverSpec::try_from(spec).map_err(|e| ResolverError::new_err(e.to_string()))?;
     let engine = build_engine(&model.problem, &spec, &ids, &model.problem.world)?;
     Ok(PyResolverBase::new(py, Arc::clone(&model.problem), engine, kind)?.with_frames(&ids))
 }
@@ -1218,7 +1218,7 @@ impl PyQpResolver {
     ) -> PyResult<(Self, PyResolverBase)> {
         let problem = &model.problem;
         let m = &problem.model;
-        let mut spec = ResolverSpec::of_kind(ResolverKind::Qp);
+        let mut spec = ResolverTable::of_kind(ResolverKind::Qp);
         spec.gain = gain;
         spec.mode = match mode {
             None | Some("strict") => None,
@@ -1259,6 +1259,7 @@ impl PyQpResolver {
                 world.bodies.push(body(&o?, m, k)?);
             }
         }
+        let spec = ResolverSpec::try_from(spec).map_err(|e| ResolverError::new_err(e.to_string()))?;
         let mut engine = build_engine(problem, &spec, &ids, &world)?;
         if let (Some(released), Engine::Qp(qp)) = (released, &mut engine) {
             let pairs: Vec<(String, f64)> = if let Ok(d) = released.cast::<PyDict>() {

@@ -20,11 +20,9 @@ use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::synthetic::{tree, SplitMix64, TreeShape};
 use crate::model::{FrameId, Model};
-use crate::problem::resolver::{
-    BuildError, Form, LevelEntry, ModeSpec, ObjectiveEntry, ResolverKind, ResolverSpec, TaskEntry,
-};
+use crate::problem::resolver::{BuildError, Form, LevelEntry, ObjectiveEntry, QpSpec, ResolverSpec, TaskEntry};
 use crate::problem::Problem;
-use crate::resolve::qp::QpResolver;
+use crate::resolve::qp::{Mode, QpResolver};
 use crate::resolve::{Resolver, State, Status, Target};
 use crate::{Se3, Twist};
 
@@ -42,7 +40,7 @@ pub struct Robot {
     pub frames: Vec<FrameId>,
     /// The QP levels every scenario starts from: the problem's `[resolver]`
     /// if it is a QP, else the QP tracking `frames` alone.
-    pub spec: ResolverSpec,
+    pub spec: QpSpec,
     /// The configuration the scenarios' random starts are drawn around.
     pub q_start: Vec<f64>,
 }
@@ -59,8 +57,8 @@ impl Robot {
         let frames: Vec<FrameId> =
             if p.start.poses.is_empty() { p.tips.clone() } else { p.start.poses.iter().map(|&(f, _)| f).collect() };
         let spec = match &p.resolver {
-            Some(s) if s.kind == ResolverKind::Qp => s.clone(),
-            _ => ResolverSpec::of_kind(ResolverKind::Qp),
+            Some(ResolverSpec::Qp(s)) => s.clone(),
+            _ => QpSpec::default(),
         };
         let name = p.path.file_stem().map_or_else(|| m.name().to_string(), |s| s.to_string_lossy().into_owned());
         Ok(Self { name, model: m.clone(), world: p.world.clone(), frames, spec, q_start })
@@ -77,7 +75,7 @@ impl Robot {
             q_start: vec![0.0; model.nq()],
             world: World::default(),
             frames,
-            spec: ResolverSpec::of_kind(ResolverKind::Qp),
+            spec: QpSpec::default(),
             model,
         })
     }
@@ -339,20 +337,20 @@ impl Scenario {
         let m = &robot.model;
         let n = m.nq();
         let mut spec = robot.spec.clone();
-        if spec.level.is_empty() {
+        if spec.levels.is_empty() {
             let tasks = robot.frames.iter().map(|&f| TaskEntry::Name(m.frame(f).name.clone())).collect();
-            spec.level.push(toml::Spanned::new(0..0, LevelEntry { weight: None, tasks }));
+            spec.levels.push(toml::Spanned::new(0..0, LevelEntry { weight: None, tasks }));
         }
         for _ in 0..index(rng, 3) {
             let entry =
                 LevelEntry { weight: Some(uniform(rng, 0.01, 1.0)), tasks: vec![random_goal(rng, &robot.world)] };
-            spec.level.push(toml::Spanned::new(0..0, entry));
+            spec.levels.push(toml::Spanned::new(0..0, entry));
         }
         if chance(rng, 0.15) {
-            spec.mode = Some(ModeSpec::Weighted);
-            spec.level[0].get_mut().weight = Some(10f64.powf(uniform(rng, 1.0, 4.0)));
+            spec.settings.mode = Mode::Weighted;
+            spec.levels[0].get_mut().weight = Some(10f64.powf(uniform(rng, 1.0, 4.0)));
         }
-        let qp = spec.build_qp(m, &robot.frames, &robot.world)?;
+        let qp = spec.build(m, &robot.frames, &robot.world)?;
         let mut kin = KinData::new(m);
         // Joints near a limit (within 0.05), the rest near the start; away
         // from obstacles.

@@ -23,8 +23,10 @@ use super::output::{write_atomically, write_run};
 use super::play::prepare;
 use super::plots::{chart, Series};
 use super::{table, Metrics, RunLog};
-use crate::problem::resolver::{LevelEntry, ModeSpec, ResolverKind, ResolverSpec, TaskEntry};
+use crate::problem::resolver::{LevelEntry, QpSpec, ResolverKind, ResolverSpec, TaskEntry};
 use crate::problem::{Problem, Variant};
+use crate::resolve::qp::Mode;
+use crate::resolve::DEFAULT_GAIN;
 
 /// The default comparison on `problem`'s scenario, at its `[resolver]` gain:
 /// the paper's two methods, the QP tracking only, the QP with each secondary
@@ -33,21 +35,22 @@ use crate::problem::{Problem, Variant};
 pub fn default_variants(problem: &Problem) -> Vec<Variant> {
     let frames = problem.scenario.iter().flat_map(|s| &s.trajectories).map(|&(f, _)| &problem.model.frame(f).name);
     let tracking: Vec<TaskEntry> = frames.map(|f| TaskEntry::Name(f.clone())).collect();
-    let gain = problem.resolver.as_ref().and_then(|r| r.gain);
+    let gain = problem.resolver.as_ref().map_or(DEFAULT_GAIN, ResolverSpec::gain);
     // The QP's levels: tracking, then one goal per level.
     let qp = |goals: &[&str], weights: Option<[f64; 4]>| {
-        let mut s = ResolverSpec::of_kind(ResolverKind::Qp);
-        s.gain = gain;
         let levels =
             std::iter::once(tracking.clone()).chain(goals.iter().map(|g| vec![TaskEntry::Name(g.to_string())]));
-        s.level = levels
+        let levels = levels
             .enumerate()
             .map(|(k, tasks)| Spanned::new(0..0, LevelEntry { weight: weights.map(|w| w[k]), tasks }))
             .collect();
-        s.mode = weights.map(|_| ModeSpec::Weighted);
-        s
+        let mut s = QpSpec { gain, levels, ..QpSpec::default() };
+        if weights.is_some() {
+            s.settings.mode = Mode::Weighted;
+        }
+        ResolverSpec::Qp(s)
     };
-    let paper = |kind: ResolverKind| ResolverSpec { gain, ..ResolverSpec::of_kind(kind) };
+    let paper = |kind: ResolverKind| ResolverSpec::of_kind(kind).with_gain(gain);
     let variant = |name: &str, resolver: ResolverSpec| Variant { name: name.to_string(), resolver };
     vec![
         variant("unified (Eq. 7)", paper(ResolverKind::Unified)),

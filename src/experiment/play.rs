@@ -69,7 +69,7 @@ pub fn prepare<'a>(problem: &'a Problem, spec: Option<&ResolverSpec>) -> Result<
         phase_spec(&spec, m, &frames).build(m, &frames, &problem.world)
     }
     .map_err(|source| PrepareError::Resolver { file: file(), source })?;
-    if !scenario.faults.is_empty() && spec.kind != ResolverKind::Qp {
+    if !scenario.faults.is_empty() && spec.kind() != ResolverKind::Qp {
         return Err(PrepareError::FaultsNeedQp { file: file() });
     }
     Ok(Prepared { scenario, spec, resolver, q0: q_start })
@@ -103,7 +103,7 @@ impl Prepared<'_> {
 
     /// The settings a run records in its `summary.json`.
     pub fn settings(&self, problem: &Problem) -> Value {
-        json!({"problem": problem.path.display().to_string(), "resolver": self.spec.kind.as_str(),
+        json!({"problem": problem.path.display().to_string(), "resolver": self.spec.kind().as_str(),
                "dt": self.scenario.dt, "duration": self.scenario.duration(), "q0": self.q0})
     }
 }
@@ -124,9 +124,11 @@ fn phase_spec(spec: &ResolverSpec, model: &Model, frames: &[FrameId]) -> Resolve
         }
         TaskEntry::Objective(_) => true,
     };
-    for level in &mut out.level {
-        level.get_mut().tasks.retain(keep);
+    if let ResolverSpec::Qp(qp) = &mut out {
+        for level in &mut qp.levels {
+            level.get_mut().tasks.retain(keep);
+        }
+        qp.levels.retain(|l| !l.get_ref().tasks.is_empty());
     }
-    out.level.retain(|l| !l.get_ref().tasks.is_empty());
     out
 }

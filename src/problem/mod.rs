@@ -39,7 +39,7 @@ use crate::resolve::PoseTarget;
 use crate::scenario::Scenario;
 use collision::collision_model;
 use input::read_text;
-use resolver::ResolverSpec;
+use resolver::{ResolverSpec, ResolverTable};
 use scenario::ScenarioSpec;
 use urdf::{load_urdf_with, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
 
@@ -171,7 +171,7 @@ struct ProblemSpec {
     include: Option<Spanned<String>>,
     robot: Option<Spanned<RobotSpec>>,
     start: Option<StartSpec>,
-    resolver: Option<Spanned<ResolverSpec>>,
+    resolver: Option<Spanned<ResolverTable>>,
     #[serde(default)]
     obstacle: Vec<Spanned<ObstacleSpec>>,
     clearance: Option<Spanned<ClearanceSpec>>,
@@ -188,7 +188,7 @@ struct ProblemSpec {
 #[serde(deny_unknown_fields)]
 struct VariantSpec {
     name: String,
-    resolver: ResolverSpec,
+    resolver: ResolverTable,
 }
 
 /// A fixed obstacle: one of `sphere`, `capsule` or `box`.
@@ -549,8 +549,8 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
     let resolver = match spec.resolver {
         Some(r) => {
             let (span, r) = (r.span(), r.into_inner());
-            r.check(&model).map_err(|e| at.error(&e.span.unwrap_or(span), e.field, e.message))?;
-            Some(r)
+            let r = ResolverSpec::try_from(r).and_then(|r| r.check(&model).map(|()| r));
+            Some(r.map_err(|e| at.error(&e.span.unwrap_or(span), e.field, e.message))?)
         }
         None => base.as_ref().and_then(|b| b.resolver.clone()),
     };
@@ -654,8 +654,9 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
         if compare.iter().any(|c: &Variant| c.name == v.name) {
             return Err(at.error(&span, field("name"), format!("a second variant named `{}`", v.name)));
         }
-        v.resolver.check(&model).map_err(|e| at.error(&e.span.unwrap_or(span), field(&e.field), e.message))?;
-        compare.push(Variant { name: v.name, resolver: v.resolver });
+        let resolver = ResolverSpec::try_from(v.resolver).and_then(|r| r.check(&model).map(|()| r));
+        let resolver = resolver.map_err(|e| at.error(&e.span.unwrap_or(span), field(&e.field), e.message))?;
+        compare.push(Variant { name: v.name, resolver });
     }
     if compare.is_empty() {
         compare = base.as_ref().map(|b| b.compare.clone()).unwrap_or_default();

@@ -28,6 +28,12 @@
 //! which takes every direction the levels above leave. `{ objective =
 //! "posture", q = [..] }` moves towards q; without `q`, towards the first
 //! step's configuration.
+//!
+//! The table is read as written ([`ResolverTable`]), then becomes the chosen
+//! resolver's own settings over its defaults ([`ResolverSpec`]: the
+//! [`UnifiedSettings`], [`WristSettings`] or the QP's [`QpSpec`]); a key the
+//! chosen resolver does not read is refused there, as is a value out of
+//! range.
 
 use serde::Deserialize;
 use thiserror::Error;
@@ -107,16 +113,16 @@ pub enum ModeSpec {
 }
 
 /// A problem file's `[resolver]` table (or a `[[compare]]` variant's
-/// `resolver`), as written: every setting absent from the file is `None` and
-/// takes its default when [`build`](ResolverSpec::build) makes the resolver.
-/// [`check`](ResolverSpec::check) validates it against a model.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+/// `resolver`) as written: every key of every kind, those absent from the
+/// file `None`. [`ResolverSpec::try_from`] turns it into the settings of the
+/// resolver its `kind` names.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ResolverSpec {
+pub struct ResolverTable {
     /// Which resolver. Default [`ResolverKind::Unified`].
     #[serde(default)]
     pub kind: ResolverKind,
-    /// Pose feedback gain K (1/s). Default 10.
+    /// Pose feedback gain K (1/s).
     pub gain: Option<f64>,
     /// Unified and wrist: the null-space term.
     pub null_space: Option<NullSpaceSpec>,
@@ -125,41 +131,80 @@ pub struct ResolverSpec {
     pub rcond: Option<f64>,
     /// Unified and wrist: the pseudo-inverse's damping.
     pub damping: Option<f64>,
-    /// QP: strict hierarchy or one weighted QP. Default strict.
-    pub mode: Option<ModeSpec>,
-    /// QP: width of the zone before a position limit in which a joint without
-    /// an acceleration limit is slowed down, rad or m
-    /// ([`QpSettings::limit_zone`]).
-    pub limit_zone: Option<f64>,
-    /// QP with clarabel: how far clarabel may move a higher level's rows from
-    /// their optimum ([`QpSettings::level_tolerance`]).
-    pub level_tolerance: Option<f64>,
-    /// QP with clarabel: the ε of the ½ ε |θ̇|² term that keeps each level
-    /// strictly convex ([`QpSettings::regularization`]).
-    pub regularization: Option<f64>,
-    /// QP with clarabel: its iteration limit per level
-    /// ([`QpSettings::max_iterations`]).
-    pub max_iterations: Option<u32>,
-    /// QP with clarabel: its gap and feasibility tolerances
-    /// ([`QpSettings::tolerance`]).
-    pub tolerance: Option<f64>,
-    /// QP: when a level-1 task counts as met (see [`QpSettings`]).
+    /// When a step's tasks count as met: the unified and wrist resolvers'
+    /// `tolerance`, the QP's level-1 `task_tolerance`.
     pub task_tolerance: Option<f64>,
-    /// QP with clarabel: iterative refinement of its KKT solves
-    /// ([`QpSettings::iterative_refinement`]).
+    /// QP: strict hierarchy or one weighted QP.
+    pub mode: Option<ModeSpec>,
+    /// QP: [`QpSettings::limit_zone`].
+    pub limit_zone: Option<f64>,
+    /// QP with clarabel: [`QpSettings::level_tolerance`].
+    pub level_tolerance: Option<f64>,
+    /// QP with clarabel: [`QpSettings::regularization`].
+    pub regularization: Option<f64>,
+    /// QP with clarabel: [`QpSettings::max_iterations`].
+    pub max_iterations: Option<u32>,
+    /// QP with clarabel: [`QpSettings::tolerance`].
+    pub tolerance: Option<f64>,
+    /// QP with clarabel: [`QpSettings::iterative_refinement`].
     pub iterative_refinement: Option<bool>,
-    /// QP: the active-set method (default) or clarabel for every level.
+    /// QP: [`QpSettings::solver`].
     pub solver: Option<QpSolver>,
-    /// QP: start the active-set method from the last step's face (default on).
+    /// QP: [`QpSettings::warm_start`].
     pub warm_start: Option<bool>,
     /// QP: joints held still, as after an actuator fault.
     #[serde(default)]
     pub locked: Vec<String>,
     /// QP: the `[[resolver.level]]` tables, level 1 first, each with where it
-    /// is written in the file (for errors). Empty: the QP tracks the target
-    /// frames at level 1 and nothing else.
+    /// is written in the file (for errors).
     #[serde(default)]
     pub level: Vec<toml::Spanned<LevelEntry>>,
+}
+
+impl ResolverTable {
+    /// The table of a resolver of this kind that sets nothing else.
+    pub fn of_kind(kind: ResolverKind) -> Self {
+        Self { kind, ..Self::default() }
+    }
+}
+
+/// The resolver a problem file asks for, with its settings: a `[resolver]`
+/// table's values over the resolver's own defaults. Built from the table
+/// ([`ResolverSpec::try_from`]), which refuses values out of range and keys
+/// the chosen resolver does not read; [`check`](ResolverSpec::check)
+/// validates its names against a model.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "ResolverTable")]
+pub enum ResolverSpec {
+    /// `kind = "unified"`: the paper's unified pseudo-inverse (Eq. 7).
+    Unified(UnifiedSettings),
+    /// `kind = "wrist"`: the paper's wrist-partitioned method (Eqs. 8–15).
+    Wrist(WristSettings),
+    /// `kind = "qp"`: the hierarchical QP.
+    Qp(QpSpec),
+}
+
+/// The QP resolver's part of a problem file: its settings, its levels of
+/// tasks and the joints it holds still.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QpSpec {
+    /// The resolver's settings.
+    pub settings: QpSettings,
+    /// Pose feedback gain K (1/s) of the frame tasks that give none of their
+    /// own. Default [`DEFAULT_GAIN`].
+    pub gain: f64,
+    /// Joints held still, as after an actuator fault.
+    pub locked: Vec<String>,
+    /// The `[[resolver.level]]` tables, level 1 first, each with where it is
+    /// written in the file (for errors). Empty: the QP tracks the target
+    /// frames at level 1 and nothing else.
+    pub levels: Vec<toml::Spanned<LevelEntry>>,
+}
+
+impl Default for QpSpec {
+    fn default() -> Self {
+        Self { settings: QpSettings::default(), gain: DEFAULT_GAIN, locked: Vec::new(), levels: Vec::new() }
+    }
 }
 
 /// The `null_space` of the unified and wrist resolvers, `{ kind = "..", gain
@@ -267,75 +312,72 @@ pub enum Form {
 const OBJECTIVES: &str =
     "torque, kinetic_energy, manipulability, clearance, joint_centering, posture, min_velocity, min_acceleration";
 
-impl ResolverSpec {
-    /// The spec of a resolver of this kind with every default.
-    pub fn of_kind(kind: ResolverKind) -> Self {
-        Self {
-            kind,
-            gain: None,
-            null_space: None,
-            rcond: None,
-            damping: None,
-            mode: None,
-            limit_zone: None,
-            level_tolerance: None,
-            regularization: None,
-            max_iterations: None,
-            tolerance: None,
-            task_tolerance: None,
-            iterative_refinement: None,
-            solver: None,
-            warm_start: None,
-            locked: Vec::new(),
-            level: Vec::new(),
-        }
-    }
+impl TryFrom<ResolverTable> for ResolverSpec {
+    type Error = FieldError;
 
-    /// Builds the resolver for targets on `frames`; the QP keeps clearance
-    /// between the bodies of `world`. A QP spec without levels tracks `frames`
-    /// at level 1 and nothing else. The error names the offending entry.
-    pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<Box<dyn Resolver>, BuildError> {
-        match self.kind {
-            ResolverKind::Unified => Ok(Box::new(Unified::new(model, frames, self.unified_settings()))),
-            ResolverKind::Wrist => {
-                Ok(Box::new(WristPartitioned::new(model, frames, self.wrist_settings()).map_err(ResolverError::from)?))
-            }
-            ResolverKind::Qp => Ok(Box::new(self.build_qp(model, frames, world)?)),
-        }
-    }
-
-    /// The unified resolver's settings of this spec (its defaults where a
-    /// key is not given).
-    pub fn unified_settings(&self) -> UnifiedSettings {
-        let (pinv, gain, null_space) = self.pinv_parts();
-        UnifiedSettings { pinv, gain, null_space, ..UnifiedSettings::default() }
-    }
-
-    /// The wrist-partitioned resolver's settings of this spec.
-    pub fn wrist_settings(&self) -> WristSettings {
-        let (pinv, gain, null_space) = self.pinv_parts();
-        WristSettings { pinv, gain, null_space, ..WristSettings::default() }
-    }
-
-    /// What the two pseudo-inverse resolvers read: the pseudo-inverse, the
-    /// pose feedback gain and the null-space term.
-    fn pinv_parts(&self) -> (PinvSettings, f64, NullSpace) {
-        let pinv = PinvSettings {
-            rcond: self.rcond.unwrap_or(PinvSettings::default().rcond),
-            damping: self.damping.unwrap_or(0.0),
-        };
-        let null_space = match self.null_space {
+    /// The settings `table` gives, over the defaults of the resolver its
+    /// `kind` names. Refuses a value out of range, and a key that resolver
+    /// does not read (it would be ignored in silence), naming the field.
+    fn try_from(t: ResolverTable) -> Result<Self, FieldError> {
+        t.check_values()?;
+        t.check_keys()?;
+        let null_space = match t.null_space {
             None | Some(NullSpaceSpec::Zero) => NullSpace::Zero,
             Some(NullSpaceSpec::JointCentering { gain }) => NullSpace::JointCentering { gain },
             Some(NullSpaceSpec::Manipulability { gain }) => NullSpace::Manipulability { gain },
         };
-        (pinv, self.gain.unwrap_or(DEFAULT_GAIN), null_space)
+        let pinv = |d: PinvSettings| PinvSettings {
+            rcond: t.rcond.unwrap_or(d.rcond),
+            damping: t.damping.unwrap_or(d.damping),
+        };
+        Ok(match t.kind {
+            ResolverKind::Unified => {
+                let d = UnifiedSettings::default();
+                ResolverSpec::Unified(UnifiedSettings {
+                    pinv: pinv(d.pinv),
+                    gain: t.gain.unwrap_or(d.gain),
+                    null_space,
+                    tolerance: t.task_tolerance.unwrap_or(d.tolerance),
+                })
+            }
+            ResolverKind::Wrist => {
+                let d = WristSettings::default();
+                ResolverSpec::Wrist(WristSettings {
+                    pinv: pinv(d.pinv),
+                    gain: t.gain.unwrap_or(d.gain),
+                    null_space,
+                    tolerance: t.task_tolerance.unwrap_or(d.tolerance),
+                })
+            }
+            ResolverKind::Qp => {
+                let d = QpSpec::default();
+                let s = d.settings;
+                let settings = QpSettings {
+                    mode: match t.mode {
+                        Some(ModeSpec::Weighted) => Mode::Weighted,
+                        Some(ModeSpec::Strict) => Mode::Strict,
+                        None => s.mode,
+                    },
+                    limit_zone: t.limit_zone.unwrap_or(s.limit_zone),
+                    level_tolerance: t.level_tolerance.unwrap_or(s.level_tolerance),
+                    regularization: t.regularization.unwrap_or(s.regularization),
+                    max_iterations: t.max_iterations.unwrap_or(s.max_iterations),
+                    tolerance: t.tolerance.unwrap_or(s.tolerance),
+                    task_tolerance: t.task_tolerance.unwrap_or(s.task_tolerance),
+                    rcond: t.rcond.unwrap_or(s.rcond),
+                    iterative_refinement: t.iterative_refinement.unwrap_or(s.iterative_refinement),
+                    solver: t.solver.unwrap_or(s.solver),
+                    warm_start: t.warm_start.unwrap_or(s.warm_start),
+                };
+                ResolverSpec::Qp(QpSpec { settings, gain: t.gain.unwrap_or(d.gain), locked: t.locked, levels: t.level })
+            }
+        })
     }
+}
 
-    /// Checks every name and number against `model`; the error gives the
-    /// field (`resolver.level[1].tasks[0]`), what is wrong and, for a level,
-    /// where the level is written.
-    pub fn check(&self, model: &Model) -> Result<(), FieldError> {
+impl ResolverTable {
+    /// Every number in range, every level with a task.
+    fn check_values(&self) -> Result<(), FieldError> {
         let positive = |field: &str, v: Option<f64>| match v {
             Some(x) if !(x.is_finite() && x > 0.0) => {
                 Err(FieldError::new(format!("resolver.{field}"), format!("must be finite and positive, got {x}"), None))
@@ -358,13 +400,46 @@ impl ResolverSpec {
             _ => Ok(()),
         };
         non_negative("damping", self.damping)?;
-        match self.null_space {
-            Some(NullSpaceSpec::JointCentering { gain } | NullSpaceSpec::Manipulability { gain }) => {
-                non_negative("null_space.gain", Some(gain))?
-            }
-            None | Some(NullSpaceSpec::Zero) => {}
+        if let Some(NullSpaceSpec::JointCentering { gain } | NullSpaceSpec::Manipulability { gain }) = self.null_space {
+            non_negative("null_space.gain", Some(gain))?;
         }
-        // A key the chosen resolver does not read would be ignored in silence.
+        if self.max_iterations == Some(0) {
+            return Err(FieldError::new("resolver.max_iterations", "must be at least 1", None));
+        }
+        for (k, level) in self.level.iter().enumerate() {
+            let span = Some(level.span());
+            let level = level.get_ref();
+            positive(&format!("level[{k}].weight"), level.weight)
+                .map_err(|e| FieldError { span: span.clone(), ..e })?;
+            if level.tasks.is_empty() {
+                return Err(FieldError::new(
+                    format!("resolver.level[{k}].tasks"),
+                    "a level needs at least one task",
+                    span,
+                ));
+            }
+            for (i, t) in level.tasks.iter().enumerate() {
+                let gain = match t {
+                    TaskEntry::Frame(FrameEntry { gain, .. })
+                    | TaskEntry::Objective(ObjectiveEntry { gain, .. })
+                    | TaskEntry::Relative(RelativeEntry { gain, .. }) => *gain,
+                    TaskEntry::Name(_) => None,
+                };
+                if let Some(g) = gain.filter(|g| !(g.is_finite() && *g > 0.0)) {
+                    return Err(FieldError::new(
+                        format!("resolver.level[{k}].tasks[{i}].gain"),
+                        format!("must be finite and positive, got {g}"),
+                        span,
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// No key the chosen resolver does not read: it would be ignored in
+    /// silence.
+    fn check_keys(&self) -> Result<(), FieldError> {
         let qp = self.kind == ResolverKind::Qp;
         if qp && self.null_space.is_some() {
             return Err(FieldError::new(
@@ -380,6 +455,13 @@ impl ResolverSpec {
                 Some(self.level[0].span()),
             ));
         }
+        if !qp && !self.locked.is_empty() {
+            return Err(FieldError::new(
+                "resolver.locked[0]",
+                "only the QP resolver (kind = \"qp\") can lock joints",
+                None,
+            ));
+        }
         let qp_only = [
             ("mode", self.mode.is_some()),
             ("limit_zone", self.limit_zone.is_some()),
@@ -387,7 +469,6 @@ impl ResolverSpec {
             ("regularization", self.regularization.is_some()),
             ("max_iterations", self.max_iterations.is_some()),
             ("tolerance", self.tolerance.is_some()),
-            ("task_tolerance", self.task_tolerance.is_some()),
             ("iterative_refinement", self.iterative_refinement.is_some()),
             ("solver", self.solver.is_some()),
             ("warm_start", self.warm_start.is_some()),
@@ -398,85 +479,116 @@ impl ResolverSpec {
         } else {
             (&qp_only[..], "the QP resolver (kind = \"qp\")")
         };
-        if let Some((key, _)) = unread.iter().find(|(_, given)| *given) {
-            return Err(FieldError::new(
+        match unread.iter().find(|(_, given)| *given) {
+            Some((key, _)) => Err(FieldError::new(
                 format!("resolver.{key}"),
                 format!("is read only by {readers}, not by kind = \"{}\"", self.kind.as_str()),
                 None,
-            ));
+            )),
+            None => Ok(()),
         }
-        if self.max_iterations == Some(0) {
-            return Err(FieldError::new("resolver.max_iterations", "must be at least 1", None));
+    }
+}
+
+impl ResolverSpec {
+    /// The spec of a resolver of this kind with every default.
+    pub fn of_kind(kind: ResolverKind) -> Self {
+        match kind {
+            ResolverKind::Unified => ResolverSpec::Unified(UnifiedSettings::default()),
+            ResolverKind::Wrist => ResolverSpec::Wrist(WristSettings::default()),
+            ResolverKind::Qp => ResolverSpec::Qp(QpSpec::default()),
         }
-        for (k, name) in self.locked.iter().enumerate() {
-            let field = format!("resolver.locked[{k}]");
-            if self.kind != ResolverKind::Qp {
-                return Err(FieldError::new(field, "only the QP resolver (kind = \"qp\") can lock joints", None));
+    }
+
+    /// Which resolver this spec builds.
+    pub fn kind(&self) -> ResolverKind {
+        match self {
+            ResolverSpec::Unified(_) => ResolverKind::Unified,
+            ResolverSpec::Wrist(_) => ResolverKind::Wrist,
+            ResolverSpec::Qp(_) => ResolverKind::Qp,
+        }
+    }
+
+    /// The pose feedback gain K (1/s): of the paper's resolvers, or of the
+    /// QP's frame tasks that give none of their own.
+    pub fn gain(&self) -> f64 {
+        match self {
+            ResolverSpec::Unified(s) => s.gain,
+            ResolverSpec::Wrist(s) => s.gain,
+            ResolverSpec::Qp(s) => s.gain,
+        }
+    }
+
+    /// The same spec with pose feedback gain `gain`.
+    pub fn with_gain(mut self, gain: f64) -> Self {
+        match &mut self {
+            ResolverSpec::Unified(s) => s.gain = gain,
+            ResolverSpec::Wrist(s) => s.gain = gain,
+            ResolverSpec::Qp(s) => s.gain = gain,
+        }
+        self
+    }
+
+    /// The QP's part, if this is the QP resolver.
+    pub fn as_qp(&self) -> Option<&QpSpec> {
+        match self {
+            ResolverSpec::Qp(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// Builds the resolver for targets on `frames`; the QP keeps clearance
+    /// between the bodies of `world`. A QP spec without levels tracks `frames`
+    /// at level 1 and nothing else. The error names the offending entry.
+    pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<Box<dyn Resolver>, BuildError> {
+        match self {
+            ResolverSpec::Unified(s) => Ok(Box::new(Unified::new(model, frames, *s))),
+            ResolverSpec::Wrist(s) => {
+                Ok(Box::new(WristPartitioned::new(model, frames, *s).map_err(ResolverError::from)?))
             }
+            ResolverSpec::Qp(s) => Ok(Box::new(s.build(model, frames, world)?)),
+        }
+    }
+
+    /// Checks every name against `model`: the QP's tasks and locked joints
+    /// (the paper's resolvers name none). The error gives the field
+    /// (`resolver.level[1].tasks[0]`), what is wrong and, for a level, where
+    /// the level is written.
+    pub fn check(&self, model: &Model) -> Result<(), FieldError> {
+        match self {
+            ResolverSpec::Qp(s) => s.check(model),
+            ResolverSpec::Unified(_) | ResolverSpec::Wrist(_) => Ok(()),
+        }
+    }
+}
+
+impl QpSpec {
+    /// Checks the locked joints' and the levels' names against `model`.
+    pub fn check(&self, model: &Model) -> Result<(), FieldError> {
+        for (k, name) in self.locked.iter().enumerate() {
             if model.joint_id(name).is_none() {
                 let known: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
                 return Err(FieldError::new(
-                    field,
+                    format!("resolver.locked[{k}]"),
                     format!("no joint `{name}`; joints are {}", known.join(", ")),
                     None,
                 ));
             }
         }
-        let tracked: Vec<FrameId> = Vec::new();
-        for (k, level) in self.level.iter().enumerate() {
-            let span = Some(level.span());
-            let level = level.get_ref();
-            positive(&format!("level[{k}].weight"), level.weight)
-                .map_err(|e| FieldError { span: span.clone(), ..e })?;
-            if level.tasks.is_empty() {
-                return Err(FieldError::new(
-                    format!("resolver.level[{k}].tasks"),
-                    "a level needs at least one task",
-                    span,
-                ));
-            }
-            for (i, t) in level.tasks.iter().enumerate() {
-                let field = format!("resolver.level[{k}].tasks[{i}]");
-                let gain = match t {
-                    TaskEntry::Frame(FrameEntry { gain, .. })
-                    | TaskEntry::Objective(ObjectiveEntry { gain, .. })
-                    | TaskEntry::Relative(RelativeEntry { gain, .. }) => *gain,
-                    TaskEntry::Name(_) => None,
-                };
-                if let Some(g) = gain.filter(|g| !(g.is_finite() && *g > 0.0)) {
-                    return Err(FieldError::new(
-                        format!("{field}.gain"),
-                        format!("must be finite and positive, got {g}"),
-                        span,
-                    ));
-                }
-                task(model, t, 1.0, &tracked).map_err(|e| FieldError::new(field, e, span.clone()))?;
+        for (k, level) in self.levels.iter().enumerate() {
+            for (i, t) in level.get_ref().tasks.iter().enumerate() {
+                task(model, t, 1.0, &[])
+                    .map_err(|e| FieldError::new(format!("resolver.level[{k}].tasks[{i}]"), e, Some(level.span())))?;
             }
         }
         Ok(())
     }
 
-    /// The QP resolver of this spec.
-    pub fn build_qp(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<QpResolver, BuildError> {
-        let d = QpSettings::default();
-        let settings = QpSettings {
-            mode: match self.mode {
-                Some(ModeSpec::Weighted) => Mode::Weighted,
-                _ => Mode::Strict,
-            },
-            limit_zone: self.limit_zone.unwrap_or(d.limit_zone),
-            level_tolerance: self.level_tolerance.unwrap_or(d.level_tolerance),
-            regularization: self.regularization.unwrap_or(d.regularization),
-            max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
-            tolerance: self.tolerance.unwrap_or(d.tolerance),
-            task_tolerance: self.task_tolerance.unwrap_or(d.task_tolerance),
-            rcond: self.rcond.unwrap_or(d.rcond),
-            iterative_refinement: self.iterative_refinement.unwrap_or(d.iterative_refinement),
-            solver: self.solver.unwrap_or(d.solver),
-            warm_start: self.warm_start.unwrap_or(d.warm_start),
-        };
-        let gain = self.gain.unwrap_or(DEFAULT_GAIN);
-        let levels = if self.level.is_empty() {
+    /// The QP resolver of this spec, for targets on `frames`, keeping
+    /// clearance between the bodies of `world`.
+    pub fn build(&self, model: &Model, frames: &[FrameId], world: &World) -> Result<QpResolver, BuildError> {
+        let gain = self.gain;
+        let levels = if self.levels.is_empty() {
             let tasks = frames
                 .iter()
                 .map(|&f| Box::new(FrameTask::new(model, f, FrameAxes::Full, gain)) as Box<dyn Task>)
@@ -485,7 +597,7 @@ impl ResolverSpec {
         } else {
             // Manipulability serves the frames that have tasks.
             let tracked: Vec<FrameId> = self
-                .level
+                .levels
                 .iter()
                 .flat_map(|l| &l.get_ref().tasks)
                 .filter_map(|t| match t {
@@ -496,7 +608,7 @@ impl ResolverSpec {
                 })
                 .collect();
             let mut levels = Vec::new();
-            for (k, entry) in self.level.iter().enumerate() {
+            for (k, entry) in self.levels.iter().enumerate() {
                 let span = Some(entry.span());
                 let entry = entry.get_ref();
                 let mut tasks = Vec::with_capacity(entry.tasks.len());
@@ -508,7 +620,8 @@ impl ResolverSpec {
             }
             levels
         };
-        let mut qp = QpResolver::with_world(model, levels, settings, world.clone()).map_err(ResolverError::from)?;
+        let mut qp =
+            QpResolver::with_world(model, levels, self.settings, world.clone()).map_err(ResolverError::from)?;
         for (k, name) in self.locked.iter().enumerate() {
             let no_joint = || FieldError::new(format!("resolver.locked[{k}]"), format!("no joint `{name}`"), None);
             qp.lock(model.joint_id(name).ok_or_else(no_joint)?);

@@ -55,10 +55,10 @@ pub fn step(
         return Err(Bad("give at least one --twist or --target".into()));
     }
     let mut spec = p.resolver.clone().unwrap_or_else(|| ResolverSpec::of_kind(ResolverKind::Unified));
-    if let Some(kind) = kind.filter(|&k| k != spec.kind) {
+    if let Some(kind) = kind.filter(|&k| k != spec.kind()) {
         spec = ResolverSpec::of_kind(kind);
     }
-    if spec.kind == ResolverKind::Wrist {
+    if spec.kind() == ResolverKind::Wrist {
         if let Some(t) = targets.iter().find(|t| t.pose.is_none()) {
             let name = &m.frame(t.frame).name;
             return Err(Bad(format!("the wrist resolver needs --target {name}=POSE as well as its twist")));
