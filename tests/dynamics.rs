@@ -5,6 +5,8 @@
 
 #![cfg(feature = "problem")]
 
+mod reproducible;
+
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 
@@ -13,7 +15,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Matrix6xX, SymmetricEigen, Ve
 use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::sample::Index;
-use proptest::test_runner::RngSeed;
+use reproducible::reproducible;
 use trident::dynamics::{
     bias_into, gravity_into, inverse_dynamics_into, mass_matrix_and_bias_into, mass_matrix_into, moved_spatial_inertia,
     spatial_inertia, DynData,
@@ -38,17 +40,6 @@ const EARTH: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
 static SEED: LazyLock<Model> = LazyLock::new(|| trident::load_problem(SEED_PROBLEM).expect("seed problem loads").model);
 /// The seed robot on the ground: gravity makes g(q) non-trivial.
 static SEED_ON_EARTH: LazyLock<Model> = LazyLock::new(|| with_gravity(&SEED, EARTH));
-
-/// 100 cases from a fixed seed, so a run is reproducible; no regression files
-/// are written into the source tree.
-fn config() -> ProptestConfig {
-    ProptestConfig {
-        cases: 100,
-        rng_seed: RngSeed::Fixed(0x00d1_a3c5),
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
 
 // ---------------------------------------------------------------- building models
 
@@ -557,7 +548,7 @@ fn seed_mass_matrix_is_block_sparse_between_branches() {
 }
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(reproducible(100, 0x00d1_a3c5))]
 
     #[test]
     fn seed_mass_matrix_is_symmetric_positive_definite(u in vec(0.0..1.0f64, 16)) {
@@ -604,7 +595,7 @@ proptest! {
 // ---------------------------------------------------------------- random trees
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(reproducible(100, 0x00d1_a3c5))]
 
     #[test]
     fn random_tree_mass_matrix_is_symmetric_positive_definite(tree in random_tree()) {

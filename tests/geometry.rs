@@ -4,13 +4,15 @@
 
 mod counting;
 
+mod reproducible;
+
 use std::f64::consts::{FRAC_1_SQRT_2, PI, SQRT_2};
 
 use approx::assert_relative_eq;
 use counting::allocations;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
+use reproducible::reproducible;
 use trident::geometry::{proximity, Proximity, Shape};
 use trident::math::so3;
 use trident::{Se3, Twist};
@@ -534,16 +536,6 @@ fn proximity_does_not_allocate() {
 
 // ---------------------------------------------------------------- properties
 
-fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        max_global_rejects: 10 * cases,
-        rng_seed: RngSeed::Fixed(2005),
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
-
 fn point(range: f64) -> impl Strategy<Value = Vector3<f64>> {
     (-range..range, -range..range, -range..range).prop_map(|(x, y, z)| v(x, y, z))
 }
@@ -581,7 +573,7 @@ fn point_velocity(xi: &Twist, p: &Vector3<f64>) -> Vector3<f64> {
 }
 
 proptest! {
-    #![proptest_config(config(512))]
+    #![proptest_config(reproducible(512, 2005))]
 
     #[test]
     fn witnesses_lie_on_the_shapes(a in any_shape(), b in any_shape()) {
@@ -721,7 +713,7 @@ fn degenerate_shape() -> impl Strategy<Value = Shape> {
 }
 
 proptest! {
-    #![proptest_config(config(2000))]
+    #![proptest_config(reproducible(2000, 2005))]
 
     #[test]
     fn finite_input_never_panics(a in wild_shape(), b in wild_shape()) {
@@ -749,7 +741,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(96))]
+    #![proptest_config(reproducible(96, 2005))]
 
     #[test]
     fn no_sampled_pair_is_nearer(a in prop_oneof![any_capsule(), any_box()], b in prop_oneof![any_capsule(), any_box()]) {

@@ -3,6 +3,8 @@
 
 #![cfg(feature = "problem")]
 
+mod reproducible;
+
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 
@@ -11,7 +13,7 @@ use nalgebra::{Matrix3, Matrix3xX, Matrix6xX, Vector3};
 use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::sample::Index;
-use proptest::test_runner::RngSeed;
+use reproducible::reproducible;
 use trident::kinematics::{
     body_jacobian_into, manipulability, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into,
 };
@@ -30,17 +32,6 @@ const EPS: f64 = 1e-5;
 const FD_TOL: f64 = 1e-8;
 
 static SEED: LazyLock<Model> = LazyLock::new(|| trident::load_problem(SEED_PROBLEM).expect("seed problem loads").model);
-
-/// 100 cases from a fixed seed (the paper's year), so a run is reproducible; no regression files
-/// are written into the source tree.
-fn config() -> ProptestConfig {
-    ProptestConfig {
-        cases: 100,
-        rng_seed: RngSeed::Fixed(2005),
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
 
 // ---------------------------------------------------------------- building models
 
@@ -403,7 +394,7 @@ fn zero_configuration_gives_home_poses_on_seed_robot() {
 // ---------------------------------------------------------------- seed robot, random configurations
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(reproducible(100, 2005))]
 
     #[test]
     fn seed_spatial_jacobian_matches_group_differences(u in vec(0.0..1.0f64, 16)) {
@@ -558,7 +549,7 @@ fn seed_stacked_jacobian_has_zero_blocks_between_branches() {
 // ---------------------------------------------------------------- random trees
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(reproducible(100, 2005))]
 
     #[test]
     fn random_tree_zero_configuration_gives_home_poses(tree in random_tree()) {
