@@ -16,7 +16,9 @@ seconds=${1:-60}
 # (see tests/fuzz/Cargo.toml).
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --quiet
 corpus=${CARGO_TARGET_DIR:-target}/fuzz-corpus
-for target in problem_file urdf mjcf qp_step; do
+# One target a core: libFuzzer runs on one thread, so the targets run side by side.
+fuzz() {
+  local target=$1 seeds log runs
   case $target in
     problem_file | urdf) seeds=(problems tests/urdf) ;;
     mjcf) seeds=(tests/mjcf problems) ;;
@@ -29,8 +31,19 @@ for target in problem_file urdf mjcf qp_step; do
       -max_total_time="$seconds" -max_len=65536 -timeout=10 -print_final_stats=1 >"$log" 2>&1; then
     tail -40 "$log" >&2
     echo "fuzz $target: crashed; the input is in tests/fuzz/artifacts/$target/" >&2
-    exit 1
+    return 1
   fi
   runs=$(sed -n 's/^Done \([0-9]*\) runs in \([0-9]*\) second.*/\1 runs in \2 s/p' "$log")
   echo "fuzz $target: $runs, no crash"
+}
+# Built once before any runs, so that the runs do not wait on each other's build.
+cargo fuzz build ${FUZZ_FLAGS:-} --fuzz-dir tests/fuzz -s none --codegen-units 16 >/dev/null
+cores=$(nproc 2>/dev/null || echo 1)
+failed=$corpus/failed
+mkdir -p "$corpus" && rm -f "$failed"
+for target in problem_file urdf mjcf qp_step; do
+  while [ "$(jobs -rp | wc -l)" -ge "$cores" ]; do wait -n || :; done
+  { fuzz "$target" || echo "$target" >>"$failed"; } &
 done
+wait
+[ ! -e "$failed" ]
