@@ -12,7 +12,8 @@ use std::path::Path;
 
 use common::seed_robot_at_start;
 use trident::{
-    parse_problem, JointKind, Model, Problem, ProblemError, QpResolver, QpSettings, Resolver, State, Status, Twist,
+    load_problem, parse_problem, JointKind, Model, Problem, ProblemError, QpResolver, QpSettings, Resolver, State,
+    Status, Twist,
 };
 
 const TRINAL16: &str = include_str!("../problems/trinal16.toml");
@@ -689,8 +690,23 @@ fn obstacles_need_exactly_one_valid_shape() {
     assert_refused(&negative, line_of(&negative, "sphere ="), "obstacle[0].sphere", &["radius"]);
     let tilted = format!("{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\nbox = {{ center = [0, 0, 0], half_extents = [1, 1, 1], rotation = [[1, 0, 0], [0, 2, 0], [0, 0, 1]] }}\n");
     assert_refused(&tilted, line_of(&tilted, "box ="), "obstacle[0].box", &["orthonormal"]);
+    // A capsule obstacle is placed as written.
+    let capsule = format!(
+        "{ONE_JOINT}\n[[obstacle]]\nname = \"bar\"\ncapsule = {{ a = [0, 0, 1], b = [1, 0, 1], radius = 0.1 }}\n"
+    );
+    let p = parse(&capsule).unwrap();
+    let (a, b) = (nalgebra::Vector3::new(0.0, 0.0, 1.0), nalgebra::Vector3::new(1.0, 0.0, 1.0));
+    assert_eq!(p.world.bodies.last().unwrap().shape, trident::geometry::Shape::Capsule { a, b, radius: 0.1 });
     let clearance = format!("{ONE_JOINT}\n[clearance]\ninfluence = 0.01\nsafety = 0.05\n");
     assert_refused(&clearance, line_of(&clearance, "[clearance]"), "clearance", &["safety < influence"]);
+    // The bounds of each setting: safety may be 0, influence must exceed it, speed must be positive.
+    let clearance = |keys: &str| format!("{ONE_JOINT}\n[clearance]\n{keys}\n");
+    for keys in ["influence = 0.05\nsafety = 0.05", "speed = 0.0", "speed = -1.0", "safety = -1e-9", "speed = inf"] {
+        let src = clearance(keys);
+        assert_refused(&src, line_of(&src, "[clearance]"), "clearance", &["safety < influence and speed > 0"]);
+    }
+    let p = parse(&clearance("influence = 0.05\nsafety = 0.0\nspeed = 1e-300")).unwrap();
+    assert_eq!((p.world.settings.influence, p.world.settings.safety, p.world.settings.speed), (0.05, 0.0, 1e-300));
 }
 
 #[test]
@@ -705,11 +721,11 @@ fn scenario_errors_name_the_frame_entry_and_field() {
     let src = scenario("W2", "{ motion = \"hold\", duration = 1.0 }");
     assert_refused(&src, line_of(&src, "frame = \"W2\""), "scenario.frame[0].frame", &["start pose", "start.pose.W2"]);
     let src = scenario("E2", "{ motion = \"line\", duration = 1.0 }");
-    assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].by", &["needs `by`"]);
+    assert_refused(&src, line_of(&src, "segments = ["), "scenario.frame[0].segments[0].by", &["needs `by`"]);
     // A key another motion takes is refused, not ignored.
     let arc = "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 1], angle = 1, by = [0, 0, 1], duration = 1.0 }";
     let src = scenario("E2", arc);
-    let at = line_of(&src, "[[scenario.frame]]");
+    let at = line_of(&src, "segments = [");
     assert_refused(
         &src,
         at,
@@ -719,19 +735,14 @@ fn scenario_errors_name_the_frame_entry_and_field() {
     let src = scenario("E2", "{ motion = \"hold\", duration = 1.0, distance = 0.1 }");
     assert_refused(&src, at, "scenario.frame[0].segments[0].distance", &["does not take `distance`", "no other key"]);
     let src = scenario("E2", "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 0], angle = 1, duration = 1.0 }");
-    assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].axis", &["non-zero"]);
+    assert_refused(&src, line_of(&src, "segments = ["), "scenario.frame[0].segments[0].axis", &["non-zero"]);
     let src = format!("{TRINAL16}\n[scenario]\ndt = -0.01\n");
     assert_refused(&src, line_of(&src, "dt = -0.01"), "scenario.dt", &["positive"]);
     // A NaN or infinite value is blamed on its key, not on the duration.
     let src = scenario("E2", "{ motion = \"line\", by = [nan, 0, 0], duration = 1.0 }");
-    assert_refused(&src, line_of(&src, "[[scenario.frame]]"), "scenario.frame[0].segments[0].by", &["finite", "NaN"]);
+    assert_refused(&src, line_of(&src, "segments = ["), "scenario.frame[0].segments[0].by", &["finite", "NaN"]);
     let src = scenario("E2", "{ motion = \"arc\", point = [0, 0, 0], axis = [0, 0, 1], angle = inf, duration = 1.0 }");
-    assert_refused(
-        &src,
-        line_of(&src, "[[scenario.frame]]"),
-        "scenario.frame[0].segments[0].angle",
-        &["finite", "inf"],
-    );
+    assert_refused(&src, line_of(&src, "segments = ["), "scenario.frame[0].segments[0].angle", &["finite", "inf"]);
 }
 
 #[test]
@@ -756,6 +767,24 @@ fn an_included_robot_carries_its_start_and_this_file_adds_to_it() {
     std::fs::write(dir.join("loop.toml"), "include = \"loop.toml\"\n").unwrap();
     let err = parse_problem("include = \"loop.toml\"\n", &dir.join("p.toml")).unwrap_err().to_string();
     assert!(err.contains("nested includes"), "{err}");
+    // A chain of eight includes is read through; a ninth is refused.
+    let chain = |n: usize| {
+        for k in 1..n {
+            std::fs::write(dir.join(format!("chain{k}.toml")), format!("include = \"chain{}.toml\"\n", k + 1)).unwrap();
+        }
+        std::fs::write(dir.join(format!("chain{n}.toml")), TRINAL16).unwrap();
+        parse_problem("include = \"chain1.toml\"\n", &dir.join("top.toml"))
+    };
+    assert_eq!(chain(8).unwrap().model.nq(), 16);
+    let err = chain(9).unwrap_err().to_string();
+    assert!(err.contains("chain8.toml:1:") && err.contains("more than 8 nested includes"), "{err}");
+    // What an included URDF robot's import left out is said of the includer too.
+    let shapes = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/urdf/shapes.urdf");
+    std::fs::write(dir.join("urdf.toml"), format!("[robot]\nurdf = {shapes:?}\n")).unwrap();
+    let base = load_problem(dir.join("urdf.toml")).unwrap();
+    assert!(base.notes.iter().any(|n| n.contains("mesh")), "{:?}", base.notes);
+    let p = parse_problem("include = \"urdf.toml\"\n", &dir.join("top.toml")).unwrap();
+    assert_eq!(p.notes, base.notes);
 }
 
 #[test]
@@ -780,7 +809,7 @@ fn a_frame_tracked_after_a_switch_moves_along_segments_of_its_own() {
 /// a key that resolver does not read is refused there too.
 #[test]
 fn a_resolver_table_deserializes_into_its_resolvers_own_settings() {
-    use trident::problem::resolver::{QpSpec, ResolverSpec};
+    use trident::problem::resolver::{QpSpec, ResolverKind, ResolverSpec};
     use trident::{NullSpace, PinvSettings, QpSettings, UnifiedSettings};
     let qp: ResolverSpec = toml::from_str("kind = \"qp\"\nwarm_start = false\ngain = 4.0\nlocked = [\"j1\"]").unwrap();
     let settings = QpSettings { warm_start: false, ..QpSettings::default() };
@@ -794,6 +823,11 @@ fn a_resolver_table_deserializes_into_its_resolvers_own_settings() {
         ..UnifiedSettings::default()
     };
     assert_eq!(unified, ResolverSpec::Unified(expected));
+    assert_eq!((qp.gain(), unified.gain()), (4.0, trident::resolve::DEFAULT_GAIN));
+    let wrist = ResolverSpec::of_kind(ResolverKind::Wrist).with_gain(3.0);
+    assert_eq!((wrist.gain(), wrist.kind()), (3.0, ResolverKind::Wrist));
+    assert_eq!(unified.with_gain(2.5).gain(), 2.5);
+    assert_eq!(qp.clone().with_gain(0.5).as_qp().map(|s| s.gain), Some(0.5));
     let e = toml::from_str::<ResolverSpec>("kind = \"qp\"\ndamping = 0.1").unwrap_err().to_string();
     assert!(e.contains("resolver.damping: is read only by the unified and wrist resolvers"), "{e}");
     let e = toml::from_str::<ResolverSpec>("kind = \"wrist\"\nlocked = [\"j1\"]").unwrap_err().to_string();
@@ -960,4 +994,81 @@ fn problem_files_refuse_resolver_keys_that_would_be_ignored_or_are_not_numbers()
     assert_eq!(wrist, ResolverSpec::Wrist(expected));
     let qp = ok("kind = \"qp\"\ntask_tolerance = 1e-6").unwrap().resolver.unwrap();
     assert_eq!(qp.as_qp().unwrap().settings, QpSettings { task_tolerance: 1e-6, ..QpSettings::default() });
+}
+
+/// A level's weight and a task's gain must be finite and positive; the
+/// error names the field and the level's line.
+#[test]
+fn resolver_levels_refuse_weights_and_gains_that_are_not_positive() {
+    let level = |body: &str| {
+        format!("{ONE_JOINT}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"torque\"]\n\n[[resolver.level]]\n{body}\n")
+    };
+    let src = level("weight = 0.0\ntasks = [\"min_velocity\"]");
+    assert_refused(&src, line_of(&src, "weight = 0.0"), "resolver.level[1].weight", &["finite and positive, got 0"]);
+    for gain in ["0.0", "-1.0", "inf", "nan"] {
+        let src = level(&format!("tasks = [\"min_velocity\", {{ objective = \"joint_centering\", gain = {gain} }}]"));
+        let e =
+            assert_refused(&src, line_of(&src, "tasks = [\"min_velocity\""), "resolver.level[1].tasks[1].gain", &[]);
+        assert!(e.message.starts_with("must be finite and positive, got "), "{e:?}");
+    }
+    parse(&level("weight = 1e-300\ntasks = [{ objective = \"joint_centering\", gain = 1e-300 }]")).unwrap();
+}
+
+/// A table that gives only its kind is that resolver with every default.
+#[test]
+fn a_resolver_table_of_a_kind_alone_is_that_resolver_with_its_defaults() {
+    use trident::problem::resolver::{ResolverKind, ResolverSpec, ResolverTable};
+    for kind in [ResolverKind::Unified, ResolverKind::Wrist, ResolverKind::Qp] {
+        let spec = ResolverSpec::try_from(ResolverTable::of_kind(kind)).unwrap();
+        assert_eq!((spec.kind(), &spec), (kind, &ResolverSpec::of_kind(kind)));
+    }
+}
+
+/// Every objective the `[resolver]` table documents is known by its name.
+#[test]
+fn every_objective_is_known_by_its_name() {
+    let objectives = [
+        "torque",
+        "kinetic_energy",
+        "manipulability",
+        "clearance",
+        "joint_centering",
+        "posture",
+        "min_velocity",
+        "min_acceleration",
+    ];
+    for name in objectives {
+        let src = format!("{ONE_JOINT}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"{name}\"]\n");
+        parse(&src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+/// A relative task needs two frames: one relative to itself is refused.
+#[test]
+fn a_relative_task_needs_two_frames() {
+    let task = |task: &str| format!("{TRINAL16}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [{task}]\n");
+    parse(&task("{ relative = \"E3\", to = \"E2\" }")).unwrap();
+    let src = task("{ relative = \"E3\", to = \"E3\" }");
+    assert_refused(
+        &src,
+        line_of(&src, "tasks = [{ relative"),
+        "resolver.level[0].tasks[0]",
+        &["`E3` relative to itself"],
+    );
+}
+
+/// A scenario may record up to the limit's joint-steps, and not one more.
+#[test]
+fn a_scenario_may_record_exactly_the_limits_joint_steps() {
+    use trident::problem::{parse_problem_with, InputLimits};
+    // 1 s at 10 ms: 101 steps of 16 joints.
+    let src = format!(
+        "{TRINAL16}\n[scenario]\ndt = 0.01\n\n[[scenario.frame]]\nframe = \"E2\"\nsegments = [{{ motion = \"hold\", duration = 1.0 }}]\n"
+    );
+    let at = |joint_steps| {
+        parse_problem_with(&src, Path::new("x.toml"), &InputLimits { joint_steps, ..InputLimits::default() })
+    };
+    assert!(at(1616).is_ok());
+    let e = at(1615).unwrap_err().to_string();
+    assert!(e.contains("scenario.dt: 101 steps of 16 joints make 1.616e3 joint-steps"), "{e}");
 }

@@ -779,9 +779,9 @@ impl Locator<'_> {
     /// An error at `span`, or more precisely at the line where the field's
     /// own key is written, when it can be found: inside the span, or for a
     /// `[[table]]` (whose span is its header) in the lines up to the next header.
+    /// A key written inside an inline table (`tasks = [{ gain = 0 }]`) is
+    /// placed at the key of the path's nearest segment that starts a line.
     pub(crate) fn error(&self, span: &Range<usize>, field: String, message: String) -> ProblemError {
-        // The key as written: the last segment of the path, without an index.
-        let key = field.rsplit('.').next().unwrap_or_default().split('[').next().unwrap_or_default();
         let text = match self.src.get(span.clone()).unwrap_or_default() {
             header if header.starts_with('[') => {
                 let body = &self.src[span.end..];
@@ -790,14 +790,18 @@ impl Locator<'_> {
             }
             inline => inline,
         };
-        let mut offset = 0;
-        let at_key = text.split_inclusive('\n').find_map(|line| {
-            let here = offset;
-            offset += line.len();
-            let rest = line.trim_start().strip_prefix(key)?;
-            rest.trim_start().starts_with('=').then(|| here + line.len() - line.trim_start().len())
-        });
-        let start = if key.is_empty() { span.start } else { span.start + at_key.unwrap_or(0) };
+        let line_of_key = |key: &str| {
+            let mut offset = 0;
+            text.split_inclusive('\n').find_map(|line| {
+                let here = offset;
+                offset += line.len();
+                let rest = line.trim_start().strip_prefix(key)?;
+                rest.trim_start().starts_with('=').then(|| here + line.len() - line.trim_start().len())
+            })
+        };
+        // The keys as written: the path's segments, last first, without an index.
+        let mut keys = field.rsplit('.').map(|s| s.split('[').next().unwrap_or_default()).filter(|k| !k.is_empty());
+        let start = span.start + keys.find_map(line_of_key).unwrap_or(0);
         let (line, column) = self.line_col(start);
         ProblemError::Invalid { file: self.file.clone(), line, column, field, message }
     }
