@@ -966,4 +966,524 @@ mod tests {
         assert!(paths.normal > 0 && paths.factored > 0 && paths.spread > 0, "{paths:?}");
         assert_eq!(paths.handed_on, 0, "{paths:?}");
     }
+
+    // Tiny levels whose optimum, working set, multipliers and iterations
+    // follow by hand.
+
+    /// min ½ |A x − b|² (A the identity where `a` is None) over
+    /// x ∈ x₀ + span(`null`), in the box and below the rows n·x ≤ d.
+    struct Level {
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+        rows: Mat<f64>,
+        bounds: Vec<f64>,
+        null: Mat<f64>,
+        a: Option<Mat<f64>>,
+        b: Vec<f64>,
+    }
+
+    /// How a level is solved: by the method with B = A Z computed or
+    /// given, or with A's block (one) for the shortcut on faces of bounds.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    enum Path {
+        Computed,
+        Given,
+        Shortcut,
+    }
+
+    const PATHS: [Path; 3] = [Path::Computed, Path::Given, Path::Shortcut];
+
+    struct Solved {
+        iterations: Result<usize, Stop>,
+        x: Vec<f64>,
+        working: Vec<Constraint>,
+        paths: Paths,
+    }
+
+    impl Level {
+        /// At Z = I in the box, A given by its rows (None: the identity).
+        fn boxed(a: Option<&[&[f64]]>, b: &[f64], lower: &[f64], upper: &[f64]) -> Self {
+            let n = lower.len();
+            Self {
+                lower: lower.to_vec(),
+                upper: upper.to_vec(),
+                rows: Mat::zeros(0, n),
+                bounds: Vec::new(),
+                null: Mat::identity(n, n),
+                a: a.map(|a| Mat::from_fn(a.len(), n, |i, j| a[i][j])),
+                b: b.to_vec(),
+            }
+        }
+
+        fn with_rows(mut self, rows: &[(&[f64], f64)]) -> Self {
+            self.rows = Mat::from_fn(rows.len(), self.lower.len(), |i, j| rows[i].0[j]);
+            self.bounds = rows.iter().map(|&(_, d)| d).collect();
+            self
+        }
+
+        fn along(mut self, null: Mat<f64>) -> Self {
+            self.null = null;
+            self
+        }
+
+        fn inequalities(&self) -> Inequalities<'_> {
+            Inequalities { lower: &self.lower, upper: &self.upper, rows: self.rows.as_ref(), bounds: &self.bounds }
+        }
+
+        fn engine(&self) -> ActiveSet {
+            ActiveSet::new(self.lower.len(), self.rows.nrows(), self.b.len())
+        }
+
+        fn solve(&self, path: Path, x: &[f64], working: &[Constraint], budget: usize) -> Solved {
+            self.solve_with(&mut self.engine(), path, x, working, budget)
+        }
+
+        /// From `x` (on the constraints of `working`, which start W).
+        fn solve_with(
+            &self,
+            engine: &mut ActiveSet,
+            path: Path,
+            x: &[f64],
+            working: &[Constraint],
+            budget: usize,
+        ) -> Solved {
+            let a = self.a.as_ref().map(|a| a.as_ref());
+            let projected = match path {
+                Path::Computed => None,
+                _ => self.a.as_ref().map(|a| a * &self.null),
+            };
+            let level = Objective {
+                null: self.null.as_ref(),
+                a,
+                b: &self.b,
+                projected: projected.as_ref().map(|b| b.as_ref()),
+                blocks: (path == Path::Shortcut).then_some(&[0][..]),
+            };
+            engine.set_working(working.iter().copied());
+            engine.paths = Paths::default();
+            let mut x = x.to_vec();
+            let iterations = engine.solve(&self.inequalities(), &level, &mut x, budget, 1e-10);
+            Solved { iterations, x, working: engine.working.clone(), paths: engine.paths }
+        }
+    }
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(u, v)| (u - v).abs() <= 1e-14)
+    }
+
+    use Constraint::{Lower, Row, Upper};
+
+    /// A = diag(2, 1, 4), b = (4, −3, 1) in [−1, 1]³: the unconstrained
+    /// optimum (2, −3, ¼) clamped, (1, −1, ¼). From 0 along (2, −3, ¼)
+    /// x₁'s bound is met first (at α = ⅓, x₀'s at ½), then, x₀ and x₂ still
+    /// moving as one, x₀'s (α = ¼): W in that order, a third step to x₂'s
+    /// optimum, and the multipliers (Aᵀ res)₀ = 4 and −(Aᵀ res)₁ = 2 both
+    /// positive.
+    fn clamped() -> Level {
+        let a: [&[f64]; 3] = [&[2.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[0.0, 0.0, 4.0]];
+        Level::boxed(Some(&a), &[4.0, -3.0, 1.0], &[-1.0; 3], &[1.0; 3])
+    }
+
+    #[test]
+    fn a_box_clamps_the_unconstrained_optimum_of_a_diagonal_a() {
+        let level = clamped();
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 3], &[], 20);
+            assert_eq!(s.iterations, Ok(3), "{path:?}");
+            assert!(s.x[..2] == [1.0, -1.0] && close(&s.x, &[1.0, -1.0, 0.25]), "{path:?}: {:?}", s.x);
+            assert_eq!(s.working, [Lower(1), Upper(0)], "{path:?}");
+            // As many free joints as rows: the QR factorisation, each step.
+            let factored = if path == Path::Shortcut { 3 } else { 0 };
+            assert_eq!((s.paths.normal, s.paths.factored, s.paths.spread, s.paths.handed_on), (0, factored, 0, 0));
+        }
+    }
+
+    /// The budget counts iterations: 3 solve the level above, 2 do not.
+    #[test]
+    fn a_budget_short_of_the_iterations_stops_the_level() {
+        let level = clamped();
+        for path in PATHS {
+            assert_eq!(level.solve(path, &[0.0; 3], &[], 2).iterations, Err(Stop::Budget), "{path:?}");
+            assert_eq!(level.solve(path, &[0.0; 3], &[], 3).iterations, Ok(3), "{path:?}");
+        }
+    }
+
+    /// The same engine for a second level: what the first left in W is
+    /// gone once W is set again.
+    #[test]
+    fn an_engine_solves_a_level_alike_whatever_it_solved_before() {
+        let level = clamped();
+        for path in PATHS {
+            let mut engine = level.engine();
+            for _ in 0..2 {
+                let s = level.solve_with(&mut engine, path, &[0.0; 3], &[], 20);
+                assert_eq!((s.iterations, s.working), (Ok(3), vec![Lower(1), Upper(0)]), "{path:?}");
+                assert!(close(&s.x, &[1.0, -1.0, 0.25]), "{path:?}: {:?}", s.x);
+            }
+        }
+    }
+
+    /// min ½ |x − (½, ½, −2)|² in [−1, 1]³ from (1, 0, −1) with x₀'s upper
+    /// and x₂'s lower bound in W: on that face the step to (1, ½, −1), then
+    /// x₀'s bound, whose multiplier (Aᵀ res)₀ = −½ is negative, leaves and
+    /// x₀ goes to ½; x₂'s, −(Aᵀ res)₂ = 1, stays.
+    #[test]
+    fn a_warm_start_bound_that_holds_the_level_back_leaves() {
+        let eye: [&[f64]; 3] = [&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0]];
+        let level = Level::boxed(Some(&eye), &[0.5, 0.5, -2.0], &[-1.0; 3], &[1.0; 3]);
+        let nearest = Level::boxed(None, &[0.5, 0.5, -2.0], &[-1.0; 3], &[1.0; 3]);
+        for (level, path) in PATHS.iter().map(|&p| (&level, p)).chain([(&nearest, Path::Computed)]) {
+            let s = level.solve(path, &[1.0, 0.0, -1.0], &[Upper(0), Lower(2)], 20);
+            assert_eq!(s.iterations, Ok(2), "{path:?}");
+            assert!(close(&s.x, &[0.5, 0.5, -1.0]), "{path:?}: {:?}", s.x);
+            assert_eq!(s.working, [Lower(2)], "{path:?}");
+        }
+    }
+
+    /// min ½ |x − (1, 1)|² below x₀ + x₁ ≤ 1 (and x₀ − x₁ ≤ 5, far off):
+    /// the projection (½, ½), met at α = ½ from 0, with the multiplier ½.
+    /// The shortcut hands the level on once the row joins W.
+    #[test]
+    fn a_row_in_the_way_joins_the_working_set() {
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        let rows: [(&[f64], f64); 2] = [(&[1.0, -1.0], 5.0), (&[1.0, 1.0], 1.0)];
+        let level = Level::boxed(Some(&eye), &[1.0, 1.0], &[-5.0; 2], &[5.0; 2]).with_rows(&rows);
+        let nearest = Level::boxed(None, &[1.0, 1.0], &[-5.0; 2], &[5.0; 2]).with_rows(&rows);
+        for (level, path) in PATHS.iter().map(|&p| (&level, p)).chain([(&nearest, Path::Computed)]) {
+            let s = level.solve(path, &[0.0; 2], &[], 20);
+            assert_eq!(s.iterations, Ok(2), "{path:?}");
+            assert_eq!((s.x, s.working), (vec![0.5, 0.5], vec![Row(1)]), "{path:?}");
+            let shortcut = (path == Path::Shortcut) as usize;
+            assert_eq!((s.paths.factored, s.paths.handed_on), (shortcut, shortcut), "{path:?}");
+        }
+    }
+
+    /// Along Z = (1, 1)/√2 only, min ½ |x − (2, 0)|² is at (1, 1); x₀ ≤ 0.6
+    /// stops it at (0.6, 0.6), where the gradient along Z, (b − x)·Z =
+    /// 0.8/√2, pushes against the bound: it stays.
+    #[test]
+    fn a_bound_meets_the_step_within_the_null_space() {
+        let s = 0.5f64.sqrt();
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        let z = || Mat::from_fn(2, 1, |_, _| s);
+        let level = Level::boxed(Some(&eye), &[2.0, 0.0], &[-2.0; 2], &[0.6, 2.0]).along(z());
+        let nearest = Level::boxed(None, &[2.0, 0.0], &[-2.0; 2], &[0.6, 2.0]).along(z());
+        for (level, path) in [(&level, Path::Computed), (&level, Path::Given), (&nearest, Path::Computed)] {
+            let r = level.solve(path, &[0.0; 2], &[], 20);
+            assert_eq!((r.iterations, r.working), (Ok(2), vec![Upper(0)]), "{path:?}");
+            assert!(r.x[0] == 0.6 && (r.x[1] - 0.6).abs() <= 1e-15, "{path:?}: {:?}", r.x);
+        }
+    }
+
+    /// x₁ fixed at ¼ (lower = upper), pulled down to −1: its upper bound
+    /// joins W at the start and never leaves, though its multiplier is
+    /// negative; x₀ goes to its optimum in one step. Started on its lower
+    /// bound instead, that one stays, pulled up or down.
+    #[test]
+    fn a_fixed_joint_stays_on_its_bound() {
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        for (b1, working, kept) in
+            [(-1.0, vec![], Upper(1)), (-1.0, vec![Lower(1)], Lower(1)), (1.0, vec![Lower(1)], Lower(1))]
+        {
+            let level = Level::boxed(Some(&eye), &[0.5, b1], &[-1.0, 0.25], &[1.0, 0.25]);
+            for path in PATHS {
+                let s = level.solve(path, &[0.0, 0.25], &working, 20);
+                assert_eq!((s.iterations, s.working), (Ok(1), vec![kept]), "{path:?} {b1}");
+                assert_eq!(s.x, [0.5, 0.25], "{path:?} {b1}");
+            }
+        }
+    }
+
+    /// The next double above `v`.
+    fn above(v: f64) -> f64 {
+        f64::from_bits(v.to_bits() + 1)
+    }
+
+    /// From (0, 1) (|x|∞ = 1), A = I and b = (s, 1): the face's step is
+    /// (s, 0). At s = NO_STEP (1 + 1) exactly it is no step, the point is
+    /// the optimum and x stays; just above, x₀ moves to s.
+    #[test]
+    fn a_step_of_exactly_no_step_is_none() {
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        let at = NO_STEP * 2.0;
+        for (step, x0) in [(at, 0.0), (above(at), above(at))] {
+            let level = Level::boxed(Some(&eye), &[step, 1.0], &[-2.0; 2], &[2.0; 2]);
+            for path in PATHS {
+                let s = level.solve(path, &[0.0, 1.0], &[], 20);
+                assert_eq!((s.iterations, s.x), (Ok(1), vec![x0, 1.0]), "{path:?} {step:e}");
+            }
+        }
+    }
+
+    /// x = (X, 0) on x₁'s upper bound, A = a I, b = (a X, b₁) with b₁ < 0:
+    /// x₁'s multiplier a b₁ says leave, and is all of Aᵀ res. Within
+    /// ROUNDING of the level's terms (scale: |a X| + |a X|, by the largest
+    /// row norm a and √m) it is rounding: the bound stays, the level is
+    /// solved. At twice that it is not: the bound leaves, x₁ goes to b₁/a.
+    #[test]
+    fn a_gradient_within_rounding_of_the_terms_is_zero() {
+        let x = 1e6;
+        for a in [None, Some(4.0)] {
+            let s = a.unwrap_or(1.0);
+            let rounding = ROUNDING * (2.0 * s * x) * s * 2f64.sqrt();
+            for (part, left) in [(0.75, false), (1.5, true)] {
+                let b1 = -part * rounding / s;
+                let rows: [&[f64]; 2] = [&[s, 0.0], &[0.0, s]];
+                let level = Level::boxed(a.map(|_| &rows[..]), &[s * x, b1], &[-1.0; 2], &[2.0 * x, 0.0]);
+                let paths: &[Path] = if a.is_some() { &PATHS } else { &[Path::Computed] };
+                for &path in paths {
+                    let r = level.solve(path, &[x, 0.0], &[Upper(1)], 20);
+                    if left {
+                        assert_eq!((r.iterations, r.working.len()), (Ok(2), 0), "{path:?} {a:?}");
+                        assert!(
+                            r.x[0] == x && (r.x[1] - b1 / s).abs() <= 1e-15 * b1.abs(),
+                            "{path:?} {a:?}: {:?}",
+                            r.x
+                        );
+                    } else {
+                        assert_eq!(
+                            (r.iterations, r.working, r.x),
+                            (Ok(1), vec![Upper(1)], vec![x, 0.0]),
+                            "{path:?} {a:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// At (0, 0) on both upper bounds, A = I, b = (−2 MULTIPLIER, 2): the
+    /// multipliers are b, |Aᵀ res| = 2 exactly. x₀'s is exactly
+    /// −MULTIPLIER |Aᵀ res|, which is not negative: both stay. Just below,
+    /// x₀'s bound leaves and x₀ goes to b₀.
+    #[test]
+    fn a_multiplier_of_exactly_the_tolerance_is_not_negative() {
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        let at = -MULTIPLIER * 2.0;
+        for (b0, left) in [(at, false), (-above(-at), true)] {
+            let level = Level::boxed(Some(&eye), &[b0, 2.0], &[-1.0; 2], &[0.0; 2]);
+            for path in PATHS {
+                let s = level.solve(path, &[0.0; 2], &[Upper(0), Upper(1)], 20);
+                if left {
+                    assert_eq!((s.iterations, s.working, s.x), (Ok(2), vec![Upper(1)], vec![b0, 0.0]), "{path:?}");
+                } else {
+                    assert_eq!(
+                        (s.iterations, s.working, s.x),
+                        (Ok(1), vec![Upper(0), Upper(1)], vec![0.0; 2]),
+                        "{path:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// From 0 in the box [0, 2] × [−2, 0]³, A = I, b = (−2, 1, 4, 3): each
+    /// joint pushes on the bound it starts at, and every step is blocked at
+    /// once, all four bounds in the way (α = 0). The first two degenerate
+    /// steps take the fastest (x₂'s, then x₃'s), the rest Bland's rule:
+    /// the first in the constraints' order, x₁'s upper bound before x₀'s
+    /// lower, though x₀ moves faster and comes first among the joints.
+    #[test]
+    fn after_two_degenerate_steps_blands_rule_picks_the_blocking_bound() {
+        let eye: [&[f64]; 4] =
+            [&[1.0, 0.0, 0.0, 0.0], &[0.0, 1.0, 0.0, 0.0], &[0.0, 0.0, 1.0, 0.0], &[0.0, 0.0, 0.0, 1.0]];
+        let level = Level::boxed(Some(&eye), &[-2.0, 1.0, 4.0, 3.0], &[0.0, -2.0, -2.0, -2.0], &[2.0, 0.0, 0.0, 0.0]);
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 4], &[], 20);
+            assert_eq!((s.iterations, s.x), (Ok(5), vec![0.0; 4]), "{path:?}");
+            assert_eq!(s.working, [Upper(2), Upper(3), Upper(1), Lower(0)], "{path:?}");
+        }
+    }
+
+    /// Rows 10 x₀ ≤ 0 and x₁ ≤ 0 through the start 0, both in the way of
+    /// the step (½, 1) to b: x₁'s moves faster for its size (1 against
+    /// 5/10) and joins first.
+    #[test]
+    fn a_rows_rate_is_measured_against_its_size() {
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        let rows: [(&[f64], f64); 2] = [(&[10.0, 0.0], 0.0), (&[0.0, 1.0], 0.0)];
+        let level = Level::boxed(Some(&eye), &[0.5, 1.0], &[-1.0; 2], &[1.0; 2]).with_rows(&rows);
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 2], &[], 20);
+            assert_eq!((s.iterations, s.x), (Ok(3), vec![0.0; 2]), "{path:?}");
+            assert_eq!(s.working, [Row(1), Row(0)], "{path:?}");
+        }
+    }
+
+    /// A = [[1, c], [0, 1]] couples x₀ and x₁ (AᵀA = [[1, c], [c, 1 + c²]]);
+    /// from 0 on both upper bounds (W in the order given) the multipliers
+    /// are Aᵀ b. With g = Aᵀ b = (g₀, g₁) and g₁ + c (−g₀) ≥ 0, freeing x₀
+    /// alone (to g₀) is the optimum, x₁'s bound kept: one bound leaves, and
+    /// a step, 2 iterations. Freeing x₁ first drags x₀'s multiplier
+    /// negative too, and x₁ must come back to its bound: 4.
+    fn coupled(c: f64, g: [f64; 2], lower: f64) -> Level {
+        let a: [&[f64]; 2] = [&[1.0, c], &[0.0, 1.0]];
+        Level::boxed(Some(&a), &[g[0], g[1] - c * g[0]], &[lower; 2], &[0.0; 2])
+    }
+
+    /// The most negative multiplier leaves, of equal ones the first in W
+    /// (c = 1.5, g = (−1, −1): x₀'s, which is the right one).
+    #[test]
+    fn the_most_negative_multiplier_leaves_and_of_equal_ones_the_first() {
+        for (g, working, iterations) in [
+            ([-1.0, -1.0], [Upper(0), Upper(1)], 2),
+            ([-1.0, -1.0], [Upper(1), Upper(0)], 4),
+            ([-1.2, -1.0], [Upper(1), Upper(0)], 2),
+        ] {
+            let level = coupled(1.5, g, -5.0);
+            for path in PATHS {
+                let s = level.solve(path, &[0.0; 2], &working, 20);
+                assert_eq!((s.iterations, s.working), (Ok(iterations), vec![Upper(1)]), "{path:?} {g:?} {working:?}");
+                assert!(close(&s.x, &[g[0], 0.0]), "{path:?}: {:?}", s.x);
+            }
+        }
+    }
+
+    /// The same as rows 4 x₀ ≤ 0 and x₁ ≤ 0: the multipliers are compared
+    /// for the constraints' size, x₀'s g₀ = −1.2 below x₁'s −1 (not −1.2/4).
+    #[test]
+    fn a_rows_multiplier_is_measured_for_its_size() {
+        let mut level = coupled(1.5, [-1.2, -1.0], -5.0);
+        level = level.with_rows(&[(&[4.0, 0.0], 0.0), (&[0.0, 1.0], 0.0)]);
+        level.upper = vec![5.0; 2];
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 2], &[Row(1), Row(0)], 20);
+            assert_eq!((s.iterations, s.working), (Ok(2), vec![Row(1)]), "{path:?}");
+            assert!(close(&s.x, &[-1.2, 0.0]), "{path:?}: {:?}", s.x);
+        }
+    }
+
+    /// After two degenerate steps (x₂'s and x₃'s bounds joining at α = 0),
+    /// Bland's rule picks the leaving one as well: of x₀'s and x₁'s, both
+    /// negative, x₀'s, first in the constraints' order, though x₁'s is the
+    /// more negative and first in W. (Here that is the right one, 4
+    /// iterations: x₁'s would take 6.)
+    #[test]
+    fn after_two_degenerate_steps_blands_rule_picks_the_leaving_bound() {
+        let a: [&[f64]; 4] =
+            [&[1.0, 2.5, 0.0, 0.0], &[0.0, 1.0, 0.0, 0.0], &[0.0, 0.0, 1.0, 0.0], &[0.0, 0.0, 0.0, 1.0]];
+        // Aᵀ b = (−1, −2, 3, 4).
+        let level = Level::boxed(Some(&a), &[-1.0, 0.5, 3.0, 4.0], &[-5.0; 4], &[0.0; 4]);
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 4], &[Upper(1), Upper(0)], 20);
+            assert_eq!((s.iterations, s.working), (Ok(4), vec![Upper(1), Upper(3), Upper(2)]), "{path:?}");
+            assert!(close(&s.x, &[-1.0, 0.0, 0.0, 0.0]), "{path:?}: {:?}", s.x);
+        }
+    }
+
+    /// One row, x₀ + x₁ + 2 x₂ = ±4, in [−0.9, 0.9] × [−1, 1]² from 0:
+    /// three free joints for one row, so the normal equations' least-norm
+    /// step, (1, 1, 2) · 4/6 (signs alike), blocked by x₂'s bound at α = ¾;
+    /// then (1, 1, 0) · ½, by x₀'s at α = 0.8; with one free joint for the
+    /// row the QR factorisation, x₁'s step 0.2 blocked half way, and on
+    /// the corner (0.9, 1, 1) no step: the multipliers 0.1 (1, 1, 2) hold.
+    #[test]
+    fn the_normal_equations_step_while_free_joints_outnumber_the_rows() {
+        for sign in [1.0, -1.0] {
+            let (lower, upper) = ([-0.9, -1.0, -1.0], [0.9, 1.0, 1.0]);
+            let level = Level::boxed(Some(&[&[1.0, 1.0, 2.0]]), &[4.0 * sign], &lower, &upper);
+            let bound = |j| if sign > 0.0 { Upper(j) } else { Lower(j) };
+            for path in PATHS {
+                let s = level.solve(path, &[0.0; 3], &[], 20);
+                assert_eq!((s.iterations, s.working), (Ok(4), vec![bound(2), bound(0), bound(1)]), "{path:?} {sign}");
+                assert_eq!(s.x, upper.map(|v| sign * v), "{path:?} {sign}");
+                let (normal, factored) = if path == Path::Shortcut { (2, 2) } else { (0, 0) };
+                assert_eq!(
+                    (s.paths.normal, s.paths.factored, s.paths.spread),
+                    (normal, factored, 0),
+                    "{path:?} {sign}"
+                );
+            }
+        }
+    }
+
+    /// One row, x₀ + x₁ = −1 (x₂, which no row moves, has a zero column),
+    /// from (1, 1, 0) on x₀'s and x₁'s upper bounds: one free joint for the
+    /// row, the QR factorisation (x₂'s column dependent: step 0), x₀'s
+    /// bound leaves (multipliers −3, −3), and then two free joints, the
+    /// normal equations again: x₀ to −2.
+    #[test]
+    fn the_normal_equations_return_once_joints_leave_their_bounds() {
+        let level = Level::boxed(Some(&[&[1.0, 1.0, 0.0]]), &[-1.0], &[-5.0; 3], &[1.0; 3]);
+        for path in PATHS {
+            let s = level.solve(path, &[1.0, 1.0, 0.0], &[Upper(0), Upper(1)], 20);
+            assert_eq!((s.iterations, s.working, s.x), (Ok(2), vec![Upper(1)], vec![-2.0, 1.0, 0.0]), "{path:?}");
+            let (spread, normal) = if path == Path::Shortcut { (1, 1) } else { (0, 0) };
+            assert_eq!((s.paths.normal, s.paths.spread, s.paths.factored), (normal, spread, 0), "{path:?}");
+        }
+    }
+
+    /// Rows x₀ + x₁ + x₂ = 0.9 and x₃ = −½ from (0, 0, 0, 1), x₃ on its
+    /// upper bound: three free joints for two rows, but of rank 1, and the
+    /// normal equations decline; the QR factorisation spreads the step
+    /// over them (0.3 each) to x₀'s bound 0.1, then over x₁ and x₂ (0.3
+    /// each), meeting the first row; x₃'s bound leaves (multiplier −1.5),
+    /// and x₃ goes to −½. Declined once, the normal equations are not tried
+    /// again, though the last free joints are of full rank.
+    #[test]
+    fn normal_equations_declined_are_not_tried_again() {
+        let a: [&[f64]; 2] = [&[1.0, 1.0, 1.0, 0.0], &[0.0, 0.0, 0.0, 1.0]];
+        let level = Level::boxed(Some(&a), &[0.9, -0.5], &[-1.0; 4], &[0.1, 1.0, 1.0, 1.0]);
+        for path in PATHS {
+            let s = level.solve(path, &[0.0, 0.0, 0.0, 1.0], &[Upper(3)], 20);
+            assert_eq!((s.iterations, s.working), (Ok(3), vec![Upper(0)]), "{path:?}");
+            assert!(close(&s.x, &[0.1, 0.4, 0.4, -0.5]), "{path:?}: {:?}", s.x);
+            let spread = if path == Path::Shortcut { 3 } else { 0 };
+            assert_eq!((s.paths.normal, s.paths.spread, s.paths.factored), (0, spread, 0), "{path:?}");
+        }
+    }
+
+    /// Columns (1, 0) and (1, 10⁻⁸), independent but with a condition
+    /// estimate past FULL_RANK: the shortcut hands the level on to the
+    /// method, which meets A x = b = (1, 10⁻⁸) at (0, 1).
+    #[test]
+    fn ill_conditioned_free_columns_hand_the_level_on() {
+        let a: [&[f64]; 2] = [&[1.0, 1.0], &[0.0, 1e-8]];
+        let level = Level::boxed(Some(&a), &[1.0, 1e-8], &[-2.0; 2], &[2.0; 2]);
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 2], &[], 20);
+            assert_eq!((s.iterations, s.working.len()), (Ok(1), 0), "{path:?}");
+            assert!((s.x[0]).abs() <= 1e-7 && (s.x[1] - 1.0).abs() <= 1e-7, "{path:?}: {:?}", s.x);
+            let handed_on = (path == Path::Shortcut) as usize;
+            assert_eq!((s.paths.factored, s.paths.handed_on), (0, handed_on), "{path:?}");
+        }
+    }
+
+    /// A non-finite b ends the level at once.
+    #[test]
+    fn a_non_finite_goal_is_a_numerical_stop() {
+        for b in [f64::NAN, f64::INFINITY] {
+            let level = Level::boxed(Some(&[&[1.0, 1.0]]), &[b], &[-1.0; 2], &[1.0; 2]);
+            for path in PATHS {
+                assert_eq!(level.solve(path, &[0.0; 2], &[], 20).iterations, Err(Stop::Numerical), "{path:?}");
+            }
+        }
+    }
+
+    /// n_cᵀ v and d_c − n_cᵀ x of each kind of constraint.
+    #[test]
+    fn a_constraints_rate_and_slack() {
+        let rows = Mat::from_fn(1, 2, |_, j| [2.0, -3.0][j]);
+        let ineq = Inequalities { lower: &[-1.0, -4.0], upper: &[2.0, 5.0], rows: rows.as_ref(), bounds: &[7.0] };
+        let x = [0.5, 1.5];
+        let along = [Upper(1), Lower(1), Row(0)].map(|c| ineq.along(c, &x));
+        let slack = [Upper(0), Lower(0), Upper(1), Lower(1), Row(0)].map(|c| ineq.slack(c, &x));
+        assert_eq!(along, [1.5, -1.5, -3.5]);
+        assert_eq!(slack, [1.5, 1.5, 3.5, 5.5, 10.5]);
+    }
+
+    /// Both bounds of a joint are two constraints of W, each marked once.
+    #[test]
+    fn the_working_set_holds_each_constraint_once() {
+        let mut engine = ActiveSet::new(2, 1, 2);
+        engine.set_working([Upper(0), Lower(0), Upper(0), Row(0), Lower(1), Lower(0)]);
+        assert_eq!(engine.working, [Upper(0), Lower(0), Row(0), Lower(1)]);
+        let marked: Vec<usize> = (0..5).filter(|&i| engine.member[i]).collect();
+        assert_eq!(marked, [0, 1, 3, 4]);
+        engine.retain_working(|c| c != Lower(0));
+        assert_eq!(engine.working, [Upper(0), Row(0), Lower(1)]);
+        assert_eq!((0..5).filter(|&i| engine.member[i]).collect::<Vec<_>>(), [0, 3, 4]);
+        engine.clear_working();
+        assert!(engine.working.is_empty() && !engine.member.contains(&true));
+    }
 }
