@@ -1449,6 +1449,110 @@ mod tests {
         }
     }
 
+    /// Columns (c, 0) and (0, 1): R = diag(c, 1), whose condition estimate
+    /// is c · 1 exactly. At c = FULL_RANK the columns are of full rank and
+    /// the QR factorisation steps to A⁻¹ b = (1, 1); just above, the level
+    /// is handed on (and the method finds the same).
+    #[test]
+    fn free_columns_of_a_condition_of_exactly_full_rank_are_factored() {
+        for (c, handed_on) in [(FULL_RANK, 0), (above(FULL_RANK), 1)] {
+            let a: [&[f64]; 2] = [&[c, 0.0], &[0.0, 1.0]];
+            let s = Level::boxed(Some(&a), &[c, 1.0], &[-2.0; 2], &[2.0; 2]).solve(Path::Shortcut, &[0.0; 2], &[], 20);
+            assert_eq!(s.iterations, Ok(1), "{c}");
+            assert!(close(&s.x, &[1.0, 1.0]), "{c}: {:?}", s.x);
+            assert_eq!((s.paths.factored, s.paths.handed_on), (1 - handed_on, handed_on), "{c}");
+        }
+    }
+
+    /// Columns e₀, e₁, e₀, e₁ (and a zero third row, so the normal
+    /// equations decline): the QR factorisation holds x₀'s and x₁'s, x₂'s
+    /// and x₃'s dependent, and the least-norm step (0.1, 1, 0.1, 1) towards
+    /// b = (0.2, 2, 0) is blocked by x₁'s bound 0.1 at α = 0.1. With x₁'s
+    /// column gone x₂'s stays dependent, x₃'s joins the factorisation and
+    /// takes all of the second row: x₃ to its bound 1 (α = ½), then x₀ and
+    /// x₂ share the rest of the first, to 0.1 each.
+    #[test]
+    fn a_dependent_column_joins_the_factorisation_once_a_joint_it_leaned_on_is_blocked() {
+        let a: [&[f64]; 3] = [&[1.0, 0.0, 1.0, 0.0], &[0.0, 1.0, 0.0, 1.0], &[0.0; 4]];
+        let level = Level::boxed(Some(&a), &[0.2, 2.0, 0.0], &[-1.0; 4], &[1.0, 0.1, 1.0, 1.0]);
+        for path in PATHS {
+            let s = level.solve(path, &[0.0; 4], &[], 20);
+            assert_eq!((s.iterations, s.working), (Ok(3), vec![Upper(1), Upper(3)]), "{path:?}");
+            assert!(close(&s.x, &[0.1, 0.1, 0.1, 1.0]), "{path:?}: {:?}", s.x);
+            let spread = if path == Path::Shortcut { 3 } else { 0 };
+            assert_eq!((s.paths.normal, s.paths.spread, s.paths.factored), (0, spread, 0), "{path:?}");
+        }
+    }
+
+    /// The box [−1, 1]² × [−5, ∞) and rows x₂ ≤ 1, x₀ + x₂ ≤ 2, 2 x₁ ≤ 0,
+    /// for the ratio test alone.
+    fn ratio_level() -> Level {
+        let rows: [(&[f64], f64); 3] = [(&[0.0, 0.0, 1.0], 1.0), (&[1.0, 0.0, 1.0], 2.0), (&[0.0, 2.0, 0.0], 0.0)];
+        Level::boxed(None, &[0.0; 3], &[-1.0, -1.0, -5.0], &[1.0, 1.0, f64::INFINITY]).with_rows(&rows)
+    }
+
+    /// The ratio test along p from x (|p| the step's length), with W and
+    /// the constraint that just left it.
+    fn ratio(x: &[f64], p: &[f64], working: &[Constraint], left: Option<Constraint>) -> (f64, Option<Constraint>) {
+        let level = ratio_level();
+        let ineq = level.inequalities();
+        let mut engine = level.engine();
+        engine.p[..3].copy_from_slice(p);
+        for i in 0..3 {
+            engine.row_norm[i] = (0..3).map(|k| ineq.rows[(i, k)].powi(2)).sum::<f64>().sqrt();
+        }
+        engine.set_working(working.iter().copied());
+        let unorm = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+        engine.ratio_test(&ineq, x, unorm, false, left)
+    }
+
+    /// A constraint in W, or the one that just left, is not in the way,
+    /// though the point is on it and the step crosses it.
+    #[test]
+    fn the_working_set_and_the_constraint_just_left_do_not_block() {
+        let (up, down) = ([0.5, -0.25, 0.0], [-0.5, -0.25, 0.0]);
+        assert_eq!(ratio(&[1.0, 0.0, 0.0], &up, &[Upper(0)], None), (1.0, None));
+        assert_eq!(ratio(&[1.0, 0.0, 0.0], &up, &[], Some(Upper(0))), (1.0, None));
+        assert_eq!(ratio(&[1.0, 0.0, 0.0], &up, &[], None), (0.0, Some(Upper(0))));
+        assert_eq!(ratio(&[-1.0, 0.0, 0.0], &down, &[Lower(0)], None), (1.0, None));
+        assert_eq!(ratio(&[-1.0, 0.0, 0.0], &down, &[], Some(Lower(0))), (1.0, None));
+        assert_eq!(ratio(&[-1.0, 0.0, 0.0], &down, &[], None), (0.0, Some(Lower(0))));
+        // On x₀'s bound and the first two rows, (1, 0, 1) crosses all
+        // three, x₀ + x₂ ≤ 2 the fastest for its size (2 for √2).
+        let (x, p) = ([1.0, 0.0, 1.0], [1.0, 0.0, 1.0]);
+        assert_eq!(ratio(&x, &p, &[Upper(0)], None), (0.0, Some(Row(1))));
+        assert_eq!(ratio(&x, &p, &[Upper(0), Row(1)], None), (0.0, Some(Row(0))));
+        assert_eq!(ratio(&x, &p, &[Upper(0)], Some(Row(1))), (0.0, Some(Row(0))));
+        // x₀'s bound and x₂ ≤ 1 at the same rate: the first, the joint's.
+        assert_eq!(ratio(&x, &p, &[], Some(Row(1))), (0.0, Some(Upper(0))));
+    }
+
+    /// A constraint moved along by exactly DEPENDENT |p| is not moved along:
+    /// x₁'s bounds at p₁ = ±10⁻⁹ |p| and the row 2 x₁ ≤ 0 at a rate of
+    /// 10⁻⁹ |p| for its size 2, each with the point on it, do not block;
+    /// x₀'s bound, at α = ½, does. Just beyond, they block at once.
+    #[test]
+    fn a_rate_of_exactly_dependent_is_none() {
+        let at = DEPENDENT * 2.0;
+        for (p1, blocked) in [(at, false), (above(at), true)] {
+            let p = [2.0, p1, 0.0];
+            let upper = if blocked { (0.0, Some(Upper(1))) } else { (0.5, Some(Upper(0))) };
+            let lower = if blocked { (0.0, Some(Lower(1))) } else { (0.5, Some(Upper(0))) };
+            let row = if blocked { (0.0, Some(Row(2))) } else { (0.5, Some(Upper(0))) };
+            assert_eq!(ratio(&[0.0, 1.0, 0.0], &p, &[], Some(Row(2))), upper, "{p1:e}");
+            assert_eq!(ratio(&[0.0, -1.0, 0.0], &[2.0, -p1, 0.0], &[], None), lower, "{p1:e}");
+            assert_eq!(ratio(&[0.0, 0.0, 0.0], &p, &[], None), row, "{p1:e}");
+        }
+    }
+
+    /// Of a lower bound and a row met at once (α = 0), the faster: x₀'s
+    /// lower bound at rate 3 before 2 x₁ ≤ 0 at 2 for its size 2.
+    #[test]
+    fn a_lower_bound_s_rate_is_how_fast_the_joint_goes_down() {
+        assert_eq!(ratio(&[-1.0, 0.0, -1.0], &[-3.0, 1.0, 0.0], &[], None), (0.0, Some(Lower(0))));
+        assert_eq!(ratio(&[-1.0, 0.0, -1.0], &[-0.5, 1.0, 0.0], &[], None), (0.0, Some(Row(2))));
+    }
+
     /// A non-finite b ends the level at once.
     #[test]
     fn a_non_finite_goal_is_a_numerical_stop() {
