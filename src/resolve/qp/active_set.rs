@@ -1075,10 +1075,10 @@ mod tests {
 
     /// A = diag(2, 1, 4), b = (4, −3, 1) in [−1, 1]³: the unconstrained
     /// optimum (2, −3, ¼) clamped, (1, −1, ¼). From 0 along (2, −3, ¼)
-    /// x₁'s bound is met first (at α = ⅓, x₀'s at ½), then, x₀ and x₂ still
-    /// moving as one, x₀'s (α = ¼): W in that order, a third step to x₂'s
-    /// optimum, and the multipliers (Aᵀ res)₀ = 4 and −(Aᵀ res)₁ = 2 both
-    /// positive.
+    /// x₁'s bound is met first (at α = ⅓, x₀'s at ½), then along the rest
+    /// of the way of x₀ and x₂, x₀'s (α = ¼): W in that order, a third step
+    /// to x₂'s optimum, and the multipliers (Aᵀ res)₀ = 4 and −(Aᵀ res)₁ = 2
+    /// both positive.
     fn clamped() -> Level {
         let a: [&[f64]; 3] = [&[2.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[0.0, 0.0, 4.0]];
         Level::boxed(Some(&a), &[4.0, -3.0, 1.0], &[-1.0; 3], &[1.0; 3])
@@ -1312,13 +1312,13 @@ mod tests {
 
     /// A = [[1, c], [0, 1]] couples x₀ and x₁ (AᵀA = [[1, c], [c, 1 + c²]]);
     /// from 0 on both upper bounds (W in the order given) the multipliers
-    /// are Aᵀ b. With g = Aᵀ b = (g₀, g₁) and g₁ + c (−g₀) ≥ 0, freeing x₀
-    /// alone (to g₀) is the optimum, x₁'s bound kept: one bound leaves, and
-    /// a step, 2 iterations. Freeing x₁ first drags x₀'s multiplier
-    /// negative too, and x₁ must come back to its bound: 4.
-    fn coupled(c: f64, g: [f64; 2], lower: f64) -> Level {
+    /// are g = Aᵀ b. With g₁ − c g₀ ≥ 0, freeing x₀ alone (to g₀) is the
+    /// optimum, x₁'s bound kept: one bound leaves, and a step, 2
+    /// iterations. Freeing x₁ first drags x₀'s multiplier negative too, and
+    /// x₁ must come back to its bound: 4.
+    fn coupled(c: f64, g: [f64; 2]) -> Level {
         let a: [&[f64]; 2] = [&[1.0, c], &[0.0, 1.0]];
-        Level::boxed(Some(&a), &[g[0], g[1] - c * g[0]], &[lower; 2], &[0.0; 2])
+        Level::boxed(Some(&a), &[g[0], g[1] - c * g[0]], &[-5.0; 2], &[0.0; 2])
     }
 
     /// The most negative multiplier leaves, of equal ones the first in W
@@ -1330,7 +1330,7 @@ mod tests {
             ([-1.0, -1.0], [Upper(1), Upper(0)], 4),
             ([-1.2, -1.0], [Upper(1), Upper(0)], 2),
         ] {
-            let level = coupled(1.5, g, -5.0);
+            let level = coupled(1.5, g);
             for path in PATHS {
                 let s = level.solve(path, &[0.0; 2], &working, 20);
                 assert_eq!((s.iterations, s.working), (Ok(iterations), vec![Upper(1)]), "{path:?} {g:?} {working:?}");
@@ -1343,7 +1343,7 @@ mod tests {
     /// for the constraints' size, x₀'s g₀ = −1.2 below x₁'s −1 (not −1.2/4).
     #[test]
     fn a_rows_multiplier_is_measured_for_its_size() {
-        let mut level = coupled(1.5, [-1.2, -1.0], -5.0);
+        let mut level = coupled(1.5, [-1.2, -1.0]);
         level = level.with_rows(&[(&[4.0, 0.0], 0.0), (&[0.0, 1.0], 0.0)]);
         level.upper = vec![5.0; 2];
         for path in PATHS {
