@@ -376,8 +376,203 @@ fn push(cascade: &mut EqualityCascade, level: &Level, x: &mut [f64]) -> Option<s
 
 #[cfg(test)]
 mod tests {
-    use super::{identity_scale, steady, Held};
+    use super::super::fallback::{Layout, LevelQp};
+    use super::super::{Level, QpSettings};
+    use super::*;
     use faer::Mat;
+
+    /// A level of one task with these rows, each of weight 1.
+    fn level(rows: &[&[f64]], b: &[f64]) -> Level {
+        let (m, n) = (rows.len(), rows[0].len());
+        let a = Mat::from_fn(m, n, |i, j| rows[i][j]);
+        let layout = Layout { tasks: m, joints: n, held: 0, dampers: 0, free: 0 };
+        let qp = LevelQp::new(layout, &vec![1.0; m], |_, _| true, &QpSettings::default()).expect("a level's QP");
+        Level {
+            tasks: Vec::new(),
+            offsets: vec![0],
+            rows: m,
+            row_weight: vec![1.0; m],
+            row_scale: vec![1.0; m],
+            a: a.clone(),
+            b: b.to_vec(),
+            scaled_a: a,
+            scaled_b: b.to_vec(),
+            kept: None,
+            achieved: Vec::new(),
+            qp,
+        }
+    }
+
+    /// The box [lower, upper] (tight and wide alike), no damper.
+    fn boxed(lower: &[f64], upper: &[f64]) -> Hard {
+        let mut hard = Hard::new(lower.len(), 0);
+        hard.tight_lower.copy_from_slice(lower);
+        hard.tight_upper.copy_from_slice(upper);
+        hard.wide_lower.copy_from_slice(lower);
+        hard.wide_upper.copy_from_slice(upper);
+        hard.tighten();
+        hard
+    }
+
+    struct Step {
+        solved: Result<Solved, Stop>,
+        x: Vec<f64>,
+        outcomes: Vec<LevelOutcome>,
+        iterations: Vec<u32>,
+    }
+
+    fn step(hierarchy: &mut Hierarchy, hard: &mut Hard, levels: &[Level]) -> Step {
+        let report =
+            LevelReport { residual: 0.0, error: 0.0, iterations: 0, outcome: LevelOutcome::Skipped, micros: 0.0 };
+        let mut reports = vec![report; levels.len()];
+        let mut x = vec![f64::NAN; hard.n()];
+        let solved = hierarchy.solve(hard, levels, 1e-9, &mut reports, &mut Conflicts::default(), &mut x);
+        Step {
+            solved,
+            x,
+            outcomes: reports.iter().map(|r| r.outcome).collect(),
+            iterations: reports.iter().map(|r| r.iterations).collect(),
+        }
+    }
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.iter().zip(b).all(|(u, v)| (u - v).abs() <= 1e-12)
+    }
+
+    /// x₀ + x₁ = 1, then x₀ − x₁ = 0.4: (0.7, 0.3), in the box [−1, 1]²
+    /// the cascade's answer, on no bound.
+    #[test]
+    fn a_hierarchy_the_box_does_not_bind_is_the_cascades() {
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&[&[1.0, -1.0]], &[0.4])];
+        let mut hard = boxed(&[-1.0; 2], &[1.0; 2]);
+        let mut hierarchy = Hierarchy::new(2, 0, 0, &[1, 1], 1e-9);
+        let s = step(&mut hierarchy, &mut hard, &levels);
+        assert_eq!(s.solved, Ok(Solved { rank1: 1, unsolved: None }));
+        assert!(close(&s.x, &[0.7, 0.3]), "{:?}", s.x);
+        assert_eq!(s.outcomes, [LevelOutcome::Dense; 2]);
+        assert!(hierarchy.face.is_empty());
+    }
+
+    /// x₀ + x₁ = s, then x₀ − x₁ = 3 s (s = ±1): the cascade's (2, −1) s
+    /// breaks x₀'s bound at 0.6 s. The active-set method meets level 1 on
+    /// its whole line and level 2 along it as far as that bound, at
+    /// (0.6, 0.4) s, which is the face kept. The first step starts from the
+    /// cascade clamped, (0.6, −1) s, where x₁'s bound holds level 1 back
+    /// and leaves (2 iterations, then 1 for level 2); the next from the
+    /// face, the optimum (1 each).
+    #[test]
+    fn a_bound_in_the_way_of_a_level_is_met_and_the_next_step_starts_on_it() {
+        for s in [1.0, -1.0] {
+            let levels = [level(&[&[1.0, 1.0]], &[s]), level(&[&[1.0, -1.0]], &[3.0 * s])];
+            let (lower, upper) = if s > 0.0 { ([-1.0, -1.0], [0.6, 1.0]) } else { ([-0.6, -1.0], [1.0, 1.0]) };
+            let mut hard = boxed(&lower, &upper);
+            let mut hierarchy = Hierarchy::new(2, 0, 0, &[1, 1], 1e-9);
+            for iterations in [[2, 1], [1, 1]] {
+                let r = step(&mut hierarchy, &mut hard, &levels);
+                assert_eq!(r.solved, Ok(Solved { rank1: 1, unsolved: None }), "{s}");
+                assert!(close(&r.x, &[0.6 * s, 0.4 * s]), "{s}: {:?}", r.x);
+                assert_eq!(
+                    (r.outcomes, r.iterations),
+                    ([LevelOutcome::ActiveSet; 2].to_vec(), iterations.to_vec()),
+                    "{s}"
+                );
+                assert_eq!(hierarchy.face, [if s > 0.0 { Held::Upper(0) } else { Held::Lower(0) }], "{s}");
+            }
+        }
+    }
+
+    /// As above (s = 1), but with the last two faces far apart, as where
+    /// the answer jumps between faces from step to step: the face [x₀'s
+    /// bound] is not steady, and the step starts from the cascade clamped
+    /// again (2 iterations, then 1), not from it.
+    #[test]
+    fn a_face_that_does_not_hold_from_step_to_step_is_no_start() {
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&[&[1.0, -1.0]], &[3.0])];
+        let mut hard = boxed(&[-1.0; 2], &[0.6, 1.0]);
+        let mut hierarchy = Hierarchy::new(2, 0, 0, &[1, 1], 1e-9);
+        hierarchy.face = vec![Held::Upper(0)];
+        hierarchy.last_face = vec![Held::Lower(0), Held::Upper(1), Held::Lower(1), Held::Damper(7)];
+        assert!(!steady(&hierarchy.face, &hierarchy.last_face));
+        let r = step(&mut hierarchy, &mut hard, &levels);
+        assert!(close(&r.x, &[0.6, 0.4]), "{:?}", r.x);
+        assert_eq!(r.iterations, [2, 1]);
+    }
+
+    /// x₀ + x₁ + x₂ = 1, then x₀ = 0.3, then x₂ = 5 in [−3, 3]² × [−3, ½]:
+    /// the cascade's (0.3, −4.3, 5) clamped, (0.3, −3, ½). Level 1 moves x₀
+    /// to its bound 3 and, x₁'s bound leaving, x₁ to −2.5 (3 iterations);
+    /// level 2 within level 1's plane, x₀'s bound leaving, x₀ to 0.3 and
+    /// x₁ to 0.2 (2); level 3 is held back by x₂'s bound (1).
+    #[test]
+    fn a_level_moves_within_the_null_space_of_those_above() {
+        let levels = [
+            level(&[&[1.0, 1.0, 1.0]], &[1.0]),
+            level(&[&[1.0, 0.0, 0.0]], &[0.3]),
+            level(&[&[0.0, 0.0, 1.0]], &[5.0]),
+        ];
+        let mut hard = boxed(&[-3.0; 3], &[3.0, 3.0, 0.5]);
+        let mut hierarchy = Hierarchy::new(3, 0, 0, &[1, 1, 1], 1e-9);
+        let r = step(&mut hierarchy, &mut hard, &levels);
+        assert_eq!(r.solved, Ok(Solved { rank1: 1, unsolved: None }));
+        assert!(close(&r.x, &[0.3, 0.2, 0.5]), "{:?}", r.x);
+        assert_eq!((r.outcomes, r.iterations), ([LevelOutcome::ActiveSet; 3].to_vec(), vec![3, 2, 1]));
+        assert_eq!(hierarchy.face, [Held::Upper(2)]);
+    }
+
+    /// x₀ + x₁ = 1, then the goal t = (0.2, −0.4) for every joint, as
+    /// 2 x = 2 t, in [−2, 2]²: the point of level 1's line nearest t,
+    /// t + (1, 1) (1 − (t₀ + t₁))/2 = (0.8, 0.2). With a free joint's row
+    /// x₀ = x₁ held as well, the line's only point on it, (0.5, 0.5).
+    #[test]
+    fn a_goal_for_every_joint_below_level_1_is_met_nearest_to_it() {
+        let eye: [&[f64]; 2] = [&[2.0, 0.0], &[0.0, 2.0]];
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&eye, &[0.4, -0.8])];
+        for (free, answer) in [(false, [0.8, 0.2]), (true, [0.5, 0.5])] {
+            let mut hard = boxed(&[-2.0; 2], &[2.0; 2]);
+            if free {
+                hard.free.free(1, 0.0);
+                (hard.free.a[(0, 0)], hard.free.a[(0, 1)]) = (1.0, -1.0);
+            }
+            let mut hierarchy = Hierarchy::new(2, 0, hard.free.rows(), &[1, 2], 1e-9);
+            let r = step(&mut hierarchy, &mut hard, &levels);
+            assert_eq!(r.solved, Ok(Solved { rank1: 1, unsolved: None }), "{free}");
+            assert!(close(&r.x, &answer), "{free}: {:?}", r.x);
+            assert_eq!(r.outcomes, [LevelOutcome::Dense; 2], "{free}");
+        }
+    }
+
+    /// The face the answer sits on: a bound within ACTIVE (1 + the box's
+    /// larger end) of x, a damper with a slack within ACTIVE (1 + |d|),
+    /// exactly at those tolerances and not a double beyond; the last face
+    /// kept beside it.
+    #[test]
+    fn the_face_kept_is_what_the_answer_sits_on_to_the_tolerance() {
+        let (lower, upper) = (-1.0, 2.0);
+        let eps = ACTIVE * (1.0 + 2.0);
+        // The next doubles away from 0 and towards it.
+        let above = |v: f64| f64::from_bits(v.to_bits() + 1);
+        let below = |v: f64| f64::from_bits(v.to_bits() - 1);
+        // A damper's bound d at x = 0 with d = ACTIVE (1 + d) to rounding.
+        let mut d = ACTIVE;
+        for _ in 0..3 {
+            d = ACTIVE * (1.0 + d);
+        }
+        assert!(d <= ACTIVE * (1.0 + d) && above(d) > ACTIVE * (1.0 + above(d)));
+        let mut hard = boxed(&[lower; 5], &[upper; 5]);
+        hard.normal = Mat::from_fn(2, 5, |_, j| if j == 4 { 1.0 } else { 0.0 });
+        hard.bound = vec![d, above(d)];
+        hard.pair = vec![3, 8];
+        hard.dampers = 2;
+        let mut hierarchy = Hierarchy::new(5, 2, 0, &[1], 1e-9);
+        // x₁ and x₃ a double beyond the tolerance.
+        hierarchy.x = vec![upper - eps, below(upper - eps), lower + eps, below(lower + eps), 0.0];
+        hierarchy.keep_face(&hard);
+        let first = vec![Held::Upper(0), Held::Lower(2), Held::Damper(3)];
+        assert_eq!(hierarchy.face, first);
+        hierarchy.x = vec![0.0; 5];
+        hierarchy.keep_face(&hard);
+        assert_eq!((&hierarchy.face[..], &hierarchy.last_face[..]), (&[Held::Damper(3)][..], &first[..]));
+    }
 
     #[test]
     fn identity_scale_accepts_only_a_positive_multiple_of_the_identity() {
