@@ -462,9 +462,10 @@ mod tests {
     /// face, the optimum (1 each).
     #[test]
     fn a_bound_in_the_way_of_a_level_is_met_and_the_next_step_starts_on_it() {
-        for s in [1.0, -1.0] {
+        // (And all of it 5 times larger, the face's bound beyond 1.)
+        for s in [1.0, -1.0, 5.0] {
             let levels = [level(&[&[1.0, 1.0]], &[s]), level(&[&[1.0, -1.0]], &[3.0 * s])];
-            let (lower, upper) = if s > 0.0 { ([-1.0, -1.0], [0.6, 1.0]) } else { ([-0.6, -1.0], [1.0, 1.0]) };
+            let (lower, upper) = if s > 0.0 { ([-s, -s], [0.6 * s, s]) } else { ([-0.6, -1.0], [1.0, 1.0]) };
             let mut hard = boxed(&lower, &upper);
             let mut hierarchy = Hierarchy::new(2, 0, 0, &[1, 1], 1e-9);
             for iterations in [[2, 1], [1, 1]] {
@@ -479,6 +480,46 @@ mod tests {
                 assert_eq!(hierarchy.face, [if s > 0.0 { Held::Upper(0) } else { Held::Lower(0) }], "{s}");
             }
         }
+    }
+
+    /// As above (s = 1) with a damper x₀ ≤ 0.6 for x₀'s bound: the answer
+    /// (0.6, 0.4) sits on it, and the next step starts there with the
+    /// damper in W (one iteration a level).
+    #[test]
+    fn a_damper_the_answer_sits_on_is_the_next_steps_start() {
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&[&[1.0, -1.0]], &[3.0])];
+        let mut hard = boxed(&[-1.0; 2], &[1.0; 2]);
+        hard.normal = Mat::from_fn(1, 2, |_, j| [1.0, 0.0][j]);
+        (hard.bound, hard.pair, hard.dampers) = (vec![0.6], vec![4], 1);
+        let mut hierarchy = Hierarchy::new(2, 1, 0, &[1, 1], 1e-9);
+        for k in 0..2 {
+            let r = step(&mut hierarchy, &mut hard, &levels);
+            assert!(close(&r.x, &[0.6, 0.4]), "{k}: {:?}", r.x);
+            assert_eq!(hierarchy.face, [Held::Damper(4)], "{k}");
+            if k == 1 {
+                assert_eq!(r.iterations, [1, 1]);
+            }
+        }
+    }
+
+    /// As above with the damper x₀ + x₁/2 ≤ 0.8 (met at (0.6, 0.4) too);
+    /// then the box closes to x₀ ≤ 0.55. The start on the face, (0.6, 0.4),
+    /// clamped to (0.55, 0.4), is off the damper by 0.05: it leaves W, and
+    /// the levels go on along x₀'s bound to (0.55, 0.45).
+    #[test]
+    fn a_damper_the_clamped_start_has_moved_off_leaves_the_working_set() {
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&[&[1.0, -1.0]], &[3.0])];
+        let mut hard = boxed(&[-1.0; 2], &[1.0; 2]);
+        hard.normal = Mat::from_fn(1, 2, |_, j| [1.0, 0.5][j]);
+        (hard.bound, hard.pair, hard.dampers) = (vec![0.8], vec![4], 1);
+        let mut hierarchy = Hierarchy::new(2, 1, 0, &[1, 1], 1e-9);
+        let r = step(&mut hierarchy, &mut hard, &levels);
+        assert!(close(&r.x, &[0.6, 0.4]) && hierarchy.face == [Held::Damper(4)], "{:?} {:?}", r.x, hierarchy.face);
+        (hard.tight_upper[0], hard.wide_upper[0]) = (0.55, 0.55);
+        hard.tighten();
+        let r = step(&mut hierarchy, &mut hard, &levels);
+        assert!(close(&r.x, &[0.55, 0.45]), "{:?}", r.x);
+        assert_eq!(hierarchy.face, [Held::Upper(0)]);
     }
 
     /// As above (s = 1), but with the last two faces far apart, as where
@@ -539,6 +580,22 @@ mod tests {
             assert!(close(&r.x, &answer), "{free}: {:?}", r.x);
             assert_eq!(r.outcomes, [LevelOutcome::Dense; 2], "{free}");
         }
+    }
+
+    /// Level 1 x = (1, 1) of which the levels below keep only x₀ + x₁ = 2,
+    /// then the goal t = (0.2, −0.4): the point of that line nearest t,
+    /// (1.3, 0.7), not level 1's own (1, 1).
+    #[test]
+    fn a_goal_below_a_level_that_keeps_fewer_rows_is_met_on_those() {
+        let eye: [&[f64]; 2] = [&[1.0, 0.0], &[0.0, 1.0]];
+        let mut first = level(&eye, &[1.0, 1.0]);
+        first.kept = Some(Mat::from_fn(1, 2, |_, _| 1.0));
+        let levels = [first, level(&eye, &[0.2, -0.4])];
+        let mut hard = boxed(&[-2.0; 2], &[2.0; 2]);
+        let mut hierarchy = Hierarchy::new(2, 0, 0, &[2, 2], 1e-9);
+        let r = step(&mut hierarchy, &mut hard, &levels);
+        assert!(close(&r.x, &[1.3, 0.7]), "{:?}", r.x);
+        assert_eq!(r.outcomes, [LevelOutcome::Dense; 2]);
     }
 
     /// The face the answer sits on: a bound within ACTIVE (1 + the box's
