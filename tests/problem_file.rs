@@ -595,6 +595,12 @@ fn start_pose_not_orthonormal() {
 fn start_pose_with_a_bad_bottom_row() {
     let src = edit(TRINAL16, "0.5, 1.49], [0.0, 0.0, 0.0, 1.0]]", "0.5, 1.49], [0.0, 0.0, 1.0, 1.0]]");
     assert_refused(&src, line_of(&src, "pose.E3"), "start.pose.E3", &["bottom row", "0 0 0 1"]);
+    // Off by up to 1e-12 (rounding in a file written by a program) is 0 0 0 1.
+    let off =
+        |by: &str| edit(TRINAL16, "0.5, 1.49], [0.0, 0.0, 0.0, 1.0]]", &format!("0.5, 1.49], [{by}, 0.0, 0.0, 1.0]]"));
+    parse(&off("1e-12")).unwrap();
+    let src = off("2e-12");
+    assert_refused(&src, line_of(&src, "pose.E3"), "start.pose.E3", &["bottom row"]);
 }
 
 // --- TOML syntax -----------------------------------------------------------------------------------------------------
@@ -690,6 +696,22 @@ fn obstacles_need_exactly_one_valid_shape() {
     assert_refused(&negative, line_of(&negative, "sphere ="), "obstacle[0].sphere", &["radius"]);
     let tilted = format!("{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\nbox = {{ center = [0, 0, 0], half_extents = [1, 1, 1], rotation = [[1, 0, 0], [0, 2, 0], [0, 0, 1]] }}\n");
     assert_refused(&tilted, line_of(&tilted, "box ="), "obstacle[0].box", &["orthonormal"]);
+    // Every number of a shape must be finite.
+    for (shape, field) in [
+        ("sphere = { center = [nan, 0, 0], radius = 1 }", "sphere"),
+        ("capsule = { a = [0, inf, 0], b = [1, 0, 0], radius = 1 }", "capsule"),
+        ("capsule = { a = [0, 0, 0], b = [1, 0, -inf], radius = 1 }", "capsule"),
+        ("box = { center = [0, 0, nan], half_extents = [1, 1, 1] }", "box"),
+        ("box = { center = [0, 0, 0], half_extents = [1, inf, 1] }", "box"),
+        ("box = { center = [0, 0, 0], half_extents = [1, 1, -1] }", "box"),
+    ] {
+        let src = format!("{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\n{shape}\n");
+        assert_refused(&src, line_of(&src, shape), &format!("obstacle[0].{field}"), &[]);
+    }
+    parse(&format!(
+        "{ONE_JOINT}\n[[obstacle]]\nname = \"o\"\nbox = {{ center = [0, 0, 0], half_extents = [0, 0, 0] }}\n"
+    ))
+    .unwrap();
     // A capsule obstacle is placed as written.
     let capsule = format!(
         "{ONE_JOINT}\n[[obstacle]]\nname = \"bar\"\ncapsule = {{ a = [0, 0, 1], b = [1, 0, 1], radius = 0.1 }}\n"
@@ -1071,4 +1093,14 @@ fn a_scenario_may_record_exactly_the_limits_joint_steps() {
     assert!(at(1616).is_ok());
     let e = at(1615).unwrap_err().to_string();
     assert!(e.contains("scenario.dt: 101 steps of 16 joints make 1.616e3 joint-steps"), "{e}");
+}
+
+/// The start poses as IK targets: each frame with its pose, in the file's order.
+#[test]
+fn the_start_poses_are_the_ik_targets() {
+    let p = parse(TRINAL16).unwrap();
+    let targets: Vec<_> = p.start.pose_targets().into_iter().map(|t| (t.frame, t.pose)).collect();
+    assert_eq!(targets.len(), 2);
+    assert_eq!(targets, p.start.poses);
+    assert_eq!(targets[0].0, p.model.frame_id("E2").unwrap());
 }

@@ -1777,6 +1777,10 @@ fn a_problem_file_couples_written_out_joints_and_says_what_mimic_does_to_a_urdf(
     assert_eq!(parse_problem(&halved, Path::new("r.toml")).unwrap().model.joint(0).limits.acceleration, Some(0.5));
     let tip = pose_of(&p.model, &[0.3], "tip");
     assert_relative_eq!(tip.translation, Vector3::new(0.3f64.cos() + 0.9f64.cos(), 0.3f64.sin() + 0.9f64.sin(), 0.0));
+    // Without a multiplier, b = a + offset.
+    let unit = parse_problem(&written("mimic = { joint = \"a\", offset = 0.1 }"), Path::new("r.toml")).unwrap();
+    let tip = pose_of(&unit.model, &[0.3], "tip");
+    assert_relative_eq!(tip.translation, Vector3::new(0.3f64.cos() + 0.7f64.cos(), 0.3f64.sin() + 0.7f64.sin(), 0.0));
     common::assert_refused(
         parse_problem(&written("mimic = { joint = \"z\" }"), Path::new("r.toml")),
         24,

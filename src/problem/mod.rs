@@ -777,19 +777,16 @@ impl Locator<'_> {
     }
 
     /// An error at `span`, or more precisely at the line where the field's
-    /// own key is written, when it can be found: inside the span, or for a
-    /// `[[table]]` (whose span is its header) in the lines up to the next header.
-    /// A key written inside an inline table (`tasks = [{ gain = 0 }]`) is
-    /// placed at the key of the path's nearest segment that starts a line.
+    /// own key is written, when it can be found from the span's start to the
+    /// next header (a `[[table]]`'s span is its header). A key written inside
+    /// an inline table (`tasks = [{ gain = 0 }]`) is placed at the key of the
+    /// path's nearest segment that starts a line. (No line after an inline
+    /// value of the same table can start with a key of its path: that would
+    /// be a key written twice.)
     pub(crate) fn error(&self, span: &Range<usize>, field: String, message: String) -> ProblemError {
-        let text = match self.src.get(span.clone()).unwrap_or_default() {
-            header if header.starts_with('[') => {
-                let body = &self.src[span.end..];
-                let end = body.find("\n[").map_or(body.len(), |i| i + 1);
-                &self.src[span.start..span.end + end]
-            }
-            inline => inline,
-        };
+        let end = span.end.min(self.src.len());
+        let rest = &self.src[end..];
+        let text = &self.src[span.start.min(end)..end + rest.find("\n[").unwrap_or(rest.len())];
         let line_of_key = |key: &str| {
             let mut offset = 0;
             text.split_inclusive('\n').find_map(|line| {
