@@ -517,3 +517,19 @@ fn damper_rows_of_mimic_coupled_fingers_count_the_follower() {
     }
     assert!((clearance.gradient[(row, 2)] + 2.0).abs() < 1e-12, "{}", clearance.gradient[(row, 2)]);
 }
+
+/// A URDF may bring up to the limit's collision bodies, and not one more.
+#[test]
+fn a_urdf_brings_at_most_the_limits_collision_bodies() {
+    use trident::problem::{parse_problem_with, InputLimits};
+    let src = format!("[robot]\nurdf = {:?}\n", fixture("shapes.urdf"));
+    let at = |bodies| parse_problem_with(&src, Path::new("p.toml"), &InputLimits { bodies, ..InputLimits::default() });
+    let n = at(InputLimits::default().bodies).unwrap().robot_bodies;
+    assert!(n > 2, "{n} bodies");
+    assert_eq!(at(n).unwrap().robot_bodies, n);
+    for limit in [n - 1, 1] {
+        let e = at(limit).unwrap_err().to_string();
+        let words = format!("the URDF has {n} collision primitives, more than the {limit} bodies a problem may have");
+        assert!(e.contains(&words), "{e}");
+    }
+}
