@@ -549,8 +549,7 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
     let resolver = match spec.resolver {
         Some(r) => {
             let (span, r) = (r.span(), r.into_inner());
-            let r = ResolverSpec::try_from(r).and_then(|r| r.check(&model).map(|()| r));
-            Some(r.map_err(|e| at.error(&e.span.unwrap_or(span), e.field, e.message))?)
+            Some(ResolverSpec::read(r, &model).map_err(|e| at.error(&e.span.unwrap_or(span), e.field, e.message))?)
         }
         None => base.as_ref().and_then(|b| b.resolver.clone()),
     };
@@ -654,8 +653,8 @@ fn parse_nested(src: &str, path: &Path, depth: usize, limits: &InputLimits) -> R
         if compare.iter().any(|c: &Variant| c.name == v.name) {
             return Err(at.error(&span, field("name"), format!("a second variant named `{}`", v.name)));
         }
-        let resolver = ResolverSpec::try_from(v.resolver).and_then(|r| r.check(&model).map(|()| r));
-        let resolver = resolver.map_err(|e| at.error(&e.span.unwrap_or(span), field(&e.field), e.message))?;
+        let resolver = ResolverSpec::read(v.resolver, &model)
+            .map_err(|e| at.error(&e.span.unwrap_or(span), field(&e.field), e.message))?;
         compare.push(Variant { name: v.name, resolver });
     }
     if compare.is_empty() {

@@ -550,6 +550,14 @@ impl ResolverSpec {
         }
     }
 
+    /// The spec of `table`, its names checked against `model`: what a problem
+    /// file's `[resolver]` and each `[[compare]]` variant's `resolver` become.
+    pub fn read(table: ResolverTable, model: &Model) -> Result<Self, FieldError> {
+        let spec = Self::try_from(table)?;
+        spec.check(model)?;
+        Ok(spec)
+    }
+
     /// Checks every name against `model`: the QP's tasks and locked joints
     /// (the paper's resolvers name none). The error gives the field
     /// (`resolver.level[1].tasks[0]`), what is wrong and, for a level, where
