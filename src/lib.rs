@@ -25,8 +25,8 @@ pub use geometry::{Body, ClearanceSettings, World};
 pub use kinematics::{forward_kinematics, KinData, StackedJacobian};
 pub use math::{Se3, Twist};
 pub use model::{
-    Coordinate, FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder,
-    ModelError, Screw,
+    Coordinate, FloatingBase, FrameDef, FrameId, Inertia, Joint, JointDef, JointId, JointKind, Limits, MimicDef, Model,
+    ModelBuilder, ModelError, Screw,
 };
 #[cfg(feature = "problem")]
 pub use problem::mjcf::{load_mjcf, load_mjcf_problem, load_mjcf_with, MjcfError, MjcfOptions, MjcfRobot};

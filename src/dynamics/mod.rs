@@ -50,9 +50,11 @@
 //! ```
 
 mod crba;
+mod momentum;
 mod rnea;
 
 pub use crba::mass_matrix_into;
+pub use momentum::{center_of_mass, Momentum};
 pub use rnea::{bias_into, gravity_into, inverse_dynamics_into};
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Vector6};

@@ -74,6 +74,76 @@ pub struct MimicDef {
     pub offset: f64,
 }
 
+/// A floating base as given to the builder: a 6-D root whose pose is six
+/// coordinates, x, y, z along the axes of `frame`, then yaw, pitch and roll
+/// about its z, y and x axes through its origin, so that the base's pose is
+/// `frame` · (x, y, z) · R_z(yaw) R_y(pitch) R_x(roll), URDF's rpy. They
+/// become six joints, `{name}_x`, `{name}_y`, `{name}_z`, `{name}_yaw`,
+/// `{name}_pitch` and `{name}_roll`, the model's joints 0..6, carrying the
+/// base link (`inertia`), every joint the builder was given without a
+/// parent and every frame it was given on the base. With the base pose
+/// among the variables, Jacobians, the mass matrix and the bias forces are
+/// those of the floating robot in these coordinates; q̇ of the rotations is
+/// the rates of the angles, not the angular velocity.
+///
+/// Like Drake's `RpyFloatingJoint` the chart is singular at a pitch of
+/// ±π/2, where yaw and roll turn about one axis: [`FloatingBase::new`]
+/// keeps the pitch 0.05 rad short of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FloatingBase {
+    /// The prefix of the six joints' names.
+    pub name: String,
+    /// The base's pose at the zero configuration, in the space frame: the
+    /// axes the coordinates are measured along.
+    pub frame: Se3,
+    /// The base link's inertia, in the space frame at the zero configuration.
+    pub inertia: Inertia,
+    /// Limits of x, y, z (m, m/s), then yaw, pitch, roll (rad, rad/s).
+    pub limits: [Limits; 6],
+}
+
+impl FloatingBase {
+    /// The pitch limit of [`FloatingBase::new`]: 0.05 rad short of the
+    /// chart's singularity at π/2.
+    pub const PITCH_LIMIT: f64 = std::f64::consts::FRAC_PI_2 - 0.05;
+
+    /// A base at `frame` carrying `inertia`, free but for the speed
+    /// limits, `linear` (m/s) on each of x, y, z and `angular` (rad/s) on
+    /// each angle's rate, and the pitch within ±[`PITCH_LIMIT`](Self::PITCH_LIMIT).
+    pub fn new(name: impl Into<String>, frame: Se3, inertia: Inertia, linear: f64, angular: f64) -> Self {
+        let free = |velocity| Limits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, velocity, acceleration: None };
+        let pitch = Limits { lower: -Self::PITCH_LIMIT, upper: Self::PITCH_LIMIT, ..free(angular) };
+        Self {
+            name: name.into(),
+            frame,
+            inertia,
+            limits: [free(linear), free(linear), free(linear), free(angular), pitch, free(angular)],
+        }
+    }
+
+    /// The suffixes of the six joints' names, in joint order.
+    pub const COORDINATES: [&'static str; 6] = ["x", "y", "z", "yaw", "pitch", "roll"];
+
+    /// The six joints, each on the one before, the last carrying the base link.
+    fn joints(&self) -> Vec<JointDef> {
+        let r = self.frame.rotation;
+        let axes = [r.column(0), r.column(1), r.column(2), r.column(2), r.column(1), r.column(0)];
+        let mut defs: Vec<JointDef> = Vec::with_capacity(6);
+        for (k, (suffix, axis)) in Self::COORDINATES.iter().zip(axes).enumerate() {
+            defs.push(JointDef {
+                name: format!("{}_{suffix}", self.name),
+                kind: if k < 3 { JointKind::Prismatic } else { JointKind::Revolute },
+                parent: defs.last().map(|d| d.name.clone()),
+                screw: Screw::Axis { axis: axis.into_owned(), point: self.frame.translation },
+                limits: self.limits[k],
+                inertia: if k == 5 { self.inertia } else { Inertia::zero() },
+                armature: 0.0,
+            });
+        }
+        defs
+    }
+}
+
 /// Why a model was refused. Each error names the joint or frame and the
 /// field at fault; [`ModelError::joint`] or [`ModelError::frame`] gives the
 /// name alone, [`ModelError::field`] the field alone.
@@ -250,6 +320,13 @@ pub enum ModelError {
         /// What is wrong, in words.
         reason: String,
     },
+    /// An operation a model with a floating base does not offer
+    /// (re-rooting: its base already moves).
+    #[error("the floating base: {reason}")]
+    FloatingBase {
+        /// What is wrong, in words.
+        reason: String,
+    },
     /// The builder was given no joints.
     #[error("the model has no joints")]
     Empty,
@@ -280,6 +357,7 @@ impl ModelError {
             | BadPosition { .. }
             | UnknownFrame { .. }
             | NonFiniteGravity { .. }
+            | FloatingBase { .. }
             | Empty => None,
         }
     }
@@ -322,6 +400,7 @@ impl ModelError {
             BadRotation { .. } => "rotation",
             BadPosition { .. } => "position",
             NonFiniteGravity { .. } => "gravity",
+            FloatingBase { .. } => "floating_base",
             Empty => "branch",
         }
     }
@@ -364,6 +443,7 @@ pub struct ModelBuilder {
     joints: Vec<JointDef>,
     frames: Vec<FrameDef>,
     mimics: Vec<MimicDef>,
+    base: Option<FloatingBase>,
 }
 
 impl ModelBuilder {
@@ -391,6 +471,13 @@ impl ModelBuilder {
         self
     }
 
+    /// Makes the base float: see [`FloatingBase`]. Its joints come first in
+    /// the model; the joints and frames given without a parent ride on it.
+    pub fn floating_base(mut self, base: FloatingBase) -> Self {
+        self.base = Some(base);
+        self
+    }
+
     /// Adds a frame; it is checked against the joints only in [`build`](Self::build).
     pub fn frame(mut self, frame: FrameDef) -> Self {
         self.frames.push(frame);
@@ -399,9 +486,30 @@ impl ModelBuilder {
 
     /// Validates every joint and frame and makes the model; the first fault
     /// found is returned as a [`ModelError`].
-    pub fn build(self) -> Result<Model, ModelError> {
+    pub fn build(mut self) -> Result<Model, ModelError> {
         if self.joints.is_empty() {
             return Err(ModelError::Empty);
+        }
+        let floating = self.base.is_some();
+        if let Some(base) = self.base.take() {
+            let base_joints = base.joints();
+            let carrier = base_joints.last().map(|d| d.name.clone());
+            for def in self.joints.iter_mut().filter(|d| d.parent.is_none()) {
+                def.parent.clone_from(&carrier);
+            }
+            for def in self.frames.iter_mut().filter(|d| d.joint.is_none()) {
+                def.joint.clone_from(&carrier);
+            }
+            if let Some(m) =
+                self.mimics.iter().find(|m| base_joints.iter().any(|d| d.name == m.joint || d.name == m.leader))
+            {
+                let reason = format!(
+                    "the floating base's coordinates cannot mimic or be mimicked (`{}` mimics `{}`)",
+                    m.joint, m.leader
+                );
+                return Err(ModelError::Mimic { joint: m.joint.clone(), reason });
+            }
+            self.joints.splice(0..0, base_joints);
         }
         if !self.gravity.iter().all(|g| g.is_finite()) {
             return Err(ModelError::NonFiniteGravity { gravity: self.gravity.into() });
@@ -462,7 +570,7 @@ impl ModelBuilder {
         for f in &mut frames {
             f.joint = f.joint.map(|j| new_of_old[j]);
         }
-        Ok(Model::assemble(self.name, joints, nv, coordinates, frames, self.gravity))
+        Ok(Model::assemble(self.name, joints, nv, coordinates, frames, self.gravity, floating))
     }
 }
 

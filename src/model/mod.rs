@@ -17,7 +17,7 @@ mod builder;
 pub mod reroot;
 pub mod synthetic;
 
-pub use builder::{FrameDef, JointDef, MimicDef, ModelBuilder, ModelError, Screw};
+pub use builder::{FloatingBase, FrameDef, JointDef, MimicDef, ModelBuilder, ModelError, Screw};
 pub use reroot::{reroot, reroot_with_base, Rerooted};
 
 use nalgebra::{Matrix3, Vector3};
@@ -174,6 +174,8 @@ pub struct Model {
     pub(crate) paths: Vec<Vec<JointId>>,
     /// Gravity acceleration in the space frame (m/s²); zero in orbit.
     pub(crate) gravity: Vector3<f64>,
+    /// Joints 0..6 are a floating base's coordinates ([`FloatingBase`]).
+    pub(crate) floating: bool,
 }
 
 impl Model {
@@ -187,6 +189,7 @@ impl Model {
         coordinates: Vec<Coordinate>,
         frames: Vec<Frame>,
         gravity: Vector3<f64>,
+        floating: bool,
     ) -> Self {
         // Parents before children. Without followers the stored order is;
         // with them, depth first from the base joints, children in index order.
@@ -224,7 +227,7 @@ impl Model {
                 vars
             })
             .collect();
-        Self { name, joints, nv, coordinates, order, frames, supports, paths, gravity }
+        Self { name, joints, nv, coordinates, order, frames, supports, paths, gravity, floating }
     }
 }
 
@@ -285,6 +288,12 @@ impl Model {
     /// Gravity acceleration in the space frame (m/s²); zero in orbit.
     pub fn gravity(&self) -> Vector3<f64> {
         self.gravity
+    }
+
+    /// The floating base's coordinates, joints 0..6 (x, y, z, yaw, pitch,
+    /// roll: see [`FloatingBase`]); `None` for a fixed base.
+    pub fn floating_base(&self) -> Option<std::ops::Range<JointId>> {
+        self.floating.then_some(0..6)
     }
 
     /// The variables that move `frame`, in ascending order: the only columns

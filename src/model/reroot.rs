@@ -110,6 +110,9 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
         let reason = "mimics another joint, and a model with mimic joints cannot be re-rooted".into();
         return Err(ModelError::Mimic { joint: follower.name.clone(), reason });
     }
+    if model.floating_base().is_some() {
+        return Err(ModelError::FloatingBase { reason: "cannot be re-rooted: the base already moves".into() });
+    }
     if at >= model.frames().len() {
         let known = model.frame_names().join(", ");
         return Err(ModelError::UnknownFrame { name: format!("#{at}"), known });
@@ -182,6 +185,6 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
     let reversed = order.iter().map(|&o| on_path(o)).collect();
     let base_inertia = carry(new_base.map_or(base, |a| &model.joint(a).inertia));
     let coordinates = (0..n).map(super::Coordinate::own).collect();
-    let model = Model::assemble(model.name.clone(), joints, n, coordinates, frames, model.gravity);
+    let model = Model::assemble(model.name.clone(), joints, n, coordinates, frames, model.gravity, false);
     Ok(Rerooted { model, old_of_new: order, reversed, base_pose: t, base_inertia, mover_of_old, old_base_mover })
 }

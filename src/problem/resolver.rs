@@ -13,7 +13,8 @@
 //! [[resolver.level]]
 //! tasks = ["torque"]     # or an objective: torque, kinetic_energy,
 //!                        # manipulability, clearance, joint_centering,
-//!                        # posture, min_velocity, min_acceleration
+//!                        # posture, min_velocity, min_acceleration,
+//!                        # momentum, com
 //! ```
 //! `locked = ["J5"]` holds joints still (QP only), as after an actuator fault.
 //! A task may also be a table: `{ frame = "E2", position = [true, true, true],
@@ -27,7 +28,9 @@
 //! "manipulability", form = "full" }` asks θ̇ ≈ g of every joint instead,
 //! which takes every direction the levels above leave. `{ objective =
 //! "posture", q = [..] }` moves towards q; without `q`, towards the first
-//! step's configuration.
+//! step's configuration. `momentum` keeps the robot's spatial momentum at
+//! the first step's (a free-floating robot's is conserved), `com` its
+//! centre of mass where the first step has it (gain 1/s).
 //!
 //! The table is read as written ([`ResolverTable`]), then becomes the chosen
 //! resolver's own settings over its defaults ([`ResolverSpec`]: the
@@ -42,9 +45,9 @@ use super::FieldError;
 use crate::geometry::World;
 use crate::model::{FrameId, Model};
 use crate::resolve::qp::{
-    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, LevelSpec, Manipulability,
-    MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, PostureTask, QpResolver, QpSettings, QpSolver,
-    RelativeTask, StartPosture, Task,
+    ClearanceObjective, Directional, FrameAxes, FrameTask, HoldCenterOfMass, HoldMomentum, JointCentering, JointGoal,
+    LevelSpec, Manipulability, MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Mode, PostureTask,
+    QpResolver, QpSettings, QpSolver, RelativeTask, StartPosture, Task,
 };
 use crate::resolve::{
     NullSpace, PinvSettings, Resolver, ResolverError, Unified, UnifiedSettings, WristPartitioned, WristSettings,
@@ -286,7 +289,8 @@ pub struct FrameEntry {
 #[serde(deny_unknown_fields)]
 pub struct ObjectiveEntry {
     /// The objective's name: torque, kinetic_energy, manipulability,
-    /// clearance, joint_centering, posture, min_velocity or min_acceleration.
+    /// clearance, joint_centering, posture, min_velocity, min_acceleration,
+    /// momentum or com.
     pub objective: String,
     /// The gradient objectives' gain K. Default 1; the other objectives
     /// accept it and ignore it.
@@ -309,8 +313,8 @@ pub enum Form {
     Full,
 }
 
-const OBJECTIVES: &str =
-    "torque, kinetic_energy, manipulability, clearance, joint_centering, posture, min_velocity, min_acceleration";
+const OBJECTIVES: &str = "torque, kinetic_energy, manipulability, clearance, joint_centering, posture, min_velocity, \
+                          min_acceleration, momentum, com";
 
 impl TryFrom<ResolverTable> for ResolverSpec {
     type Error = FieldError;
@@ -643,6 +647,13 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
         let f = model.find_frame(name).map_err(|e| e.to_string())?;
         Ok(Box::new(FrameTask::new(model, f, axes, gain)))
     };
+    let name = match entry {
+        TaskEntry::Name(name) | TaskEntry::Objective(ObjectiveEntry { objective: name, .. }) => Some(name.as_str()),
+        _ => None,
+    };
+    if name == Some("com") && HoldCenterOfMass::new(model, 1.0).is_none() {
+        return Err("`com`: every link of the robot is massless, so it has no centre of mass".into());
+    }
     match entry {
         TaskEntry::Name(name) => match objective(model, name, None, Form::default(), None, tracked) {
             Some(t) => Ok(t),
@@ -719,6 +730,8 @@ fn objective(
         },
         "min_velocity" => Box::new(MinVelocity),
         "min_acceleration" => Box::new(MinAcceleration),
+        "momentum" => Box::new(HoldMomentum::new(model)),
+        "com" => Box::new(HoldCenterOfMass::new(model, gain).expect("`task` refuses `com` on a massless robot")),
         _ => return None,
     })
 }

@@ -41,8 +41,9 @@ mod tolerance;
 use crate::geometry::{Clearance, World};
 pub use report::{ActiveBound, ActiveClearance, Conflicts, LevelOutcome, LevelReport, QpReport};
 pub use tasks::{
-    ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, Manipulability, MinAcceleration,
-    MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, StartPosture, Task, TaskContext,
+    ClearanceObjective, Directional, FrameAxes, FrameTask, HoldCenterOfMass, HoldMomentum, JointCentering, JointGoal,
+    Manipulability, MinAcceleration, MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask,
+    StartPosture, Task, TaskContext,
 };
 
 use std::time::Instant;

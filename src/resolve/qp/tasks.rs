@@ -3,8 +3,9 @@
 //! the solver.
 
 use faer::MatMut;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Vector3, Vector6};
 
+use crate::dynamics::{center_of_mass, Momentum};
 use crate::kinematics::{manipulability, manipulability_gradient_into, KinData, StackedJacobian};
 use crate::math::so3;
 use crate::model::{FrameId, Model};
@@ -551,5 +552,89 @@ impl Task for MinKineticEnergy {
             }
         }
         b.fill(0.0);
+    }
+}
+
+/// A(θ) θ̇ ≈ h₀: keep the spatial momentum of the first step, h₀ =
+/// A(θ₀) θ̇_prev (zero from rest). A free-floating robot conserves it, so
+/// at a strict level above the arms' tracking it gives the base the
+/// reaction the generalized Jacobian of Umetani and Yoshida gives it; its
+/// six rows are linear and angular momentum about the space origin
+/// ([`Momentum`]).
+pub struct HoldMomentum {
+    momentum: Momentum,
+    start: Option<Vector6<f64>>,
+}
+
+impl HoldMomentum {
+    /// Holds the momentum of the first step.
+    pub fn new(model: &Model) -> Self {
+        Self { momentum: Momentum::new(model), start: None }
+    }
+}
+
+impl Task for HoldMomentum {
+    fn name(&self) -> &str {
+        "momentum"
+    }
+    fn rows(&self, _model: &Model) -> usize {
+        6
+    }
+    fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
+        self.momentum.moves_mass(joint)
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        self.momentum.update(ctx.model, ctx.kin);
+        let m = self.momentum.matrix();
+        let h0 =
+            *self.start.get_or_insert_with(|| m * nalgebra::DVectorView::from_slice(ctx.qd_prev, ctx.qd_prev.len()));
+        for (r, br) in b.iter_mut().enumerate() {
+            for j in 0..m.ncols() {
+                a[(r, j)] = m[(r, j)];
+            }
+            *br = h0[r];
+        }
+    }
+}
+
+/// J_c θ̇ ≈ K (c₀ − c): hold the centre of mass where the first step has it,
+/// c₀ ([`center_of_mass`]), with J_c the first three rows of the momentum
+/// matrix over the total mass.
+pub struct HoldCenterOfMass {
+    momentum: Momentum,
+    gain: f64,
+    start: Option<Vector3<f64>>,
+}
+
+impl HoldCenterOfMass {
+    /// Holds the first step's centre of mass with gain K (1/s); `None` for a
+    /// massless model, which has none.
+    pub fn new(model: &Model, gain: f64) -> Option<Self> {
+        let momentum = Momentum::new(model);
+        (momentum.mass() > 0.0).then_some(Self { momentum, gain, start: None })
+    }
+}
+
+impl Task for HoldCenterOfMass {
+    fn name(&self) -> &str {
+        "com"
+    }
+    fn rows(&self, _model: &Model) -> usize {
+        3
+    }
+    fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
+        self.momentum.moves_mass(joint)
+    }
+    fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
+        self.momentum.update(ctx.model, ctx.kin);
+        let c = center_of_mass(ctx.model, ctx.kin).expect("a model with mass has a centre of mass");
+        let c0 = *self.start.get_or_insert(c);
+        let (m, mass) = (self.momentum.matrix(), self.momentum.mass());
+        for (r, br) in b.iter_mut().enumerate() {
+            for j in 0..m.ncols() {
+                a[(r, j)] = m[(r, j)] / mass;
+            }
+            *br = self.gain * (c0[r] - c[r]);
+        }
     }
 }
