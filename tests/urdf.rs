@@ -1860,3 +1860,59 @@ fn every_resolver_moves_frames_through_their_followers() {
     let at = cli_json(&["fk", problem, "--q", &numbers(&reached), "--frame", "thumb_tip"]);
     assert_close(&at["frames"]["thumb_tip"]["pose"], &fk["frames"]["thumb_tip"]["pose"], 1e-8);
 }
+
+/// `floating_base` makes the URDF's root link float: six coordinates first,
+/// named after it, with the speeds given, carrying the root link's inertia,
+/// its frames and collision bodies; the rest of the robot as fixed, shifted
+/// by six. (pinocchio's free-flyer root checks the numbers:
+/// tests/oracle/pinocchio_check.py.)
+#[test]
+fn a_urdf_robot_floats_on_its_root_link() {
+    let fixed = problem("[robot]\nurdf = \"dual_arm.urdf\"\n").unwrap().model;
+    let floating =
+        problem("[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { linear = 0.5, angular = 0.25 }\n").unwrap().model;
+    assert_eq!(floating.floating_base(), Some(0..6));
+    assert_eq!(floating.nq(), fixed.nq() + 6);
+    let names: Vec<&str> = floating.joints()[..6].iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["base_link_x", "base_link_y", "base_link_z", "base_link_yaw", "base_link_pitch", "base_link_roll"]
+    );
+    let speeds: Vec<f64> = floating.joints()[..6].iter().map(|j| j.limits.velocity).collect();
+    assert_eq!(speeds, [0.5, 0.5, 0.5, 0.25, 0.25, 0.25]);
+    for (j, joint) in fixed.joints().iter().enumerate() {
+        let moved = floating.joint(j + 6);
+        assert_eq!((&moved.name, moved.twist, moved.inertia), (&joint.name, joint.twist, joint.inertia));
+        assert_eq!(moved.parent, Some(joint.parent.map_or(5, |p| p + 6)));
+    }
+    let base = floating.frame(floating.frame_id("base_link").unwrap());
+    assert_eq!(base.joint, Some(5));
+    let urdf = urdf_rs::read_file(fixture("dual_arm.urdf")).unwrap();
+    let root = urdf.links.iter().find(|l| l.name == "base_link").unwrap();
+    assert_eq!(floating.joint(5).inertia.mass, root.inertial.mass.value);
+    // Defaults: 1 m/s and 1 rad/s.
+    let default = problem("[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = {}\n").unwrap().model;
+    assert!(default.joints()[..6].iter().all(|j| j.limits.velocity == 1.0));
+}
+
+#[test]
+fn a_floating_base_is_refused_where_it_cannot_be() {
+    assert_problem_refused(
+        "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { linear = 0.0 }\n",
+        3,
+        "robot.floating_base",
+        &["linear speed limit must be finite and positive, got 0"],
+    );
+    assert_problem_refused(
+        "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { lineal = 1.0 }\n",
+        3,
+        "robot.floating_base.lineal",
+        &["unknown field `lineal`"],
+    );
+    assert_problem_refused(
+        "[robot]\nname = \"x\"\nfloating_base = {}\n[[robot.branch]]\nname = \"b\"\njoint = []\n",
+        3,
+        "robot.floating_base",
+        &["applies to a URDF robot"],
+    );
+}

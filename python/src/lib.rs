@@ -245,7 +245,7 @@ impl Model {
                 return Err(pyo3::exceptions::PyValueError::new_err(message));
             }
         };
-        let options = UrdfOptions { joint_order, frames, gravity, mimic };
+        let options = UrdfOptions { joint_order, frames, gravity, mimic, floating_base: None };
         let p = py.detach(|| trident::load_urdf_problem(&path, &options)).map_err(problem_error)?;
         Ok(Self::of(p))
     }

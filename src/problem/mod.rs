@@ -41,7 +41,7 @@ use collision::collision_model;
 use input::read_text;
 use resolver::{ResolverSpec, ResolverTable};
 use scenario::ScenarioSpec;
-use urdf::{load_urdf_with, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
+use urdf::{load_urdf_with, BaseSpeed, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -270,6 +270,18 @@ struct RobotSpec {
     disable_collisions: Option<Vec<[String; 2]>>,
     /// What the URDF's `<mimic>` elements do; default coupled.
     mimic: Option<MimicModeSpec>,
+    /// The URDF's root link floats, with these speed limits.
+    floating_base: Option<FloatingBaseSpec>,
+}
+
+/// `floating_base = { linear = .., angular = .. }`: the speed limits of the
+/// base's x, y, z (m/s) and of its yaw, pitch and roll rates (rad/s), 1 by
+/// default.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FloatingBaseSpec {
+    linear: Option<f64>,
+    angular: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -835,6 +847,7 @@ fn build_robot(
         ("srdf", robot.srdf.is_some()),
         ("disable_collisions", robot.disable_collisions.is_some()),
         ("mimic", robot.mimic.is_some()),
+        ("floating_base", robot.floating_base.is_some()),
     ];
     for (key, given) in urdf_keys {
         if given {
@@ -973,7 +986,9 @@ fn urdf_robot(
         Some(MimicModeSpec::Independent) => MimicMode::Independent,
     };
     let gravity = Vector3::from(robot.gravity.unwrap_or_default());
-    let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic };
+    let floating_base =
+        robot.floating_base.map(|b| BaseSpeed { linear: b.linear.unwrap_or(1.0), angular: b.angular.unwrap_or(1.0) });
+    let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic, floating_base };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
         UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),
         other => at.error(span, "robot.urdf".into(), other.to_string()),

@@ -14,7 +14,8 @@
 //! - **Fixed joints are merged.** A link fixed to another moves with the
 //!   nearest moving joint above it (or with the base); its inertia is added to
 //!   that joint's body and it stays a frame under its own name. The inertia
-//!   of the root link and of links fixed to it is not used: the base is fixed.
+//!   of the root link and of links fixed to it is not used, unless the base
+//!   floats ([`UrdfOptions::floating_base`]).
 //! - **Frames.** Every link is a frame, on the joint that moves it, unless
 //!   [`UrdfOptions::frames`] lists the links to keep.
 //! - **Joint order.** By default depth first from the root link, a link's
@@ -64,7 +65,8 @@ use super::Branch;
 use crate::geometry::Shape;
 use crate::math::{so3, Se3};
 use crate::model::{
-    FrameDef, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder, ModelError, Screw,
+    FloatingBase, FrameDef, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder, ModelError,
+    Screw,
 };
 
 /// How a URDF becomes a model. The default: every link a frame, depth-first
@@ -82,6 +84,21 @@ pub struct UrdfOptions {
     pub gravity: Vector3<f64>,
     /// What `<mimic>` does; coupled by default.
     pub mimic: MimicMode,
+    /// `Some`: the root link floats, its pose six coordinates before every
+    /// joint ([`FloatingBase`], named after the root link, in the root
+    /// link's frame at zero), carrying the inertia of the root link and of
+    /// the links fixed to it, as pinocchio's `JointModelFreeFlyer` root.
+    /// `None`, the default: the root link is fixed.
+    pub floating_base: Option<BaseSpeed>,
+}
+
+/// The speed limits of a floating base's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaseSpeed {
+    /// Of x, y and z, each (m/s); finite and positive.
+    pub linear: f64,
+    /// Of the yaw, pitch and roll rates, each (rad/s); finite and positive.
+    pub angular: f64,
 }
 
 /// What a URDF's `<mimic>` elements do to the model.
@@ -423,10 +440,14 @@ impl<'a> Tree<'a> {
         let name_of = |j: usize| robot.joints[j].name.clone();
 
         // Each moving joint's body: its child link and every link fixed to it.
+        // The base's, the root link's and those fixed to it: only a floating base has a use for it.
         let mut bodies: HashMap<usize, Vec<Inertia>> = HashMap::new();
+        let mut base = Vec::new();
         for &l in &self.order {
-            if let Some(j) = owner[l] {
-                bodies.entry(j).or_default().push(link_inertia(at, &robot.links[l], &pose[l])?);
+            match owner[l] {
+                Some(j) => bodies.entry(j).or_default().push(link_inertia(at, &robot.links[l], &pose[l])?),
+                None if options.floating_base.is_some() => base.push(link_inertia(at, &robot.links[l], &pose[l])?),
+                None => {}
             }
         }
 
@@ -434,6 +455,17 @@ impl<'a> Tree<'a> {
             return Err(at.option("gravity", format!("{:?} has a non-finite value", options.gravity)));
         }
         let mut builder = ModelBuilder::new(robot.name.clone()).gravity(options.gravity);
+        if let Some(speed) = options.floating_base {
+            for (field, value) in [("linear", speed.linear), ("angular", speed.angular)] {
+                if !(value.is_finite() && value > 0.0) {
+                    let message = format!("the {field} speed limit must be finite and positive, got {value}");
+                    return Err(at.option("floating_base", message));
+                }
+            }
+            let root = &robot.links[self.order[0]].name;
+            let base = FloatingBase::new(root, Se3::identity(), combined(&base), speed.linear, speed.angular);
+            builder = builder.floating_base(base);
+        }
         for &j in &order {
             let joint = &robot.joints[j];
             let c = self.ends[j].1;
@@ -493,18 +525,20 @@ impl<'a> Tree<'a> {
                 offset,
             })
             .collect();
+        // A floating base's last coordinate carries the base's links.
+        let carrier = model.floating_base().map(|b| b.end - 1);
         let mut links = Vec::with_capacity(self.order.len());
         for &l in &self.order {
             links.push(UrdfLink {
                 name: robot.links[l].name.clone(),
-                joint: owner[l].map(position),
+                joint: owner[l].map(position).or(carrier),
                 pose0: pose[l],
                 leaf: self.children[l].is_empty(),
                 meshes: meshes(&robot.links[l]),
                 collisions: collisions(at, &robot.links[l], &pose[l])?,
             });
         }
-        let mut ends = vec![String::new(); order.len()];
+        let mut ends = vec![robot.links[self.order[0]].name.clone(); model.tree_joints().len()];
         for &j in &order {
             ends[position(j)] = robot.links[self.ends[j].1].name.clone();
         }

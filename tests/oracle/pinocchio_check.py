@@ -10,7 +10,11 @@ joint is one angle in trident and (cos, sin) in pinocchio. Mimic joints are
 coupled in both (trident's default, pinocchio's `mimic=True`): the
 Jacobians' columns, the mass matrix and the bias are those of the
 independent joints only. The gripper fixture is checked once more with
-`mimic = "independent"` in trident against pinocchio's default.
+`mimic = "independent"` in trident against pinocchio's default, and the
+dual-arm fixture and the seed robot once more with the root link floating
+(`floating_base`) against pinocchio's free-flyer root, through the map
+between trident's (x, y, z, yaw, pitch, roll) and pinocchio's velocity
+(`check_floating`).
 
 `.ci/run` runs it after the main job. By hand, from the repository root:
 
@@ -48,6 +52,8 @@ from common import CONFIGURATIONS, TRIDENT, numbers, relative, trident, verdict
 DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf", "tests/urdf/gripper.urdf"]
 # URDFs checked again with their mimic joints independent in both.
 INDEPENDENT_URDFS = ["tests/urdf/gripper.urdf"]
+# URDFs checked again with their root link floating in both.
+FLOATING_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf"]
 # (URDF, SRDF or None) whose collision models are compared.
 COLLISION_FIXTURES = [
     ("tests/urdf/shapes.urdf", "tests/urdf/shapes.srdf"),
@@ -56,6 +62,16 @@ COLLISION_FIXTURES = [
     ("tests/urdf/gripper.urdf", None),
 ]
 EARTH = [0.0, 0.0, -9.81]
+
+
+def random_q(joints, rng):
+    """A configuration within the joints' limits (and within ±π)."""
+    q = []
+    for j in joints:
+        lo = -np.pi if j["lower"] is None else max(j["lower"], -np.pi)
+        hi = np.pi if j["upper"] is None else min(j["upper"], np.pi)
+        q.append(rng.uniform(lo, hi))
+    return np.array(q)
 
 
 class Robot:
@@ -84,12 +100,7 @@ class Robot:
         self.perm = [iv for (_, iv, _) in self.index]  # trident joint k is pinocchio column perm[k]
 
     def random_q(self, rng):
-        q = []
-        for j in self.joints:
-            lo = -np.pi if j["lower"] is None else max(j["lower"], -np.pi)
-            hi = np.pi if j["upper"] is None else min(j["upper"], np.pi)
-            q.append(rng.uniform(lo, hi))
-        return np.array(q)
+        return random_q(self.joints, rng)
 
     def pin_q(self, q):
         out = np.zeros(self.model.nq)
@@ -244,6 +255,81 @@ def check_collision(path, srdf, rng):
     return worst
 
 
+def check_floating(path, rng):
+    """The URDF's root link floating (`floating_base`) against pinocchio's
+    free-flyer root (`JointModelFreeFlyer`). trident's base coordinates are
+    (x, y, z, yaw, pitch, roll) with R = R_z R_y R_x, pinocchio's (position,
+    quaternion) with the velocity (Rᵀ ṗ, ω) in the base's frame: v = T q̇
+    with T = diag(Rᵀ, E, I), E pinocchio's own rpy Jacobian. So trident's
+    Jacobians are J T, its mass matrix Tᵀ M T, its bias Tᵀ h(q, T q̇, Ṫ q̇)
+    and its gravity torques Tᵀ g."""
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+        f.write(f'[robot]\nurdf = "{os.path.abspath(path)}"\nfloating_base = {{}}\ngravity = {EARTH}\n')
+        source = f.name
+    try:
+        listing = trident("joints", source)
+        coupled = bool(listing["followers"])
+        model = pin.buildModelFromUrdf(os.path.abspath(path), pin.JointModelFreeFlyer(), mimic=coupled)
+        model.gravity.linear = np.array(EARTH)
+        data = model.createData()
+        joints = listing["joints"]
+        n = len(joints)
+        assert n == model.nv, f"{n} joints in trident, nv = {model.nv} in pinocchio"
+        arm = []  # per trident joint past the base: pinocchio's q index, v index and nq
+        for j in joints[6:]:
+            jm = model.joints[model.getJointId(j["name"])]
+            arm.append((jm.idx_q, jm.idx_v, jm.nq))
+        worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0}
+        for _ in range(CONFIGURATIONS):
+            base = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.4, 1.4, 3)])
+            q = np.concatenate([base, random_q(joints[6:], rng)])
+            qd = rng.uniform(-1.0, 1.0, n)
+            yaw, pitch, roll = q[3:6]
+            r = pin.rpy.rpyToMatrix(roll, pitch, yaw)
+            qp = np.zeros(model.nq)
+            qp[:3] = q[:3]
+            qp[3:7] = pin.Quaternion(r).coeffs()
+            for theta, (iq, _, nq) in zip(q[6:], arm):
+                if nq == 2:
+                    qp[iq], qp[iq + 1] = np.cos(theta), np.sin(theta)
+                else:
+                    qp[iq] = theta
+            rpy, rpy_rate = np.array([roll, pitch, yaw]), qd[[5, 4, 3]]
+            t = np.zeros((model.nv, n))
+            t[:3, :3] = r.T
+            t[3:6, 3:6] = pin.rpy.computeRpyJacobian(rpy, pin.ReferenceFrame.LOCAL)[:, [2, 1, 0]]
+            for k, (_, iv, _) in enumerate(arm):
+                t[iv, 6 + k] = 1.0
+            v = t @ qd
+            a = np.zeros(model.nv)  # Ṫ q̇: d(Rᵀ)/dt ṗ = −ω × Rᵀ ṗ, and Ė ṙpy
+            a[:3] = -np.cross(v[3:6], v[:3])
+            a[3:6] = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_rate, pin.ReferenceFrame.LOCAL) @ rpy_rate
+
+            links = listing["frames"]
+            fk = trident("fk", source, "--q", numbers(q), *[x for link in links for x in ("--frame", link)])["frames"]
+            pin.computeJointJacobians(model, data, qp)
+            pin.framesForwardKinematics(model, data, qp)
+            for link in links:
+                fid = model.getFrameId(link, pin.FrameType.BODY)
+                worst["pose"] = max(worst["pose"], relative(fk[link]["pose"], data.oMf[fid].homogeneous))
+                jac = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.WORLD)
+                worst["jacobian"] = max(worst["jacobian"], relative(fk[link]["jacobian"], jac @ t))
+
+            dyn = trident("dyn", source, "--q", numbers(q), "--qd", numbers(qd))
+            mass = pin.crba(model, data, qp)
+            mass = np.triu(mass) + np.triu(mass, 1).T
+            worst["mass_matrix"] = max(worst["mass_matrix"], relative(dyn["mass_matrix"], t.T @ mass @ t))
+            worst["bias"] = max(worst["bias"], relative(dyn["bias"], t.T @ pin.rnea(model, data, qp, v, a)))
+            gravity = pin.computeGeneralizedGravity(model, data, qp)
+            worst["gravity"] = max(worst["gravity"], relative(dyn["gravity"], t.T @ gravity))
+    finally:
+        os.unlink(source)
+    print(f"{path}, floating: {n} coordinates, {len(links)} links, {CONFIGURATIONS} configurations")
+    for key, value in worst.items():
+        print(f"  {key:<12} max |trident - pinocchio| / (1 + |pinocchio|) = {value:.2e}")
+    return max(worst.values())
+
+
 def main():
     paths = sys.argv[1:] or DEFAULT_URDFS
     rng = np.random.default_rng(20240606)
@@ -252,6 +338,8 @@ def main():
     if not sys.argv[1:]:
         print("mimic joints independent:")
         worst = max(worst, *(check(p, rng, independent=True) for p in INDEPENDENT_URDFS))
+        print("floating bases:")
+        worst = max(worst, *(check_floating(p, rng) for p in FLOATING_URDFS))
         worst = max(worst, *(check_collision(u, s, rng) for u, s in COLLISION_FIXTURES))
     return verdict(worst)
 

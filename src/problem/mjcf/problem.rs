@@ -81,6 +81,7 @@ pub(crate) fn mjcf_robot(
         ("joint_order", robot.joint_order.is_some()),
         ("srdf", robot.srdf.is_some()),
         ("mimic", robot.mimic.is_some()),
+        ("floating_base", robot.floating_base.is_some()),
     ];
     if let Some((key, _)) = written.iter().find(|(_, given)| *given) {
         let msg = match *key {
@@ -90,6 +91,9 @@ pub(crate) fn mjcf_robot(
                     .to_string()
             }
             "mimic" => "MJCF couplings (<equality>) are not read; remove `mimic`".to_string(),
+            "floating_base" => "an MJCF robot's base does not float yet (a free joint is refused); remove \
+                                `floating_base`"
+                .to_string(),
             _ => format!("a [robot] with `mjcf` takes its name, joints and frames from the MJCF; remove `{key}`"),
         };
         return Err(at.error(span, format!("robot.{key}"), msg));
