@@ -32,7 +32,8 @@ pub use model::{
 pub use problem::mjcf::{load_mjcf, load_mjcf_problem, load_mjcf_with, MjcfError, MjcfOptions, MjcfRobot};
 #[cfg(feature = "problem")]
 pub use problem::urdf::{
-    load_urdf, load_urdf_with, parse_urdf, parse_urdf_with, BaseSpeed, MimicMode, UrdfError, UrdfOptions, UrdfRobot,
+    load_urdf, load_urdf_with, parse_urdf, parse_urdf_with, FloatingOptions, MimicMode, UrdfError, UrdfOptions,
+    UrdfRobot,
 };
 #[cfg(feature = "problem")]
 pub use problem::{

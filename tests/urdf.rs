@@ -1893,6 +1893,14 @@ fn a_urdf_robot_floats_on_its_root_link() {
     // Defaults: 1 m/s and 1 rad/s.
     let default = problem("[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = {}\n").unwrap().model;
     assert!(default.joints()[..6].iter().all(|j| j.limits.velocity == 1.0));
+    // A body added to the root link's: masses add, and the centre is theirs.
+    let src = "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { mass = 3.0, com = [0.0, 0.0, -1.0], \
+               inertia = [0.1, 0.2, 0.3, 0.0, 0.0, 0.0] }\n";
+    let heavier = problem(src).unwrap().model.joint(5).inertia;
+    let own = floating.joint(5).inertia;
+    assert_eq!(heavier.mass, own.mass + 3.0);
+    let com = (own.com * own.mass + Vector3::new(0.0, 0.0, -1.0) * 3.0) / (own.mass + 3.0);
+    assert!((heavier.com - com).norm() < 1e-15);
 }
 
 #[test]
@@ -1902,6 +1910,18 @@ fn a_floating_base_is_refused_where_it_cannot_be() {
         3,
         "robot.floating_base",
         &["linear speed limit must be finite and positive, got 0"],
+    );
+    assert_problem_refused(
+        "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { mass = -1.0 }\n",
+        3,
+        "robot.floating_base",
+        &["the body: mass must be finite and non-negative, got -1"],
+    );
+    assert_problem_refused(
+        "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { mass = 1.0, inertia = [1.0, 1.0, 3.0, 0.0, 0.0, 0.0] }\n",
+        3,
+        "robot.floating_base",
+        &["the body: "],
     );
     assert_problem_refused(
         "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { lineal = 1.0 }\n",

@@ -774,7 +774,7 @@ fn check_armature(joint: &str, armature: f64) -> Result<f64, ModelError> {
     }
 }
 
-fn check_inertia(joint: &str, i: &Inertia) -> Result<Inertia, ModelError> {
+pub(crate) fn check_inertia(joint: &str, i: &Inertia) -> Result<Inertia, ModelError> {
     let bad = |reason: String| Err(ModelError::BadInertia { joint: joint.into(), reason });
     if !(i.mass.is_finite() && i.mass >= 0.0) {
         return bad(format!("mass must be finite and non-negative, got {}", i.mass));

@@ -41,7 +41,7 @@ use collision::collision_model;
 use input::read_text;
 use resolver::{ResolverSpec, ResolverTable};
 use scenario::ScenarioSpec;
-use urdf::{load_urdf_with, BaseSpeed, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
+use urdf::{load_urdf_with, FloatingOptions, MimicMode, UrdfError, UrdfOptions, UrdfRobot};
 
 /// A problem file that could not be read, with its location.
 #[derive(Debug, Error)]
@@ -274,14 +274,22 @@ struct RobotSpec {
     floating_base: Option<FloatingBaseSpec>,
 }
 
-/// `floating_base = { linear = .., angular = .. }`: the speed limits of the
-/// base's x, y, z (m/s) and of its yaw, pitch and roll rates (rad/s), 1 by
-/// default.
+/// `floating_base = { linear = .., angular = .., mass = .., com = [..],
+/// inertia = [..] }`: the speed limits of the base's x, y, z (m/s) and of its
+/// yaw, pitch and roll rates (rad/s), 1 by default; and a body added to the
+/// root link's inertia, as a joint's (none by default).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FloatingBaseSpec {
     linear: Option<f64>,
     angular: Option<f64>,
+    #[serde(default)]
+    mass: f64,
+    #[serde(default)]
+    com: [f64; 3],
+    /// [ixx, iyy, izz, ixy, ixz, iyz] about the centre of mass.
+    #[serde(default)]
+    inertia: [f64; 6],
 }
 
 #[derive(Deserialize)]
@@ -986,8 +994,12 @@ fn urdf_robot(
         Some(MimicModeSpec::Independent) => MimicMode::Independent,
     };
     let gravity = Vector3::from(robot.gravity.unwrap_or_default());
-    let floating_base =
-        robot.floating_base.map(|b| BaseSpeed { linear: b.linear.unwrap_or(1.0), angular: b.angular.unwrap_or(1.0) });
+    let floating_base = robot.floating_base.map(|b| {
+        let i = b.inertia;
+        let rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
+        let body = Inertia { mass: b.mass, com: Vector3::from(b.com), rotational };
+        FloatingOptions { linear: b.linear.unwrap_or(1.0), angular: b.angular.unwrap_or(1.0), body }
+    });
     let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic, floating_base };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {
         UrdfError::Option { option, message, .. } => at.error(span, format!("robot.{option}"), message),

@@ -65,8 +65,8 @@ use super::Branch;
 use crate::geometry::Shape;
 use crate::math::{so3, Se3};
 use crate::model::{
-    FloatingBase, FrameDef, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model, ModelBuilder, ModelError,
-    Screw,
+    check_inertia, FloatingBase, FrameDef, Inertia, JointDef, JointId, JointKind, Limits, MimicDef, Model,
+    ModelBuilder, ModelError, Screw,
 };
 
 /// How a URDF becomes a model. The default: every link a frame, depth-first
@@ -89,16 +89,23 @@ pub struct UrdfOptions {
     /// link's frame at zero), carrying the inertia of the root link and of
     /// the links fixed to it, as pinocchio's `JointModelFreeFlyer` root.
     /// `None`, the default: the root link is fixed.
-    pub floating_base: Option<BaseSpeed>,
+    pub floating_base: Option<FloatingOptions>,
 }
 
-/// The speed limits of a floating base's coordinates.
+/// A floating base's speed limits, and a body it carries besides the root
+/// link.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BaseSpeed {
+pub struct FloatingOptions {
     /// Of x, y and z, each (m/s); finite and positive.
     pub linear: f64,
     /// Of the yaw, pitch and roll rates, each (rad/s); finite and positive.
     pub angular: f64,
+    /// Added to the root link's inertia, in its frame at zero: for a URDF
+    /// whose root link is massless (a fixed base's usual "base" or
+    /// "world"), the body that floats. A massless base leaves motions
+    /// that cost nothing (the base moving one way, the first joint the
+    /// other), which no kinetic-energy objective can settle.
+    pub body: Inertia,
 }
 
 /// What a URDF's `<mimic>` elements do to the model.
@@ -463,6 +470,11 @@ impl<'a> Tree<'a> {
                 }
             }
             let root = &robot.links[self.order[0]].name;
+            check_inertia("floating_base", &speed.body).map_err(|e| match e {
+                ModelError::BadInertia { reason, .. } => at.option("floating_base", format!("the body: {reason}")),
+                other => at.option("floating_base", other.to_string()),
+            })?;
+            base.push(speed.body);
             let base = FloatingBase::new(root, Se3::identity(), combined(&base), speed.linear, speed.angular);
             builder = builder.floating_base(base);
         }
