@@ -1936,3 +1936,40 @@ fn a_floating_base_is_refused_where_it_cannot_be() {
         &["applies to a URDF robot"],
     );
 }
+
+/// The bundled free-flying problem: the dual arm in orbit, its momentum
+/// held at level 1 while the left tool reaches out and back. Read back from
+/// `trajectory.csv`: the momentum A(q) q̇ of every step is zero, both tools
+/// are tracked, and the base moved in reaction (millimetres, and a yaw of
+/// tens of milliradians) while nothing held it.
+#[test]
+fn the_free_flying_problem_holds_its_momentum_and_moves_its_base() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/free_flying.toml");
+    let out = std::env::temp_dir().join(format!("trident-free-flying-{}", std::process::id()));
+    let run = trident(&["run", path, "--out", &out.display().to_string()]);
+    assert_eq!(run.code, 0, "stdout: {}\nstderr: {}", run.stdout, run.stderr);
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let metrics = &summary["metrics"];
+    assert_eq!((metrics["steps"]["degraded"].as_u64(), metrics["steps"]["failed"].as_u64()), (Some(0), Some(0)));
+    for tool in ["left_tool", "right_tool"] {
+        let e = metrics["frames"][tool]["max_position_error"].as_f64().unwrap();
+        assert!(e < 1e-4, "{tool} tracked within 0.1 mm: {e}");
+    }
+    let model = trident::load_problem(path).unwrap().model;
+    let n = model.nq();
+    let (mut kin, mut momentum) = (KinData::new(&model), trident::dynamics::Momentum::new(&model));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let (mut most_moved, mut most_turned) = (0.0f64, 0.0f64);
+    for (k, line) in csv.lines().skip(1).enumerate() {
+        let fields: Vec<f64> = line.split(',').take(1 + 2 * n).map(|x| x.parse().unwrap()).collect();
+        let (q, qd) = (&fields[1..1 + n], &fields[1 + n..1 + 2 * n]);
+        forward_kinematics(&model, &mut kin, q);
+        momentum.update(&model, &kin);
+        let h = momentum.matrix() * DVector::from_column_slice(qd);
+        assert!(h.norm() < 1e-9, "step {k}: momentum {h}");
+        most_moved = most_moved.max(Vector3::new(q[0], q[1], q[2]).norm());
+        most_turned = most_turned.max(q[3].abs());
+    }
+    assert!(most_moved > 3e-3 && most_turned > 0.05, "the base moved {most_moved} m and turned {most_turned} rad");
+    std::fs::remove_dir_all(&out).unwrap();
+}
