@@ -467,6 +467,15 @@ fn dyn_prints_a_symmetric_mass_matrix_and_zero_gravity_in_orbit() {
     }
     assert!(numbers(&v["gravity"]).iter().all(|&g| g == 0.0), "the seed robot works in orbit");
     assert!(numbers(&v["bias"]).iter().any(|&h| h != 0.0), "moving joints have Coriolis terms");
+    // j0, the guide track, slides the whole robot along y: its column of the
+    // momentum matrix is the total mass along y, and its moment c × m e_y.
+    let (a, c, mass) = (matrix(&v["momentum_matrix"]), numbers(&v["center_of_mass"]), v["mass"].as_f64().unwrap());
+    assert_eq!((a.len(), a[0].len()), (6, 16));
+    assert_eq!(mass, 63.0, "the links' masses in trinal16.toml");
+    let want = [0.0, mass, 0.0, -c[2] * mass, 0.0, c[0] * mass];
+    for (r, w) in want.iter().enumerate() {
+        assert!((a[r][0] - w).abs() < 1e-12 * mass, "row {r}: {} against {w}", a[r][0]);
+    }
     assert_bad_input(&["dyn", PROBLEM, "--q", SEED, "--qd", "1,2"], &["--qd", "16"]);
 }
 

@@ -1937,11 +1937,11 @@ fn a_floating_base_is_refused_where_it_cannot_be() {
     );
 }
 
-/// The bundled free-flying problem: the dual arm in orbit, its momentum
-/// held at level 1 while the left tool reaches out and back. Read back from
-/// `trajectory.csv`: the momentum A(q) q̇ of every step is zero, both tools
-/// are tracked, and the base moved in reaction (millimetres, and a yaw of
-/// tens of milliradians) while nothing held it.
+/// The bundled free-flying problem: the seed robot let go in orbit, its
+/// momentum held at level 1 while E2 and E3 reach out and back. Read back
+/// from `trajectory.csv`: the momentum A(q) q̇ of every step is zero, both
+/// end effectors are tracked, and the base moved in reaction (centimetres,
+/// and tenths of a radian) while nothing held it.
 #[test]
 fn the_free_flying_problem_holds_its_momentum_and_moves_its_base() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/free_flying.toml");
@@ -1951,9 +1951,9 @@ fn the_free_flying_problem_holds_its_momentum_and_moves_its_base() {
     let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let metrics = &summary["metrics"];
     assert_eq!((metrics["steps"]["degraded"].as_u64(), metrics["steps"]["failed"].as_u64()), (Some(0), Some(0)));
-    for tool in ["left_tool", "right_tool"] {
-        let e = metrics["frames"][tool]["max_position_error"].as_f64().unwrap();
-        assert!(e < 1e-4, "{tool} tracked within 0.1 mm: {e}");
+    for frame in ["E2", "E3"] {
+        let e = metrics["frames"][frame]["max_position_error"].as_f64().unwrap();
+        assert!(e < 2e-4, "{frame} tracked within 0.2 mm: {e}");
     }
     let model = trident::load_problem(path).unwrap().model;
     let n = model.nq();
@@ -1968,8 +1968,8 @@ fn the_free_flying_problem_holds_its_momentum_and_moves_its_base() {
         let h = momentum.matrix() * DVector::from_column_slice(qd);
         assert!(h.norm() < 1e-9, "step {k}: momentum {h}");
         most_moved = most_moved.max(Vector3::new(q[0], q[1], q[2]).norm());
-        most_turned = most_turned.max(q[3].abs());
+        most_turned = most_turned.max(q[3..6].iter().fold(0.0f64, |m, a| m.max(a.abs())));
     }
-    assert!(most_moved > 3e-3 && most_turned > 0.05, "the base moved {most_moved} m and turned {most_turned} rad");
+    assert!(most_moved > 1e-2 && most_turned > 0.1, "the base moved {most_moved} m and turned {most_turned} rad");
     std::fs::remove_dir_all(&out).unwrap();
 }

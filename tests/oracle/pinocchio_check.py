@@ -14,7 +14,10 @@ independent joints only. The gripper fixture is checked once more with
 dual-arm fixture and the seed robot once more with the root link floating
 (`floating_base`) against pinocchio's free-flyer root, through the map
 between trident's (x, y, z, yaw, pitch, roll) and pinocchio's velocity
-(`check_floating`).
+(`check_floating`), the momentum matrix and the centre of mass too (from
+pinocchio's centroidal map); and the bundled free-flying run's base rates
+against those the centroidal map predicts from its joints'
+(`check_free_flight`).
 
 `.ci/run` runs it after the main job. By hand, from the repository root:
 
@@ -39,10 +42,14 @@ and skip the collision check.
 Exits 1 when a difference exceeds 1e-9 (relative to 1 + the magnitude).
 """
 
+import csv
 import os
 import re
+import shutil
+import subprocess
 import sys
 import tempfile
+import tomllib
 
 import numpy as np
 import pinocchio as pin
@@ -54,6 +61,8 @@ DEFAULT_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf", "tests/ur
 INDEPENDENT_URDFS = ["tests/urdf/gripper.urdf"]
 # URDFs checked again with their root link floating in both.
 FLOATING_URDFS = ["tests/urdf/dual_arm.urdf", "problems/trinal16.urdf"]
+# The free-flying run whose base rates are checked against the centroidal map.
+FREE_FLYING = "problems/free_flying.toml"
 # (URDF, SRDF or None) whose collision models are compared.
 COLLISION_FIXTURES = [
     ("tests/urdf/shapes.urdf", "tests/urdf/shapes.srdf"),
@@ -255,6 +264,57 @@ def check_collision(path, srdf, rng):
     return worst
 
 
+def momentum_matrix(model, data, qp):
+    """pinocchio's centroidal map (linear momentum, angular momentum about
+    the centre of mass) moved to trident's: angular momentum about the
+    space origin, H_o = H_c + c × L."""
+    ag = pin.computeCentroidalMap(model, data, qp).copy()
+    c = data.com[0]
+    ag[3:, :] += np.cross(c, ag[:3, :].T).T
+    return ag
+
+
+def base_map(q, qd, arm, nv):
+    """T with v = T q̇ (pinocchio's free-flyer velocity from trident's base
+    rates and joints), and Ṫ q̇, at trident's q = (x, y, z, yaw, pitch,
+    roll, joints); `arm` gives each joint's pinocchio v index."""
+    yaw, pitch, roll = q[3:6]
+    r = pin.rpy.rpyToMatrix(roll, pitch, yaw)
+    rpy, rpy_rate = np.array([roll, pitch, yaw]), qd[[5, 4, 3]]
+    t = np.zeros((nv, len(q)))
+    t[:3, :3] = r.T
+    t[3:6, 3:6] = pin.rpy.computeRpyJacobian(rpy, pin.ReferenceFrame.LOCAL)[:, [2, 1, 0]]
+    for k, (_, iv, _) in enumerate(arm):
+        t[iv, 6 + k] = 1.0
+    v = t @ qd
+    t_dot_qd = np.zeros(nv)  # d(Rᵀ)/dt ṗ = −ω × Rᵀ ṗ, and Ė ṙpy
+    t_dot_qd[:3] = -np.cross(v[3:6], v[:3])
+    t_dot_qd[3:6] = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_rate, pin.ReferenceFrame.LOCAL) @ rpy_rate
+    return r, t, t_dot_qd
+
+
+def pin_configuration(model, q, r, arm):
+    """pinocchio's q of trident's floating q (R the base's rotation)."""
+    qp = np.zeros(model.nq)
+    qp[:3] = q[:3]
+    qp[3:7] = pin.Quaternion(r).coeffs()
+    for theta, (iq, _, nq) in zip(q[6:], arm):
+        if nq == 2:
+            qp[iq], qp[iq + 1] = np.cos(theta), np.sin(theta)
+        else:
+            qp[iq] = theta
+    return qp
+
+
+def arm_index(model, joints):
+    """Per trident joint past the base: pinocchio's q index, v index and nq."""
+    out = []
+    for j in joints[6:]:
+        jm = model.joints[model.getJointId(j["name"])]
+        out.append((jm.idx_q, jm.idx_v, jm.nq))
+    return out
+
+
 def check_floating(path, rng):
     """The URDF's root link floating (`floating_base`) against pinocchio's
     free-flyer root (`JointModelFreeFlyer`). trident's base coordinates are
@@ -275,35 +335,15 @@ def check_floating(path, rng):
         joints = listing["joints"]
         n = len(joints)
         assert n == model.nv, f"{n} joints in trident, nv = {model.nv} in pinocchio"
-        arm = []  # per trident joint past the base: pinocchio's q index, v index and nq
-        for j in joints[6:]:
-            jm = model.joints[model.getJointId(j["name"])]
-            arm.append((jm.idx_q, jm.idx_v, jm.nq))
-        worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0}
+        arm = arm_index(model, joints)
+        worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0, "momentum": 0.0, "com": 0.0}
         for _ in range(CONFIGURATIONS):
             base = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.4, 1.4, 3)])
             q = np.concatenate([base, random_q(joints[6:], rng)])
             qd = rng.uniform(-1.0, 1.0, n)
-            yaw, pitch, roll = q[3:6]
-            r = pin.rpy.rpyToMatrix(roll, pitch, yaw)
-            qp = np.zeros(model.nq)
-            qp[:3] = q[:3]
-            qp[3:7] = pin.Quaternion(r).coeffs()
-            for theta, (iq, _, nq) in zip(q[6:], arm):
-                if nq == 2:
-                    qp[iq], qp[iq + 1] = np.cos(theta), np.sin(theta)
-                else:
-                    qp[iq] = theta
-            rpy, rpy_rate = np.array([roll, pitch, yaw]), qd[[5, 4, 3]]
-            t = np.zeros((model.nv, n))
-            t[:3, :3] = r.T
-            t[3:6, 3:6] = pin.rpy.computeRpyJacobian(rpy, pin.ReferenceFrame.LOCAL)[:, [2, 1, 0]]
-            for k, (_, iv, _) in enumerate(arm):
-                t[iv, 6 + k] = 1.0
+            r, t, a = base_map(q, qd, arm, model.nv)
+            qp = pin_configuration(model, q, r, arm)
             v = t @ qd
-            a = np.zeros(model.nv)  # Ṫ q̇: d(Rᵀ)/dt ṗ = −ω × Rᵀ ṗ, and Ė ṙpy
-            a[:3] = -np.cross(v[3:6], v[:3])
-            a[3:6] = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_rate, pin.ReferenceFrame.LOCAL) @ rpy_rate
 
             links = listing["frames"]
             fk = trident("fk", source, "--q", numbers(q), *[x for link in links for x in ("--frame", link)])["frames"]
@@ -322,9 +362,52 @@ def check_floating(path, rng):
             worst["bias"] = max(worst["bias"], relative(dyn["bias"], t.T @ pin.rnea(model, data, qp, v, a)))
             gravity = pin.computeGeneralizedGravity(model, data, qp)
             worst["gravity"] = max(worst["gravity"], relative(dyn["gravity"], t.T @ gravity))
+            worst["momentum"] = max(worst["momentum"], relative(dyn["momentum_matrix"], momentum_matrix(model, data, qp) @ t))
+            worst["com"] = max(worst["com"], relative(dyn["center_of_mass"], pin.centerOfMass(model, data, qp)))
     finally:
         os.unlink(source)
     print(f"{path}, floating: {n} coordinates, {len(links)} links, {CONFIGURATIONS} configurations")
+    for key, value in worst.items():
+        print(f"  {key:<12} max |trident - pinocchio| / (1 + |pinocchio|) = {value:.2e}")
+    return max(worst.values())
+
+
+def check_free_flight():
+    """The bundled free-flying run (`problems/free_flying.toml`: the seed
+    robot in orbit, its momentum held at level 1) against pinocchio's
+    centroidal map: at every tenth step, the base velocity pinocchio
+    predicts from the joints' (zero momentum: A_b v_b = −A_j v_j) is the one
+    trident's step gave its base, and the momentum A v is zero."""
+    with open(FREE_FLYING, "rb") as f:
+        spec = tomllib.load(f)["robot"]
+    body = spec["floating_base"]
+    i = body.get("inertia", [0.0] * 6)
+    tensor = np.array([[i[0], i[3], i[4]], [i[3], i[1], i[5]], [i[4], i[5], i[2]]])
+    model = pin.buildModelFromUrdf(os.path.join(os.path.dirname(FREE_FLYING), spec["urdf"]), pin.JointModelFreeFlyer())
+    # The body the problem file adds to the root link, in its frame at zero.
+    model.inertias[1] = model.inertias[1] + pin.Inertia(body.get("mass", 0.0), np.array(body.get("com", [0.0] * 3)), tensor)
+    data = model.createData()
+    joints = trident("joints", FREE_FLYING)["joints"]
+    arm = arm_index(model, joints)
+    n = len(joints)
+    out = tempfile.mkdtemp()
+    try:
+        run = subprocess.run([TRIDENT, "run", FREE_FLYING, "--out", out], capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        with open(os.path.join(out, "trajectory.csv")) as f:
+            rows = list(csv.reader(f))[1:]
+    finally:
+        shutil.rmtree(out)
+    worst = {"base_rates": 0.0, "momentum": 0.0}
+    for row in rows[::10]:
+        q, qd = np.array(row[1 : 1 + n], dtype=float), np.array(row[1 + n : 1 + 2 * n], dtype=float)
+        r, t, _ = base_map(q, qd, arm, model.nv)
+        ag = pin.computeCentroidalMap(model, data, pin_configuration(model, q, r, arm))
+        v = t @ qd
+        predicted = np.linalg.solve(ag[:, :6], -ag[:, 6:] @ v[6:])
+        worst["base_rates"] = max(worst["base_rates"], relative(v[:6], predicted))
+        worst["momentum"] = max(worst["momentum"], float(np.max(np.abs(ag @ v))) / (1.0 + float(np.max(np.abs(ag)))))
+    print(f"{FREE_FLYING}: {len(rows)} steps, every tenth against pinocchio's centroidal map")
     for key, value in worst.items():
         print(f"  {key:<12} max |trident - pinocchio| / (1 + |pinocchio|) = {value:.2e}")
     return max(worst.values())
@@ -340,6 +423,7 @@ def main():
         worst = max(worst, *(check(p, rng, independent=True) for p in INDEPENDENT_URDFS))
         print("floating bases:")
         worst = max(worst, *(check_floating(p, rng) for p in FLOATING_URDFS))
+        worst = max(worst, check_free_flight())
         worst = max(worst, *(check_collision(u, s, rng) for u, s in COLLISION_FIXTURES))
     return verdict(worst)
 

@@ -6,7 +6,7 @@ use nalgebra::Matrix6xX;
 use serde_json::{json, Map, Value};
 
 use nalgebra::DMatrix;
-use trident::dynamics::{bias_into, gravity_into, mass_matrix_into, DynData};
+use trident::dynamics::{bias_into, center_of_mass, gravity_into, mass_matrix_into, DynData, Momentum};
 use trident::kinematics::spatial_jacobian_into;
 use trident::{
     forward_kinematics, solve_pose, FrameId, IkSettings, IkStatus, KinData, Model, PoseTarget, Problem, Se3,
@@ -260,12 +260,19 @@ pub fn dynamics(stdout: &mut Output, m: &Model, q: &[f64], qd: &[f64], json: boo
     mass_matrix_into(m, &mut data, q, &mut mass);
     bias_into(m, &mut data, q, qd, &mut bias);
     gravity_into(m, &mut data, q, &mut gravity);
-    if !mass.iter().chain(&bias).chain(&gravity).all(|x| x.is_finite()) {
+    let mut momentum = Momentum::new(m);
+    momentum.update(m, data.kinematics());
+    let com = center_of_mass(m, data.kinematics());
+    if !mass.iter().chain(&bias).chain(&gravity).chain(momentum.matrix().iter()).all(|x| x.is_finite()) {
         return Err(Bad("q or qd is too large: the dynamics overflowed".into()));
     }
     if json {
         let rows: Vec<Vec<f64>> = (0..n).map(|i| mass.row(i).iter().copied().collect()).collect();
+        let a = momentum.matrix();
+        let momentum_rows: Vec<Vec<f64>> = (0..6).map(|i| a.row(i).iter().copied().collect()).collect();
         stdout.json(&json!({"mass_matrix": rows, "bias": bias, "gravity": gravity,
+                            "momentum_matrix": momentum_rows, "center_of_mass": com.map(|c| [c.x, c.y, c.z]),
+                            "mass": momentum.mass(),
                             "variables": variables_json(m), "followers": followers_json(m)}));
     } else {
         say!(stdout, "mass matrix (kg m^2, kg m, kg):");
@@ -274,6 +281,9 @@ pub fn dynamics(stdout: &mut Output, m: &Model, q: &[f64], qd: &[f64], json: boo
         }
         say!(stdout, "bias    {}", join(&bias));
         say!(stdout, "gravity {}", join(&gravity));
+        if let Some(c) = com {
+            say!(stdout, "centre of mass {} m, of {} kg", join(c.as_slice()), momentum.mass());
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
