@@ -25,9 +25,9 @@ fn rigid(mass: f64, com: Vector3<f64>, moments: [f64; 3]) -> Inertia {
     Inertia { mass, com, rotational: Matrix3::from_diagonal(&Vector3::from(moments)) }
 }
 
-/// Two three-joint arms on a 100 kg body, each with a tool frame: the
-/// joints as a builder takes them, the base's frames on the base.
-fn arms() -> ModelBuilder {
+/// Two three-joint arms on a 100 kg body, each with a tool frame, mounted
+/// on joint `base` (`None`: on the world), as is the deck frame.
+fn arms(base: Option<&str>) -> ModelBuilder {
     let limits = Limits { lower: -3.0, upper: 3.0, velocity: 2.0, acceleration: None };
     let mut builder = ModelBuilder::new("two arms");
     for (side, y) in [("l", 0.4), ("r", -0.4)] {
@@ -37,7 +37,7 @@ fn arms() -> ModelBuilder {
             builder = builder.joint(JointDef {
                 name: format!("{side}{k}"),
                 kind: JointKind::Revolute,
-                parent: (k > 0).then(|| format!("{side}{}", k - 1)),
+                parent: if k > 0 { Some(format!("{side}{}", k - 1)) } else { base.map(Into::into) },
                 screw: Screw::Axis { axis: *axis, point },
                 limits,
                 inertia: rigid(8.0 - 2.0 * k as f64, point + Vector3::new(0.15, 0.02, 0.01), [0.1, 0.2, 0.15]),
@@ -52,7 +52,7 @@ fn arms() -> ModelBuilder {
     }
     builder.frame(FrameDef {
         name: "deck".into(),
-        joint: None,
+        joint: base.map(Into::into),
         pose0: Se3::from_translation(Vector3::new(0.0, 0.0, 0.5)),
     })
 }
@@ -68,7 +68,10 @@ fn base_frame() -> Se3 {
 }
 
 fn floating() -> Model {
-    arms().floating_base(FloatingBase::new("base", base_frame(), body(), 1.0, 1.0)).build().expect("valid model")
+    arms(Some("base_roll"))
+        .floating_base(FloatingBase::new("base", base_frame(), body(), 1.0, 1.0))
+        .build()
+        .expect("valid model")
 }
 
 /// A reproducible configuration: base coordinates (pitch within its
@@ -100,7 +103,17 @@ fn the_base_comes_first_and_carries_what_the_base_carried() {
     let pitch = model.joint(4).limits;
     assert_eq!((pitch.lower, pitch.upper), (-FloatingBase::PITCH_LIMIT, FloatingBase::PITCH_LIMIT));
     assert_eq!(model.joint(0).limits.lower, f64::NEG_INFINITY);
-    assert_eq!(arms().build().unwrap().floating_base(), None);
+    assert_eq!(arms(None).build().unwrap().floating_base(), None);
+    // What names no parent stays on the world, as a scene's fixed parts do.
+    let base = FloatingBase::new("base", Se3::identity(), body(), 1.0, 1.0);
+    assert_eq!(base.carrier(), "base_roll");
+    let scene = arms(None).floating_base(base).build().unwrap();
+    assert_eq!(scene.joint(scene.joint_id("l0").unwrap()).parent, None);
+    assert_eq!(scene.frame(scene.frame_id("deck").unwrap()).joint, None);
+    // A floating body alone is a model of six joints.
+    let alone = ModelBuilder::new("alone").floating_base(FloatingBase::new("b", Se3::identity(), body(), 1.0, 1.0));
+    assert_eq!(alone.build().unwrap().nq(), 6);
+    assert!(matches!(ModelBuilder::new("none").build(), Err(ModelError::Empty)));
 }
 
 #[test]
@@ -109,7 +122,8 @@ fn a_floating_model_is_not_rerooted_and_its_base_does_not_mimic() {
     let err = reroot(&model, &[0.0; 12], 0).expect_err("refused");
     assert!(matches!(err, ModelError::FloatingBase { .. }), "{err}");
     let mimic = MimicDef { joint: "base_yaw".into(), leader: "l0".into(), multiplier: 1.0, offset: 0.0 };
-    let err = arms().floating_base(FloatingBase::new("base", Se3::identity(), body(), 1.0, 1.0)).mimic(mimic).build();
+    let base = FloatingBase::new("base", Se3::identity(), body(), 1.0, 1.0);
+    let err = arms(Some("base_roll")).floating_base(base).mimic(mimic).build();
     assert!(matches!(err, Err(ModelError::Mimic { ref joint, .. }) if joint == "base_yaw"), "{err:?}");
 }
 
@@ -117,7 +131,7 @@ fn a_floating_model_is_not_rerooted_and_its_base_does_not_mimic() {
 /// the base's pose: frame · (x, y, z) · R_z R_y R_x · frame⁻¹.
 #[test]
 fn kinematics_is_the_fixed_robot_carried_by_the_base_pose() {
-    let (model, fixed) = (floating(), arms().build().unwrap());
+    let (model, fixed) = (floating(), arms(None).build().unwrap());
     let (mut kin, mut fixed_kin) = (KinData::new(&model), KinData::new(&fixed));
     for k in 0..20 {
         let q = configuration(k);

@@ -79,9 +79,9 @@ pub struct MimicDef {
 /// about its z, y and x axes through its origin, so that the base's pose is
 /// `frame` · (x, y, z) · R_z(yaw) R_y(pitch) R_x(roll), URDF's rpy. They
 /// become six joints, `{name}_x`, `{name}_y`, `{name}_z`, `{name}_yaw`,
-/// `{name}_pitch` and `{name}_roll`, the model's joints 0..6, carrying the
-/// base link (`inertia`), every joint the builder was given without a
-/// parent and every frame it was given on the base. With the base pose
+/// `{name}_pitch` and `{name}_roll`, the model's joints 0..6, the last
+/// carrying the base link (`inertia`) and what names it as its parent
+/// ([`carrier`](Self::carrier)). With the base pose
 /// among the variables, Jacobians, the mass matrix and the bias forces are
 /// those of the floating robot in these coordinates; q̇ of the rotations is
 /// the rates of the angles, not the angular velocity.
@@ -123,6 +123,12 @@ impl FloatingBase {
 
     /// The suffixes of the six joints' names, in joint order.
     pub const COORDINATES: [&'static str; 6] = ["x", "y", "z", "yaw", "pitch", "roll"];
+
+    /// The name of the last joint, `{name}_roll`, the one that carries the
+    /// base link: what joints and frames on the base name as their parent.
+    pub fn carrier(&self) -> String {
+        format!("{}_roll", self.name)
+    }
 
     /// The six joints, each on the one before, the last carrying the base link.
     fn joints(&self) -> Vec<JointDef> {
@@ -471,8 +477,10 @@ impl ModelBuilder {
         self
     }
 
-    /// Makes the base float: see [`FloatingBase`]. Its joints come first in
-    /// the model; the joints and frames given without a parent ride on it.
+    /// Makes the base float: see [`FloatingBase`]. Its six joints come first
+    /// in the model; a joint or frame rides on the base by naming its last
+    /// joint, [`FloatingBase::carrier`], as its parent, and those given
+    /// without one stay on the world (a scene's fixed parts).
     pub fn floating_base(mut self, base: FloatingBase) -> Self {
         self.base = Some(base);
         self
@@ -487,19 +495,9 @@ impl ModelBuilder {
     /// Validates every joint and frame and makes the model; the first fault
     /// found is returned as a [`ModelError`].
     pub fn build(mut self) -> Result<Model, ModelError> {
-        if self.joints.is_empty() {
-            return Err(ModelError::Empty);
-        }
         let floating = self.base.is_some();
         if let Some(base) = self.base.take() {
             let base_joints = base.joints();
-            let carrier = base_joints.last().map(|d| d.name.clone());
-            for def in self.joints.iter_mut().filter(|d| d.parent.is_none()) {
-                def.parent.clone_from(&carrier);
-            }
-            for def in self.frames.iter_mut().filter(|d| d.joint.is_none()) {
-                def.joint.clone_from(&carrier);
-            }
             if let Some(m) =
                 self.mimics.iter().find(|m| base_joints.iter().any(|d| d.name == m.joint || d.name == m.leader))
             {
@@ -510,6 +508,9 @@ impl ModelBuilder {
                 return Err(ModelError::Mimic { joint: m.joint.clone(), reason });
             }
             self.joints.splice(0..0, base_joints);
+        }
+        if self.joints.is_empty() {
+            return Err(ModelError::Empty);
         }
         if !self.gravity.iter().all(|g| g.is_finite()) {
             return Err(ModelError::NonFiniteGravity { gravity: self.gravity.into() });

@@ -462,6 +462,8 @@ impl<'a> Tree<'a> {
             return Err(at.option("gravity", format!("{:?} has a non-finite value", options.gravity)));
         }
         let mut builder = ModelBuilder::new(robot.name.clone()).gravity(options.gravity);
+        // What the base carries rides on a floating base's last joint.
+        let mut carrier = None;
         if let Some(speed) = options.floating_base {
             for (field, value) in [("linear", speed.linear), ("angular", speed.angular)] {
                 if !(value.is_finite() && value > 0.0) {
@@ -476,6 +478,7 @@ impl<'a> Tree<'a> {
             })?;
             base.push(speed.body);
             let base = FloatingBase::new(root, Se3::identity(), combined(&base), speed.linear, speed.angular);
+            carrier = Some(base.carrier());
             builder = builder.floating_base(base);
         }
         for &j in &order {
@@ -484,7 +487,7 @@ impl<'a> Tree<'a> {
             builder = builder.joint(JointDef {
                 name: joint.name.clone(),
                 kind: if joint.joint_type == JointType::Prismatic { JointKind::Prismatic } else { JointKind::Revolute },
-                parent: owner[self.ends[j].0].map(name_of),
+                parent: owner[self.ends[j].0].map(name_of).or_else(|| carrier.clone()),
                 screw: screw(at, joint, &pose[c])?,
                 limits: limits(at, joint)?,
                 inertia: combined(&bodies[&j]),
@@ -498,7 +501,11 @@ impl<'a> Tree<'a> {
         };
         for &l in &frames {
             let name = robot.links[l].name.clone();
-            builder = builder.frame(FrameDef { name, joint: owner[l].map(name_of), pose0: pose[l] });
+            builder = builder.frame(FrameDef {
+                name,
+                joint: owner[l].map(name_of).or_else(|| carrier.clone()),
+                pose0: pose[l],
+            });
         }
         // The leaders first, checked here to place the error at the follower.
         let mut declared = Vec::new();
@@ -538,12 +545,12 @@ impl<'a> Tree<'a> {
             })
             .collect();
         // A floating base's last coordinate carries the base's links.
-        let carrier = model.floating_base().map(|b| b.end - 1);
+        let on_base = model.floating_base().map(|b| b.end - 1);
         let mut links = Vec::with_capacity(self.order.len());
         for &l in &self.order {
             links.push(UrdfLink {
                 name: robot.links[l].name.clone(),
-                joint: owner[l].map(position).or(carrier),
+                joint: owner[l].map(position).or(on_base),
                 pose0: pose[l],
                 leaf: self.children[l].is_empty(),
                 meshes: meshes(&robot.links[l]),
