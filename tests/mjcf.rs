@@ -389,15 +389,54 @@ fn defaults_cascade_through_nested_classes_childclass_and_class() {
 
 #[test]
 fn unsupported_joints_are_refused_at_their_line() {
-    let cases: [(&str, &[&str]); 4] = [
+    let cases: [(&str, &[&str]); 3] = [
         ("<joint name=\"j\" type=\"ball\"/>", &["type=\"ball\"", "ball joints are not supported"]),
-        ("<joint name=\"j\" type=\"free\"/>", &["type=\"free\"", "base is fixed"]),
-        ("<freejoint/>", &["<freejoint>", "not supported"]),
         ("<joint name=\"j\" type=\"spiral\"/>", &["type=\"spiral\"", "unknown joint type"]),
+        ("<freejoint/>\n<joint name=\"j\"/>", &["<freejoint>", "its body's only joint"]),
     ];
     for (joint, words) in cases {
         assert_located("mjcf-joint", &[("m.xml", &one_body("", "", joint))], "m.xml", 5, words);
     }
+    // Free joints where trident's one floating base cannot be: below another
+    // body, twice, or after another joint in q.
+    let nested = "<mujoco>\n<worldbody>\n<body name=\"a\">\n<joint name=\"h\"/>\n<body name=\"b\">\n<freejoint/>\n\
+                  </body>\n</body>\n</worldbody>\n</mujoco>\n";
+    assert_located("mjcf-free", &[("m.xml", nested)], "m.xml", 6, &["belongs to a body of the world"]);
+    let twice = "<mujoco>\n<worldbody>\n<body name=\"a\">\n<freejoint/>\n</body>\n<body name=\"b\">\n\
+                 <joint type=\"free\"/>\n</body>\n</worldbody>\n</mujoco>\n";
+    assert_located("mjcf-free", &[("m.xml", twice)], "m.xml", 7, &["a second free joint"]);
+    let after = "<mujoco>\n<worldbody>\n<body name=\"a\">\n<joint name=\"h\"/>\n</body>\n<body name=\"b\">\n\
+                 <freejoint/>\n</body>\n</worldbody>\n</mujoco>\n";
+    assert_located("mjcf-free", &[("m.xml", after)], "m.xml", 7, &["before every other joint's body"]);
+}
+
+/// A free joint makes its body the floating base: six coordinates first,
+/// named after the joint, through the body as written; what the body holds
+/// rides on it, and a hinged door on the world stays there. (MuJoCo checks
+/// the numbers: tests/oracle/mujoco_check.py.)
+#[test]
+fn a_free_joint_makes_its_body_the_floating_base() {
+    let robot =
+        load_mjcf(fixture("floating.xml"), &MjcfOptions { velocity: Some(2.0), ..MjcfOptions::default() }).unwrap();
+    let model = &robot.model;
+    assert_eq!(model.floating_base(), Some(0..6));
+    let names: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["root_x", "root_y", "root_z", "root_yaw", "root_pitch", "root_roll", "l1", "l2", "r1", "hinge"]);
+    assert!(model.joints()[..6].iter().all(|j| j.limits.velocity == 2.0));
+    assert_eq!(model.joint(5).inertia.mass, 20.0);
+    assert_eq!(model.joint(model.joint_id("l1").unwrap()).parent, Some(5));
+    assert_eq!(model.joint(model.joint_id("hinge").unwrap()).parent, None);
+    assert_eq!(model.frame(model.frame_id("world").unwrap()).joint, None);
+    assert_eq!(model.frame(model.frame_id("chest").unwrap()).joint, Some(5));
+    assert!(robot.notes.iter().any(|n| n.contains("the base floats")), "{:?}", robot.notes);
+    // The base turns about the world axes through where the torso is written.
+    let mut q = vec![0.0; model.nq()];
+    let written = pose_at(model, &q, "torso");
+    q[0] = 0.5;
+    q[3] = 0.3;
+    let moved = pose_at(model, &q, "torso");
+    assert!((moved.translation - written.translation - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+    assert!((moved.rotation - rotation(Vector3::z(), 0.3) * written.rotation).abs().max() < 1e-15);
 }
 
 #[test]
@@ -577,9 +616,10 @@ fn a_problem_file_names_an_mjcf_with_its_options() {
     let ignored = |x: &str, y: &str| p.world.ignored.iter().any(|(a, b)| (a == x && b == y) || (a == y && b == x));
     assert!(ignored("base", "slider"));
 
-    let cases: [(&str, usize, &str, &[&str]); 6] = [
+    let cases: [(&str, usize, &str, &[&str]); 7] = [
         ("[robot]\nmjcf = \"arm.xml\"\njoint_order = [\"yaw\"]\n", 3, "robot.joint_order", &["qpos order"]),
         ("[robot]\nmjcf = \"arm.xml\"\nmimic = \"independent\"\n", 3, "robot.mimic", &["<equality>", "not read"]),
+        ("[robot]\nmjcf = \"arm.xml\"\nfloating_base = {}\n", 3, "robot.floating_base", &["floats by a free joint"]),
         ("[robot]\nurdf = \"x.urdf\"\nvelocity = 1.0\n", 3, "robot.velocity", &["MJCF"]),
         ("[robot]\nmjcf = \"arm.xml\"\nvelocity = -1.0\n", 3, "robot.velocity", &["finite and positive"]),
         ("[robot]\nmjcf = \"arm.xml\"\nframes = [\"elbow\"]\n", 3, "robot.frames", &["unknown body or site `elbow`"]),
@@ -601,10 +641,10 @@ fn the_command_line_reads_an_mjcf_as_it_reads_a_urdf() {
     assert_eq!(out.code, 0, "{}", out.stderr);
     assert!(out.stdout.contains("plane"), "the skipped plane is noted:\n{}", out.stdout);
     let bad = Scratch::new("mjcf-cli");
-    let path = bad.file("m.xml", "<mujoco>\n<worldbody><body>\n<freejoint/>\n</body></worldbody>\n</mujoco>");
+    let path = bad.file("m.xml", "<mujoco>\n<worldbody><body>\n<joint type=\"ball\"/>\n</body></worldbody>\n</mujoco>");
     let out = trident(&["joints", path.to_str().unwrap()]);
     assert_eq!(out.code, 2, "{}", out.stderr);
-    assert!(out.stderr.contains("m.xml:3: <body name=\"body1\"> <freejoint>"), "{}", out.stderr);
+    assert!(out.stderr.contains("m.xml:3: <body name=\"body1\"> <joint> type=\"ball\""), "{}", out.stderr);
 }
 
 #[test]

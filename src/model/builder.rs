@@ -130,8 +130,9 @@ impl FloatingBase {
         format!("{}_roll", self.name)
     }
 
-    /// The six joints, each on the one before, the last carrying the base link.
-    fn joints(&self) -> Vec<JointDef> {
+    /// The six joints as the builder adds them, each on the one before, the
+    /// last carrying the base link.
+    pub fn joints(&self) -> Vec<JointDef> {
         let r = self.frame.rotation;
         let axes = [r.column(0), r.column(1), r.column(2), r.column(2), r.column(1), r.column(0)];
         let mut defs: Vec<JointDef> = Vec::with_capacity(6);

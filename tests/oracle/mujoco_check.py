@@ -20,7 +20,9 @@ include, degrees, every orientation, inertias from geoms), the bundled
 problems/arm7.xml, and the MJCFs MuJoCo writes (`mj_saveLastXML`) when it
 compiles the seed robot's URDF and the two-arm fixture's, written to a
 temporary folder. arm.xml gives its joints armature (by default class and
-by joint), which both add to the mass matrix's diagonal.
+by joint), which both add to the mass matrix's diagonal. tests/mjcf/floating.xml
+floats on a free joint, checked through the map between trident's base
+coordinates and MuJoCo's qvel (`check_free`).
 
 `.ci/run` runs it after pinocchio's. By hand, from the repository root:
 
@@ -44,6 +46,8 @@ import numpy as np
 from common import CONFIGURATIONS, TRIDENT, numbers, relative, trident, verdict
 
 HAND_WRITTEN = ["tests/mjcf/arm.xml", "tests/mjcf/radian.xml", "tests/mjcf/wall.xml", "problems/arm7.xml"]
+# MJCFs whose first body floats on a free joint.
+FREE = ["tests/mjcf/floating.xml"]
 # URDFs MuJoCo compiles and saves as MJCF (no meshes: MuJoCo would load them).
 FROM_URDF = ["problems/trinal16.urdf", "tests/urdf/two_arms.urdf"]
 # Pairs of collision geoms nearer than this at the zero configuration are not
@@ -191,6 +195,107 @@ def check_pairs(path, model, geoms):
     return len(watched)
 
 
+def hat(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rot(axis, angle):
+    """The rotation by `angle` about the unit `axis` (Rodrigues)."""
+    k = hat(axis)
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
+
+
+def check_free(path, rng):
+    """An MJCF whose first body floats on a free joint. trident's base
+    coordinates are (x, y, z, yaw, pitch, roll): the body at p₀ + (x, y, z),
+    turned R = R_z R_y R_x from its written orientation R₀ about world
+    axes; MuJoCo's qpos has the position and the quaternion of R R₀, its
+    qvel the world velocity of the body's origin and the angular velocity in
+    the body's frame. So qvel = T q̇ with T = diag(I, (R R₀)ᵀ E, I), E the
+    world angular velocity per angle rate, and trident's Jacobians are
+    J T, its mass matrix Tᵀ M T, its bias Tᵀ (h(q, T q̇) + M Ṫ q̇) and its
+    gravity torques Tᵀ g."""
+    model = mujoco.MjModel.from_xml_path(path)
+    data = mujoco.MjData(model)
+    joints = trident("joints", path)["joints"]
+    n = len(joints)
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    assert len(free) == 1 and n == model.nv, f"{n} coordinates in trident, nv = {model.nv} in MuJoCo"
+    body = model.jnt_bodyid[free[0]]
+    q0 = model.body_pos[body].copy()
+    r0 = np.zeros(9)
+    mujoco.mju_quat2Mat(r0, model.body_quat[body])
+    r0 = r0.reshape(3, 3)
+    qadr, vadr = model.jnt_qposadr[free[0]], model.jnt_dofadr[free[0]]
+    arm = [(model.joint(j["name"]).qposadr[0], model.joint(j["name"]).dofadr[0]) for j in joints[6:]]
+    bodies = [model.body(i).name or f"body{i}" for i in range(model.nbody)]
+    sites = [model.site(i).name or f"site{i}" for i in range(model.nsite)]
+    frame_args = [a for f in bodies + sites for a in ("--frame", f)]
+    ex, ey, ez = np.eye(3)
+    worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0}
+    for _ in range(CONFIGURATIONS):
+        base = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.4, 1.4, 3)])
+        rest = [rng.uniform(max(j["lower"] or -np.pi, -np.pi), min(j["upper"] or np.pi, np.pi)) for j in joints[6:]]
+        q = np.concatenate([base, rest])
+        qd = rng.uniform(-1.0, 1.0, n)
+        yaw, pitch, roll = q[3:6]
+        rz, ry, rx = rot(ez, yaw), rot(ey, pitch), rot(ex, roll)
+        r = rz @ ry @ rx
+        yaw_rate, pitch_rate, roll_rate = qd[3:6]
+        # World angular velocity per rate: yaw about z, pitch about the turned y, roll about the turned x.
+        e = np.column_stack([ez, rz @ ey, rz @ ry @ ex])
+        t = np.zeros((model.nv, n))
+        t[vadr : vadr + 3, :3] = np.eye(3)
+        t[vadr + 3 : vadr + 6, 3:6] = (r @ r0).T @ e
+        for k, (_, v) in enumerate(arm):
+            t[v, 6 + k] = 1.0
+        # Ṫ q̇: only the angular block moves; d(Rᵀ)/dt ω_w = −Rᵀ ω_w × ω_w = 0 leaves (R R₀)ᵀ Ė ṙpy.
+        turning = ez * yaw_rate + rz @ ey * pitch_rate
+        e_dot = pitch_rate * yaw_rate * np.cross(ez, rz @ ey) + roll_rate * np.cross(turning, rz @ ry @ ex)
+        a = np.zeros(model.nv)
+        a[vadr + 3 : vadr + 6] = (r @ r0).T @ e_dot
+
+        data.qpos[:] = 0.0
+        data.qvel[:] = 0.0
+        data.qpos[qadr : qadr + 3] = q0 + q[:3]
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, (r @ r0).flatten())
+        data.qpos[qadr + 3 : qadr + 7] = quat
+        for theta, (qa, _) in zip(q[6:], arm):
+            data.qpos[qa] = theta
+        mujoco.mj_forward(model, data)
+        gravity = data.qfrc_bias.copy()
+        data.qvel[:] = t @ qd
+        mujoco.mj_forward(model, data)
+        mass = np.zeros((model.nv, model.nv))
+        try:
+            mujoco.mj_fullM(model, data, mass)
+        except TypeError:
+            mujoco.mj_fullM(model, mass, data.qM)
+        bias = data.qfrc_bias + mass @ a
+
+        fk = trident("fk", path, "--q", numbers(q), *frame_args)["frames"]
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        for i, name in enumerate(bodies):
+            p = data.xpos[i]
+            mujoco.mj_jacBody(model, data, jacp, jacr, i)
+            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.xmat[i])))
+            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p) @ t))
+        for i, name in enumerate(sites):
+            p = data.site_xpos[i]
+            mujoco.mj_jacSite(model, data, jacp, jacr, i)
+            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.site_xmat[i])))
+            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p) @ t))
+        dyn = trident("dyn", path, "--q", numbers(q), "--qd", numbers(qd))
+        worst["mass_matrix"] = max(worst["mass_matrix"], relative(dyn["mass_matrix"], t.T @ mass @ t))
+        worst["bias"] = max(worst["bias"], relative(dyn["bias"], t.T @ bias))
+        worst["gravity"] = max(worst["gravity"], relative(dyn["gravity"], t.T @ gravity))
+    print(f"{path}: a free joint and {n - 6} joints, {len(bodies)} bodies, {len(sites)} sites, {CONFIGURATIONS} configurations")
+    for key, value in worst.items():
+        print(f"  {key:<12} max |trident - MuJoCo| / (1 + |MuJoCo|) = {value:.2e}")
+    return max(worst.values())
+
+
 def main():
     rng = np.random.default_rng(20261218)
     print(f"MuJoCo {mujoco.__version__}, trident {TRIDENT}")
@@ -203,6 +308,8 @@ def main():
                 mujoco.mj_saveLastXML(saved, mujoco.MjModel.from_xml_path(urdf))
                 paths.append(saved)
         worst = max(check(p, rng) for p in paths)
+        if not sys.argv[1:]:
+            worst = max(worst, *(check_free(p, rng) for p in FREE))
     return verdict(worst)
 
 

@@ -39,8 +39,16 @@
 //!   `contype`/`conaffinity` bits never meet, nor `<contact><exclude>`d ones.
 //! - **Gravity** is `<option gravity>` (MuJoCo's default 0 0 −9.81) unless
 //!   [`MjcfOptions::gravity`] says otherwise.
+//! - **A free joint** (`<freejoint>`, `type="free"`) makes its body the
+//!   model's floating base ([`FloatingBase`]): six coordinates first in q,
+//!   x, y, z from where the body is written along the world axes, then
+//!   yaw, pitch and roll of its turn from the orientation written (R_z R_y
+//!   R_x about world axes through the body), where MuJoCo's qpos has seven
+//!   (position, quaternion) and its qvel the angular velocity in the
+//!   body's frame; the rest of q is qpos. One free joint, on a body of the
+//!   world, alone in it, before every other joint's body.
 //! - **Refused**, naming the file, the line and the element or attribute:
-//!   `free` and `ball` joints and `<freejoint>` (trident's base is fixed), a
+//!   `ball` joints, a second free joint or one elsewhere, a
 //!   mocap body anywhere but on the world (one there is fixed, noted),
 //!   `<composite>`, `<flexcomp>`, `<replicate>`,
 //!   `<attach>`, unknown elements in a body, a class that does not exist,
@@ -67,7 +75,9 @@ use super::urdf::{branches, combined};
 use super::Branch;
 use crate::geometry::Body;
 use crate::math::Se3;
-use crate::model::{FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw};
+use crate::model::{
+    FloatingBase, FrameDef, Inertia, JointDef, JointId, JointKind, Limits, Model, ModelBuilder, ModelError, Screw,
+};
 use document::{boolean, Document, Node};
 use frame::{local_pose, number, numbers, vector};
 use geom::Geom;
@@ -192,6 +202,8 @@ struct Walk<'a> {
     sites: Vec<String>,
     geoms: Vec<CollisionGeom>,
     notes: Vec<String>,
+    /// The free joint's floating base, its six joints the first of `joints`.
+    floating: Option<FloatingBase>,
 }
 
 /// What a walk over a body's children does on this pass: MuJoCo numbers a
@@ -219,6 +231,7 @@ impl<'a> Walk<'a> {
             sites: Vec::new(),
             geoms: Vec::new(),
             notes: Vec::new(),
+            floating: None,
         }
     }
 
@@ -285,21 +298,19 @@ impl<'a> Walk<'a> {
         let mut pose = *parent_pose * local_pose(doc, node, "main")?;
         let mut carrier = parent;
         for j in &node.children {
-            match j.name.as_str() {
-                "joint" => {
-                    let (joint, to_zero) = self.joint(j, class, &pose, carrier, &name)?;
-                    // What the file writes is the pose at qpos = ref; q = 0 is
-                    // that joint turned back by ref, and all it carries with it.
-                    pose = to_zero * pose;
-                    carrier = Some(joint);
-                }
-                "freejoint" => {
-                    let message = format!(
-                        "<body name=\"{name}\"> <freejoint>: free joints are not supported (trident's base is fixed)"
-                    );
-                    return Err(doc.error(j, message));
-                }
-                _ => {}
+            let free = match j.name.as_str() {
+                "freejoint" => true,
+                "joint" => doc.value(j, doc.class_of(j, class)?, "type").is_some_and(|v| v.text == "free"),
+                _ => continue,
+            };
+            if free {
+                carrier = Some(self.free_joint(node, j, &pose, parent, holder, &name)?);
+            } else {
+                let (joint, to_zero) = self.joint(j, class, &pose, carrier, &name)?;
+                // What the file writes is the pose at qpos = ref; q = 0 is
+                // that joint turned back by ref, and all it carries with it.
+                pose = to_zero * pose;
+                carrier = Some(joint);
             }
         }
         self.bodies.push(MjcfBody { name: name.clone(), joint: carrier, pose0: pose, leaf: true });
@@ -414,6 +425,55 @@ impl<'a> Walk<'a> {
         Ok(())
     }
 
+    /// A `<freejoint>` (or `<joint type="free">`) `joint` of `body` at
+    /// `pose`: the floating base, its six joints the first of the model;
+    /// the index of the last, which carries the body. MuJoCo allows one only
+    /// on a body of the world, alone in it; trident one in the model, before
+    /// every other joint (its coordinates come first in q).
+    fn free_joint(
+        &mut self,
+        body: &Node,
+        joint: &Node,
+        pose: &Se3,
+        parent: Option<JointId>,
+        holder: usize,
+        name: &str,
+    ) -> Result<JointId, MjcfError> {
+        let doc = self.doc;
+        let label = format!("<body name=\"{name}\"> {}", joint.label());
+        let refuse = |why: &str| Err(doc.error(joint, format!("{label}: {why}")));
+        if parent.is_some() || holder != 0 {
+            return refuse("a free joint belongs to a body of the world (as MuJoCo requires)");
+        }
+        if body.children.iter().filter(|c| c.name == "joint" || c.name == "freejoint").count() > 1 {
+            return refuse("a free joint is its body's only joint (as MuJoCo requires)");
+        }
+        if self.floating.is_some() {
+            return refuse("a second free joint; trident's model has one floating base");
+        }
+        if !self.joints.is_empty() {
+            return refuse("the free body must come before every other joint's body: its coordinates are q's first");
+        }
+        let prefix = joint.attribute("name").unwrap_or(name);
+        let frame = Se3::from_translation(pose.translation);
+        let base = FloatingBase::new(prefix, frame, Inertia::zero(), self.velocity, self.velocity);
+        for def in base.joints() {
+            self.joints.push(def);
+            self.parts.push(Vec::new());
+            self.joint_at.push((joint.file, joint.line));
+        }
+        self.note(
+            joint,
+            format!(
+                "{label}: the base floats; q begins with six coordinates, x, y, z from where the body is written and \
+                 yaw, pitch, roll of its turn from the orientation written (R_z R_y R_x, world axes), where qpos has \
+                 seven (position, quaternion)"
+            ),
+        );
+        self.floating = Some(base);
+        Ok(5)
+    }
+
     /// A `<joint>` of the body `body` at `pose`, mounted on `parent`: its
     /// index, and the motion (in space) from the pose as written, at the
     /// joint's `ref`, to the one at 0.
@@ -433,15 +493,11 @@ impl<'a> Walk<'a> {
         let kind = match type_value.as_ref().map_or("hinge", |v| v.text) {
             "hinge" => JointKind::Revolute,
             "slide" => JointKind::Prismatic,
-            other @ ("free" | "ball") => {
+            "ball" => {
                 let v = type_value.expect("written");
-                let why = if other == "free" {
-                    "trident's base is fixed"
-                } else {
-                    "trident's joints have one degree of freedom"
-                };
                 let message = format!(
-                    "<body name=\"{body}\"> {label} type=\"{other}\": {other} joints are not supported ({why})"
+                    "<body name=\"{body}\"> {label} type=\"ball\": ball joints are not supported (trident's joints \
+                     have one degree of freedom)"
                 );
                 return Err(doc.error_at(v.file, v.line, message));
             }
@@ -538,7 +594,16 @@ impl<'a> Walk<'a> {
         };
         let name = doc.root.attribute("model").unwrap_or("MuJoCo Model").to_string();
         let mut builder = ModelBuilder::new(name).gravity(gravity);
-        for (j, mut def) in self.joints.iter().cloned().enumerate() {
+        // A free joint's six come from the floating base, with its body's inertia.
+        let mut first = 0;
+        if let Some(mut base) = self.floating.take() {
+            if !self.parts[5].is_empty() {
+                base.inertia = combined(&self.parts[5]);
+            }
+            builder = builder.floating_base(base);
+            first = 6;
+        }
+        for (j, mut def) in self.joints.iter().cloned().enumerate().skip(first) {
             if !self.parts[j].is_empty() {
                 def.inertia = combined(&self.parts[j]);
             }

@@ -91,7 +91,7 @@ pub(crate) fn mjcf_robot(
                     .to_string()
             }
             "mimic" => "MJCF couplings (<equality>) are not read; remove `mimic`".to_string(),
-            "floating_base" => "an MJCF robot's base does not float yet (a free joint is refused); remove \
+            "floating_base" => "an MJCF robot's base floats by a free joint on its first body; remove \
                                 `floating_base`"
                 .to_string(),
             _ => format!("a [robot] with `mjcf` takes its name, joints and frames from the MJCF; remove `{key}`"),
