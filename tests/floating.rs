@@ -311,3 +311,45 @@ fn free_flight(dt: f64) -> f64 {
     assert!(tool_err < 1e-3, "the tool is {tool_err} m from the end of its line");
     (center_of_mass(&model, &kin).unwrap() - com0).norm()
 }
+
+/// The centre of mass held at level 1 (gain 1/s) while a tool reaches 4 cm
+/// at level 2: every step's rows are J_c q̇ = K (c₀ − c), the centre of mass
+/// ends within the Euler step's error of where it started, and the tool
+/// still gets there.
+#[test]
+fn the_centre_of_mass_is_held_while_a_tool_reaches() {
+    let model = floating();
+    let tool = model.frame_id("tool_r").unwrap();
+    let position = FrameAxes::Axes { position: [true; 3], orientation: [false; 3] };
+    let levels = vec![
+        LevelSpec::new(vec![Box::new(HoldCenterOfMass::new(&model, 1.0).unwrap()) as Box<dyn Task>]),
+        LevelSpec::new(vec![Box::new(FrameTask::new(&model, tool, position, 5.0))]),
+        LevelSpec::new(vec![Box::new(MinVelocity)]),
+    ];
+    let mut qp = QpResolver::new(&model, levels, QpSettings::default()).expect("valid QP");
+    let mut state = State::at_rest(configuration(5));
+    let (mut kin, mut momentum) = (KinData::new(&model), Momentum::new(&model));
+    forward_kinematics(&model, &mut kin, &state.q);
+    let (start, com0) = (kin.frame_pose(tool).translation, center_of_mass(&model, &kin).unwrap());
+    let dt = 0.01;
+    for step in 0..100 {
+        let t = (step + 1) as f64 * dt;
+        let pose = Se3::new(kin.frame_pose(tool).rotation, start + Vector3::z() * 0.04 * t);
+        let targets = [Target { frame: tool, twist: Twist::new(0.0, 0.0, 0.04, 0.0, 0.0, 0.0), pose: Some(pose) }];
+        let result = qp.step(&model, &state, &targets, dt);
+        assert_eq!(result.status, Status::Solved, "step {step}");
+        momentum.update(&model, &kin);
+        let c = center_of_mass(&model, &kin).unwrap();
+        let rate = momentum.matrix().fixed_rows::<3>(0) * DVector::from_column_slice(&result.qd) / momentum.mass();
+        assert!((rate - (com0 - c)).norm() < 1e-9, "step {step}: the centre of mass moves at {rate}");
+        for (x, v) in state.q.iter_mut().zip(&result.qd) {
+            *x += v * dt;
+        }
+        state.qd.copy_from_slice(&result.qd);
+        forward_kinematics(&model, &mut kin, &state.q);
+    }
+    let drift = (center_of_mass(&model, &kin).unwrap() - com0).norm();
+    assert!(drift < 1e-5, "the centre of mass drifted {drift} m");
+    let reach = (kin.frame_pose(tool).translation - (start + Vector3::z() * 0.04)).norm();
+    assert!(reach < 1e-3, "the tool is {reach} m short");
+}

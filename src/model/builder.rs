@@ -76,8 +76,10 @@ pub struct MimicDef {
 
 /// A floating base as given to the builder: a 6-D root whose pose is six
 /// coordinates, x, y, z along the axes of `frame`, then yaw, pitch and roll
-/// about its z, y and x axes through its origin, so that the base's pose is
-/// `frame` · (x, y, z) · R_z(yaw) R_y(pitch) R_x(roll), URDF's rpy. They
+/// about its z, y and x axes through its origin, so that the base moves
+/// from where it is at zero by `frame` · ((x, y, z), R_z(yaw) R_y(pitch)
+/// R_x(roll)) · `frame`⁻¹ (URDF's rpy; with the base at `frame` at zero,
+/// its pose is `frame` · ((x, y, z), R)). They
 /// become six joints, `{name}_x`, `{name}_y`, `{name}_z`, `{name}_yaw`,
 /// `{name}_pitch` and `{name}_roll`, the model's joints 0..6, the last
 /// carrying the base link (`inertia`) and what names it as its parent
@@ -93,8 +95,9 @@ pub struct MimicDef {
 pub struct FloatingBase {
     /// The prefix of the six joints' names.
     pub name: String,
-    /// The base's pose at the zero configuration, in the space frame: the
-    /// axes the coordinates are measured along.
+    /// The frame the coordinates are measured in, in the space frame at the
+    /// zero configuration: x, y, z along its axes, the turns about its axes
+    /// through its origin (usually the base link's pose at zero).
     pub frame: Se3,
     /// The base link's inertia, in the space frame at the zero configuration.
     pub inertia: Inertia,

@@ -446,8 +446,8 @@ impl<'a> Tree<'a> {
         };
         let name_of = |j: usize| robot.joints[j].name.clone();
 
-        // Each moving joint's body: its child link and every link fixed to it.
-        // The base's, the root link's and those fixed to it: only a floating base has a use for it.
+        // Each moving joint's body: its child link and every link fixed to
+        // it; and, when it floats, the base's: the root link and those fixed to it.
         let mut bodies: HashMap<usize, Vec<Inertia>> = HashMap::new();
         let mut base = Vec::new();
         for &l in &self.order {
