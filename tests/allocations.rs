@@ -252,3 +252,33 @@ fn a_mimic_gripper_steps_without_allocating() {
     });
     assert_eq!(n, 0, "the QP step allocated");
 }
+
+/// The free-flying problem's step (the momentum held at level 1, the
+/// momentum matrix written every step) allocates nothing; nor do the
+/// momentum and the centre of mass themselves.
+#[test]
+fn a_free_flying_step_does_not_allocate() {
+    use trident::dynamics::{center_of_mass, Momentum};
+    let p = trident::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/free_flying.toml")).unwrap();
+    let model = &p.model;
+    assert_eq!(model.floating_base(), Some(0..6));
+    let tracked = [model.frame_id("E2").unwrap(), model.frame_id("E3").unwrap()];
+    let mut qp = p.resolver.as_ref().unwrap().as_qp().expect("a QP").build(model, &tracked, &p.world).unwrap();
+    let seed = p.start.seed.clone().unwrap();
+    let targets: Vec<Target> = tracked
+        .iter()
+        .map(|&f| Target { frame: f, twist: Twist::new(0.01, 0.0, 0.0, 0.0, 0.0, 0.0), pose: None })
+        .collect();
+    let state = State::at_rest(seed.clone());
+    qp.step(model, &state, &targets, 0.01);
+    let (mut data, mut momentum) = (KinData::new(model), Momentum::new(model));
+    let n = allocations(|| {
+        for _ in 0..5 {
+            qp.step(model, &state, &targets, 0.01);
+            forward_kinematics(model, &mut data, &seed);
+            momentum.update(model, &data);
+            assert!(center_of_mass(model, &data).is_some());
+        }
+    });
+    assert_eq!(n, 0, "the free-flying step allocated");
+}
