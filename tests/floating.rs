@@ -353,3 +353,33 @@ fn the_centre_of_mass_is_held_while_a_tool_reaches() {
     let reach = (kin.frame_pose(tool).translation - (start + Vector3::z() * 0.04)).norm();
     assert!(reach < 1e-3, "the tool is {reach} m short");
 }
+
+/// A variable moves mass when its link or one below it has some: a massless
+/// tip is no column of the momentum matrix's pattern, a massless link
+/// carrying a massive one is.
+#[test]
+fn only_joints_that_move_mass_are_in_the_momentum_pattern() {
+    let limits = Limits { lower: -1.0, upper: 1.0, velocity: 1.0, acceleration: None };
+    let joint = |name: &str, parent: Option<&str>, mass: f64| JointDef {
+        name: name.into(),
+        kind: JointKind::Revolute,
+        parent: parent.map(Into::into),
+        screw: Screw::Axis { axis: Vector3::z(), point: Vector3::zeros() },
+        limits,
+        inertia: rigid(mass, Vector3::x(), [0.1, 0.1, 0.1]),
+        armature: 0.0,
+    };
+    let model = ModelBuilder::new("chain")
+        .joint(joint("a", None, 0.0))
+        .joint(joint("b", Some("a"), 2.0))
+        .joint(joint("tip", Some("b"), 0.0))
+        .build()
+        .unwrap();
+    let momentum = Momentum::new(&model);
+    let moves: Vec<bool> = (0..3).map(|k| momentum.moves_mass(k)).collect();
+    assert_eq!(moves, [true, true, false]);
+    let hold = HoldMomentum::new(&model);
+    assert!((0..6).all(|r| hold.pattern(&model, r, 1) && !hold.pattern(&model, r, 2)));
+    let com = HoldCenterOfMass::new(&model, 1.0).unwrap();
+    assert!((0..3).all(|r| com.pattern(&model, r, 0) && !com.pattern(&model, r, 2)));
+}
