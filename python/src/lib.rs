@@ -133,6 +133,31 @@ fn read_vector3(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
     Ok(Vector3::new(v[0], v[1], v[2]))
 }
 
+/// A `floating_base` dict: speeds and the body added to the root link.
+fn read_floating_base(d: &Bound<'_, PyDict>) -> PyResult<trident::FloatingOptions> {
+    let mut out = trident::FloatingOptions { linear: 1.0, angular: 1.0, body: trident::Inertia::zero() };
+    for (key, value) in d.iter() {
+        let key: String = key.extract()?;
+        match key.as_str() {
+            "linear" => out.linear = value.extract()?,
+            "angular" => out.angular = value.extract()?,
+            "mass" => out.body.mass = value.extract()?,
+            "com" => out.body.com = read_vector3(&value, "floating_base com")?,
+            "inertia" => {
+                let i = read_vec(&value, "floating_base inertia", 6)?;
+                out.body.rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
+            }
+            other => {
+                let message = format!(
+                    "floating_base has no key {other:?}; its keys are linear, angular, mass, com, inertia"
+                );
+                return Err(invalid(message));
+            }
+        }
+    }
+    Ok(out)
+}
+
 fn positive(x: f64, what: &str) -> PyResult<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
@@ -222,9 +247,13 @@ impl Model {
     /// depth first), `frames` the links kept as frames (default every link),
     /// `gravity` in the root link's frame (default zero), `mimic` what
     /// `<mimic>` does: "coupled" (default; a follower has no coordinate of
-    /// its own) or "independent". Raises UrdfError.
+    /// its own) or "independent", `floating_base` a dict to let the root
+    /// link float, as a problem file's `floating_base`: "linear" and
+    /// "angular" speed limits (default 1), a body added to the root link,
+    /// "mass", "com", "inertia" ([ixx, iyy, izz, ixy, ixz, iyz]; default
+    /// none). Raises UrdfError.
     #[staticmethod]
-    #[pyo3(signature = (path, joint_order=None, frames=None, gravity=None, mimic=None))]
+    #[pyo3(signature = (path, joint_order=None, frames=None, gravity=None, mimic=None, floating_base=None))]
     fn from_urdf(
         py: Python<'_>,
         path: PathBuf,
@@ -232,6 +261,7 @@ impl Model {
         frames: Option<Vec<String>>,
         gravity: Option<&Bound<'_, PyAny>>,
         mimic: Option<&str>,
+        floating_base: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let gravity = match gravity {
             Some(g) => read_vector3(g, "gravity")?,
@@ -245,7 +275,8 @@ impl Model {
                 return Err(pyo3::exceptions::PyValueError::new_err(message));
             }
         };
-        let options = UrdfOptions { joint_order, frames, gravity, mimic, floating_base: None };
+        let floating_base = floating_base.map(read_floating_base).transpose()?;
+        let options = UrdfOptions { joint_order, frames, gravity, mimic, floating_base };
         let p = py.detach(|| trident::load_urdf_problem(&path, &options)).map_err(problem_error)?;
         Ok(Self::of(p))
     }

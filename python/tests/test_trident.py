@@ -276,6 +276,19 @@ def test_urdf_mimic_joints_are_coupled_unless_asked_otherwise():
     coupled = trident.Model.from_urdf(urdf)
     assert coupled.joint_names == ["lift", "wrist", "left_finger_joint", "index_joint", "thumb_tip_joint"]
     assert trident.Model.from_urdf(urdf, mimic="independent").nq == 7
+
+
+def test_a_urdf_robot_floats_on_its_root_link():
+    urdf = REPO / "tests" / "urdf" / "dual_arm.urdf"
+    fixed = trident.Model.from_urdf(urdf)
+    floating = trident.Model.from_urdf(urdf, floating_base={"linear": 0.5, "angular": 0.25, "mass": 3.0})
+    assert floating.nq == fixed.nq + 6
+    assert floating.joint_names[:6] == ["base_link_x", "base_link_y", "base_link_z", "base_link_yaw",
+                                        "base_link_pitch", "base_link_roll"]
+    with pytest.raises(trident.InvalidArgument, match="no key \"lineal\""):
+        trident.Model.from_urdf(urdf, floating_base={"lineal": 1.0})
+    with pytest.raises(trident.UrdfError, match="finite and positive"):
+        trident.Model.from_urdf(urdf, floating_base={"angular": 0.0})
     with pytest.raises(ValueError, match="coupled"):
         trident.Model.from_urdf(urdf, mimic="loose")
 
