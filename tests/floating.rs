@@ -188,6 +188,27 @@ fn the_momentum_matrix_is_the_links_momentum() {
     }
 }
 
+/// The same with mimic joints (the gripper fixture, multipliers −1 and
+/// −1.5): a follower's link moves with its leader's coordinate, times the
+/// multiplier, on a fixed base under gravity.
+#[cfg(feature = "problem")]
+#[test]
+fn the_momentum_matrix_of_a_mimic_gripper_is_its_links_momentum() {
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/urdf/gripper.urdf");
+    let model = trident::load_urdf(urdf, &trident::UrdfOptions::default()).unwrap().model;
+    assert_eq!(model.followers().len(), 2);
+    let (mut kin, mut momentum) = (KinData::new(&model), Momentum::new(&model));
+    for k in 0..10 {
+        let q: Vec<f64> = (0..model.nq()).map(|i| 0.02 + 0.1 * ((k * 7 + i) as f64).sin()).collect();
+        let qd: Vec<f64> = (0..model.nq()).map(|i| ((k * 3 + i) as f64).cos()).collect();
+        forward_kinematics(&model, &mut kin, &q);
+        momentum.update(&model, &kin);
+        let h = momentum.matrix() * DVector::from_column_slice(&qd);
+        let want = momentum_by_differences(&model, &q, &qd);
+        assert!((h - want).abs().max() < FD_TOL * (1.0 + want.abs().max()), "case {k}: {h} against {want}");
+    }
+}
+
 #[test]
 fn the_com_jacobian_is_the_derivative_of_the_com() {
     let model = floating();

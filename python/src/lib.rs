@@ -148,9 +148,8 @@ fn read_floating_base(d: &Bound<'_, PyDict>) -> PyResult<trident::FloatingOption
                 out.body.rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
             }
             other => {
-                let message = format!(
-                    "floating_base has no key {other:?}; its keys are linear, angular, mass, com, inertia"
-                );
+                let message =
+                    format!("floating_base has no key {other:?}; its keys are linear, angular, mass, com, inertia");
                 return Err(invalid(message));
             }
         }
