@@ -17,6 +17,7 @@ mod builder;
 pub mod reroot;
 pub mod synthetic;
 
+#[cfg(feature = "problem")]
 pub(crate) use builder::check_inertia;
 pub use builder::{FloatingBase, FrameDef, JointDef, MimicDef, ModelBuilder, ModelError, Screw};
 pub use reroot::{reroot, reroot_with_base, Rerooted};
