@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the figures in problems/figures/ that README.md embeds: runs
-# the cabinet, walk, carry and faults problems with the release build and
+# the cabinet, walk, carry, faults and free-flying problems with the release build and
 # renders their SVG plots and animation pages to PNG in headless Chromium
 # (Debian's `chromium`, as CI installs it). Run from anywhere:
 #   problems/figures/render.sh [OUT]
@@ -50,9 +50,13 @@ shot "$out/carry-animation.png" "file://$work/carry/animation.html#t=6" 1100 700
 
 "$trident" run problems/cabinet_faults.toml --out "$work/faults" >/dev/null
 cp "$work/faults/tracking.svg" "$out/faults-tracking.svg"
+
+"$trident" run problems/free_flying.toml --out "$work/free" >/dev/null
+shot "$out/free-flying-animation.png" "file://$work/free/animation.html#t=5" 1100 700
 (
   cd "$work"
   sha256sum cabinet/{tracking,joints,torque,clearance,manipulability,snapshots}.svg cabinet/animation.html \
-    walk/{tracking.svg,animation.html} carry/{tracking.svg,animation.html} faults/tracking.svg
+    walk/{tracking.svg,animation.html} carry/{tracking.svg,animation.html} faults/tracking.svg \
+    free/animation.html
 ) >"$out/sources.sha256"
 echo "render.sh: figures written to $out"
