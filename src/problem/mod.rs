@@ -734,6 +734,13 @@ pub fn pose_from_rows(m: &[[f64; 4]; 4]) -> Result<Se3, String> {
     Ok(g)
 }
 
+/// A body's inertia as a problem file writes it: mass, centre and
+/// [ixx, iyy, izz, ixy, ixz, iyz] about the centre.
+fn inertia(mass: f64, com: [f64; 3], i: [f64; 6]) -> Inertia {
+    let rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
+    Inertia { mass, com: Vector3::from(com), rotational }
+}
+
 fn joint_def(j: &JointSpec, chained_parent: Option<String>) -> Result<JointDef, (&'static str, String)> {
     let screw = match (j.twist, j.axis) {
         (Some(t), None) => {
@@ -756,18 +763,13 @@ fn joint_def(j: &JointSpec, chained_parent: Option<String>) -> Result<JointDef, 
         (Some(_), Some(_)) => return Err(("axis", "give either `twist` or `axis`, not both".into())),
         (None, None) => return Err(("twist", "missing: give `twist` = [v, ω] or `axis` (+ `point`)".into())),
     };
-    let i = j.inertia;
     Ok(JointDef {
         name: j.name.clone(),
         kind: j.kind,
         parent: j.parent.clone().or(chained_parent),
         screw,
         limits: Limits { lower: j.lower, upper: j.upper, velocity: j.velocity, acceleration: j.acceleration },
-        inertia: Inertia {
-            mass: j.mass,
-            com: Vector3::from(j.com),
-            rotational: Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]),
-        },
+        inertia: inertia(j.mass, j.com, j.inertia),
         armature: j.armature,
     })
 }
@@ -994,11 +996,10 @@ fn urdf_robot(
         Some(MimicModeSpec::Independent) => MimicMode::Independent,
     };
     let gravity = Vector3::from(robot.gravity.unwrap_or_default());
-    let floating_base = robot.floating_base.map(|b| {
-        let i = b.inertia;
-        let rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
-        let body = Inertia { mass: b.mass, com: Vector3::from(b.com), rotational };
-        FloatingOptions { linear: b.linear.unwrap_or(1.0), angular: b.angular.unwrap_or(1.0), body }
+    let floating_base = robot.floating_base.map(|b| FloatingOptions {
+        linear: b.linear.unwrap_or(1.0),
+        angular: b.angular.unwrap_or(1.0),
+        body: inertia(b.mass, b.com, b.inertia),
     });
     let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic, floating_base };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {

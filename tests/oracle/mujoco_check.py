@@ -70,6 +70,21 @@ def spatial(jacp, jacr, p):
     return np.vstack([jacp - np.cross(jacr.T, p).T, jacr])
 
 
+def frames_worst(worst, fk, model, data, bodies, sites, columns):
+    """Every body's and site's pose and spatial Jacobian (MuJoCo's taken to
+    trident's columns by `columns`) against trident's `fk`, into `worst`."""
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    for names, at, rotation, jacobian in [
+        (bodies, data.xpos, data.xmat, mujoco.mj_jacBody),
+        (sites, data.site_xpos, data.site_xmat, mujoco.mj_jacSite),
+    ]:
+        for i, name in enumerate(names):
+            p = at[i]
+            jacobian(model, data, jacp, jacr, i)
+            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, rotation[i])))
+            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], columns(spatial(jacp, jacr, p))))
+
+
 def check(path, rng):
     model = mujoco.MjModel.from_xml_path(path)
     data = mujoco.MjData(model)
@@ -112,17 +127,7 @@ def check(path, rng):
         bias = data.qfrc_bias.copy()
 
         fk = trident("fk", path, "--q", numbers(q), *frame_args)["frames"]
-        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-        for i, name in enumerate(bodies):
-            p = data.xpos[i]
-            mujoco.mj_jacBody(model, data, jacp, jacr, i)
-            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.xmat[i])))
-            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p)[:, vadr]))
-        for i, name in enumerate(sites):
-            p = data.site_xpos[i]
-            mujoco.mj_jacSite(model, data, jacp, jacr, i)
-            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.site_xmat[i])))
-            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p)[:, vadr]))
+        frames_worst(worst, fk, model, data, bodies, sites, lambda j: j[:, vadr])
 
         dyn = trident("dyn", path, "--q", numbers(q), "--qd", numbers(qd))
         mass = np.zeros((model.nv, model.nv))
@@ -275,17 +280,7 @@ def check_free(path, rng):
         bias = data.qfrc_bias + mass @ a
 
         fk = trident("fk", path, "--q", numbers(q), *frame_args)["frames"]
-        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-        for i, name in enumerate(bodies):
-            p = data.xpos[i]
-            mujoco.mj_jacBody(model, data, jacp, jacr, i)
-            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.xmat[i])))
-            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p) @ t))
-        for i, name in enumerate(sites):
-            p = data.site_xpos[i]
-            mujoco.mj_jacSite(model, data, jacp, jacr, i)
-            worst["pose"] = max(worst["pose"], relative(fk[name]["pose"], pose(p, data.site_xmat[i])))
-            worst["jacobian"] = max(worst["jacobian"], relative(fk[name]["jacobian"], spatial(jacp, jacr, p) @ t))
+        frames_worst(worst, fk, model, data, bodies, sites, lambda j: j @ t)
         dyn = trident("dyn", path, "--q", numbers(q), "--qd", numbers(qd))
         worst["mass_matrix"] = max(worst["mass_matrix"], relative(dyn["mass_matrix"], t.T @ mass @ t))
         worst["bias"] = max(worst["bias"], relative(dyn["bias"], t.T @ bias))
