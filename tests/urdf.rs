@@ -1081,7 +1081,7 @@ fn one_joint(extra: &str) -> String {
 
 #[test]
 fn floating_and_planar_joints_are_refused() {
-    assert_eq!(refused(FLOATING), "robot.urdf:5: joint `j3`: floating joints are not supported (trident models a fixed base and revolute, continuous, prismatic or fixed joints)");
+    assert_eq!(refused(FLOATING), "robot.urdf:5: joint `j3`: floating joints are not supported (a floating root link is `floating_base` in the problem file (UrdfOptions::floating_base), with the joint and the link above it left out)");
     let planar = FLOATING.replace("floating", "planar");
     assert!(refused(&planar).starts_with("robot.urdf:5: joint `j3`: planar joints are not supported"));
 }
@@ -1411,7 +1411,7 @@ fn cli_refuses_a_bad_urdf_in_one_line() {
     let path = file.display().to_string();
     for args in [vec!["joints", &path], vec!["fk", &path, "--q", "0"], vec!["dyn", &path, "--q", "0"]] {
         let message = cli_refused(&args);
-        assert_eq!(message, format!("{path}:5: joint `j3`: floating joints are not supported (trident models a fixed base and revolute, continuous, prismatic or fixed joints)"));
+        assert_eq!(message, format!("{path}:5: joint `j3`: floating joints are not supported (a floating root link is `floating_base` in the problem file (UrdfOptions::floating_base), with the joint and the link above it left out)"));
     }
     std::fs::write(&file, "<robot name=\"r\">\n<link name=a>\n</robot>\n").unwrap();
     let message = cli_refused(&["joints", &path]);

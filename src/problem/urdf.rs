@@ -358,7 +358,12 @@ impl<'a> Tree<'a> {
                 JointType::Revolute | JointType::Continuous | JointType::Prismatic | JointType::Fixed => None,
             };
             if let Some(kind) = unsupported {
-                let why = "trident models a fixed base and revolute, continuous, prismatic or fixed joints";
+                let why = if kind == "floating" {
+                    "a floating root link is `floating_base` in the problem file (UrdfOptions::floating_base), \
+                     with the joint and the link above it left out"
+                } else {
+                    "trident's joints are revolute, continuous, prismatic or fixed"
+                };
                 return Err(fail(format!("{kind} joints are not supported ({why})")));
             }
             let link = |role: &str, name: &str| {
