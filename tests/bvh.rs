@@ -333,3 +333,35 @@ fn nearest_asks_only_for_shapes_whose_boxes_are_nearer_than_the_bound() {
     assert_eq!(asked, vec![0]);
     assert_eq!(got, 3.0);
 }
+
+#[test]
+fn the_tree_splits_along_the_longest_axis_at_the_median_of_the_centres() {
+    // Spheres 3 apart along −x, of radii from 0.5 to 1, given in a shuffled order: the
+    // longest axis is x, and split at the median of the centres along it each node holds a
+    // run of neighbours, so a small query beside the line asks for the exact distances of one
+    // leaf (at most 4) or fewer. Split along another axis (where every centre is 0) or by the
+    // spheres' sizes, a node holds spheres from all along the line, and the nearest is found
+    // all the same but after the exact distances of many more.
+    let mut s = Stream(41);
+    let mut shapes: Vec<Shape> = (0..64)
+        .map(|k| Shape::Sphere { center: v(-3.0 * f64::from(k), 0.0, 0.0), radius: s.within(0.5, 1.0) })
+        .collect();
+    for i in (1..shapes.len()).rev() {
+        shapes.swap(i, (s.next() * (i + 1) as f64) as usize);
+    }
+    let bvh = Bvh::new(&shapes);
+    let mut most = 0;
+    for _ in 0..40 {
+        let at = v(s.within(-190.0, 1.0), s.within(-1.5, 1.5), s.within(-1.5, 1.5));
+        let query = Shape::Sphere { center: at, radius: 0.1 };
+        let mut calls = 0;
+        let got = bvh.nearest(&Aabb::of(&query), f64::INFINITY, |i| {
+            calls += 1;
+            sphere_gap(&query, &shapes[i])
+        });
+        let least = shapes.iter().map(|b| sphere_gap(&query, b)).fold(f64::INFINITY, f64::min);
+        assert_eq!(got, least, "query at {at}");
+        most = most.max(calls);
+    }
+    assert!(most <= 4, "{most} exact distances of {}", shapes.len());
+}
