@@ -214,6 +214,17 @@ fn parallel_capsules() {
 }
 
 #[test]
+fn parallel_cores_keep_the_first_of_their_closest_pairs() {
+    // Overlapping along 1 ≤ x ≤ 2, every pair across is closest. The candidates come in a fixed
+    // order (a's ends against b, then b's against a) and a later one is taken only if nearer:
+    // a's end (2, 0, 0) against (2, 1, 0) is found before b's end (1, 1, 0) against (1, 0, 0),
+    // at the same gap, and kept.
+    let a = capsule(v(0.0, 0.0, 0.0), v(2.0, 0.0, 0.0), 0.0);
+    let p = proximity(&a, &capsule(v(1.0, 1.0, 0.0), v(3.0, 1.0, 0.0), 0.0));
+    assert_eq!((p.distance, p.point_a, p.point_b, p.normal), (1.0, v(2.0, 0.0, 0.0), v(2.0, 1.0, 0.0), Vector3::y()));
+}
+
+#[test]
 fn crossing_and_skew_capsules() {
     let a = capsule(v(-1.0, 0.0, 0.0), v(1.0, 0.0, 0.0), 0.1);
     // Crossing cores: the normal is along the common perpendicular.
@@ -256,6 +267,22 @@ fn a_gap_below_the_rounding_of_the_coordinates_counts_as_touching() {
     let apart = beside(1e-9);
     assert_relative_eq!(apart.normal, Vector3::y(), epsilon = 1e-12);
     assert_relative_eq!(apart.distance, 1e-9 - 0.2, epsilon = 1e-15);
+}
+
+#[test]
+fn a_gap_of_exactly_the_touching_tolerance_counts_as_touching() {
+    // a along x from the origin, b along z at x = ½, y = g: the closest pair is (½, 0, 0) and
+    // (½, g, 0), the coordinates' size 1 + 1, so the cores count as touching up to a gap of
+    // 10⁻¹² · 2 itself: there the normal is the one across both cores, da × db / |da × db| = −y
+    // (either way across is a normal while they touch), and a double beyond it the gap's, +y.
+    let a = capsule(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), 0.0);
+    let beside = |g: f64| proximity(&a, &capsule(v(0.5, g, -0.5), v(0.5, g, 0.5), 0.0));
+    let limit = 1e-12 * 2.0;
+    let touching = beside(limit);
+    assert_eq!((touching.distance, touching.normal), (limit, -Vector3::y()), "{touching:?}");
+    let beyond = f64::from_bits(limit.to_bits() + 1);
+    let apart = beside(beyond);
+    assert_eq!((apart.distance, apart.normal), (beyond, Vector3::y()), "{apart:?}");
 }
 
 #[test]
@@ -319,6 +346,9 @@ fn capsule_above_a_face() {
     assert_relative_eq!(p.distance, 0.75, epsilon = 1e-12);
     assert_relative_eq!(p.normal, Vector3::z(), epsilon = 1e-12);
     assert_relative_eq!(p.point_a.z, 1.0, epsilon = 1e-12);
+    // Of those the first, its end: a later parameter is taken only if nearer.
+    assert_relative_eq!(p.point_b, v(-0.5, 0.2, 1.75), epsilon = 1e-12);
+    assert_relative_eq!(p.point_a, v(-0.5, 0.2, 1.0), epsilon = 1e-12);
 }
 
 #[test]
@@ -467,6 +497,17 @@ fn overlapping_boxes_are_negative() {
     let p = proximity(&unit_cube(), &unit_cube());
     assert_finite(&p);
     assert_relative_eq!(p.distance, -2.0, epsilon = 1e-12);
+}
+
+#[test]
+fn identical_boxes_leave_along_the_first_axis_from_the_first_edge() {
+    // Every one of the 15 axes overlaps by the full width 2 and the centres coincide, so no axis
+    // points from a toward b: the first, a's x, is kept as it is (a later axis only if it
+    // overlaps less). Lifted along it, b faces a's +x face, every point of which is closest: the
+    // pair is the first of a's edges (by axis, then corners −−, +−, −+, ++ of the other two),
+    // along x at y = z = −1, at its end on the face, and b's point across it, put back.
+    let p = proximity(&unit_cube(), &unit_cube());
+    check(&p, -2.0, v(1.0, -1.0, -1.0), v(-1.0, -1.0, -1.0), Vector3::x());
 }
 
 #[test]
