@@ -522,6 +522,80 @@ mod tests {
         assert_eq!(hierarchy.face, [Held::Upper(0)]);
     }
 
+    /// As above with the box closing to x₀ ≤ 0.6 − δ by less than the
+    /// damper's tolerance ACTIVE (1 + 0.8): the clamped start is off the
+    /// damper by δ = 1.2 · 10⁻⁹, still on it, and it stays in W; the levels
+    /// go on along it (2 iterations, then 1) to within δ or two of the
+    /// optimum (0.6 − δ, 0.4 + δ). Off it by δ = 2.5 · 10⁻⁹, beyond the
+    /// tolerance, it leaves W as above (1 iteration each).
+    #[test]
+    fn a_damper_the_clamped_start_is_off_by_less_than_the_tolerance_stays_in_the_working_set() {
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&[&[1.0, -1.0]], &[3.0])];
+        for (delta, iterations) in [(1.2e-9, [2, 1]), (2.5e-9, [1, 1])] {
+            let mut hard = boxed(&[-1.0; 2], &[1.0; 2]);
+            hard.normal = Mat::from_fn(1, 2, |_, j| [1.0, 0.5][j]);
+            (hard.bound, hard.pair, hard.dampers) = (vec![0.8], vec![4], 1);
+            let mut hierarchy = Hierarchy::new(2, 1, 0, &[1, 1], 1e-9);
+            step(&mut hierarchy, &mut hard, &levels);
+            assert_eq!(hierarchy.face, [Held::Damper(4)], "{delta}");
+            (hard.tight_upper[0], hard.wide_upper[0]) = (0.6 - delta, 0.6 - delta);
+            hard.tighten();
+            let r = step(&mut hierarchy, &mut hard, &levels);
+            assert!(
+                r.x.iter().zip([0.6 - delta, 0.4 + delta]).all(|(x, v)| (x - v).abs() <= 3.0 * delta),
+                "{delta}: {:?}",
+                r.x
+            );
+            assert_eq!(r.iterations, iterations, "{delta}");
+        }
+    }
+
+    /// x₀ = −2 s, then x₀ + x₁ = −3 s (s = ±1), in a box that x₀'s bound
+    /// −0.6 s cuts: the cascade's (−2, −1) s (exactly: each level is solved
+    /// along an axis) clamped is (−0.6, −1) s, on x₁'s bound exactly but not
+    /// clamped to it, so W starts with x₀'s bound alone. Level 1 is held
+    /// back by it at once (1 iteration); level 2, moving x₁ beyond its bound,
+    /// is blocked at once and takes it in (2), at that corner, the optimum.
+    #[test]
+    fn a_start_exactly_on_a_bound_is_not_clamped_to_it() {
+        for s in [1.0, -1.0] {
+            let levels = [level(&[&[1.0, 0.0]], &[-2.0 * s]), level(&[&[1.0, 1.0]], &[-3.0 * s])];
+            let (lower, upper) = if s > 0.0 { ([-0.6, -1.0], [1.0, 1.0]) } else { ([-1.0, -1.0], [0.6, 1.0]) };
+            let mut hard = boxed(&lower, &upper);
+            let mut hierarchy = Hierarchy::new(2, 0, 0, &[1, 1], 1e-9);
+            hierarchy.dense(&hard, &levels).expect("the cascade");
+            assert_eq!(hierarchy.x, [-2.0 * s, -s], "{s}");
+            let r = step(&mut hierarchy, &mut hard, &levels);
+            assert!(close(&r.x, &[-0.6 * s, -s]), "{s}: {:?}", r.x);
+            assert_eq!(r.iterations, [1, 2], "{s}");
+        }
+    }
+
+    /// The start from a steady face is the cascade in it, computed afresh
+    /// (whatever `y` held): x₀'s bound held, then x₀ + x₁ = 1 and
+    /// x₀ − x₁ = 3, at (0.6, 0.4), not the face's least-norm point (0.6, 0).
+    /// With a free joint's row x₁ = 0.1 that row comes first: (0.6, 0.1), the
+    /// face and the row leaving the levels nothing to move (without the row
+    /// they would move x₁ to 0.4); and from the face, not from the cascade
+    /// alone (`x`, here 0).
+    #[test]
+    fn the_start_on_a_steady_face_is_the_cascade_in_it() {
+        let levels = [level(&[&[1.0, 1.0]], &[1.0]), level(&[&[1.0, -1.0]], &[3.0])];
+        for free in [false, true] {
+            let mut hard = boxed(&[-1.0; 2], &[0.6, 1.0]);
+            if free {
+                hard.free.free(1, 0.0);
+                (hard.free.a[(0, 1)], hard.free.b[0]) = (1.0, 0.1);
+            }
+            let mut hierarchy = Hierarchy::new(2, 0, hard.free.rows(), &[1, 1], 1e-9);
+            (hierarchy.face, hierarchy.last_face) = (vec![Held::Upper(0)], vec![Held::Upper(0)]);
+            (hierarchy.x, hierarchy.y) = (vec![0.0; 2], vec![9.0; 2]);
+            hierarchy.start(&hard, &levels);
+            let want = if free { [0.6, 0.1] } else { [0.6, 0.4] };
+            assert!(close(&hierarchy.x, &want), "{free}: {:?}", hierarchy.x);
+        }
+    }
+
     /// As above (s = 1), but with the last two faces far apart, as where
     /// the answer jumps between faces from step to step: the face [x₀'s
     /// bound] is not steady, and the step starts from the cascade clamped
