@@ -403,4 +403,6 @@ fn only_joints_that_move_mass_are_in_the_momentum_pattern() {
     assert!((0..6).all(|r| hold.pattern(&model, r, 1) && !hold.pattern(&model, r, 2)));
     let com = HoldCenterOfMass::new(&model, 1.0).unwrap();
     assert!((0..3).all(|r| com.pattern(&model, r, 0) && !com.pattern(&model, r, 2)));
+    // Their names in reports, as problem files write them.
+    assert_eq!((hold.name(), com.name(), hold.rows(&model), com.rows(&model)), ("momentum", "com", 6, 3));
 }
