@@ -269,14 +269,7 @@ fn nearest_prunes_what_its_boxes_rule_out() {
     let mut s = Stream(31);
     for _ in 0..50 {
         let at = v(s.within(0.0, 57.0), s.within(0.0, 57.0), s.within(0.0, 12.0));
-        let query = Shape::Sphere { center: at, radius: 0.2 };
-        let mut calls = 0;
-        let got = bvh.nearest(&Aabb::of(&query), f64::INFINITY, |i| {
-            calls += 1;
-            sphere_gap(&query, &shapes[i])
-        });
-        let least = shapes.iter().map(|b| sphere_gap(&query, b)).fold(f64::INFINITY, f64::min);
-        assert_eq!(got, least, "query at {at}");
+        let calls = nearest_counted(&bvh, &shapes, Shape::Sphere { center: at, radius: 0.2 });
         assert!(calls <= 40, "query at {at}: {calls} exact distances of {}", shapes.len());
     }
 }
@@ -353,15 +346,21 @@ fn the_tree_splits_along_the_longest_axis_at_the_median_of_the_centres() {
     let mut most = 0;
     for _ in 0..40 {
         let at = v(s.within(-190.0, 1.0), s.within(-1.5, 1.5), s.within(-1.5, 1.5));
-        let query = Shape::Sphere { center: at, radius: 0.1 };
-        let mut calls = 0;
-        let got = bvh.nearest(&Aabb::of(&query), f64::INFINITY, |i| {
-            calls += 1;
-            sphere_gap(&query, &shapes[i])
-        });
-        let least = shapes.iter().map(|b| sphere_gap(&query, b)).fold(f64::INFINITY, f64::min);
-        assert_eq!(got, least, "query at {at}");
-        most = most.max(calls);
+        most = most.max(nearest_counted(&bvh, &shapes, Shape::Sphere { center: at, radius: 0.1 }));
     }
     assert!(most <= 4, "{most} exact distances of {}", shapes.len());
+}
+
+/// The tree's nearest gap to the sphere `query`, checked against every
+/// shape's: how many exact distances the tree asked for.
+#[track_caller]
+fn nearest_counted(bvh: &Bvh, shapes: &[Shape], query: Shape) -> usize {
+    let mut calls = 0;
+    let got = bvh.nearest(&Aabb::of(&query), f64::INFINITY, |i| {
+        calls += 1;
+        sphere_gap(&query, &shapes[i])
+    });
+    let least = shapes.iter().map(|b| sphere_gap(&query, b)).fold(f64::INFINITY, f64::min);
+    assert_eq!(got, least, "query {query:?}");
+    calls
 }

@@ -2,7 +2,7 @@
 
 use nalgebra::DMatrix;
 
-use super::{place_links, DynData};
+use super::{compose, place_links, DynData};
 use crate::model::Model;
 
 /// Writes the joint-space mass matrix M(q) into `m` (nq × nq), so that the
@@ -37,16 +37,8 @@ pub fn mass_matrix_into(model: &Model, data: &mut DynData, q: &[f64], m: &mut DM
 pub(super) fn composite_rigid_body(model: &Model, data: &mut DynData, m: &mut DMatrix<f64>) {
     let joints = model.tree_joints();
     let n = joints.len();
-    let order = model.tree_order();
     data.composite[..n].copy_from_slice(&data.inertia[..n]);
-    // Children after parents: a reverse sweep completes each subtree before
-    // it is added to its parent.
-    for &j in order.iter().rev() {
-        if let Some(p) = joints[j].parent {
-            let child = data.composite[j];
-            data.composite[p] += child;
-        }
-    }
+    compose(model, &mut data.composite[..n]);
     m.fill(0.0);
     for j in 0..n {
         let cj = model.coordinate(j);

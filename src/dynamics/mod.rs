@@ -138,8 +138,26 @@ pub fn mass_matrix_and_bias_into(
 /// is: what both algorithms start from.
 fn place_links(model: &Model, data: &mut DynData, q: &[f64]) {
     forward_kinematics(model, &mut data.kin, q);
+    place_inertias(model, &data.kin, &mut data.inertia);
+}
+
+/// Each link's spatial inertia where `kin` has its joint, into `out`.
+fn place_inertias(model: &Model, kin: &KinData, out: &mut [Matrix6<f64>]) {
     for (j, joint) in model.tree_joints().iter().enumerate() {
-        data.inertia[j] = moved_spatial_inertia(&joint.inertia, &data.kin.joint_prefix[j]);
+        out[j] = moved_spatial_inertia(&joint.inertia, &kin.joint_prefix[j]);
+    }
+}
+
+/// Turns each link's spatial inertia in `links` into that of the subtree
+/// its joint carries: children come after parents, so a reverse sweep
+/// completes each subtree before it is added to its parent.
+fn compose(model: &Model, links: &mut [Matrix6<f64>]) {
+    let joints = model.tree_joints();
+    for &j in model.tree_order().iter().rev() {
+        if let Some(p) = joints[j].parent {
+            let child = links[j];
+            links[p] += child;
+        }
     }
 }
 

@@ -15,7 +15,7 @@
 
 use nalgebra::{Matrix6, Matrix6xX, Vector3};
 
-use super::moved_spatial_inertia;
+use super::{compose, place_inertias};
 use crate::kinematics::KinData;
 use crate::model::Model;
 
@@ -68,18 +68,8 @@ impl Momentum {
     /// Computes A(q) at the configuration of `kin` (forward kinematics must
     /// be current), readable through [`matrix`](Self::matrix).
     pub fn update(&mut self, model: &Model, kin: &KinData) {
-        let joints = model.tree_joints();
-        for (j, joint) in joints.iter().enumerate() {
-            self.composite[j] = moved_spatial_inertia(&joint.inertia, kin.joint_prefix(j));
-        }
-        // Children after parents: a reverse sweep completes each subtree
-        // before it is added to its parent.
-        for &j in model.tree_order().iter().rev() {
-            if let Some(p) = joints[j].parent {
-                let child = self.composite[j];
-                self.composite[p] += child;
-            }
-        }
+        place_inertias(model, kin, &mut self.composite);
+        compose(model, &mut self.composite);
         self.matrix.fill(0.0);
         for (j, composite) in self.composite.iter().enumerate() {
             let c = model.coordinate(j);

@@ -130,7 +130,7 @@ impl FloatingBase {
     /// The name of the last joint, `{name}_roll`, the one that carries the
     /// base link: what joints and frames on the base name as their parent.
     pub fn carrier(&self) -> String {
-        format!("{}_roll", self.name)
+        format!("{}_{}", self.name, Self::COORDINATES[5])
     }
 
     /// The six joints as the builder adds them, each on the one before, the

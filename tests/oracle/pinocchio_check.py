@@ -83,6 +83,27 @@ def random_q(joints, rng):
     return np.array(q)
 
 
+def joint_index(model, joints):
+    """Per trident joint: pinocchio's q index, v index and nq (2 for a
+    continuous joint)."""
+    out = []
+    for j in joints:
+        jid = model.getJointId(j["name"])
+        assert jid < model.njoints, f"pinocchio has no joint {j['name']}"
+        jm = model.joints[jid]
+        out.append((jm.idx_q, jm.idx_v, jm.nq))
+    return out
+
+
+def put_angles(out, q, index):
+    """trident's joint angles into pinocchio's q: (cos, sin) for a continuous joint."""
+    for theta, (iq, _, nq) in zip(q, index):
+        if nq == 2:
+            out[iq], out[iq + 1] = np.cos(theta), np.sin(theta)
+        else:
+            out[iq] = theta
+
+
 class Robot:
     """A URDF in both libraries, with the map between their coordinates."""
 
@@ -99,13 +120,7 @@ class Robot:
         self.links = listing["frames"]
         self.n = len(self.joints)
         assert self.n == self.model.nv, f"{self.n} joints in trident, nv = {self.model.nv} in pinocchio"
-        # Per trident joint: pinocchio's q index, v index and nq (2 for a continuous joint).
-        self.index = []
-        for j in self.joints:
-            jid = self.model.getJointId(j["name"])
-            assert jid < self.model.njoints, f"pinocchio has no joint {j['name']}"
-            jm = self.model.joints[jid]
-            self.index.append((jm.idx_q, jm.idx_v, jm.nq))
+        self.index = joint_index(self.model, self.joints)
         self.perm = [iv for (_, iv, _) in self.index]  # trident joint k is pinocchio column perm[k]
 
     def random_q(self, rng):
@@ -113,11 +128,7 @@ class Robot:
 
     def pin_q(self, q):
         out = np.zeros(self.model.nq)
-        for theta, (iq, _, nq) in zip(q, self.index):
-            if nq == 2:
-                out[iq], out[iq + 1] = np.cos(theta), np.sin(theta)
-            else:
-                out[iq] = theta
+        put_angles(out, q, self.index)
         return out
 
     def to_trident(self, m):
@@ -298,21 +309,8 @@ def pin_configuration(model, q, r, arm):
     qp = np.zeros(model.nq)
     qp[:3] = q[:3]
     qp[3:7] = pin.Quaternion(r).coeffs()
-    for theta, (iq, _, nq) in zip(q[6:], arm):
-        if nq == 2:
-            qp[iq], qp[iq + 1] = np.cos(theta), np.sin(theta)
-        else:
-            qp[iq] = theta
+    put_angles(qp, q[6:], arm)
     return qp
-
-
-def arm_index(model, joints):
-    """Per trident joint past the base: pinocchio's q index, v index and nq."""
-    out = []
-    for j in joints[6:]:
-        jm = model.joints[model.getJointId(j["name"])]
-        out.append((jm.idx_q, jm.idx_v, jm.nq))
-    return out
 
 
 def check_floating(path, rng):
@@ -335,7 +333,7 @@ def check_floating(path, rng):
         joints = listing["joints"]
         n = len(joints)
         assert n == model.nv, f"{n} joints in trident, nv = {model.nv} in pinocchio"
-        arm = arm_index(model, joints)
+        arm = joint_index(model, joints[6:])
         worst = {"pose": 0.0, "jacobian": 0.0, "mass_matrix": 0.0, "bias": 0.0, "gravity": 0.0, "momentum": 0.0, "com": 0.0}
         for _ in range(CONFIGURATIONS):
             base = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.4, 1.4, 3)])
@@ -388,7 +386,7 @@ def check_free_flight():
     model.inertias[1] = model.inertias[1] + pin.Inertia(body.get("mass", 0.0), np.array(body.get("com", [0.0] * 3)), tensor)
     data = model.createData()
     joints = trident("joints", FREE_FLYING)["joints"]
-    arm = arm_index(model, joints)
+    arm = joint_index(model, joints[6:])
     n = len(joints)
     out = tempfile.mkdtemp()
     try:
