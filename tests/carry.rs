@@ -7,7 +7,6 @@ mod common;
 
 use common::{seed_robot_at_start, Lcg};
 use faer::Mat;
-use nalgebra::DMatrix;
 use trident::experiment::{prepare, Metrics};
 use trident::geometry::{Clearance, World};
 use trident::resolve::qp::{RelativeTask, Task, TaskContext};
@@ -34,7 +33,7 @@ fn relative_task_rows_are_the_derivative_of_the_relative_pose() {
         forward_kinematics(&model, &mut kin, &q);
         let mut stacked = StackedJacobian::new(&model, &[e3]);
         stacked.update(&kin);
-        let (mass, mass_factor) = (DMatrix::zeros(n, n), Mat::zeros(n, n));
+        let (mass, mass_factor) = (Mat::zeros(n, n), Mat::zeros(n, n));
         let clearance = Clearance::new(&model, World::default());
         let targets: Vec<Target> = Vec::new();
         let ctx = TaskContext {
@@ -45,9 +44,9 @@ fn relative_task_rows_are_the_derivative_of_the_relative_pose() {
             qd_prev: &q,
             dt: 0.01,
             targets: &targets,
-            mass: &mass,
+            mass: mass.as_ref(),
             bias: &q,
-            mass_factor: &mass_factor,
+            mass_factor: mass_factor.as_ref(),
             clearance: &clearance,
         };
         let mut task = RelativeTask::new(&model, e3, e2, 10.0);

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{fork, limits, seed_problem, Lcg};
-use faer::Mat;
+use faer::{Mat, MatRef};
 use nalgebra::{DMatrix, Matrix3xX, Matrix6xX, Vector3};
 use trident::geometry::{Body, Clearance, ClearanceSettings, Shape, World};
 use trident::kinematics::{manipulability, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into};
@@ -67,9 +67,9 @@ impl Step {
             qd_prev: &self.qd_prev,
             dt: self.dt,
             targets: &self.targets,
-            mass: &self.mass,
+            mass: MatRef::from_column_major_slice(self.mass.as_slice(), self.mass.nrows(), self.mass.ncols()),
             bias: &self.bias,
-            mass_factor: &self.mass_factor,
+            mass_factor: self.mass_factor.as_ref(),
             clearance: &self.clearance,
         }
     }

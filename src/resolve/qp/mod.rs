@@ -555,9 +555,9 @@ impl QpResolver {
             qd_prev: &state.qd,
             dt,
             targets,
-            mass: &self.mass,
+            mass: mass_view(&self.mass),
             bias: &self.bias,
-            mass_factor: &self.mass_factor,
+            mass_factor: self.mass_factor.as_ref(),
             clearance: &self.clearance,
         };
         for level in &mut self.levels {
@@ -832,13 +832,15 @@ fn times(a: faer::MatRef<'_, f64>, x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// The dynamics' M, column-major in nalgebra, as a faer view of the same
+/// memory: the tasks read one matrix type, and nothing is copied.
+fn mass_view(m: &DMatrix<f64>) -> faer::MatRef<'_, f64> {
+    faer::MatRef::from_column_major_slice(m.as_slice(), m.nrows(), m.ncols())
+}
+
 /// L with M = L Lᵀ into the lower triangle of `l` (faer, in place, scratch
 /// made once); false if M is not positive definite.
 fn factor_in_place(m: &DMatrix<f64>, l: &mut Mat<f64>, mem: &mut MemBuffer) -> bool {
-    for i in 0..m.nrows() {
-        for j in 0..m.ncols() {
-            l[(i, j)] = m[(i, j)];
-        }
-    }
+    l.copy_from(mass_view(m));
     cholesky_in_place(l.as_mut(), Default::default(), Par::Seq, MemStack::new(mem), Default::default()).is_ok()
 }

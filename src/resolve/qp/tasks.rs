@@ -3,7 +3,7 @@
 //! the solver.
 
 use faer::MatMut;
-use nalgebra::{DMatrix, Vector3, Vector6};
+use nalgebra::{Vector3, Vector6};
 
 use crate::dynamics::{center_of_mass, Momentum};
 use crate::kinematics::{manipulability, manipulability_gradient_into, KinData, StackedJacobian};
@@ -28,12 +28,13 @@ pub struct TaskContext<'a> {
     pub dt: f64,
     /// This step's targets (some frames may have none).
     pub targets: &'a [Target],
-    /// M(θ), when some task needs dynamics.
-    pub mass: &'a DMatrix<f64>,
+    /// M(θ), when some task needs dynamics (a view of the dynamics' own
+    /// matrix, not a copy).
+    pub mass: faer::MatRef<'a, f64>,
     /// h(θ, θ̇_prev) = C θ̇_prev + g, when some task needs dynamics.
     pub bias: &'a [f64],
-    /// L with M = L Lᵀ, when some task needs it.
-    pub mass_factor: &'a faer::Mat<f64>,
+    /// L with M = L Lᵀ in the lower triangle, when some task needs it.
+    pub mass_factor: faer::MatRef<'a, f64>,
     /// Proximities and distance gradients of the watched pairs.
     pub clearance: &'a super::Clearance,
 }
