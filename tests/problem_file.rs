@@ -1036,6 +1036,30 @@ fn resolver_levels_refuse_weights_and_gains_that_are_not_positive() {
     parse(&level("weight = 1e-300\ntasks = [{ objective = \"joint_centering\", gain = 1e-300 }]")).unwrap();
 }
 
+/// `required` marks a level below the first that a step must meet; level
+/// 1 always must, so `required = false` there is refused at its line.
+#[test]
+fn a_level_below_the_first_may_be_required_and_level_1_always_is() {
+    let levels = |first: &str, second: &str| {
+        format!(
+            "{ONE_JOINT}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"torque\"]\n{first}\n\n\
+             [[resolver.level]]\ntasks = [\"min_velocity\"]\n{second}\n"
+        )
+    };
+    let spec = parse(&levels("required = true", "required = true")).unwrap().resolver.unwrap();
+    let required: Vec<Option<bool>> = spec.as_qp().unwrap().levels.iter().map(|l| l.get_ref().required).collect();
+    assert_eq!(required, [Some(true), Some(true)]);
+    let spec = parse(&levels("", "")).unwrap().resolver.unwrap();
+    assert!(spec.as_qp().unwrap().levels.iter().all(|l| l.get_ref().required.is_none()));
+    let src = levels("required = false", "");
+    assert_refused(
+        &src,
+        line_of(&src, "required = false"),
+        "resolver.level[0].required",
+        &["level 1 is always required"],
+    );
+}
+
 /// A table that gives only its kind is that resolver with every default.
 #[test]
 fn a_resolver_table_of_a_kind_alone_is_that_resolver_with_its_defaults() {

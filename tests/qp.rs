@@ -7,7 +7,9 @@ mod common;
 use common::{joint_box_by_hand, seed_robot_at_start, Lcg};
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 use trident::kinematics::spatial_jacobian_into;
-use trident::resolve::qp::{FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, RelativeTask, Task};
+use trident::resolve::qp::{
+    FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, PostureTask, RelativeTask, Task,
+};
 use trident::{
     forward_kinematics, KinData, LevelSpec, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3, State, Status,
     Target, Twist, Unified, UnifiedSettings,
@@ -777,4 +779,49 @@ fn a_resolver_from_a_problem_file_gives_its_qp_report() {
 
     let unified = trident::problem::resolver::ResolverSpec::of_kind(trident::problem::resolver::ResolverKind::Unified);
     assert!(unified.build(&p.model, &[e2], &p.world).unwrap().as_qp().is_none());
+}
+
+/// A level below the first is judged only when it is required. E3 is held
+/// at level 1 and E2 asked at level 2 for 10 m/s, which the joints' speeds
+/// cannot give: the answer sits on bounds ("limits"). A posture at level 2,
+/// slow enough that no bound is reached, has 16 rows where level 1 leaves
+/// 4 directions: nothing is active and the level above is the cause
+/// ("priority"). Unrequired, both steps are solved with the same θ̇.
+#[test]
+fn a_required_level_below_the_first_degrades_the_step_that_falls_short_of_it() {
+    use trident::Shortfall;
+    let (model, [e2, e3], q) = seed_robot_at_start();
+    let n = model.nq();
+    let state = State::at_rest(q.clone());
+    let e2_fast = [
+        Target { frame: e3, twist: Twist::zeros(), pose: None },
+        Target { frame: e2, twist: Twist::new(10.0, 0.0, 0.0, 0.0, 0.0, 0.0), pose: None },
+    ];
+    let held = [Target { frame: e3, twist: Twist::zeros(), pose: None }];
+    let far: Vec<f64> = q.iter().map(|x| x + 0.1).collect();
+    type Below<'a> = Box<dyn Fn() -> Box<dyn Task> + 'a>;
+    let cases: [(Below<'_>, &[Target], Shortfall); 2] = [
+        (Box::new(|| Box::new(FrameTask::new(&model, e2, FrameAxes::Full, 10.0))), &e2_fast, Shortfall::Limits),
+        (Box::new(|| Box::new(PostureTask { q_ref: far.clone(), gain: 1e-3 })), &held, Shortfall::Priority),
+    ];
+    for (below, targets, cause) in cases {
+        let step = |required: bool| {
+            let level2 = LevelSpec::new(vec![below()]);
+            let levels = vec![tracking(&model, &[e3]), if required { level2.required() } else { level2 }];
+            let mut qp = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
+            let r = qp.step(&model, &state, targets, 0.01).clone();
+            (r, qp.report().clone())
+        };
+        let (judged, report) = step(true);
+        let Status::Degraded { level: 1, residual, cause: got } = judged.status else {
+            panic!("{cause:?}: {}", judged.status)
+        };
+        assert_eq!(got, cause, "{}", judged.status);
+        assert!(residual > 1e-6 && residual == report.levels[1].residual, "{residual} {:?}", report.levels[1]);
+        assert_eq!(report.active.is_empty(), cause == Shortfall::Priority, "{:?}", report.active);
+        let (free, _) = step(false);
+        assert_eq!(free.status, Status::Solved);
+        assert_eq!(free.qd, judged.qd, "the flag judges the step, it does not change it");
+        assert!(judged.qd.len() == n && report.levels[0].residual < 1e-9);
+    }
 }

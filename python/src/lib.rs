@@ -1082,8 +1082,8 @@ fn task_entry(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<TaskEntry> {
     })
 }
 
-/// A level: a Level object (its `entry()` gives {"tasks": [...], "weight": w}),
-/// such a dict, a list of tasks, or one task.
+/// A level: a Level object (its `entry()` gives {"tasks": [...], "weight": w,
+/// "required": r}), such a dict, a list of tasks, or one task.
 fn level_entry(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<LevelEntry> {
     let what = format!("levels[{k}]");
     let as_dict = if obj.hasattr("entry")? && !obj.is_instance_of::<PyString>() {
@@ -1092,19 +1092,23 @@ fn level_entry(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<LevelEntry> {
     } else {
         obj.cast::<PyDict>().ok().filter(|d| d.contains("tasks").unwrap_or(false)).cloned()
     };
-    let (tasks, weight) = match &as_dict {
+    let (tasks, weight, required) = match &as_dict {
         Some(d) if d.contains("tasks")? => {
-            if let Some(key) =
-                d.keys().iter().filter_map(|k| k.extract::<String>().ok()).find(|k| k != "tasks" && k != "weight")
+            if let Some(key) = d
+                .keys()
+                .iter()
+                .filter_map(|k| k.extract::<String>().ok())
+                .find(|k| !["tasks", "weight", "required"].contains(&k.as_str()))
             {
-                return Err(invalid(format!("{what}: unknown key `{key}`; a level takes tasks, weight")));
+                return Err(invalid(format!("{what}: unknown key `{key}`; a level takes tasks, weight, required")));
             }
             (
                 d.get_item("tasks")?.ok_or_else(|| invalid(format!("{what} needs `tasks`")))?,
                 get_opt::<f64>(d, "weight", &what)?,
+                get_opt::<bool>(d, "required", &what)?,
             )
         }
-        _ => (obj.clone(), None),
+        _ => (obj.clone(), None, None),
     };
     let list: Vec<Bound<'_, PyAny>> = if tasks.is_instance_of::<PyList>() || tasks.is_instance_of::<PyTuple>() {
         tasks.try_iter()?.collect::<PyResult<_>>()?
@@ -1116,7 +1120,7 @@ fn level_entry(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<LevelEntry> {
         .enumerate()
         .map(|(i, t)| task_entry(t, &format!("{what}.tasks[{i}]")))
         .collect::<PyResult<Vec<_>>>()?;
-    Ok(LevelEntry { weight, tasks })
+    Ok(LevelEntry { weight, required, tasks })
 }
 
 /// A body from Python: Sphere, Capsule or Box (their `entry()`), or a dict
@@ -1466,13 +1470,14 @@ impl StepResult {
         }
     }
 
-    /// Why a step is degraded: "limits", "rank", "damped", "conflict",
-    /// "outside_limits" or "unsolved" (None unless degraded).
+    /// Why a step is degraded: "limits", "priority", "rank", "damped",
+    /// "conflict", "outside_limits" or "unsolved" (None unless degraded).
     #[getter]
     fn cause(&self) -> Option<&'static str> {
         match self.raw {
             Status::Degraded { cause, .. } => Some(match cause {
                 Shortfall::Limits => "limits",
+                Shortfall::Priority => "priority",
                 Shortfall::Rank { .. } => "rank",
                 Shortfall::Damped { .. } => "damped",
                 Shortfall::Conflict => "conflict",

@@ -388,3 +388,16 @@ def test_compare_returns_each_variant_and_the_table(tmp_path):
     with pytest.raises(trident.ProblemFileError, match="short.toml"):
         problem.write_text(problem.read_text() + "\n[[compare]]\nname = 1\n")
         trident.compare(problem, out=out)
+
+
+def test_a_required_level_below_the_first_is_judged(model, start):
+    """A posture at level 2 that level 1 leaves too few directions for: only
+    when required does it make the step degraded, by "priority" (level 2)."""
+    g = {"E2": model.fk(start, "E2"), "E3": model.fk(start, "E3")}
+    posture = trident.PostureTask(q=list(start + 0.1), gain=1e-3)
+    for required, status in [(None, trident.Status.SOLVED), (True, trident.Status.DEGRADED)]:
+        qp = trident.QpResolver(model, [["E2", "E3"], trident.Level(posture, required=required)])
+        qd, result = qp.step(start, np.zeros(16), g, 0.01)
+        assert result.status is status, result.detail
+    assert (result.level, result.cause) == (2, "priority")
+    assert "level 2" in result.detail and not result.report["active"]

@@ -139,18 +139,23 @@ Task = Union[str, FrameTask, RelativeTask, Objective, Dict[str, Any]]
 
 
 class Level:
-    """One priority level: its tasks, met together in least squares, and its
-    `weight` in weighted mode (default 1)."""
+    """One priority level: its tasks, met together in least squares, its
+    `weight` in weighted mode (default 1), and whether a step must meet it to
+    be solved (`required`; level 1 always must, a level below only if
+    asked)."""
 
-    def __init__(self, tasks: Union[Task, Sequence[Task]], weight: Optional[float] = None) -> None:
+    def __init__(
+        self, tasks: Union[Task, Sequence[Task]], weight: Optional[float] = None, required: Optional[bool] = None
+    ) -> None:
         self.tasks = list(tasks) if isinstance(tasks, (list, tuple)) else [tasks]
         self.weight = weight
+        self.required = required
 
     def entry(self) -> Dict[str, Any]:
-        return _drop_none({"tasks": self.tasks, "weight": self.weight})
+        return _drop_none({"tasks": self.tasks, "weight": self.weight, "required": self.required})
 
     def __repr__(self) -> str:
-        return f"Level({self.tasks!r}, weight={self.weight!r})"
+        return f"Level({self.tasks!r}, weight={self.weight!r}, required={self.required!r})"
 
 
 class Sphere:

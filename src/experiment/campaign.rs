@@ -339,11 +339,14 @@ impl Scenario {
         let mut spec = robot.spec.clone();
         if spec.levels.is_empty() {
             let tasks = robot.frames.iter().map(|&f| TaskEntry::Name(m.frame(f).name.clone())).collect();
-            spec.levels.push(toml::Spanned::new(0..0, LevelEntry { weight: None, tasks }));
+            spec.levels.push(toml::Spanned::new(0..0, LevelEntry { weight: None, required: None, tasks }));
         }
         for _ in 0..index(rng, 3) {
-            let entry =
-                LevelEntry { weight: Some(uniform(rng, 0.01, 1.0)), tasks: vec![random_goal(rng, &robot.world)] };
+            let entry = LevelEntry {
+                weight: Some(uniform(rng, 0.01, 1.0)),
+                required: None,
+                tasks: vec![random_goal(rng, &robot.world)],
+            };
             spec.levels.push(toml::Spanned::new(0..0, entry));
         }
         if chance(rng, 0.15) {

@@ -42,7 +42,7 @@ pub fn default_variants(problem: &Problem) -> Vec<Variant> {
             std::iter::once(tracking.clone()).chain(goals.iter().map(|g| vec![TaskEntry::Name(g.to_string())]));
         let levels = levels
             .enumerate()
-            .map(|(k, tasks)| Spanned::new(0..0, LevelEntry { weight: weights.map(|w| w[k]), tasks }))
+            .map(|(k, tasks)| Spanned::new(0..0, LevelEntry { weight: weights.map(|w| w[k]), required: None, tasks }))
             .collect();
         let mut s = QpSpec { gain, levels, ..QpSpec::default() };
         if weights.is_some() {

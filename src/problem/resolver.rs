@@ -15,6 +15,7 @@
 //!                        # manipulability, clearance, joint_centering,
 //!                        # posture, min_velocity, min_acceleration,
 //!                        # momentum, com
+//! required = false       # below level 1: must a step meet it to be solved?
 //! ```
 //! `locked = ["J5"]` holds joints still (QP only), as after an actuator fault.
 //! A task may also be a table: `{ frame = "E2", position = [true, true, true],
@@ -235,6 +236,9 @@ pub enum NullSpaceSpec {
 pub struct LevelEntry {
     /// Weight of the level's tasks in weighted mode. Default 1.
     pub weight: Option<f64>,
+    /// Must a step meet this level to be solved (strict mode)? Level 1
+    /// always must; default false below it ([`LevelSpec::required`]).
+    pub required: Option<bool>,
     /// The level's tasks and objectives; at least one.
     pub tasks: Vec<TaskEntry>,
 }
@@ -415,6 +419,13 @@ impl ResolverTable {
             let level = level.get_ref();
             positive(&format!("level[{k}].weight"), level.weight)
                 .map_err(|e| FieldError { span: span.clone(), ..e })?;
+            if k == 0 && level.required == Some(false) {
+                return Err(FieldError::new(
+                    "resolver.level[0].required",
+                    "level 1 is always required: a step is judged by it",
+                    span,
+                ));
+            }
             if level.tasks.is_empty() {
                 return Err(FieldError::new(
                     format!("resolver.level[{k}].tasks"),
@@ -628,7 +639,11 @@ impl QpSpec {
                     let field = || format!("resolver.level[{k}].tasks[{i}]");
                     tasks.push(task(model, t, gain, &tracked).map_err(|e| FieldError::new(field(), e, span.clone()))?);
                 }
-                levels.push(LevelSpec { tasks, weight: entry.weight.unwrap_or(1.0) });
+                levels.push(LevelSpec {
+                    tasks,
+                    weight: entry.weight.unwrap_or(1.0),
+                    required: entry.required.unwrap_or(false),
+                });
             }
             levels
         };

@@ -134,8 +134,14 @@ pub enum Shortfall {
         /// The damping λ.
         damping: f64,
     },
-    /// The hard limits keep it from being met.
+    /// The hard limits keep it from being met. (Below level 1: the answer
+    /// sits on some bound or damper, and the levels above may share the
+    /// blame.)
     Limits,
+    /// A required level below the first is not met and no bound or damper
+    /// is active: the directions the levels above leave it (or its own rows'
+    /// rank in them) do not reach its targets.
+    Priority,
     /// The hard constraints could not all hold: acceleration bounds gave
     /// way, or a damper or a free joint's row was kept at its least
     /// violation (the QP's report says which).
@@ -152,8 +158,9 @@ pub enum Shortfall {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Status {
     /// The tasks that must be met are, to tolerance, and every level is
-    /// solved. For the QP these are level 1's tasks: the levels below are
-    /// optimised as far as level 1 leaves room, not required (their
+    /// solved. For the QP these are level 1's tasks and those of the levels
+    /// marked required (`LevelSpec::required`); the other levels are
+    /// optimised as far as the levels above leave room, not judged (their
     /// residuals are in `QpReport::task_residuals`).
     Solved,
     /// The best that could be done: the tasks of `level` (0 is the first)
@@ -242,6 +249,11 @@ impl Status {
                     Shortfall::Limits => write!(
                         f,
                         "degraded: level {level} cannot be met within the hard limits, residual {residual:.3e}"
+                    ),
+                    Shortfall::Priority => write!(
+                        f,
+                        "degraded: level {level} cannot be met in what the levels above leave (no limit active), \
+                         residual {residual:.3e}"
                     ),
                     Shortfall::Conflict => write!(
                         f,

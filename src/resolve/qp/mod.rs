@@ -205,24 +205,38 @@ pub struct QpLevel<'a> {
     pub kept: faer::MatRef<'a, f64>,
 }
 
-/// One priority level as configured: its tasks and, for weighted mode, its
-/// weight.
+/// One priority level as configured: its tasks, for weighted mode its
+/// weight, and whether a step's status judges it.
 pub struct LevelSpec {
     /// The level's tasks, met together in least squares.
     pub tasks: Vec<Box<dyn Task>>,
     /// The tasks' weight in weighted mode (ignored in strict mode).
     pub weight: f64,
+    /// Must the level be met for a step to be [`Status::Solved`]? Level 1
+    /// always must; a level below it is otherwise optimised as far as the
+    /// levels above leave room, its residual reported but not judged. In
+    /// weighted mode the one QP is judged whole.
+    pub required: bool,
 }
 
 impl LevelSpec {
-    /// A level of `tasks` with weight 1.
+    /// A level of `tasks` with weight 1, not required below level 1.
     pub fn new(tasks: Vec<Box<dyn Task>>) -> Self {
-        Self { tasks, weight: 1.0 }
+        Self { tasks, weight: 1.0, required: false }
+    }
+
+    /// The same level, required: a step that falls short of it is
+    /// [`Status::Degraded`] at this level (the end effectors' tracking below
+    /// a free-flying base's momentum, say).
+    pub fn required(self) -> Self {
+        Self { required: true, ..self }
     }
 }
 
 struct Level {
     tasks: Vec<Box<dyn Task>>,
+    /// Judged by the step's status (level 1 always is).
+    required: bool,
     /// First row of each task.
     offsets: Vec<usize>,
     rows: usize,
@@ -348,7 +362,11 @@ impl QpResolver {
         let n = model.nq();
         let clearance = Clearance::new(model, world);
         let dampers = clearance.capacity();
-        // Each level as (task, weight of its rows).
+        // Each level as (task, weight of its rows), and whether it is judged.
+        let required: Vec<bool> = match settings.mode {
+            Mode::Strict => levels.iter().enumerate().map(|(k, l)| k == 0 || l.required).collect(),
+            Mode::Weighted => vec![true],
+        };
         let grouped: Vec<Vec<(Box<dyn Task>, f64)>> = match settings.mode {
             Mode::Strict => levels.into_iter().map(|l| l.tasks.into_iter().map(|t| (t, 1.0)).collect()).collect(),
             Mode::Weighted => {
@@ -376,7 +394,7 @@ impl QpResolver {
 
         let hard = Hard::new(n, dampers);
         let mut built: Vec<Level> = Vec::with_capacity(grouped.len());
-        for group in grouped {
+        for (group, required) in grouped.into_iter().zip(required) {
             let mut offsets = Vec::new();
             let mut row_weight = Vec::new();
             let mut tasks = Vec::new();
@@ -392,6 +410,7 @@ impl QpResolver {
             let qp = level_qp(model, &own, &built, dampers, &hard.free, &settings)?;
             built.push(Level {
                 tasks,
+                required,
                 offsets,
                 rows,
                 row_scale: row_weight.iter().map(|w| w.sqrt()).collect(),
@@ -544,6 +563,32 @@ impl QpResolver {
     /// it needed).
     pub fn bounds(&self) -> (&[f64], &[f64]) {
         (&self.hard.lower, &self.hard.upper)
+    }
+
+    /// Level `k`'s rows are met at the returned θ̇: |A θ̇ − b|∞ within the
+    /// task tolerance, scaled by max(1, |b|∞). Lower levels may move them
+    /// within clarabel's band: that is still met.
+    fn met(&self, k: usize) -> bool {
+        let scale = self.levels[k].b.iter().fold(1.0f64, |m, b| m.max(b.abs()));
+        let met = (self.settings.task_tolerance + 2.0 * self.settings.level_tolerance) * scale;
+        self.report.levels[k].residual <= met
+    }
+
+    /// The status once level 1 is met: the first level below it, in order,
+    /// that the solver did not finish or that is required and not met.
+    fn below_first(&self, failed: Option<usize>) -> Status {
+        for k in 1..self.levels.len() {
+            let residual = self.report.levels[k].residual;
+            if failed == Some(k) {
+                return Status::Degraded { level: k, residual, cause: Shortfall::Unsolved };
+            }
+            if self.levels[k].required && !self.met(k) {
+                let limited = !self.report.active.is_empty() || !self.report.active_clearance.is_empty();
+                let cause = if limited { Shortfall::Limits } else { Shortfall::Priority };
+                return Status::Degraded { level: k, residual, cause };
+            }
+        }
+        Status::Solved
     }
 
     fn write_tasks(&mut self, model: &Model, state: &State, targets: &[Target], dt: f64) {
@@ -797,25 +842,19 @@ impl Resolver for QpResolver {
         self.summarise();
 
         let first = &self.levels[0];
-        let scale = first.b.iter().fold(1.0f64, |m, b| m.max(b.abs()));
         let residual = self.report.levels[0].residual;
         self.result.residual = residual;
-        // Lower levels may move level 1's rows within clarabel's band: that
-        // is still met.
-        let met = (self.settings.task_tolerance + 2.0 * self.settings.level_tolerance) * scale;
         let conflicts = &self.report.conflicts;
         self.result.status = if conflicts.any_released() {
             Status::Degraded { level: 0, residual, cause: Shortfall::Conflict }
         } else if !conflicts.outside.is_empty() {
             Status::Degraded { level: 0, residual, cause: Shortfall::OutsideLimits }
-        } else if residual > met {
+        } else if !self.met(0) {
             let cause =
                 if rank1 < first.rows { Shortfall::Rank { rank: rank1, rows: first.rows } } else { Shortfall::Limits };
             Status::Degraded { level: 0, residual, cause }
-        } else if let Some(k) = failed {
-            Status::Degraded { level: k, residual: self.report.levels[k].residual, cause: Shortfall::Unsolved }
         } else {
-            Status::Solved
+            self.below_first(failed)
         };
         self.report.micros = start.elapsed().as_secs_f64() * 1e6;
         &self.result
