@@ -1060,6 +1060,22 @@ fn a_level_below_the_first_may_be_required_and_level_1_always_is() {
     );
 }
 
+/// `com` on a robot whose links are all massless (ONE_JOINT gives no
+/// mass) has no centre of mass to hold: refused at the task, not a panic.
+#[test]
+fn the_centre_of_mass_of_a_massless_robot_is_refused_at_its_task() {
+    let src =
+        format!("{ONE_JOINT}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"min_velocity\", \"com\"]\n");
+    assert_refused(
+        &src,
+        line_of(&src, "tasks = [\"min"),
+        "resolver.level[0].tasks[1]",
+        &["massless", "no centre of mass"],
+    );
+    let src = src.replace("\"com\"", "{ objective = \"com\", gain = 2.0 }");
+    assert_refused(&src, line_of(&src, "tasks = [\"min"), "resolver.level[0].tasks[1]", &["massless"]);
+}
+
 /// A table that gives only its kind is that resolver with every default.
 #[test]
 fn a_resolver_table_of_a_kind_alone_is_that_resolver_with_its_defaults() {

@@ -662,15 +662,8 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
         let f = model.find_frame(name).map_err(|e| e.to_string())?;
         Ok(Box::new(FrameTask::new(model, f, axes, gain)))
     };
-    let name = match entry {
-        TaskEntry::Name(name) | TaskEntry::Objective(ObjectiveEntry { objective: name, .. }) => Some(name.as_str()),
-        _ => None,
-    };
-    if name == Some("com") && HoldCenterOfMass::new(model, 1.0).is_none() {
-        return Err("`com`: every link of the robot is massless, so it has no centre of mass".into());
-    }
     match entry {
-        TaskEntry::Name(name) => match objective(model, name, None, Form::default(), None, tracked) {
+        TaskEntry::Name(name) => match objective(model, name, None, Form::default(), None, tracked)? {
             Some(t) => Ok(t),
             None => frame_task(name, FrameAxes::Full, default_gain).map_err(|_| {
                 format!(
@@ -701,7 +694,7 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
                     return Err(format!("`q` must be finite, got {x}"));
                 }
             }
-            objective(model, name, *gain, form.unwrap_or_default(), q.as_deref(), tracked)
+            objective(model, name, *gain, form.unwrap_or_default(), q.as_deref(), tracked)?
                 .ok_or_else(|| format!("unknown objective `{name}`; objectives are {OBJECTIVES}"))
         }
         TaskEntry::Relative(RelativeEntry { relative, to, gain }) => {
@@ -718,6 +711,8 @@ fn task(model: &Model, entry: &TaskEntry, default_gain: f64, tracked: &[FrameId]
 /// The objectives that step along a gradient, and so have two forms.
 const GRADIENTS: [&str; 4] = ["manipulability", "clearance", "joint_centering", "posture"];
 
+/// The objective `name` (`None`: no objective has that name), or why this
+/// robot cannot have it.
 fn objective(
     model: &Model,
     name: &str,
@@ -725,7 +720,7 @@ fn objective(
     form: Form,
     posture: Option<&[f64]>,
     tracked: &[FrameId],
-) -> Option<Box<dyn Task>> {
+) -> Result<Option<Box<dyn Task>>, String> {
     fn shaped<G: JointGoal + Task + 'static>(model: &Model, goal: G, form: Form) -> Box<dyn Task> {
         match form {
             Form::Directional => Box::new(Directional::new(model, goal)),
@@ -733,7 +728,7 @@ fn objective(
         }
     }
     let gain = gain.unwrap_or(1.0);
-    Some(match name {
+    Ok(Some(match name {
         "torque" => Box::new(MinTorque),
         "kinetic_energy" => Box::new(MinKineticEnergy),
         "manipulability" => shaped(model, Manipulability::new(model, tracked.to_vec(), gain), form),
@@ -746,7 +741,10 @@ fn objective(
         "min_velocity" => Box::new(MinVelocity),
         "min_acceleration" => Box::new(MinAcceleration),
         "momentum" => Box::new(HoldMomentum::new(model)),
-        "com" => Box::new(HoldCenterOfMass::new(model, gain).expect("`task` refuses `com` on a massless robot")),
-        _ => return None,
-    })
+        "com" => match HoldCenterOfMass::new(model, gain) {
+            Some(task) => Box::new(task),
+            None => return Err("`com`: every link of the robot is massless, so it has no centre of mass".into()),
+        },
+        _ => return Ok(None),
+    }))
 }
