@@ -389,6 +389,7 @@ mod tests {
         let qp = LevelQp::new(layout, &vec![1.0; m], |_, _| true, &QpSettings::default()).expect("a level's QP");
         Level {
             tasks: Vec::new(),
+            required: false,
             offsets: vec![0],
             rows: m,
             row_weight: vec![1.0; m],
