@@ -78,11 +78,11 @@ impl Se3 {
         // by its series for small θ, where the difference cancels.
         let theta = theta2.sqrt();
         let half = 0.5 * theta;
-        let b = if theta2 < 1e-12 { 0.5 - theta2 / 24.0 } else { 0.5 * (half.sin() / half).powi(2) };
+        let b = if theta2 < 1e-12 { 0.5 - theta2 / 24.0 } else { 0.5 * (libm::sin(half) / half).powi(2) };
         let c = if theta2 < 1e-4 {
             1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0
         } else {
-            (theta - theta.sin()) / (theta2 * theta)
+            (theta - libm::sin(theta)) / (theta2 * theta)
         };
         let k = so3::hat(&w);
         // Left Jacobian of SO(3): V = I + b ŵ + c ŵ², so p = V v.
@@ -116,7 +116,7 @@ impl Se3 {
             1.0 / 12.0 + theta2 * (1.0 / 720.0 + theta2 * (1.0 / 30240.0 + theta2 / 1209600.0))
         } else {
             let theta = theta2.sqrt();
-            (1.0 - theta * theta.sin() / (2.0 * (1.0 - theta.cos()))) / theta2
+            (1.0 - theta * libm::sin(theta) / (2.0 * (1.0 - libm::cos(theta)))) / theta2
         };
         let vinv = Matrix3::identity() - k * 0.5 + k * k * d;
         let v = vinv * self.translation;

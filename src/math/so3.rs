@@ -17,7 +17,7 @@ pub fn exp(w: &Vector3<f64>) -> Matrix3<f64> {
         let theta = theta2.sqrt();
         let half = 0.5 * theta;
         // (1 − cos θ)/θ² written without the cancellation of 1 − cos θ.
-        (theta.sin() / theta, 0.5 * (half.sin() / half).powi(2))
+        (libm::sin(theta) / theta, 0.5 * (libm::sin(half) / half).powi(2))
     };
     let k = hat(w);
     Matrix3::identity() + k * a + k * k * b
@@ -33,7 +33,7 @@ pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
     let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
     let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
     let sin = 0.5 * skew.norm();
-    let theta = sin.atan2(cos);
+    let theta = libm::atan2(sin, cos);
     if theta < 1e-6 {
         // w ≈ skew/2 · (1 + θ²/6): the error of the series is O(θ⁴).
         return skew * (0.5 + theta * theta / 12.0);

@@ -101,7 +101,7 @@ impl SphericalWrist {
 fn subproblem1(w: &Vector3<f64>, p: &Vector3<f64>, q: &Vector3<f64>) -> f64 {
     let u = p - w * w.dot(p);
     let v = q - w * w.dot(q);
-    w.dot(&u.cross(&v)).atan2(u.dot(&v))
+    libm::atan2(w.dot(&u.cross(&v)), u.dot(&v))
 }
 
 /// An angle in (−π, π].

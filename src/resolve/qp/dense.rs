@@ -240,7 +240,7 @@ impl FaceBasis {
         // R[i + 1, i].
         for i in w..k - 1 {
             let (a, b) = (self.r[i * cap + i], self.r[i * cap + i + 1]);
-            let h = a.hypot(b);
+            let h = libm::hypot(a, b);
             if h == 0.0 {
                 continue;
             }
