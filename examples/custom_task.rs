@@ -9,7 +9,7 @@ use trident::kinematics::point_jacobian_into;
 use trident::nalgebra::{Matrix3xX, Vector3};
 use trident::resolve::qp::{FrameAxes, FrameTask, MinVelocity, Task, TaskContext};
 use trident::{
-    forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointKind, KinData, LevelSpec, Limits, Model,
+    forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, KinData, LevelSpec, Limits, Model,
     ModelBuilder, QpResolver, QpSettings, Resolver, Screw, Se3, State, Status, Target, Twist,
 };
 
@@ -30,7 +30,7 @@ impl Task for KeepHeight {
         1
     }
     // Only the joints that carry the frame can move it: the QP's sparsity.
-    fn pattern(&self, model: &Model, _row: usize, joint: usize) -> bool {
+    fn pattern(&self, model: &Model, _row: usize, joint: JointId) -> bool {
         model.supports(self.frame).contains(&joint)
     }
     fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
@@ -38,7 +38,7 @@ impl Task for KeepHeight {
         // row; `a` arrives zeroed, and only the supporting joints are set.
         point_jacobian_into(ctx.model, ctx.kin, self.frame, &mut self.jacobian);
         for &j in ctx.model.supports(self.frame) {
-            a[(0, j)] = self.jacobian[(2, j)];
+            a[(0, j.index())] = self.jacobian[(2, j.index())];
         }
         b[0] = self.gain * (self.z_ref - ctx.kin.frame_pose(self.frame).translation.z);
     }

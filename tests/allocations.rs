@@ -13,8 +13,8 @@ use trident::kinematics::{
     body_jacobian_into, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into,
 };
 use trident::{
-    forward_kinematics, KinData, Resolver, StackedJacobian, State, Target, Twist, Unified, UnifiedSettings,
-    WristPartitioned, WristSettings,
+    forward_kinematics, FrameId, JointId, KinData, Resolver, StackedJacobian, State, Target, Twist, Unified,
+    UnifiedSettings, WristPartitioned, WristSettings,
 };
 
 #[test]
@@ -134,7 +134,7 @@ fn qp_steps_do_not_allocate() {
     assert!(solves > 0 && n <= 3 * solves, "the QP step allocated {n} times in {solves} clarabel solves");
     // A free joint adds its dynamics rows (M and h every step), and nothing
     // that allocates.
-    plain.release(&model, 4, 0.1).unwrap();
+    plain.release(&model, JointId::new(4), 0.1).unwrap();
     for (speed, binds) in [(1e-5, false), (1.0, true)] {
         let (active_set, n, solves) = steady(&mut plain, speed);
         assert_eq!((active_set, solves), (binds, 0), "speed {speed}");
@@ -207,7 +207,7 @@ fn a_mimic_gripper_steps_without_allocating() {
     let p = trident::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/gripper.toml")).unwrap();
     let model = &p.model;
     assert_eq!((model.nq(), model.followers().len()), (5, 2));
-    let frames: Vec<usize> =
+    let frames: Vec<FrameId> =
         ["grasp", "left_finger", "right_finger", "thumb_tip"].iter().map(|f| model.frame_id(f).unwrap()).collect();
     // The fingers 2.1 cm apart: their pair is within influence (4 cm).
     let q = vec![0.01, 0.2, 0.0245, 0.1, 0.3];

@@ -51,7 +51,7 @@ fn velocity_limits_bind_at_full_speed_and_the_wrist_rolls_start_near_a_limit() {
     qp.step(m, &state, &targets, DT);
     let at_speed = qp.report().active.iter().filter(|a| {
         let (lo, hi) = qp.bounds();
-        let bound = if a.upper { hi[a.joint] } else { lo[a.joint] };
+        let bound = if a.upper { hi[a.joint.index()] } else { lo[a.joint.index()] };
         bound.abs() == m.joint(a.joint).limits.velocity
     });
     assert!(at_speed.count() >= 2, "active: {:?}", qp.report().active);
@@ -60,7 +60,7 @@ fn velocity_limits_bind_at_full_speed_and_the_wrist_rolls_start_near_a_limit() {
     for &f in &seed.frames {
         let j = m.frame(f).joint.unwrap();
         let l = &m.joint(j).limits;
-        let d = (q[j] - l.lower).min(l.upper - q[j]);
+        let d = (q[j.index()] - l.lower).min(l.upper - q[j.index()]);
         assert!((d - 0.02).abs() < 1e-12, "{}: {d} rad from a limit", m.joint(j).name);
     }
 }

@@ -10,12 +10,12 @@ use faer::Mat;
 use trident::experiment::{prepare, Metrics};
 use trident::geometry::{Clearance, World};
 use trident::resolve::qp::{RelativeTask, Task, TaskContext};
-use trident::{forward_kinematics, load_problem, KinData, Se3, StackedJacobian, Target, Twist};
+use trident::{forward_kinematics, load_problem, FrameId, JointId, KinData, Se3, StackedJacobian, Target, Twist};
 
 const CARRY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/carry.toml");
 
 /// g_ref⁻¹ g of `frame` in `reference` at q.
-fn relative(model: &trident::Model, q: &[f64], frame: usize, reference: usize) -> Se3 {
+fn relative(model: &trident::Model, q: &[f64], frame: FrameId, reference: FrameId) -> Se3 {
     let mut kin = KinData::new(model);
     forward_kinematics(model, &mut kin, q);
     kin.frame_pose(reference).inverse() * *kin.frame_pose(frame)
@@ -65,7 +65,7 @@ fn relative_task_rows_are_the_derivative_of_the_relative_pose() {
             for r in 0..6 {
                 assert!((a[(r, j)] - fd[r]).abs() < 1e-7, "joint {j} row {r}: {} vs {}", a[(r, j)], fd[r]);
             }
-            let shared = model.supports(e2).contains(&j) && model.supports(e3).contains(&j);
+            let shared = model.supports(e2).contains(&JointId::new(j)) && model.supports(e3).contains(&JointId::new(j));
             assert!(!shared || (0..6).all(|r| a[(r, j)] == 0.0), "a shared joint moves both alike");
         }
         // No targets: it holds the relative pose of its first step, so b = 0.

@@ -11,7 +11,7 @@ use common::{fork, limits};
 use nalgebra::Vector3;
 use trident::geometry::{proximity, Shape};
 use trident::geometry::{Body, Clearance, ClearanceSettings, World};
-use trident::{forward_kinematics, KinData, Model};
+use trident::{forward_kinematics, JointId, KinData, Model};
 
 const SETTINGS: ClearanceSettings = ClearanceSettings { influence: 0.625, safety: 0.125, speed: 0.25, max_dampers: 16 };
 
@@ -20,7 +20,7 @@ fn sphere(x: f64, y: f64, z: f64) -> Shape {
 }
 
 fn body(name: &str, joint: Option<usize>, shape: Shape) -> Body {
-    Body { name: name.into(), joint, shape }
+    Body { name: name.into(), joint: joint.map(JointId::new), shape }
 }
 
 /// A sphere on each hinge's link and three obstacles: `o0` touches the

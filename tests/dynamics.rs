@@ -22,7 +22,8 @@ use trident::dynamics::{
 };
 use trident::math::{adjoint, so3};
 use trident::{
-    forward_kinematics, Inertia, JointDef, JointKind, KinData, Limits, MimicDef, Model, ModelBuilder, Screw, Se3, Twist,
+    forward_kinematics, Inertia, JointDef, JointId, JointKind, KinData, Limits, MimicDef, Model, ModelBuilder, Screw,
+    Se3, Twist,
 };
 
 const SEED_PROBLEM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml");
@@ -213,9 +214,8 @@ fn potential_energy(model: &Model, q: &[f64]) -> f64 {
     let data = kin(model, q);
     let g = model.gravity();
     model
-        .joints()
-        .iter()
-        .enumerate()
+        .joint_ids()
+        .zip(model.joints())
         .map(|(j, joint)| {
             let c = data.joint_prefix(j).transform_point(&joint.inertia.com);
             -joint.inertia.mass * g.dot(&c)
@@ -237,7 +237,7 @@ fn check_one_pass_is_the_two_calls(model: &Model, q: &[f64], qd: &[f64]) {
     assert_eq!(m, mass_matrix(model, q));
     assert_eq!(DVector::from_vec(h), bias(model, q, qd));
     let fresh = kin(model, q);
-    for j in 0..n {
+    for j in model.joint_ids() {
         assert_eq!(data.kinematics().joint_twist(j), fresh.joint_twist(j));
     }
 }
@@ -288,15 +288,15 @@ fn check_mass_matrix_is_sum_over_links(model: &Model, q: &[f64]) {
     let data = kin(model, q);
     let n = model.nq();
     let mut expected = DMatrix::zeros(n, n);
-    for (j, joint) in model.joints().iter().enumerate() {
+    for (j, joint) in model.joint_ids().zip(model.joints()) {
         let mut jac = Matrix6xX::zeros(n);
-        for k in (0..n).filter(|&k| model.is_ancestor(k, j)) {
-            jac.set_column(k, data.joint_twist(k));
+        for k in model.joint_ids().filter(|&k| model.is_ancestor(k, j)) {
+            jac.set_column(k.index(), data.joint_twist(k));
         }
         let ad_inv = adjoint(&data.joint_prefix(j).inverse());
         let inertia: Matrix6<f64> = ad_inv.transpose() * spatial_inertia(&joint.inertia) * ad_inv;
         expected += jac.transpose() * inertia * &jac;
-        expected[(j, j)] += joint.armature;
+        expected[(j.index(), j.index())] += joint.armature;
     }
     let m = mass_matrix(model, q);
     assert_relative_eq!(m, expected, epsilon = EXACT_TOL * (1.0 + expected.amax()));
@@ -658,9 +658,13 @@ fn one_workspace_serves_every_algorithm_in_any_order() {
     assert_eq!(tau.as_slice(), inverse_dynamics(model, &q2, &qd, &qdd).as_slice());
     gravity_into(model, &mut data, &q2, &mut tau);
     assert_eq!(tau.as_slice(), gravity(model, &q2).as_slice());
-    assert_relative_eq!(data.kinematics().joint_prefix(15).to_matrix(), kin(model, &q2).joint_prefix(15).to_matrix());
-    let expected = moved_spatial_inertia(&model.joint(15).inertia, kin(model, &q2).joint_prefix(15));
-    assert_eq!(data.link_inertia(15), &expected);
+    assert_relative_eq!(
+        data.kinematics().joint_prefix(JointId::new(15)).to_matrix(),
+        kin(model, &q2).joint_prefix(JointId::new(15)).to_matrix()
+    );
+    let expected =
+        moved_spatial_inertia(&model.joint(JointId::new(15)).inertia, kin(model, &q2).joint_prefix(JointId::new(15)));
+    assert_eq!(data.link_inertia(JointId::new(15)), &expected);
 }
 
 #[test]

@@ -23,8 +23,8 @@ use trident::resolve::qp::{
     Directional, FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, PostureTask, QpProblem, Task,
 };
 use trident::{
-    forward_kinematics, FrameDef, Inertia, JointDef, JointKind, KinData, LevelSpec, Limits, Mode, Model, ModelBuilder,
-    QpResolver, QpSettings, Resolver, Screw, Se3, State, Status, Target, Twist,
+    forward_kinematics, FrameDef, Inertia, JointDef, JointId, JointKind, KinData, LevelSpec, Limits, Mode, Model,
+    ModelBuilder, QpResolver, QpSettings, Resolver, Screw, Se3, State, Status, Target, Twist,
 };
 
 fn revolute(name: &str, parent: Option<&str>, axis: [f64; 3], point: [f64; 3], top: [f64; 3]) -> JointDef {
@@ -252,7 +252,8 @@ fn random_state(model: &Model, rng: &mut Lcg, speed: f64) -> (State, Vec<Target>
         })
         .collect();
     let qd = model.joints().iter().map(|j| j.limits.velocity * rng.next()).collect();
-    let targets = (0..model.frames().len())
+    let targets = model
+        .frame_ids()
         .map(|f| Target { frame: f, twist: Twist::from_fn(|_, _| speed * rng.next()), pose: None })
         .collect();
     (State { q, qd }, targets)
@@ -261,7 +262,7 @@ fn random_state(model: &Model, rng: &mut Lcg, speed: f64) -> (State, Vec<Target>
 /// A capsule on the link of joint `link` from `a` to `b` (at the zero
 /// configuration), and a ball 0.02–0.12 m from it at `q`, so that its
 /// damper is in influence.
-fn ball_near(model: &Model, q: &[f64], link: usize, (a, b): ([f64; 3], [f64; 3]), rng: &mut Lcg) -> World {
+fn ball_near(model: &Model, q: &[f64], link: JointId, (a, b): ([f64; 3], [f64; 3]), rng: &mut Lcg) -> World {
     let mut kin = KinData::new(model);
     forward_kinematics(model, &mut kin, q);
     let radius = 0.04;
@@ -401,7 +402,7 @@ fn the_tree_near_a_ball_with_a_locked_joint_and_weighted_mode() {
         let (state, targets) = random_state(&model, &mut rng, 1.0);
         let (link, ends) =
             [(3, ([0.0, 0.0, 1.1], [0.0, 0.0, 1.3])), (6, ([0.4, 0.0, 1.1], [0.4, 0.0, 1.3]))][trial % 2];
-        let world = ball_near(&model, &state.q, link, ends, &mut rng);
+        let world = ball_near(&model, &state.q, JointId::new(link), ends, &mut rng);
         let mode = if trial % 3 == 2 { Mode::Weighted } else { Mode::Strict };
         let mut levels = vec![
             LevelSpec::new(vec![frame_task(&model, "A", FrameAxes::Full), frame_task(&model, "B", POSITION)]),
@@ -411,7 +412,7 @@ fn the_tree_near_a_ball_with_a_locked_joint_and_weighted_mode() {
         let settings = QpSettings { mode, ..QpSettings::default() };
         let mut qp = QpResolver::with_world(&model, levels, settings, world).unwrap();
         if trial % 4 == 1 {
-            qp.lock(2);
+            qp.lock(JointId::new(2));
         }
         held +=
             usize::from(check(&model, &mut qp, &state, &targets, &format!("tree with a ball trial {trial}")).damper);
@@ -429,7 +430,7 @@ fn a_limp_joint_on_the_tree() {
             LevelSpec::new(vec![Box::new(MinVelocity)]),
         ];
         let mut qp = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
-        qp.release(&model, [0, 2, 5][trial % 3], 0.1).unwrap();
+        qp.release(&model, JointId::new([0, 2, 5][trial % 3]), 0.1).unwrap();
         let (state, targets) = random_state(&model, &mut rng, 1.0);
         check(&model, &mut qp, &state, &targets, &format!("limp joint trial {trial}"));
     }

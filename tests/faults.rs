@@ -5,7 +5,7 @@
 
 use trident::experiment::{prepare, PrepareError};
 use trident::scenario::FaultMode;
-use trident::{load_problem, parse_problem};
+use trident::{load_problem, parse_problem, JointId};
 
 const FAULTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet_faults.toml");
 const SWING: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/cabinet_swing.toml");
@@ -19,10 +19,11 @@ fn a_locked_joint_holds_from_its_fault_on_and_the_task_carries_on() {
     let log = prepared.play(&p, &mut |_, _| {});
     for f in &faults {
         let from = log.steps.iter().position(|s| s.t >= f.at - 1e-9).unwrap();
-        let held = log.steps[from].q[f.joint];
-        assert!(log.steps[..from].iter().any(|s| s.qd[f.joint] != 0.0), "joint {} moved before", f.joint);
+        let j = f.joint.index();
+        let held = log.steps[from].q[j];
+        assert!(log.steps[..from].iter().any(|s| s.qd[j] != 0.0), "joint {j} moved before");
         for s in &log.steps[from..] {
-            assert_eq!((s.q[f.joint], s.qd[f.joint]), (held, 0.0), "joint {} at t = {}", f.joint, s.t);
+            assert_eq!((s.q[j], s.qd[j]), (held, 0.0), "joint {j} at t = {}", s.t);
         }
     }
     // One spare degree of freedom is left after the three faults: enough here.
@@ -88,7 +89,7 @@ fn swing(damping: f64, q0: f64, duration: f64) -> Vec<(f64, f64)> {
     let model = pendulum();
     let mut qp = QpResolver::new(&model, vec![LevelSpec::new(vec![Box::new(MinVelocity)])], QpSettings::default())
         .expect("builds");
-    qp.release(&model, 0, damping).expect("a joint can be freed");
+    qp.release(&model, JointId::new(0), damping).expect("a joint can be freed");
     let dt = 1e-3;
     let mut state = State::at_rest(vec![q0]);
     let mut turns = Vec::new();
@@ -159,15 +160,16 @@ fn a_free_joint_feels_no_torque_and_the_task_carries_on() {
         let after = &log.steps[from..];
         // Only the damping acts on it (τ = −d θ̇), and it does move.
         let FaultMode::Free { damping } = f.mode else { unreachable!() };
+        let j = f.joint.index();
         for s in after {
-            let tau = s.torque[f.joint] + damping * s.qd[f.joint];
-            assert!(tau.abs() <= 1e-6 * peak, "joint {} at t = {}: τ = {tau}", f.joint, s.t);
+            let tau = s.torque[j] + damping * s.qd[j];
+            assert!(tau.abs() <= 1e-6 * peak, "joint {j} at t = {}: τ = {tau}", s.t);
         }
-        let swing = after.iter().map(|s| (s.q[f.joint] - after[0].q[f.joint]).abs()).fold(0.0, f64::max);
+        let swing = after.iter().map(|s| (s.q[j] - after[0].q[j]).abs()).fold(0.0, f64::max);
         // (Locked, it would stay put exactly.)
-        assert!(swing > 1e-5, "joint {} stayed put ({swing} rad)", f.joint);
+        assert!(swing > 1e-5, "joint {j} stayed put ({swing} rad)");
         // Before its fault the joint was driven, not free: torque acted on it.
-        assert!(log.steps[..from].iter().any(|s| s.torque[f.joint].abs() > 1e-6 * peak));
+        assert!(log.steps[..from].iter().any(|s| s.torque[j].abs() > 1e-6 * peak));
     }
     let m = trident::experiment::Metrics::of(&p.model, &log);
     for (name, f) in &m.frames {

@@ -13,8 +13,9 @@ use trident::math::so3;
 use trident::model::reroot;
 use trident::resolve::qp::{FrameAxes, FrameTask, HoldCenterOfMass, HoldMomentum, MinVelocity, Task};
 use trident::{
-    forward_kinematics, FloatingBase, FrameDef, Inertia, JointDef, JointKind, KinData, LevelSpec, Limits, MimicDef,
-    Model, ModelBuilder, ModelError, QpResolver, QpSettings, Resolver, Screw, Se3, State, Status, Target, Twist,
+    forward_kinematics, FloatingBase, FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, KinData, LevelSpec,
+    Limits, MimicDef, Model, ModelBuilder, ModelError, QpResolver, QpSettings, Resolver, Screw, Se3, State, Status,
+    Target, Twist,
 };
 
 /// Central differences' step and tolerance (relative to 1 + the scale).
@@ -92,17 +93,18 @@ fn the_base_comes_first_and_carries_what_the_base_carried() {
     let names: Vec<&str> = model.joints().iter().take(6).map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["base_x", "base_y", "base_z", "base_yaw", "base_pitch", "base_roll"]);
     for k in 0..6 {
-        assert_eq!(model.joint(k).parent, k.checked_sub(1));
+        let j = JointId::new(k);
+        assert_eq!(model.joint(j).parent, k.checked_sub(1).map(JointId::new));
         let kind = if k < 3 { JointKind::Prismatic } else { JointKind::Revolute };
-        assert_eq!(model.joint(k).kind, kind);
+        assert_eq!(model.joint(j).kind, kind);
     }
-    assert_eq!(model.joint(5).inertia, body());
+    assert_eq!(model.joint(JointId::new(5)).inertia, body());
     let l0 = model.joint_id("l0").unwrap();
-    assert_eq!(model.joint(l0).parent, Some(5));
-    assert_eq!(model.frame(model.frame_id("deck").unwrap()).joint, Some(5));
-    let pitch = model.joint(4).limits;
+    assert_eq!(model.joint(l0).parent, Some(JointId::new(5)));
+    assert_eq!(model.frame(model.frame_id("deck").unwrap()).joint, Some(JointId::new(5)));
+    let pitch = model.joint(JointId::new(4)).limits;
     assert_eq!((pitch.lower, pitch.upper), (-FloatingBase::PITCH_LIMIT, FloatingBase::PITCH_LIMIT));
-    assert_eq!(model.joint(0).limits.lower, f64::NEG_INFINITY);
+    assert_eq!(model.joint(JointId::new(0)).limits.lower, f64::NEG_INFINITY);
     assert_eq!(arms(None).build().unwrap().floating_base(), None);
     // What names no parent stays on the world, as a scene's fixed parts do.
     let base = FloatingBase::new("base", Se3::identity(), body(), 1.0, 1.0);
@@ -119,7 +121,7 @@ fn the_base_comes_first_and_carries_what_the_base_carried() {
 #[test]
 fn a_floating_model_is_not_rerooted_and_its_base_does_not_mimic() {
     let model = floating();
-    let err = reroot(&model, &[0.0; 12], 0).expect_err("refused");
+    let err = reroot(&model, &[0.0; 12], FrameId::new(0)).expect_err("refused");
     assert!(matches!(err, ModelError::FloatingBase { .. }), "{err}");
     let mimic = MimicDef { joint: "base_yaw".into(), leader: "l0".into(), multiplier: 1.0, offset: 0.0 };
     let base = FloatingBase::new("base", Se3::identity(), body(), 1.0, 1.0);
@@ -140,7 +142,7 @@ fn kinematics_is_the_fixed_robot_carried_by_the_base_pose() {
         let [x, y, z, yaw, pitch, roll] = [q[0], q[1], q[2], q[3], q[4], q[5]];
         let turn = *Rotation3::from_euler_angles(roll, pitch, yaw).matrix(); // R_z(yaw) R_y(pitch) R_x(roll)
         let carried = base_frame() * Se3::new(turn, Vector3::new(x, y, z)) * base_frame().inverse();
-        for (f, frame) in fixed.frames().iter().enumerate() {
+        for (f, frame) in fixed.frame_ids().zip(fixed.frames()) {
             let g = kin.frame_pose(model.frame_id(&frame.name).unwrap());
             let want = carried * *fixed_kin.frame_pose(f);
             assert!((g.to_matrix() - want.to_matrix()).abs().max() < 1e-12, "frame {} at case {k}", frame.name);
@@ -159,7 +161,7 @@ fn momentum_by_differences(model: &Model, q: &[f64], qd: &[f64]) -> Vector6<f64>
     };
     let (ahead, behind, here) = (moved(EPS), moved(-EPS), moved(0.0));
     let mut h = Vector6::zeros();
-    for (j, joint) in model.tree_joints().iter().enumerate() {
+    for (j, joint) in model.tree_joint_ids().zip(model.tree_joints()) {
         let i = &joint.inertia;
         let com = |kin: &KinData| kin.joint_prefix(j).transform_point(&i.com);
         let c_dot = (com(&ahead) - com(&behind)) / (2.0 * EPS);
@@ -262,7 +264,7 @@ fn the_base_rows_of_the_mass_matrix_are_the_momentum() {
         momentum.update(&model, &kin);
         mass_matrix_into(&model, &mut data, &q, &mut m);
         for b in 0..6 {
-            let row = kin.joint_twist(b).transpose() * momentum.matrix();
+            let row = kin.joint_twist(JointId::new(b)).transpose() * momentum.matrix();
             let scale = 1.0 + m.row(b).abs().max();
             assert!((m.row(b) - row).abs().max() < 1e-10 * scale, "row {b} at case {k}");
         }
@@ -397,12 +399,12 @@ fn only_joints_that_move_mass_are_in_the_momentum_pattern() {
         .build()
         .unwrap();
     let momentum = Momentum::new(&model);
-    let moves: Vec<bool> = (0..3).map(|k| momentum.moves_mass(k)).collect();
+    let moves: Vec<bool> = (0..3).map(|k| momentum.moves_mass(JointId::new(k))).collect();
     assert_eq!(moves, [true, true, false]);
     let hold = HoldMomentum::new(&model);
-    assert!((0..6).all(|r| hold.pattern(&model, r, 1) && !hold.pattern(&model, r, 2)));
+    assert!((0..6).all(|r| hold.pattern(&model, r, JointId::new(1)) && !hold.pattern(&model, r, JointId::new(2))));
     let com = HoldCenterOfMass::new(&model, 1.0).unwrap();
-    assert!((0..3).all(|r| com.pattern(&model, r, 0) && !com.pattern(&model, r, 2)));
+    assert!((0..3).all(|r| com.pattern(&model, r, JointId::new(0)) && !com.pattern(&model, r, JointId::new(2))));
     // Their names in reports, as problem files write them.
     assert_eq!((hold.name(), com.name(), hold.rows(&model), com.rows(&model)), ("momentum", "com", 6, 3));
 }

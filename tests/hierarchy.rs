@@ -201,7 +201,7 @@ impl Case {
         // Joints near a position limit (within 0.05), the rest near the start.
         let mut q0: Vec<f64> = (0..n)
             .map(|j| {
-                let l = &m.joint(j).limits;
+                let l = &m.joint(JointId::new(j)).limits;
                 if chance(&mut rng, 0.5) {
                     let inside = uniform(&mut rng, 0.001, 0.05);
                     if chance(&mut rng, 0.5) {
@@ -225,8 +225,8 @@ impl Case {
         // limit more often than not.
         let qd0 = (0..n)
             .map(|j| {
-                let l = &m.joint(j).limits;
-                let toward = if q0[j] > m.mid_range(j) { 1.0 } else { -1.0 };
+                let l = &m.joint(JointId::new(j)).limits;
+                let toward = if q0[j] > m.mid_range(JointId::new(j)) { 1.0 } else { -1.0 };
                 let sign = if chance(&mut rng, 0.7) { toward } else { -toward };
                 sign * uniform(&mut rng, 0.5, 1.0) * l.velocity
             })
@@ -238,7 +238,7 @@ impl Case {
         let feedback = chance(&mut rng, 0.5);
         let mut faults = Vec::new();
         if features.faults {
-            let joint = |rng: &mut Lcg| index(rng, n);
+            let joint = |rng: &mut Lcg| JointId::new(index(rng, n));
             let when = |rng: &mut Lcg| if chance(rng, 0.3) { 0 } else { 1 + index(rng, steps - 1) };
             let later = |rng: &mut Lcg, t: usize| t + 1 + index(rng, steps.saturating_sub(t + 1).max(1));
             let (a, b) = (joint(&mut rng), joint(&mut rng));
@@ -420,11 +420,12 @@ fn free_torque(s: &Step<'_>, qd: &[f64]) -> Vec<(JointId, f64)> {
     let n = s.model.nq();
     s.free
         .iter()
-        .map(|&(j, damping)| {
+        .map(|&(id, damping)| {
+            let j = id.index();
             let inertial: Vec<f64> = (0..n).map(|c| s.mass[(j, c)] * (qd[c] - s.state.qd[c]) / s.dt).collect();
             let tau = inertial.iter().sum::<f64>() + s.bias[j];
             let scale = 1.0 + inertial.iter().map(|t| t.abs()).sum::<f64>() + s.bias[j].abs();
-            (j, (tau + damping * qd[j]).abs() / scale)
+            (id, (tau + damping * qd[j]).abs() / scale)
         })
         .collect()
 }
@@ -441,20 +442,20 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
         return out;
     }
     let (lo, hi) = s.warm.bounds();
-    for j in 0..model.nq() {
+    for (j, id) in model.joint_ids().enumerate() {
         let v = r.qd[j];
         if !(lo[j] - 1e-9 <= v && v <= hi[j] + 1e-9) {
             out.push(format!("joint {j}: θ̇ {v:.12e} outside the box [{:.12e}, {:.12e}]", lo[j], hi[j]));
         }
-        if s.locked.contains(&j) && v != 0.0 {
+        if s.locked.contains(&id) && v != 0.0 {
             out.push(format!("locked joint {j} moves at {v:e}"));
         }
         // A free joint swings as the dynamics say; a locked one stops at
         // once, whatever its acceleration bound.
-        if s.free.iter().any(|&(f, _)| f == j) || s.locked.contains(&j) {
+        if s.free.iter().any(|&(f, _)| f == id) || s.locked.contains(&id) {
             continue;
         }
-        let l = &model.joint(j).limits;
+        let l = &model.joint(id).limits;
         if v.abs() > l.velocity + 1e-9 {
             out.push(format!("joint {j}: θ̇ {v:.12e} beyond the velocity limit {}", l.velocity));
         }
@@ -464,7 +465,7 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
             out.push(format!("joint {j}: q {next:.12e} after the step beyond [{}, {}]", l.lower, l.upper));
         }
         let c = &report.conflicts;
-        let gave_way = c.braking.contains(&j) || c.outside.contains(&j) || c.released.contains(&j);
+        let gave_way = c.braking.contains(&id) || c.outside.contains(&id) || c.released.contains(&id);
         if let (Some(a), false) = (l.acceleration, gave_way) {
             if (v - qd_prev[j]).abs() > a * s.dt + 1e-9 {
                 out.push(format!("joint {j}: Δθ̇ {:.12e} beyond the acceleration limit", v - qd_prev[j]));
@@ -503,7 +504,7 @@ fn hard_constraints(s: &Step<'_>, r: &StepResult) -> Vec<String> {
     let tol = if decided(report) { 1e-9 } else { 1e-4 };
     for (j, residual) in free_torque(s, &r.qd) {
         if residual > tol {
-            out.push(format!("free joint {j}: τ + d θ̇ is {residual:e} of the torques it sums"));
+            out.push(format!("free joint {}: τ + d θ̇ is {residual:e} of the torques it sums", j.index()));
         }
     }
     out
@@ -748,7 +749,7 @@ fn a_torque_term_does_not_loosen_the_weighted_certificate() {
     };
     let (mut warm, mut cold) = (build(true), build(false));
     let mut rng = Lcg(59);
-    let qd: Vec<f64> = (0..m.nq()).map(|j| 0.8 * m.joint(j).limits.velocity * rng.next()).collect();
+    let qd: Vec<f64> = m.joint_ids().map(|j| 0.8 * m.joint(j).limits.velocity * rng.next()).collect();
     let targets: Vec<Target> = bench
         .frames
         .iter()
@@ -778,7 +779,7 @@ fn a_torque_term_does_not_loosen_a_strict_levels_certificate() {
     };
     let (mut warm, mut cold) = (build(true), build(false));
     let mut rng = Lcg(139);
-    let qd: Vec<f64> = (0..m.nq()).map(|j| 0.5 * m.joint(j).limits.velocity * rng.next()).collect();
+    let qd: Vec<f64> = m.joint_ids().map(|j| 0.5 * m.joint(j).limits.velocity * rng.next()).collect();
     let targets: Vec<Target> = bench
         .frames
         .iter()

@@ -8,8 +8,8 @@
 use nalgebra::Vector3;
 use trident::resolve::qp::MinVelocity;
 use trident::{
-    Inertia, JointDef, JointKind, LevelSpec, Limits, Model, ModelBuilder, QpResolver, QpSettings, Resolver, Screw,
-    State, Status,
+    Inertia, JointDef, JointId, JointKind, LevelSpec, Limits, Model, ModelBuilder, QpResolver, QpSettings, Resolver,
+    Screw, State, Status,
 };
 
 const DT: f64 = 1.0 / 64.0;
@@ -201,7 +201,7 @@ fn past_a_limit_from_rest_the_acceleration_bound_wins_on_the_way_back() {
     let (lo, hi) = step(&mut qp, &model, &[-1.5, 1.5, 0.0], &[0.0; 3]);
     assert_eq!((lo, hi), (vec![a * DT, -a * DT, -a * DT], vec![a * DT, -a * DT, a * DT]));
     let conflicts = &qp.report().conflicts;
-    assert_eq!((conflicts.outside.as_slice(), conflicts.braking.len()), (&[0, 1][..], 0));
+    assert_eq!((conflicts.outside.as_slice(), conflicts.braking.len()), (&[0, 1].map(JointId::new)[..], 0));
 }
 
 #[test]
@@ -214,14 +214,14 @@ fn on_a_limit_and_moving_into_it_a_joint_stops_there_though_it_brakes_harder_tha
     let (lo, hi) = step(&mut qp, &model, &[-1.0, 1.0], &[-1.0, 1.0]);
     assert_eq!((lo, hi), (vec![0.0, 0.0], vec![0.0, 0.0]));
     let conflicts = &qp.report().conflicts;
-    assert_eq!((conflicts.braking.as_slice(), conflicts.outside.len()), (&[0, 1][..], 0));
+    assert_eq!((conflicts.braking.as_slice(), conflicts.outside.len()), (&[0, 1].map(JointId::new)[..], 0));
 }
 
 #[test]
 fn a_locked_joint_is_held_at_zero_speed() {
     let model = joints(&[limits(-1.0, 1.0, 1.0, Some(16.0)), limits(-1.0, 1.0, 1.0, None)]);
     let mut qp = resolver(&model, ZONE);
-    qp.lock(0);
+    qp.lock(JointId::new(0));
     // Moving and past a limit make no difference to a locked joint.
     let (lo, hi) = step(&mut qp, &model, &[1.5, 0.0], &[0.5, 0.0]);
     assert_eq!((lo, hi), (vec![0.0, -1.0], vec![0.0, 1.0]));

@@ -19,7 +19,7 @@ use trident::kinematics::{
 };
 use trident::math::{adjoint, so3};
 use trident::{
-    forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointKind, KinData, Limits, Model, ModelBuilder,
+    forward_kinematics, FrameDef, FrameId, Inertia, JointDef, JointId, JointKind, KinData, Limits, Model, ModelBuilder,
     ModelError, Screw, Se3, StackedJacobian, Twist,
 };
 
@@ -216,15 +216,15 @@ fn check_twist_jacobian(
     difference: fn(&Model, &[f64], FrameId, usize) -> Twist,
 ) {
     let data = kin(model, q);
-    for f in 0..model.frames().len() {
+    for f in model.frame_ids() {
         let jac = jacobian(model, &data, f);
         for k in 0..model.nq() {
             let col = jac.column(k).into_owned();
-            if model.supports(f).contains(&k) {
+            if model.supports(f).contains(&JointId::new(k)) {
                 let fd = difference(model, q, f, k);
                 assert_relative_eq!(col, fd, epsilon = FD_TOL * (1.0 + fd.norm()));
             } else {
-                assert_eq!(col, Twist::zeros(), "frame {f}, joint {k} is off the support");
+                assert_eq!(col, Twist::zeros(), "frame {f:?}, joint {k} is off the support");
                 assert_frame_ignores_joint(model, q, f, k);
             }
         }
@@ -235,19 +235,19 @@ fn check_twist_jacobian(
 fn assert_frame_ignores_joint(model: &Model, q: &[f64], f: FrameId, k: usize) {
     let plus = pose_at(model, &shifted(q, k, EPS), f);
     let minus = pose_at(model, &shifted(q, k, -EPS), f);
-    assert_eq!(plus, minus, "frame {f} moves with joint {k}, which is off its support");
+    assert_eq!(plus, minus, "frame {f:?} moves with joint {k}, which is off its support");
 }
 
 fn check_point_jacobian(model: &Model, q: &[f64]) {
     let data = kin(model, q);
-    for f in 0..model.frames().len() {
+    for f in model.frame_ids() {
         let jac = point(model, &data, f);
         for k in 0..model.nq() {
             let col = jac.column(k).into_owned();
             let fd = fd_point_column(model, q, f, k);
             assert_relative_eq!(col, fd, epsilon = FD_TOL * (1.0 + fd.norm()));
-            if !model.supports(f).contains(&k) {
-                assert_eq!(col, Vector3::zeros(), "frame {f}, joint {k} is off the support");
+            if !model.supports(f).contains(&JointId::new(k)) {
+                assert_eq!(col, Vector3::zeros(), "frame {f:?}, joint {k} is off the support");
             }
         }
     }
@@ -255,7 +255,7 @@ fn check_point_jacobian(model: &Model, q: &[f64]) {
 
 fn check_spatial_is_adjoint_of_body(model: &Model, q: &[f64]) {
     let data = kin(model, q);
-    for f in 0..model.frames().len() {
+    for f in model.frame_ids() {
         let s = spatial(model, &data, f);
         let b = body(model, &data, f);
         let ad = adjoint(data.frame_pose(f));
@@ -265,7 +265,7 @@ fn check_spatial_is_adjoint_of_body(model: &Model, q: &[f64]) {
 
 fn check_home_poses(model: &Model) {
     let data = kin(model, &vec![0.0; model.nq()]);
-    for (f, frame) in model.frames().iter().enumerate() {
+    for (f, frame) in model.frame_ids().zip(model.frames()) {
         assert_relative_eq!(data.frame_pose(f).to_matrix(), frame.pose0.to_matrix(), epsilon = 1e-14);
     }
 }
@@ -285,8 +285,8 @@ fn check_stacked(model: &Model, frames: &[FrameId], q: &[f64]) {
         }
         for c in 0..model.nq() {
             let rows = block_rows(&stacked, c, b);
-            let expected = if model.supports(f).contains(&c) { 6 } else { 0 };
-            assert_eq!(rows, expected, "block {b} (frame {f}), column {c}");
+            let expected = if model.supports(f).contains(&JointId::new(c)) { 6 } else { 0 };
+            assert_eq!(rows, expected, "block {b} (frame {f:?}), column {c}");
         }
     }
 }
@@ -329,7 +329,7 @@ const CONFIGURATIONS_2: [[f64; 2]; 6] =
 fn planar_2r_tool_pose_matches_closed_form() {
     let model = planar_2r();
     for [q1, q2] in CONFIGURATIONS_2 {
-        let g = pose_at(&model, &[q1, q2], 0);
+        let g = pose_at(&model, &[q1, q2], FrameId::new(0));
         let p = Vector3::new(L1 * q1.cos() + L2 * (q1 + q2).cos(), L1 * q1.sin() + L2 * (q1 + q2).sin(), 0.0);
         assert_relative_eq!(g.translation, p, epsilon = 1e-12);
         assert_relative_eq!(g.rotation, rot_z(q1 + q2), epsilon = 1e-12);
@@ -340,7 +340,7 @@ fn planar_2r_tool_pose_matches_closed_form() {
 fn planar_2r_point_jacobian_matches_closed_form() {
     let model = planar_2r();
     for [q1, q2] in CONFIGURATIONS_2 {
-        let jac = point(&model, &kin(&model, &[q1, q2]), 0);
+        let jac = point(&model, &kin(&model, &[q1, q2]), FrameId::new(0));
         let (s1, c1, s12, c12) = (q1.sin(), q1.cos(), (q1 + q2).sin(), (q1 + q2).cos());
         #[rustfmt::skip]
         let expected = Matrix3xX::from_row_slice(&[
@@ -454,8 +454,8 @@ fn check_manipulability_gradient(model: &Model, q: &[f64], f: FrameId) {
             "joint {k}: 2 w ∂w = {} against {d} (w = {w})",
             2.0 * w * g
         );
-        if !model.supports(f).contains(&k) {
-            assert_eq!(g, 0.0, "joint {k} is off the support of frame {f}");
+        if !model.supports(f).contains(&JointId::new(k)) {
+            assert_eq!(g, 0.0, "joint {k} is off the support of frame {f:?}");
         }
     }
 }
@@ -519,13 +519,13 @@ fn a_frames_prefix_carries_its_zero_pose_to_its_pose() {
     )
     .unwrap();
     let data = kin(&model, &[0.7, 0.3]);
-    assert_eq!(data.frame_prefix(&model, 0), Se3::identity());
-    let tip = data.frame_prefix(&model, 1);
+    assert_eq!(data.frame_prefix(&model, FrameId::new(0)), Se3::identity());
+    let tip = data.frame_prefix(&model, FrameId::new(1));
     // Turned 0.7 about the axis through (0.5, 0, 0), after sliding 0.3 along x.
     let (s, c) = 0.7f64.sin_cos();
     let moved = Vector3::new(0.5 + 1.8 * c, 1.8 * s, 0.0);
     assert!((tip.transform_point(&Vector3::new(2.0, 0.0, 0.0)) - moved).amax() < 1e-15, "{tip:?}");
-    assert!((data.frame_pose(1).translation - moved).amax() < 1e-15);
+    assert!((data.frame_pose(FrameId::new(1)).translation - moved).amax() < 1e-15);
 }
 
 #[test]
@@ -559,7 +559,7 @@ proptest! {
     #[test]
     fn random_tree_supports_are_ascending_paths_from_the_base(tree in random_tree()) {
         let model = &tree.model;
-        for (f, frame) in model.frames().iter().enumerate() {
+        for (f, frame) in model.frame_ids().zip(model.frames()) {
             let path = model.supports(f);
             // The path ends at the frame's joint, and each joint hangs on the one before it.
             prop_assert_eq!(path.last().copied(), frame.joint);
@@ -593,7 +593,7 @@ proptest! {
 
     #[test]
     fn random_tree_stacked_jacobian_follows_the_supports(tree in random_tree()) {
-        let frames: Vec<FrameId> = (0..tree.model.frames().len()).collect();
+        let frames: Vec<FrameId> = tree.model.frame_ids().collect();
         check_stacked(&tree.model, &frames, &tree.q);
     }
 }
@@ -619,7 +619,7 @@ fn refused(joints: Vec<JointDef>, frames: Vec<FrameDef>) -> ModelError {
 #[test]
 fn the_unbroken_arm_builds() {
     let model = build(arm_joints(), arm_frames()).expect("valid arm");
-    assert_eq!(model.supports(0), &[0, 1]);
+    assert_eq!(model.supports(FrameId::new(0)), &[0, 1].map(JointId::new));
 }
 
 #[test]
@@ -726,7 +726,7 @@ fn each_joints_prefix_is_the_product_of_the_exponentials_up_to_it() {
             (rot_z(t) * rot_x(r), Vector3::new(-st * r.sin(), ct * r.sin(), 1.0 - r.cos())),
         ];
         for (j, (rotation, translation)) in want.iter().enumerate() {
-            let g = data.joint_prefix(j);
+            let g = data.joint_prefix(JointId::new(j));
             assert_relative_eq!(g.rotation, *rotation, epsilon = 1e-12);
             assert_relative_eq!(g.translation, *translation, epsilon = 1e-12);
         }
@@ -788,7 +788,7 @@ fn the_readmes_seed_robot_table_is_the_problem_files() {
         let Some(j) = cells.get(1).and_then(|c| c.strip_prefix('j')).and_then(|c| c.parse::<usize>().ok()) else {
             continue;
         };
-        let twist = &model.joint(j).twist;
+        let twist = &model.joint(JointId::new(j)).twist;
         let (v, w) = (vector(cells[2]).unwrap(), vector(cells[3]).unwrap_or_else(Vector3::zeros));
         let (tv, tw) = (Vector3::new(twist[0], twist[1], twist[2]), Vector3::new(twist[3], twist[4], twist[5]));
         assert!((tv - v).amax() < 1e-12 && (tw - w).amax() < 1e-12, "j{j}: the file has {twist:?}");

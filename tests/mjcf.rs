@@ -15,7 +15,9 @@ use approx::assert_relative_eq;
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use trident::dynamics::{mass_matrix_into, DynData};
 use trident::geometry::{LinkPairs, Shape};
-use trident::{forward_kinematics, load_mjcf, load_problem, KinData, MjcfError, MjcfOptions, MjcfRobot, Model, Se3};
+use trident::{
+    forward_kinematics, load_mjcf, load_problem, JointId, KinData, MjcfError, MjcfOptions, MjcfRobot, Model, Se3,
+};
 
 use common::{assert_refused, trident, Scratch};
 
@@ -111,14 +113,15 @@ fn the_fixture_s_joints_take_their_classes_limits_in_degrees_and_mujoco_s_order(
     let armature: Vec<f64> = m.joints().iter().map(|j| j.armature).collect();
     assert_eq!(armature, [0.01, 0.01, 0.01, 0.25, 0.5, 0.01]);
     // Two joints in `upper`: a chain at that body, the inertia on the last.
-    assert_eq!(m.joint(2).parent, Some(1));
-    assert_eq!(m.joint(1).inertia.mass, 0.0);
-    assert_relative_eq!(m.joint(2).inertia.mass, 1.5, epsilon = 1e-15);
+    assert_eq!(m.joint(JointId::new(2)).parent, Some(JointId::new(1)));
+    assert_eq!(m.joint(JointId::new(1)).inertia.mass, 0.0);
+    assert_relative_eq!(m.joint(JointId::new(2)).inertia.mass, 1.5, epsilon = 1e-15);
     // The slider's frame is welded in `fore`; `side` hangs from the world.
-    assert_eq!(m.joint(4).parent, Some(3));
-    assert_eq!(m.joint(5).parent, None);
+    assert_eq!(m.joint(JointId::new(4)).parent, Some(JointId::new(3)));
+    assert_eq!(m.joint(JointId::new(5)).parent, None);
     assert_eq!(r.sites, ["origin", "tool", "camera_mount", "side_tip"]);
-    let bodies: Vec<(&str, Option<usize>)> = r.bodies.iter().map(|b| (b.name.as_str(), b.joint)).collect();
+    let bodies: Vec<(&str, Option<usize>)> =
+        r.bodies.iter().map(|b| (b.name.as_str(), b.joint.map(JointId::index))).collect();
     assert_eq!(
         bodies,
         [
@@ -236,7 +239,7 @@ fn angles_are_degrees_unless_the_compiler_says_radian() {
         let xml = one_body(compiler, &format!("euler=\"0 0 {angle}\""), "<joint range=\"-45 45\"/>");
         let m = imported(&xml).model;
         assert_relative_eq!(pose_at(&m, &[0.0], "b").rotation, rotation(Vector3::z(), FRAC_PI_2), epsilon = 1e-15);
-        let l = m.joint(0).limits;
+        let l = m.joint(JointId::new(0)).limits;
         let want = if compiler.contains("radian") { 45.0 } else { FRAC_PI_4 };
         assert_relative_eq!(l.upper, want, epsilon = 1e-15);
     }
@@ -283,13 +286,16 @@ fn a_reference_position_is_the_q_of_the_pose_as_written() {
     assert_relative_eq!(s.rotation, rotation(Vector3::z(), -FRAC_PI_2), epsilon = 1e-15);
     assert_relative_eq!(pose_at(&m, &[0.0, 0.0], "t").translation, Vector3::new(1.5, -0.75, 0.0), epsilon = 1e-15);
     assert_relative_eq!(pose_at(&m, &[FRAC_PI_2, 0.0], "t").translation, Vector3::new(2.25, 0.0, 0.0), epsilon = 1e-15);
-    assert_eq!((m.joint(0).limits.lower, m.joint(0).limits.upper), (0.0, 120f64.to_radians()));
+    assert_eq!(
+        (m.joint(JointId::new(0)).limits.lower, m.joint(JointId::new(0)).limits.upper),
+        (0.0, 120f64.to_radians())
+    );
 }
 
 #[test]
 fn limits_follow_limited_and_autolimits() {
     let limits = |compiler: &str, joint: &str| {
-        let l = imported(&one_body(compiler, "", joint)).model.joint(0).limits;
+        let l = imported(&one_body(compiler, "", joint)).model.joint(JointId::new(0)).limits;
         (l.lower, l.upper)
     };
     let inf = (f64::NEG_INFINITY, f64::INFINITY);
@@ -308,7 +314,7 @@ fn inertias_come_from_geoms_when_a_body_has_no_inertial() {
          <geom type=\"box\" size=\"0.1 0.2 {h}\" mass=\"2\"/>"
     );
     let m = imported(&one_body("", "", &geoms)).model;
-    let i = m.joint(0).inertia;
+    let i = m.joint(JointId::new(0)).inertia;
     let sphere = 4.0 / 3.0 * PI * r.powi(3) * rho;
     assert_relative_eq!(i.mass, sphere + 2.0, epsilon = 1e-12);
     assert_relative_eq!(i.com, Vector3::new(0.0, 0.0, sphere / (sphere + 2.0)), epsilon = 1e-12);
@@ -321,10 +327,14 @@ fn inertias_come_from_geoms_when_a_body_has_no_inertial() {
     assert_relative_eq!(i.rotational, want, epsilon = 1e-12);
     // With an <inertial>, the geoms give nothing (inertiafromgeom="auto"); with "true", they replace it.
     let written = format!("{geoms}<inertial pos=\"0 0 0\" mass=\"7\" diaginertia=\"1 1 1\"/>");
-    assert_eq!(imported(&one_body("", "", &written)).model.joint(0).inertia.mass, 7.0);
-    let replaced = imported(&one_body("inertiafromgeom=\"true\"", "", &written)).model.joint(0).inertia.mass;
+    assert_eq!(imported(&one_body("", "", &written)).model.joint(JointId::new(0)).inertia.mass, 7.0);
+    let replaced =
+        imported(&one_body("inertiafromgeom=\"true\"", "", &written)).model.joint(JointId::new(0)).inertia.mass;
     assert_relative_eq!(replaced, sphere + 2.0, epsilon = 1e-12);
-    assert_eq!(imported(&one_body("inertiafromgeom=\"false\"", "", &geoms)).model.joint(0).inertia.mass, 0.0);
+    assert_eq!(
+        imported(&one_body("inertiafromgeom=\"false\"", "", &geoms)).model.joint(JointId::new(0)).inertia.mass,
+        0.0
+    );
 }
 
 #[test]
@@ -372,17 +382,17 @@ fn defaults_cascade_through_nested_classes_childclass_and_class() {
 </worldbody>
 </mujoco>";
     let m = imported(xml).model;
-    let twist = |j: usize| m.joint(j).twist;
-    assert_eq!(m.joint(0).kind, trident::JointKind::Prismatic);
+    let twist = |j: usize| m.joint(JointId::new(j)).twist;
+    assert_eq!(m.joint(JointId::new(0)).kind, trident::JointKind::Prismatic);
     assert_relative_eq!(twist(0).fixed_rows::<3>(0).into_owned(), Vector3::x());
     // b inherits a's axis and main's type, and adds its range.
-    assert_eq!(m.joint(1).kind, trident::JointKind::Prismatic);
+    assert_eq!(m.joint(JointId::new(1)).kind, trident::JointKind::Prismatic);
     assert_relative_eq!(twist(1).fixed_rows::<3>(0).into_owned(), Vector3::y());
-    assert_eq!((m.joint(1).limits.lower, m.joint(1).limits.upper), (-1.0, 1.0));
+    assert_eq!((m.joint(JointId::new(1)).limits.lower, m.joint(JointId::new(1)).limits.upper), (-1.0, 1.0));
     // class a over the body's childclass: no range, a hinge about y.
-    assert_eq!(m.joint(2).kind, trident::JointKind::Revolute);
+    assert_eq!(m.joint(JointId::new(2)).kind, trident::JointKind::Revolute);
     assert_relative_eq!(twist(2).fixed_rows::<3>(3).into_owned(), Vector3::y());
-    assert_eq!(m.joint(2).limits.upper, f64::INFINITY);
+    assert_eq!(m.joint(JointId::new(2)).limits.upper, f64::INFINITY);
 }
 
 // --- refusals ---------------------------------------------------------------------------------------------------
@@ -423,11 +433,11 @@ fn a_free_joint_makes_its_body_the_floating_base() {
     let names: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["root_x", "root_y", "root_z", "root_yaw", "root_pitch", "root_roll", "l1", "l2", "r1", "hinge"]);
     assert!(model.joints()[..6].iter().all(|j| j.limits.velocity == 2.0));
-    assert_eq!(model.joint(5).inertia.mass, 20.0);
-    assert_eq!(model.joint(model.joint_id("l1").unwrap()).parent, Some(5));
+    assert_eq!(model.joint(JointId::new(5)).inertia.mass, 20.0);
+    assert_eq!(model.joint(model.joint_id("l1").unwrap()).parent, Some(JointId::new(5)));
     assert_eq!(model.joint(model.joint_id("hinge").unwrap()).parent, None);
     assert_eq!(model.frame(model.frame_id("world").unwrap()).joint, None);
-    assert_eq!(model.frame(model.frame_id("chest").unwrap()).joint, Some(5));
+    assert_eq!(model.frame(model.frame_id("chest").unwrap()).joint, Some(JointId::new(5)));
     assert!(robot.notes.iter().any(|n| n.contains("the base floats")), "{:?}", robot.notes);
     // The base turns about the world axes through where the torso is written.
     let mut q = vec![0.0; model.nq()];

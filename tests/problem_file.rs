@@ -12,8 +12,8 @@ use std::path::Path;
 
 use common::seed_robot_at_start;
 use trident::{
-    load_problem, parse_problem, JointKind, Model, Problem, ProblemError, QpResolver, QpSettings, Resolver, State,
-    Status, Twist,
+    load_problem, parse_problem, JointId, JointKind, Model, Problem, ProblemError, QpResolver, QpSettings, Resolver,
+    State, Status, Twist,
 };
 
 const TRINAL16: &str = include_str!("../problems/trinal16.toml");
@@ -146,9 +146,10 @@ fn bundled_file_loads_with_its_branches_frames_and_the_design_twists() {
     assert_eq!(m.nq(), 16);
     assert_eq!(m.frame_names(), ["W2", "E2", "W3", "E3"]);
 
-    let branches: Vec<(&str, Vec<usize>)> = p.branches.iter().map(|b| (b.name.as_str(), b.joints.clone())).collect();
-    let expected: Vec<(&str, Vec<usize>)> =
-        vec![("trunk", (0..6).collect()), ("branch2", (6..11).collect()), ("branch3", (11..16).collect())];
+    let branches: Vec<(&str, Vec<JointId>)> = p.branches.iter().map(|b| (b.name.as_str(), b.joints.clone())).collect();
+    let ids = |r: std::ops::Range<usize>| r.map(JointId::new).collect();
+    let expected: Vec<(&str, Vec<JointId>)> =
+        vec![("trunk", ids(0..6)), ("branch2", ids(6..11)), ("branch3", ids(11..16))];
     assert_eq!(branches, expected);
 
     // The reconstruction of the paper's twist table: (v, ω) per joint.
@@ -325,8 +326,8 @@ fn negative_armature() {
 fn armature_is_the_joint_s_and_defaults_to_none() {
     let src = edit(ONE_JOINT, "velocity = 1", "velocity = 1\narmature = 0.25");
     let with = parse(&src).unwrap_or_else(|e| panic!("{e}")).model;
-    assert_eq!(with.joint(0).armature, 0.25);
-    assert_eq!(parse(ONE_JOINT).unwrap_or_else(|e| panic!("{e}")).model.joint(0).armature, 0.0);
+    assert_eq!(with.joint(JointId::new(0)).armature, 0.25);
+    assert_eq!(parse(ONE_JOINT).unwrap_or_else(|e| panic!("{e}")).model.joint(JointId::new(0)).armature, 0.0);
 }
 
 #[test]
@@ -649,7 +650,7 @@ fn resolver_obstacles_and_clearance_load() {
     assert_eq!((qp.settings.mode, qp.levels.len()), (trident::resolve::qp::Mode::Weighted, 1));
     let names: Vec<&str> = p.world.bodies.iter().map(|b| b.name.as_str()).collect();
     assert_eq!(names, ["link a", "wall", "ball"]);
-    assert_eq!(p.world.bodies[0].joint, Some(0));
+    assert_eq!(p.world.bodies[0].joint, Some(JointId::new(0)));
     assert_eq!((p.world.settings.influence, p.world.settings.safety), (0.2, 0.05));
     // The bundled robot has a capsule on every link, three on the central
     // body that carries branches 2 and 3.
@@ -662,7 +663,8 @@ fn resolver_obstacles_and_clearance_load() {
 fn a_link_may_have_several_capsules_but_not_both_keys() {
     let two = "capsules = [\n  { a = [0, 0, 0], b = [1, 0, 0], radius = 0.05 },\n  { a = [1, 0, 0], b = [1, 1, 0], radius = 0.02 },\n]\n";
     let p = parse(&format!("{ONE_JOINT}{two}")).unwrap();
-    let bodies: Vec<(&str, Option<usize>)> = p.world.bodies.iter().map(|b| (b.name.as_str(), b.joint)).collect();
+    let bodies: Vec<(&str, Option<usize>)> =
+        p.world.bodies.iter().map(|b| (b.name.as_str(), b.joint.map(JointId::index))).collect();
     assert_eq!(bodies, [("link a[0]", Some(0)), ("link a[1]", Some(0))]);
     assert_eq!(
         p.world.bodies[1].shape,

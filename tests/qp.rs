@@ -11,17 +11,17 @@ use trident::resolve::qp::{
     FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, PostureTask, RelativeTask, Task,
 };
 use trident::{
-    forward_kinematics, KinData, LevelSpec, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3, State, Status,
-    Target, Twist, Unified, UnifiedSettings,
+    forward_kinematics, FrameId, JointId, KinData, LevelSpec, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3,
+    State, Status, Target, Twist, Unified, UnifiedSettings,
 };
 
-fn tracking(model: &Model, frames: &[usize]) -> LevelSpec {
+fn tracking(model: &Model, frames: &[FrameId]) -> LevelSpec {
     LevelSpec::new(
         frames.iter().map(|&f| Box::new(FrameTask::new(model, f, FrameAxes::Full, 10.0)) as Box<dyn Task>).collect(),
     )
 }
 
-fn stacked_jacobian(model: &Model, q: &[f64], frames: &[usize]) -> DMatrix<f64> {
+fn stacked_jacobian(model: &Model, q: &[f64], frames: &[FrameId]) -> DMatrix<f64> {
     let mut data = KinData::new(model);
     forward_kinematics(model, &mut data, q);
     let mut out = DMatrix::zeros(6 * frames.len(), model.nq());
@@ -33,7 +33,7 @@ fn stacked_jacobian(model: &Model, q: &[f64], frames: &[usize]) -> DMatrix<f64> 
     out
 }
 
-fn twists(rng: &mut Lcg, frames: &[usize], scale: f64) -> Vec<Target> {
+fn twists(rng: &mut Lcg, frames: &[FrameId], scale: f64) -> Vec<Target> {
     frames.iter().map(|&f| Target { frame: f, twist: Twist::from_fn(|_, _| scale * rng.next()), pose: None }).collect()
 }
 
@@ -165,7 +165,7 @@ fn lower_levels_never_worsen_higher_ones() {
 fn run(
     model: &Model,
     resolver: &mut QpResolver,
-    frames: &[usize],
+    frames: &[FrameId],
     q0: &[f64],
     steps: usize,
 ) -> Vec<(Vec<f64>, Vec<f64>)> {
@@ -194,7 +194,7 @@ fn run(
     out
 }
 
-fn with_levels(model: &Model, frames: &[usize], below: Vec<Box<dyn Task>>) -> QpResolver {
+fn with_levels(model: &Model, frames: &[FrameId], below: Vec<Box<dyn Task>>) -> QpResolver {
     let mut levels = vec![tracking(model, frames)];
     levels.extend(below.into_iter().map(|t| LevelSpec::new(vec![t])));
     QpResolver::new(model, levels, QpSettings::default()).unwrap()
@@ -254,7 +254,7 @@ fn joint_centering_moves_joints_toward_the_middle_of_their_ranges() {
             .enumerate()
             .map(|(j, joint)| {
                 let l = &joint.limits;
-                ((q[j] - model.mid_range(j)) / (l.upper - l.lower)).powi(2)
+                ((q[j] - model.mid_range(JointId::new(j))) / (l.upper - l.lower)).powi(2)
             })
             .sum()
     };
@@ -286,8 +286,8 @@ fn swapping_two_levels_favours_the_one_ranked_higher() {
 fn a_locked_joint_never_moves_and_the_task_is_still_tracked() {
     let (model, frames, q0) = seed_robot_at_start();
     let mut resolver = with_levels(&model, &frames, vec![Box::new(MinVelocity)]);
-    resolver.lock(1); // trunk
-    resolver.lock(7); // branch 2 arm
+    resolver.lock(JointId::new(1)); // trunk
+    resolver.lock(JointId::new(7)); // branch 2 arm
     let path = run(&model, &mut resolver, &frames, &q0, 100);
     for (q, qd) in &path {
         assert_eq!(qd[1], 0.0);
@@ -318,7 +318,7 @@ fn clearance_keeps_a_branch_driven_at_an_obstacle_outside_the_safety_distance() 
     let settings = ClearanceSettings { influence: 0.15, safety: 0.05, speed: 0.2, ..ClearanceSettings::default() };
     let world = World {
         bodies: vec![
-            Body { name: "tool2".into(), joint: Some(10), shape: tool },
+            Body { name: "tool2".into(), joint: Some(JointId::new(10)), shape: tool },
             Body { name: "ball".into(), joint: None, shape: ball },
         ],
         settings,
@@ -443,13 +443,13 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
     let cold = QpSettings { solver: QpSolver::Clarabel, ..QpSettings::default() };
     let mut qp = QpResolver::new(&model, levels(), cold).unwrap();
     for j in free {
-        qp.release(&model, j, 0.2).unwrap();
+        qp.release(&model, JointId::new(j), 0.2).unwrap();
     }
     for trial in 0..12 {
         if trial == 6 {
             qp = QpResolver::new(&model, levels(), QpSettings::default()).unwrap();
             for j in free {
-                qp.release(&model, j, 0.2).unwrap();
+                qp.release(&model, JointId::new(j), 0.2).unwrap();
             }
         }
         // Slow targets from rest (the dense path), then moving with targets
@@ -457,7 +457,7 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
         let slow = trial % 6 < 2;
         let targets = twists(&mut rng, &frames, if slow { 1e-5 } else { 1.0 });
         let speed = if slow { 0.0 } else { 0.3 };
-        let qd: Vec<f64> = (0..n).map(|k| speed * model.joint(k).limits.velocity * rng.next()).collect();
+        let qd: Vec<f64> = (0..n).map(|k| speed * model.joint(JointId::new(k)).limits.velocity * rng.next()).collect();
         let state = State { q: q.clone(), qd: qd.clone() };
         let r = qp.step(&model, &state, &targets, dt).clone();
         assert!(!matches!(r.status, Status::Failed(_)), "{}", r.status);
@@ -472,7 +472,7 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
         }
         // The driven joints keep every bound.
         for k in (0..n).filter(|k| !free.contains(k)) {
-            let l = &model.joint(k).limits;
+            let l = &model.joint(JointId::new(k)).limits;
             assert!(r.qd[k].abs() <= l.velocity + 1e-9, "velocity bound of joint {k}");
             if let Some(a) = l.acceleration {
                 assert!((r.qd[k] - qd[k]).abs() <= a * dt + 1e-9, "acceleration bound of joint {k}");
@@ -480,10 +480,10 @@ fn a_free_joint_feels_no_torque_even_when_bounds_bind() {
         }
     }
     // Locked again, a joint holds still and its row is gone.
-    qp.lock(4);
+    qp.lock(JointId::new(4));
     let r = qp.step(&model, &State::at_rest(q.clone()), &twists(&mut rng, &frames, 0.01), dt);
     assert_eq!(r.qd[4], 0.0);
-    assert!(!qp.is_free(4) && qp.is_free(12));
+    assert!(!qp.is_free(JointId::new(4)) && qp.is_free(JointId::new(12)));
 }
 
 #[test]
@@ -646,7 +646,7 @@ fn a_numerical_failure_never_widens_the_box() {
 fn a_joint_that_starts_past_its_limit_comes_back_within_its_bounds() {
     let (model, frames, q0) = seed_robot_at_start();
     let j = 3; // an arm joint of the trunk, ±2.8 rad, 0.6 rad/s, 1.5 rad/s²
-    let l = model.joint(j).limits;
+    let l = model.joint(JointId::new(j)).limits;
     let mut q = q0.clone();
     q[j] = l.upper + 0.05;
     let mut qd = vec![0.0; model.nq()];
@@ -661,8 +661,12 @@ fn a_joint_that_starts_past_its_limit_comes_back_within_its_bounds() {
         let r = qp.step(&model, &state, &targets, dt).clone();
         let report = qp.report();
         if was_outside {
-            assert!(report.conflicts.outside.contains(&j) || r.qd[j] <= 0.0, "step {step}: {:?}", report.conflicts);
-            if report.conflicts.outside.contains(&j) {
+            assert!(
+                report.conflicts.outside.contains(&JointId::new(j)) || r.qd[j] <= 0.0,
+                "step {step}: {:?}",
+                report.conflicts
+            );
+            if report.conflicts.outside.contains(&JointId::new(j)) {
                 assert!(
                     matches!(r.status, Status::Degraded { cause: trident::Shortfall::OutsideLimits, .. }),
                     "{}",
@@ -720,8 +724,9 @@ fn a_directional_objective_leaves_a_level_below_its_freedom() {
         r.qd
     };
     let gap = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-    let off_centre =
-        |qd: &[f64]| (0..model.nq()).map(|j| (qd[j] + 1e-3 * (q0[j] - model.mid_range(j))).powi(2)).sum::<f64>().sqrt();
+    let off_centre = |qd: &[f64]| {
+        (0..model.nq()).map(|j| (qd[j] + 1e-3 * (q0[j] - model.mid_range(JointId::new(j)))).powi(2)).sum::<f64>().sqrt()
+    };
     let (full, full_centred) = (step(false, false), step(false, true));
     assert!(gap(&full, &full_centred) < 1e-12, "under the full form centring moved θ̇ by {}", gap(&full, &full_centred));
     let (directional, centred) = (step(true, false), step(true, true));

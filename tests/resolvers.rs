@@ -10,8 +10,8 @@ use trident::kinematics::spatial_jacobian_into;
 use trident::math::so3;
 use trident::resolve::Failure;
 use trident::{
-    forward_kinematics, solve_pose, IkSettings, IkStatus, KinData, Model, NullSpace, PoseTarget, Resolver, Se3,
-    Shortfall, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    forward_kinematics, solve_pose, FrameId, IkSettings, IkStatus, JointId, KinData, Model, NullSpace, PoseTarget,
+    Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
 };
 
 fn random_twist(rng: &mut Lcg, scale: f64) -> Twist {
@@ -112,7 +112,7 @@ fn close_pose_error(
 }
 
 /// Targets a few centimetres and degrees away from the current poses.
-fn offset_targets(model: &Model, q: &[f64], frames: [usize; 2]) -> Vec<Target> {
+fn offset_targets(model: &Model, q: &[f64], frames: [FrameId; 2]) -> Vec<Target> {
     let mut data = KinData::new(model);
     forward_kinematics(model, &mut data, q);
     let offsets = [Twist::new(0.03, -0.02, 0.01, 0.05, -0.03, 0.04), Twist::new(-0.02, 0.01, 0.03, -0.04, 0.02, 0.05)];
@@ -176,8 +176,8 @@ fn wrist_resolver_follows_a_moving_target_to_first_order() {
 fn wrist_decomposition_round_trips_random_angles_on_both_branches() {
     let (model, frames, _) = seed_robot_at_start();
     let resolver = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
-    assert_eq!(resolver.wrist_joints(frames[0]), Some([8, 9, 10]));
-    assert_eq!(resolver.wrist_joints(frames[1]), Some([13, 14, 15]));
+    assert_eq!(resolver.wrist_joints(frames[0]), Some([8, 9, 10].map(JointId::new)));
+    assert_eq!(resolver.wrist_joints(frames[1]), Some([13, 14, 15].map(JointId::new)));
     let mut rng = Lcg(11);
     for &f in &frames {
         let wrist = resolver.wrist(f).unwrap();
@@ -331,7 +331,7 @@ fn position_ik_from_the_symmetric_zero_seed_still_converges() {
     forward_kinematics(&p.model, &mut data, &sol.q);
     for t in &targets {
         let err = (data.frame_pose(t.frame).to_matrix() - t.pose.to_matrix()).amax();
-        assert!(err < 1e-9, "frame {}: pose off by {err}", t.frame);
+        assert!(err < 1e-9, "frame {:?}: pose off by {err}", t.frame);
     }
     for (x, j) in sol.q.iter().zip(p.model.joints()) {
         assert!(j.limits.lower <= *x && *x <= j.limits.upper, "{} = {x} out of its limits", j.name);
@@ -359,7 +359,7 @@ fn position_ik_refuses_an_unknown_or_repeated_frame() {
     let e2 = p.model.frame_id("E2").unwrap();
     let at = |frame| PoseTarget { frame, pose: Se3::from_translation(Vector3::new(0.0, 0.5, 1.5)) };
     let settings = IkSettings::default();
-    let unknown = solve_pose(&p.model, &[at(p.model.frames().len())], &[0.0; 16], &settings);
+    let unknown = solve_pose(&p.model, &[at(FrameId::new(p.model.frames().len()))], &[0.0; 16], &settings);
     assert_eq!((unknown.status, unknown.q.as_slice()), (IkStatus::InvalidInput, &[0.0; 16][..]));
     assert_eq!(solve_pose(&p.model, &[at(e2), at(e2)], &[0.0; 16], &settings).status, IkStatus::InvalidInput);
     assert_ne!(solve_pose(&p.model, &[at(e2)], &[0.0; 16], &settings).status, IkStatus::InvalidInput);
@@ -393,7 +393,7 @@ fn a_status_names_its_frame_even_where_one_name_is_a_prefix_of_another_index() {
     }
     // An index the model does not have keeps its number.
     assert_eq!(
-        Status::Failed(Failure::MissingPose { frame: 40 }).named(&model).to_string(),
+        Status::Failed(Failure::MissingPose { frame: FrameId::new(40) }).named(&model).to_string(),
         "failed: frame #40 needs a target pose"
     );
 }

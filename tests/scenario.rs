@@ -6,7 +6,7 @@ use std::f64::consts::FRAC_PI_2;
 use nalgebra::{Matrix3, Vector3};
 use trident::math::so3;
 use trident::scenario::{Motion, SegmentError, TimeScaling, Trajectory};
-use trident::{Se3, Twist};
+use trident::{FrameId, Se3, Twist};
 
 fn start() -> Se3 {
     Se3::new(so3::exp(&Vector3::new(0.3, -0.2, 0.5)), Vector3::new(0.4, -0.7, 1.2))
@@ -257,20 +257,26 @@ fn a_switch_s_phase_starts_at_its_poses_and_ends_after_its_longest_frame() {
     let quintic = TimeScaling::Quintic;
     let switch = Switch {
         at: 2.5,
-        base: 0,
-        frames: vec![(1, vec![(Motion::Hold, 1.0, quintic), (line, 2.0, quintic)]), (2, vec![(line, 1.5, quintic)])],
+        base: FrameId::new(0),
+        frames: vec![
+            (FrameId::new(1), vec![(Motion::Hold, 1.0, quintic), (line, 2.0, quintic)]),
+            (FrameId::new(2), vec![(line, 1.5, quintic)]),
+        ],
     };
     assert_eq!(switch.end_time(), 5.5);
     let elsewhere = Se3::new(Matrix3::identity(), Vector3::new(1.0, 2.0, 3.0));
-    let pose_of = |f: usize| if f == 1 { start() } else { elsewhere };
+    let pose_of = |f: FrameId| if f == FrameId::new(1) { start() } else { elsewhere };
     let phase = switch.trajectories(pose_of).unwrap();
-    assert_eq!(phase.iter().map(|(f, t)| (*f, t.duration())).collect::<Vec<_>>(), [(1, 3.0), (2, 1.5)]);
+    assert_eq!(
+        phase.iter().map(|(f, t)| (*f, t.duration())).collect::<Vec<_>>(),
+        [(FrameId::new(1), 3.0), (FrameId::new(2), 1.5)]
+    );
     assert!(distance(&phase[0].1.at(0.0).0, &start()) < 1e-15);
     let end = phase[1].1.end_pose();
     assert!((end.translation - Vector3::new(1.0, 2.3, 3.0)).norm() < 1e-15, "{:?}", end.translation);
     let mut scenario = Scenario {
         dt: 0.01,
-        trajectories: vec![(1, chain(quintic))],
+        trajectories: vec![(FrameId::new(1), chain(quintic))],
         faults: Vec::new(),
         grasps: Vec::new(),
         switches: vec![switch.clone()],

@@ -9,7 +9,7 @@ use trident::dynamics::{mass_matrix_into, DynData};
 use trident::experiment::bench::{fit_exponent, scaling_motion, scaling_qp, time_steps, trajectory, TREE_SEED};
 use trident::kinematics::spatial_jacobian_into;
 use trident::model::synthetic::{tree, TreeShape};
-use trident::{forward_kinematics, JointKind, KinData, Model};
+use trident::{forward_kinematics, FrameId, JointId, JointKind, KinData, Model};
 
 mod common;
 use common::Lcg;
@@ -71,13 +71,13 @@ fn a_tree_has_unit_twists_a_prismatic_track_and_branches_on_the_trunk_end() {
             i if (i - s.trunk) % s.joints_per_branch == 0 => Some(s.trunk - 1),
             i => Some(i - 1),
         };
-        assert_eq!(j.parent, expected_parent, "{}", j.name);
+        assert_eq!(j.parent, expected_parent.map(JointId::new), "{}", j.name);
         assert!(j.inertia.mass > 0.0);
         let moments = j.inertia.rotational.symmetric_eigenvalues();
         assert!(moments.iter().all(|&e| e > 0.0), "{}: {moments:?}", j.name);
     }
-    assert_eq!(m.joint(1).limits.upper, 2.8);
-    assert_eq!(m.joint(1).limits.acceleration, Some(2.0));
+    assert_eq!(m.joint(JointId::new(1)).limits.upper, 2.8);
+    assert_eq!(m.joint(JointId::new(1)).limits.acceleration, Some(2.0));
 }
 
 #[test]
@@ -86,10 +86,10 @@ fn each_branch_ends_in_its_end_effector() {
     let m = tree(s, 3);
     assert_eq!(m.frame_names(), ["E1", "E2", "E3", "E4"]);
     for (b, frame) in m.frames().iter().enumerate() {
-        let last = s.trunk + (b + 1) * s.joints_per_branch - 1;
+        let last = JointId::new(s.trunk + (b + 1) * s.joints_per_branch - 1);
         assert_eq!(frame.joint, Some(last), "{}", frame.name);
         assert!(m.joints().iter().all(|j| j.parent != Some(last)), "{} is on a leaf", frame.name);
-        assert_eq!(m.supports(b).len(), s.trunk + s.joints_per_branch);
+        assert_eq!(m.supports(FrameId::new(b)).len(), s.trunk + s.joints_per_branch);
         // The last link is a rod from its joint's axis to the tip: the far
         // end of the rod through the tip and the centre of mass is on the axis.
         let joint = m.joint(last);
@@ -115,7 +115,7 @@ fn forward_kinematics_at_zero_gives_each_frames_zero_pose() {
         let m = tree(s, TREE_SEED);
         let mut data = KinData::new(&m);
         forward_kinematics(&m, &mut data, &vec![0.0; m.nq()]);
-        for (f, frame) in m.frames().iter().enumerate() {
+        for (f, frame) in m.frame_ids().zip(m.frames()) {
             let g = data.frame_pose(f);
             assert!((g.rotation - frame.pose0.rotation).amax() < 1e-12, "{s:?} {}", frame.name);
             assert!((g.translation - frame.pose0.translation).amax() < 1e-12, "{s:?} {}", frame.name);
@@ -135,7 +135,7 @@ fn every_end_effector_has_a_full_rank_jacobian_and_all_of_them_together_too() {
         let mut stacked = DMatrix::zeros(6 * k, m.nq());
         let mut jac = Matrix6xX::zeros(m.nq());
         for f in 0..k {
-            spatial_jacobian_into(&m, &data, f, &mut jac);
+            spatial_jacobian_into(&m, &data, FrameId::new(f), &mut jac);
             let sv = jac.clone().svd(false, false).singular_values;
             assert!(sv.min() > 1e-3 * sv.max(), "{s:?} E{}: singular values {sv:?}", f + 1);
             stacked.view_mut((6 * f, 0), (6, m.nq())).copy_from(&jac);
@@ -224,7 +224,7 @@ fn a_joint_goal_below_tracking_is_the_nearest_tracking_solution() {
     for s in [shape(4, 2, 6), shape(8, 8, 7), shape(4, 4, 15)] {
         let m = tree(s, TREE_SEED);
         let n = m.nq();
-        let frames: Vec<usize> = (0..m.frames().len()).collect();
+        let frames: Vec<FrameId> = m.frame_ids().collect();
         let tracking = || {
             LevelSpec::new(
                 frames

@@ -16,7 +16,7 @@ use trident::resolve::qp::{
     ClearanceObjective, Directional, FrameAxes, FrameTask, JointCentering, JointGoal, Manipulability, MinAcceleration,
     MinKineticEnergy, MinTorque, MinVelocity, Needs, PostureTask, RelativeTask, StartPosture, Task, TaskContext,
 };
-use trident::{forward_kinematics, FrameId, KinData, Model, Se3, StackedJacobian, Target, Twist};
+use trident::{forward_kinematics, FrameId, JointId, KinData, Model, Se3, StackedJacobian, Target, Twist};
 
 /// Everything a task reads in a step, owned.
 struct Step {
@@ -175,15 +175,15 @@ fn frame_task_full_rows_are_the_spatial_jacobian_and_the_reference_twist() {
 fn frame_task_describes_its_rows() {
     let step = seed_step(&["E2"]);
     let e2 = step.model.frame_id("E2").unwrap();
-    assert_ne!(e2, 0, "a frame id other than the default");
+    assert_ne!(e2, FrameId::new(0), "a frame id other than the default");
     let task = FrameTask::new(&step.model, e2, FrameAxes::Full, 10.0);
     assert_eq!((task.name(), task.rows(&step.model), task.frame()), ("E2", 6, Some(e2)));
     let axes = FrameAxes::Axes { position: [true, false, true], orientation: [false, true, false] };
     assert_eq!(FrameTask::new(&step.model, e2, axes, 10.0).rows(&step.model), 3);
     let path = step.model.supports(e2);
     assert!(path.len() < step.model.nq(), "some joint does not move E2");
-    for j in 0..step.model.nq() {
-        assert_eq!(task.pattern(&step.model, 0, j), path.contains(&j), "joint {j}");
+    for j in step.model.joint_ids() {
+        assert_eq!(task.pattern(&step.model, 0, j), path.contains(&j), "joint {j:?}");
     }
 }
 
@@ -259,14 +259,15 @@ fn relative_task_follows_both_targets() {
     let inv = step.kin.frame_pose(e2).inverse();
     let rel = inv * *step.kin.frame_pose(e3);
     let (on, on_ref) = (step.model.supports(e3), step.model.supports(e2));
-    for j in 0..step.model.nq() {
-        let sign = match (on.contains(&j), on_ref.contains(&j)) {
+    for id in step.model.joint_ids() {
+        let j = id.index();
+        let sign = match (on.contains(&id), on_ref.contains(&id)) {
             (true, false) => 1.0,
             (false, true) => -1.0,
             _ => 0.0,
         };
-        assert_eq!(task.pattern(&step.model, 0, j), sign != 0.0, "joint {j}");
-        let col = inv.act_twist(step.kin.joint_twist(j)) * sign;
+        assert_eq!(task.pattern(&step.model, 0, id), sign != 0.0, "joint {j}");
+        let col = inv.act_twist(step.kin.joint_twist(id)) * sign;
         for r in 0..6 {
             assert!((a[(r, j)] - col[r]).abs() < 1e-12, "joint {j} row {r}: {} vs {}", a[(r, j)], col[r]);
         }
@@ -361,7 +362,7 @@ fn clearance_objective_weights_each_near_pair_by_its_depth_in_influence() {
     let mut step = fork_step();
     let sphere = |x: f64, y: f64| Shape::Sphere { center: Vector3::new(x, y, 0.0), radius: 0.125 };
     let bodies = vec![
-        Body { name: "tip".into(), joint: Some(2), shape: sphere(1.0, 0.0) },
+        Body { name: "tip".into(), joint: Some(JointId::new(2)), shape: sphere(1.0, 0.0) },
         Body { name: "ahead".into(), joint: None, shape: sphere(1.5, 0.0) },
         Body { name: "beside".into(), joint: None, shape: sphere(1.0, 0.625) },
     ];
@@ -397,7 +398,7 @@ fn directional_goal_asks_g_and_keeps_its_direction() {
     let (a, b) = step.write(&mut task, f64::NAN);
     assert_eq!((a, b), (identity(3), vec![0.75, 0.0, -1.0]));
     assert_eq!((task.name(), task.rows(&step.model), task.kept_rows(&step.model)), ("fixed", 3, Some(1)));
-    assert!(task.pattern(&step.model, 1, 1) && !task.pattern(&step.model, 0, 1));
+    assert!(task.pattern(&step.model, 1, JointId::new(1)) && !task.pattern(&step.model, 0, JointId::new(1)));
     let kept = kept_row(&step, &[0.75, 0.0, -1.0]);
     let expected = [0.6, 0.0, -0.8];
     for j in 0..3 {
@@ -419,7 +420,7 @@ fn full_joint_goals_keep_every_row() {
     let model = fork([limits(-1.0, 1.0); 3]);
     assert_eq!(MinVelocity.kept_rows(&model), None);
     assert_eq!(MinVelocity.frame(), None);
-    assert!(MinVelocity.pattern(&model, 2, 2) && !MinVelocity.pattern(&model, 2, 1));
+    assert!(MinVelocity.pattern(&model, 2, JointId::new(2)) && !MinVelocity.pattern(&model, 2, JointId::new(1)));
 }
 
 // ---------------------------------------------------------------- dynamics tasks
@@ -440,7 +441,7 @@ fn min_torque_rows_are_the_torque_of_the_step() {
     assert_eq!(b, vec![1.0, 0.75, 2.375]);
     assert_eq!((task.name(), task.rows(&step.model)), ("torque", 3));
     assert_eq!(task.needs(), Needs { dynamics: true, mass_factor: false });
-    let pattern: Vec<bool> = (0..9).map(|k| task.pattern(&step.model, k / 3, k % 3)).collect();
+    let pattern: Vec<bool> = (0..9).map(|k| task.pattern(&step.model, k / 3, JointId::new(k % 3))).collect();
     assert_eq!(pattern, [true, true, true, true, true, false, true, false, true]);
 }
 
@@ -456,6 +457,6 @@ fn min_kinetic_energy_rows_are_the_transposed_factor() {
     assert_eq!(b, vec![0.0; 3]);
     assert_eq!((task.name(), task.rows(&step.model)), ("kinetic_energy", 3));
     assert_eq!(task.needs(), Needs { dynamics: true, mass_factor: true });
-    let pattern: Vec<bool> = (0..9).map(|k| task.pattern(&step.model, k / 3, k % 3)).collect();
+    let pattern: Vec<bool> = (0..9).map(|k| task.pattern(&step.model, k / 3, JointId::new(k % 3))).collect();
     assert_eq!(pattern, [true, true, true, false, true, true, false, false, true]);
 }

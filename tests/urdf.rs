@@ -20,8 +20,8 @@ use trident::dynamics::{gravity_into, inverse_dynamics_into, mass_matrix_into, D
 use trident::kinematics::spatial_jacobian_into;
 use trident::problem::urdf::Mimic;
 use trident::{
-    forward_kinematics, load_problem, parse_problem, parse_urdf, JointKind, KinData, Limits, MimicMode, Model, Problem,
-    Se3, Twist, UrdfError, UrdfOptions, UrdfRobot,
+    forward_kinematics, load_problem, parse_problem, parse_urdf, FrameId, JointId, JointKind, KinData, Limits,
+    MimicMode, Model, Problem, Se3, Twist, UrdfError, UrdfOptions, UrdfRobot,
 };
 
 use common::{trident, Lcg};
@@ -118,7 +118,7 @@ fn gravity_torques(model: &Model, q: &[f64]) -> DVector<f64> {
     g
 }
 
-fn jacobian(model: &Model, data: &KinData, frame: usize) -> Matrix6xX<f64> {
+fn jacobian(model: &Model, data: &KinData, frame: FrameId) -> Matrix6xX<f64> {
     let mut j = Matrix6xX::zeros(model.nq());
     spatial_jacobian_into(model, data, frame, &mut j);
     j
@@ -137,7 +137,7 @@ fn assert_same_robot(a: &Model, b: &Model, states: usize, tol: f64) {
         let qd: Vec<f64> = (0..a.nq()).map(|_| rng.next()).collect();
         let qdd: Vec<f64> = (0..a.nq()).map(|_| 2.0 * rng.next()).collect();
         let (da, db) = (poses(a, &q), poses(b, &q));
-        for (f, frame) in a.frames().iter().enumerate() {
+        for (f, frame) in a.frame_ids().zip(a.frames()) {
             let g = b.frame_id(&frame.name).unwrap_or_else(|| panic!("`{}` is not a frame of both", frame.name));
             assert_relative_eq!(da.frame_pose(f).to_matrix(), db.frame_pose(g).to_matrix(), epsilon = tol);
             assert_relative_eq!(jacobian(a, &da, f), jacobian(b, &db, g), epsilon = tol);
@@ -267,13 +267,16 @@ fn a_revolute_joint_turns_about_its_axis_through_the_child_origin() {
     let robot = import(REVOLUTE);
     let m = &robot.model;
     assert_eq!((m.name(), m.nq()), ("hinge", 1));
-    let j = m.joint(0);
+    let j = m.joint(JointId::new(0));
     assert_eq!((j.name.as_str(), j.kind, j.parent), ("hinge", JointKind::Revolute, None));
     // The axis z (normalised from 0 0 2) through (1, 2, 3): v = −ω × p.
     assert_relative_eq!(j.twist, Twist::new(2.0, -1.0, 0.0, 0.0, 0.0, 1.0), epsilon = 1e-15);
     assert_eq!(j.limits, Limits { lower: -1.5, upper: 2.5, velocity: 0.7, acceleration: None });
     assert_eq!(m.frame_names(), ["base", "arm", "tool"]);
-    assert_eq!(m.frames().iter().map(|f| f.joint).collect::<Vec<_>>(), [None, Some(0), Some(0)]);
+    assert_eq!(
+        m.frames().iter().map(|f| f.joint).collect::<Vec<_>>(),
+        [None, Some(0), Some(0)].map(|j| j.map(JointId::new))
+    );
     for theta in [-1.2, 0.0, 0.4, 2.1] {
         let g = pose_of(m, &[theta], "tool");
         let expected = Vector3::new(1.0 - 0.5 * theta.sin(), 2.0 + 0.5 * theta.cos(), 3.0);
@@ -304,7 +307,7 @@ fn a_continuous_joint_is_revolute_without_position_limits() {
 </robot>"#,
     );
     let m = &robot.model;
-    let j = m.joint(0);
+    let j = m.joint(JointId::new(0));
     assert_eq!(j.kind, JointKind::Revolute);
     assert_eq!(j.limits, Limits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, velocity: 3.0, acceleration: None });
     // Ry(π/2) turns the axis x into −z, through (0, 0, 1); the rim starts at (1, 0, 1).
@@ -332,7 +335,7 @@ fn a_prismatic_joint_slides_along_its_axis_in_the_child_frame() {
 </robot>"#,
     );
     let m = &robot.model;
-    let j = m.joint(0);
+    let j = m.joint(JointId::new(0));
     assert_eq!(j.kind, JointKind::Prismatic);
     assert_relative_eq!(j.twist, Twist::new(FRAC_1_SQRT_2, FRAC_1_SQRT_2, 0.0, 0.0, 0.0, 0.0), epsilon = 1e-15);
     // URDF 1.2 gives an acceleration limit.
@@ -390,9 +393,9 @@ fn a_chain_of_fixed_joints_is_merged_and_its_links_stay_frames() {
     let m = &robot.model;
     assert_eq!(m.nq(), 1);
     assert_eq!(m.frame_names(), ["base", "mount", "upper", "bracket", "flange", "tcp"]);
-    let joints: Vec<Option<usize>> = m.frames().iter().map(|f| f.joint).collect();
-    assert_eq!(joints, [None, None, Some(0), Some(0), Some(0), Some(0)]);
-    assert_eq!(m.supports(m.frame_id("tcp").unwrap()), [0]);
+    let joints: Vec<Option<JointId>> = m.frames().iter().map(|f| f.joint).collect();
+    assert_eq!(joints, [None, None, Some(0), Some(0), Some(0), Some(0)].map(|j| j.map(JointId::new)));
+    assert_eq!(m.supports(m.frame_id("tcp").unwrap()), [JointId::new(0)]);
     let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
     for theta in [-1.0, 0.0, 0.7] {
         let expected = tf([0.0, 0.0, 0.1], rotation(z, 0.5))
@@ -524,7 +527,7 @@ fn inertias_on_merged_links_give_the_dynamics_of_the_robot_written_out() {
         UrdfOptions { gravity: EARTH, frames: Some(vec!["link1b".into(), "tool".into()]), ..UrdfOptions::default() };
     let urdf = import_with(MERGED_URDF, &options).unwrap().model;
     let toml = parse_problem(MERGED_TOML, Path::new("merged.toml")).unwrap().model;
-    let i = urdf.joint(1).inertia;
+    let i = urdf.joint(JointId::new(1)).inertia;
     assert_relative_eq!(i.mass, 2.0, epsilon = 1e-15);
     assert_relative_eq!(i.com, Vector3::new(0.5, 0.0, 0.3125), epsilon = 1e-15);
     assert_relative_eq!(
@@ -567,11 +570,11 @@ fn triple(v: &Vector3<f64>) -> String {
 fn urdf_of(problem: &Problem) -> String {
     let m = &problem.model;
     let mut origin: Vec<Vector3<f64>> = Vec::new();
-    for (j, joint) in m.joints().iter().enumerate() {
+    for (j, joint) in m.joint_ids().zip(m.joints()) {
         let v = joint.twist.fixed_rows::<3>(0).into_owned();
         let w = joint.twist.fixed_rows::<3>(3).into_owned();
         let p = match joint.kind {
-            JointKind::Prismatic => joint.parent.map_or_else(Vector3::zeros, |p| origin[p]),
+            JointKind::Prismatic => joint.parent.map_or_else(Vector3::zeros, |p| origin[p.index()]),
             JointKind::Revolute => {
                 let start = problem.world.bodies.iter().find(|b| b.joint == Some(j)).map(|b| match b.shape {
                     trident::geometry::Shape::Capsule { a, .. } => a,
@@ -584,8 +587,8 @@ fn urdf_of(problem: &Problem) -> String {
         };
         origin.push(p);
     }
-    let link = |j: Option<usize>| j.map_or("base".to_string(), |j| format!("link{j}"));
-    let at = |j: Option<usize>| j.map_or_else(Vector3::zeros, |j| origin[j]);
+    let link = |j: Option<JointId>| j.map_or("base".to_string(), |j| format!("link{}", j.index()));
+    let at = |j: Option<JointId>| j.map_or_else(Vector3::zeros, |j| origin[j.index()]);
     let mut out = String::new();
     out += "<?xml version=\"1.0\"?>\n";
     out += "<!-- The seed robot of problems/trinal16.toml as URDF, equal to it in kinematics and\n";
@@ -595,7 +598,7 @@ fn urdf_of(problem: &Problem) -> String {
     out += "     Effort is not used by trident and not stated: 0. -->\n";
     out += &format!("<robot name=\"{}\" version=\"1.2\">\n", m.name());
     out += "  <link name=\"base\"/>\n";
-    for (j, joint) in m.joints().iter().enumerate() {
+    for (j, joint) in m.joint_ids().zip(m.joints()) {
         let i = &joint.inertia;
         let r = &i.rotational;
         let (kind, axis) = match joint.kind {
@@ -605,7 +608,7 @@ fn urdf_of(problem: &Problem) -> String {
         let l = &joint.limits;
         out += &format!("\n  <joint name=\"{}\" type=\"{kind}\">\n", joint.name);
         out += &format!("    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n", link(joint.parent), link(Some(j)));
-        out += &format!("    <origin xyz=\"{}\"/>\n", triple(&(origin[j] - at(joint.parent))));
+        out += &format!("    <origin xyz=\"{}\"/>\n", triple(&(origin[j.index()] - at(joint.parent))));
         out += &format!("    <axis xyz=\"{}\"/>\n", triple(&axis));
         let acceleration = l.acceleration.map_or(String::new(), |a| format!(" acceleration=\"{}\"", decimal(a)));
         out += &format!(
@@ -616,7 +619,7 @@ fn urdf_of(problem: &Problem) -> String {
         );
         out += "  </joint>\n";
         out += &format!("  <link name=\"{}\">\n    <inertial>\n", link(Some(j)));
-        out += &format!("      <origin xyz=\"{}\"/>\n", triple(&(i.com - origin[j])));
+        out += &format!("      <origin xyz=\"{}\"/>\n", triple(&(i.com - origin[j.index()])));
         out += &format!("      <mass value=\"{}\"/>\n", decimal(i.mass));
         out += &format!(
             "      <inertia ixx=\"{}\" iyy=\"{}\" izz=\"{}\" ixy=\"{}\" ixz=\"{}\" iyz=\"{}\"/>\n",
@@ -740,7 +743,7 @@ fn the_dual_arm_joints_come_depth_first_in_file_order() {
     assert_eq!(parent("left_shoulder_pitch"), Some("torso_yaw")); // through the merged chest
     assert_eq!(parent("right_shoulder_pitch"), Some("torso_yaw"));
     assert_eq!(parent("left_finger_mirror_joint"), Some("left_wrist_pitch"));
-    let torso = m.joint(0);
+    let torso = m.joint(JointId::new(0));
     assert_eq!(
         (torso.limits.lower, torso.limits.upper, torso.limits.velocity),
         (f64::NEG_INFINITY, f64::INFINITY, 0.8)
@@ -776,10 +779,10 @@ fn the_dual_arm_keeps_every_link_as_a_frame_and_its_meshes_and_mimic() {
     let mimic =
         Mimic { joint: id("left_finger_mirror_joint"), leader: id("left_finger_joint"), multiplier: 1.0, offset: 0.0 };
     assert_eq!(robot.mimics, [mimic]);
-    assert_eq!(id("left_finger_mirror_joint"), m.nq(), "the follower comes after the variables");
+    assert_eq!(id("left_finger_mirror_joint"), JointId::new(m.nq()), "the follower comes after the variables");
     // Coupled: the mirror finger moves with its leader, 3 cm each.
     let mut q = vec![0.0; m.nq()];
-    q[id("left_finger_joint")] = 0.03;
+    q[id("left_finger_joint").index()] = 0.03;
     let moved = |model: &Model, q: &[f64], link: &str| {
         (pose_of(model, q, link).translation - pose_of(model, &vec![0.0; model.nq()], link).translation).norm()
     };
@@ -793,7 +796,7 @@ fn the_dual_arm_keeps_every_link_as_a_frame_and_its_meshes_and_mimic() {
         Mimic { joint: id("left_finger_mirror_joint"), leader: id("left_finger_joint"), multiplier: 1.0, offset: 0.0 };
     assert_eq!(independent.mimics, [mimic]);
     let mut q = vec![0.0; mi.nq()];
-    q[id("left_finger_joint")] = 0.03;
+    q[id("left_finger_joint").index()] = 0.03;
     assert_relative_eq!(moved(mi, &q, "left_finger"), 0.03, epsilon = 1e-15);
     assert_eq!(moved(mi, &q, "left_finger_mirror"), 0.0);
 }
@@ -808,7 +811,7 @@ fn the_dual_arm_frames_follow_the_urdf_composition_of_transforms() {
         let q = configuration(m, &mut rng);
         let expected = urdf_fk(&urdf, &by_name(m, &q));
         let data = poses(m, &q);
-        for (f, frame) in m.frames().iter().enumerate() {
+        for (f, frame) in m.frame_ids().zip(m.frames()) {
             assert_relative_eq!(data.frame_pose(f).to_matrix(), expected[&frame.name], epsilon = 1e-12);
         }
     }
@@ -922,9 +925,9 @@ fn a_requested_joint_order_permutes_q_and_nothing_else() {
     let mut rng = Lcg(11);
     for _ in 0..5 {
         let q = configuration(a, &mut rng);
-        let q_b: Vec<f64> = b.joints().iter().map(|j| q[a.joint_id(&j.name).unwrap()]).collect();
+        let q_b: Vec<f64> = b.joints().iter().map(|j| q[a.joint_id(&j.name).unwrap().index()]).collect();
         let (da, db) = (poses(a, &q), poses(b, &q_b));
-        for (f, frame) in a.frames().iter().enumerate() {
+        for (f, frame) in a.frame_ids().zip(a.frames()) {
             let g = b.frame_id(&frame.name).unwrap();
             assert_relative_eq!(da.frame_pose(f).to_matrix(), db.frame_pose(g).to_matrix(), epsilon = 1e-14);
         }
@@ -932,7 +935,7 @@ fn a_requested_joint_order_permutes_q_and_nothing_else() {
         for (i, ji) in b.joints().iter().enumerate() {
             for (k, jk) in b.joints().iter().enumerate() {
                 let (ia, ka) = (a.joint_id(&ji.name).unwrap(), a.joint_id(&jk.name).unwrap());
-                assert_relative_eq!(mb[(i, k)], ma[(ia, ka)], epsilon = 1e-14);
+                assert_relative_eq!(mb[(i, k)], ma[(ia.index(), ka.index())], epsilon = 1e-14);
             }
         }
     }
@@ -963,8 +966,8 @@ seed = [0.1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     assert_eq!(m.name(), "dual_arm");
     assert_eq!(m.gravity(), EARTH);
     assert_eq!(m.frame_names(), ["left_tool", "right_tool", "chest"]);
-    assert_eq!(p.tips, [0, 1, 2]);
-    assert_eq!(m.joint(1).name, "right_shoulder_pitch");
+    assert_eq!(p.tips, [0, 1, 2].map(FrameId::new));
+    assert_eq!(m.joint(JointId::new(1)).name, "right_shoulder_pitch");
     // Its one collision primitive, the torso's cylinder; the base's mesh is skipped.
     let names: Vec<&str> = p.world.bodies.iter().map(|b| b.name.as_str()).collect();
     assert_eq!(names, ["torso_link"]);
@@ -1437,8 +1440,8 @@ fn expanded(coupled: &Model, independent: &Model, q: &[f64]) -> (Vec<f64>, DMatr
     let mut s = DMatrix::zeros(independent.nq(), coupled.nq());
     for (i, joint) in independent.joints().iter().enumerate() {
         let c = coupled.coordinate(coupled.tree_joint_id(&joint.name).unwrap());
-        theta[i] = c.multiplier * q[c.variable] + c.offset;
-        s[(i, c.variable)] = c.multiplier;
+        theta[i] = c.multiplier * q[c.variable.index()] + c.offset;
+        s[(i, c.variable.index())] = c.multiplier;
     }
     (theta, s)
 }
@@ -1453,15 +1456,17 @@ fn the_gripper_followers_have_no_coordinate_of_their_own() {
         ["right_finger_joint", "thumb_joint"]
     );
     let coordinate = |j: &str| *m.coordinate(m.tree_joint_id(j).unwrap());
-    let own = |v: usize| trident::Coordinate { variable: v, multiplier: 1.0, offset: 0.0 };
-    assert_eq!(coordinate("right_finger_joint"), trident::Coordinate { variable: 2, multiplier: -1.0, offset: 0.0 });
-    assert_eq!(coordinate("thumb_joint"), trident::Coordinate { variable: 3, multiplier: -1.5, offset: 0.2 });
+    let own = |v: usize| trident::Coordinate { variable: JointId::new(v), multiplier: 1.0, offset: 0.0 };
+    let coupled =
+        |v: usize, multiplier: f64, offset: f64| trident::Coordinate { variable: JointId::new(v), multiplier, offset };
+    assert_eq!(coordinate("right_finger_joint"), coupled(2, -1.0, 0.0));
+    assert_eq!(coordinate("thumb_joint"), coupled(3, -1.5, 0.2));
     assert_eq!(coordinate("thumb_tip_joint"), own(4));
     // A variable below a follower: the thumb tip hangs from the thumb.
     let tip = m.joint(m.joint_id("thumb_tip_joint").unwrap());
     assert_eq!(tip.parent.map(|p| m.joint(p).name.as_str()), Some("thumb_joint"));
     // The thumb tip moves with the index (through the thumb) and with itself.
-    assert_eq!(m.supports(m.frame_id("thumb_tip").unwrap()), [0, 1, 3, 4]);
+    assert_eq!(m.supports(m.frame_id("thumb_tip").unwrap()), [0, 1, 3, 4].map(JointId::new));
     assert_eq!(robot.mimics.len(), 2);
     let independent = gripper(MimicMode::Independent);
     assert_eq!(independent.model.nq(), 7);
@@ -1530,16 +1535,16 @@ fn the_gripper_jacobians_are_derivatives_on_the_group_and_fold_the_followers_in(
         let (theta, s) = expanded(&m, &independent, &q);
         let data_ind = poses(&independent, &theta);
         // The stacked sparse Jacobian of every frame, block by block.
-        let all: Vec<usize> = (0..m.frames().len()).collect();
+        let all: Vec<FrameId> = m.frame_ids().collect();
         let mut stacked = trident::StackedJacobian::new(&m, &all);
         stacked.update(&data);
         let dense = stacked.matrix().to_dense();
-        for f in 0..m.frames().len() {
+        for f in m.frame_ids() {
             let jac = jacobian(&m, &data, f);
             let folded = jacobian(&independent, &data_ind, f) * &s;
             assert_relative_eq!(jac, folded, epsilon = 1e-15);
             for (r, k) in (0..6).flat_map(|r| (0..m.nq()).map(move |k| (r, k))) {
-                assert_eq!(dense[(6 * f + r, k)], jac[(r, k)], "frame {f} row {r} column {k}");
+                assert_eq!(dense[(6 * f.index() + r, k)], jac[(r, k)], "frame {f:?} row {r} column {k}");
             }
             for k in 0..m.nq() {
                 let at = |t: f64| {
@@ -1556,7 +1561,10 @@ fn the_gripper_jacobians_are_derivatives_on_the_group_and_fold_the_followers_in(
         let right = m.frame_id("right_finger").unwrap();
         let ind_right = jacobian(&independent, &data_ind, right);
         let col = independent.joint_id("right_finger_joint").unwrap();
-        assert_relative_eq!(jacobian(&m, &data, right).column(2).into_owned(), -ind_right.column(col).into_owned());
+        assert_relative_eq!(
+            jacobian(&m, &data, right).column(2).into_owned(),
+            -ind_right.column(col.index()).into_owned()
+        );
     }
 }
 
@@ -1688,11 +1696,11 @@ fn a_follower_of_a_follower_follows_the_first_leader_through_the_composed_map() 
     let m = &robot.model;
     assert_eq!(m.nq(), 1);
     let c = *m.coordinate(m.tree_joint_id("j3").unwrap());
-    assert_eq!((c.variable, c.multiplier), (0, -1.0));
+    assert_eq!((c.variable, c.multiplier), (JointId::new(0), -1.0));
     assert_relative_eq!(c.offset, 0.25, epsilon = 1e-15);
     // Limits: j2 = 2 q + 0.1 within [−3, 3] and j3 = −q + 0.25 within [−3, 3] leave [−1, 1];
     // speeds 4 / 2 and 4 / 1 leave j1's own 1.
-    assert_eq!(m.joint(0).limits.velocity, 1.0);
+    assert_eq!(m.joint(JointId::new(0)).limits.velocity, 1.0);
     let q1: f64 = 0.4;
     let (t1, t2) = (q1, 2.0 * q1 + 0.1);
     let t3 = -0.5 * t2 + 0.3;
@@ -1766,15 +1774,24 @@ fn a_problem_file_couples_written_out_joints_and_says_what_mimic_does_to_a_urdf(
         )
     };
     let p = parse_problem(&written("mimic = { joint = \"a\", multiplier = 2.0 }"), Path::new("r.toml")).unwrap();
-    assert_eq!((p.model.nq(), p.branches[0].joints.clone()), (1, vec![0]));
+    assert_eq!((p.model.nq(), p.branches[0].joints.clone()), (1, vec![JointId::new(0)]));
     // b = 2 a within [−1, 1] halves a's range; 3 / 2 rad/s bounds a's speed at 1 still.
-    assert_eq!(p.model.joint(0).limits, Limits { lower: -0.5, upper: 0.5, velocity: 1.0, acceleration: None });
+    assert_eq!(
+        p.model.joint(JointId::new(0)).limits,
+        Limits { lower: -0.5, upper: 0.5, velocity: 1.0, acceleration: None }
+    );
     // A follower's acceleration bound through a tiny multiplier would be
     // infinite on its leader (and NaN in the joint box): no bound instead.
     let tiny = written("acceleration = 2.0\nmimic = { joint = \"a\", multiplier = 1e-320 }");
-    assert_eq!(parse_problem(&tiny, Path::new("r.toml")).unwrap().model.joint(0).limits.acceleration, None);
+    assert_eq!(
+        parse_problem(&tiny, Path::new("r.toml")).unwrap().model.joint(JointId::new(0)).limits.acceleration,
+        None
+    );
     let halved = written("acceleration = 2.0\nmimic = { joint = \"a\", multiplier = 4.0 }");
-    assert_eq!(parse_problem(&halved, Path::new("r.toml")).unwrap().model.joint(0).limits.acceleration, Some(0.5));
+    assert_eq!(
+        parse_problem(&halved, Path::new("r.toml")).unwrap().model.joint(JointId::new(0)).limits.acceleration,
+        Some(0.5)
+    );
     let tip = pose_of(&p.model, &[0.3], "tip");
     assert_relative_eq!(tip.translation, Vector3::new(0.3f64.cos() + 0.9f64.cos(), 0.3f64.sin() + 0.9f64.sin(), 0.0));
     // Without a multiplier, b = a + offset.
@@ -1881,23 +1898,23 @@ fn a_urdf_robot_floats_on_its_root_link() {
     let speeds: Vec<f64> = floating.joints()[..6].iter().map(|j| j.limits.velocity).collect();
     assert_eq!(speeds, [0.5, 0.5, 0.5, 0.25, 0.25, 0.25]);
     for (j, joint) in fixed.joints().iter().enumerate() {
-        let moved = floating.joint(j + 6);
+        let moved = floating.joint(JointId::new(j + 6));
         assert_eq!((&moved.name, moved.twist, moved.inertia), (&joint.name, joint.twist, joint.inertia));
-        assert_eq!(moved.parent, Some(joint.parent.map_or(5, |p| p + 6)));
+        assert_eq!(moved.parent, Some(JointId::new(joint.parent.map_or(5, |p| p.index() + 6))));
     }
     let base = floating.frame(floating.frame_id("base_link").unwrap());
-    assert_eq!(base.joint, Some(5));
+    assert_eq!(base.joint, Some(JointId::new(5)));
     let urdf = urdf_rs::read_file(fixture("dual_arm.urdf")).unwrap();
     let root = urdf.links.iter().find(|l| l.name == "base_link").unwrap();
-    assert_eq!(floating.joint(5).inertia.mass, root.inertial.mass.value);
+    assert_eq!(floating.joint(JointId::new(5)).inertia.mass, root.inertial.mass.value);
     // Defaults: 1 m/s and 1 rad/s.
     let default = problem("[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = {}\n").unwrap().model;
     assert!(default.joints()[..6].iter().all(|j| j.limits.velocity == 1.0));
     // A body added to the root link's: masses add, and the centre is theirs.
     let src = "[robot]\nurdf = \"dual_arm.urdf\"\nfloating_base = { mass = 3.0, com = [0.0, 0.0, -1.0], \
                inertia = [0.1, 0.2, 0.3, 0.0, 0.0, 0.0] }\n";
-    let heavier = problem(src).unwrap().model.joint(5).inertia;
-    let own = floating.joint(5).inertia;
+    let heavier = problem(src).unwrap().model.joint(JointId::new(5)).inertia;
+    let own = floating.joint(JointId::new(5)).inertia;
     assert_eq!(heavier.mass, own.mass + 3.0);
     let com = (own.com * own.mass + Vector3::new(0.0, 0.0, -1.0) * 3.0) / (own.mass + 3.0);
     assert!((heavier.com - com).norm() < 1e-15);

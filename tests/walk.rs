@@ -14,7 +14,7 @@ use trident::experiment::{animation, prepare, run_scenario, Metrics, RunLog};
 use trident::kinematics::spatial_jacobian_into;
 use trident::math::so3;
 use trident::model::{reroot, reroot_with_base};
-use trident::{forward_kinematics, load_problem, solve_pose, IkSettings, KinData, Model, Problem, Se3};
+use trident::{forward_kinematics, load_problem, solve_pose, FrameId, IkSettings, KinData, Model, Problem, Se3};
 use trident::{Unified, UnifiedSettings};
 
 fn robot() -> Model {
@@ -28,7 +28,7 @@ fn random_q(model: &Model, rng: &mut Lcg) -> Vec<f64> {
 fn poses(model: &Model, q: &[f64]) -> Vec<Se3> {
     let mut kin = KinData::new(model);
     forward_kinematics(model, &mut kin, q);
-    (0..model.frames().len()).map(|f| *kin.frame_pose(f)).collect()
+    model.frame_ids().map(|f| *kin.frame_pose(f)).collect()
 }
 
 fn max_diff(a: &Se3, b: &Se3) -> f64 {
@@ -47,19 +47,19 @@ fn rerooting_keeps_every_frame_in_place_at_random_configurations() {
     let mut rng = Lcg(7);
     for case in 0..50 {
         let q = random_q(&model, &mut rng);
-        for at in 0..model.frames().len() {
+        for at in model.frame_ids() {
             let r = reroot(&model, &q, at).unwrap();
             let qn = in_new(&r, &q);
             for (f, (a, b)) in poses(&model, &q).iter().zip(poses(&r.model, &qn)).enumerate() {
                 let d = max_diff(a, &b);
-                assert!(d < 1e-12, "case {case}, rerooted at {at}: frame {f} moved by {d:e}");
+                assert!(d < 1e-12, "case {case}, rerooted at {at:?}: frame {f} moved by {d:e}");
             }
             // Every joint's world axis is the same line, reversed on the path.
             let (mut ko, mut kn) = (KinData::new(&model), KinData::new(&r.model));
             forward_kinematics(&model, &mut ko, &q);
             forward_kinematics(&r.model, &mut kn, &qn);
-            for (jn, &jo) in r.old_of_new.iter().enumerate() {
-                let sign = if r.reversed[jn] { -1.0 } else { 1.0 };
+            for (jn, &jo) in r.model.joint_ids().zip(&r.old_of_new) {
+                let sign = if r.reversed[jn.index()] { -1.0 } else { 1.0 };
                 let d = (kn.joint_twist(jn) - ko.joint_twist(jo) * sign).amax();
                 assert!(d < 1e-12, "case {case}: joint {} twist differs by {d:e}", model.joint(jo).name);
             }
@@ -80,10 +80,11 @@ fn rerooted_model_matches_the_old_one_relative_to_the_new_base() {
         let r = reroot(&model, &q, e2).unwrap();
         let q2: Vec<f64> = q.iter().map(|x| x + 0.3 * rng.next()).collect();
         let (old, new) = (poses(&model, &q2), poses(&r.model, &in_new(&r, &q2)));
-        let held = poses(&model, &q)[e2];
-        assert!(max_diff(&new[e2], &held) < 1e-12, "the new base's frame moved");
+        let e = e2.index();
+        let held = poses(&model, &q)[e];
+        assert!(max_diff(&new[e], &held) < 1e-12, "the new base's frame moved");
         for f in 0..old.len() {
-            let d = max_diff(&(old[e2].inverse() * old[f]), &(new[e2].inverse() * new[f]));
+            let d = max_diff(&(old[e].inverse() * old[f]), &(new[e].inverse() * new[f]));
             assert!(d < 1e-12, "frame {f}: relative pose differs by {d:e}");
         }
     }
@@ -107,12 +108,17 @@ fn spatial_jacobians_map_through_the_permutation() {
         forward_kinematics(&r.model, &mut kn, &qn);
         let (mut jb, mut jo, mut jn) = (Matrix6xX::zeros(n), Matrix6xX::zeros(n), Matrix6xX::zeros(n));
         spatial_jacobian_into(&model, &ko, e2, &mut jb);
-        for f in 0..model.frames().len() {
+        for f in model.frame_ids() {
             spatial_jacobian_into(&model, &ko, f, &mut jo);
             spatial_jacobian_into(&r.model, &kn, f, &mut jn);
             for (c, &o) in r.old_of_new.iter().enumerate() {
-                let d = (jn.column(c) - (jo.column(o) - jb.column(o))).amax();
-                assert!(d < 1e-12, "frame {f}, joint {}: column differs by {d:e}", model.joint(o).name);
+                let d = (jn.column(c) - (jo.column(o.index()) - jb.column(o.index()))).amax();
+                assert!(
+                    d < 1e-12,
+                    "frame {}, joint {}: column differs by {d:e}",
+                    model.frame(f).name,
+                    model.joint(o).name
+                );
             }
         }
     }
@@ -136,14 +142,14 @@ fn q_and_qd_round_trip_and_switching_back_restores_the_model() {
     expected.sort();
     assert_eq!(sorted, expected, "every joint keeps its name");
     assert_eq!(names[0], "j15", "the new base's joint comes first");
-    for (k, j) in r.model.joints().iter().enumerate() {
+    for (k, j) in r.model.joint_ids().zip(r.model.joints()) {
         assert!(j.parent.is_none_or(|p| p < k), "parent after child at {}", j.name);
     }
     // Back to E1, handing back E3's link: the original model again.
     let r2 = reroot_with_base(&r.model, &r.base_inertia, &qn, e1).unwrap();
     for (k, j) in r2.model.joints().iter().enumerate() {
         let o = model.joint_id(&j.name).unwrap();
-        assert_eq!(r.old_of_new[r2.old_of_new[k]], o);
+        assert_eq!(r.old_of_new[r2.old_of_new[k].index()], o);
         assert!((j.twist - model.joint(o).twist).amax() < 1e-12, "{}: twist", j.name);
         assert_eq!(j.parent.map(|p| &r2.model.joint(p).name), model.joint(o).parent.map(|p| &model.joint(p).name));
         assert_eq!(j.limits, model.joint(o).limits);
@@ -153,7 +159,7 @@ fn q_and_qd_round_trip_and_switching_back_restores_the_model() {
             && (a.rotational - b.rotational).amax() < 1e-12;
         assert!(same, "{}: inertia", j.name);
     }
-    for (f, frame) in r2.model.frames().iter().enumerate() {
+    for (f, frame) in r2.model.frame_ids().zip(r2.model.frames()) {
         assert!(max_diff(&frame.pose0, &model.frame(f).pose0) < 1e-12);
     }
 }
@@ -223,7 +229,7 @@ fn world_poses(model: &Model, log: &RunLog) -> Vec<Vec<Se3>> {
         .iter()
         .map(|s| {
             forward_kinematics(model, &mut kin, &s.q);
-            (0..model.frames().len()).map(|f| s.base * *kin.frame_pose(f)).collect()
+            model.frame_ids().map(|f| s.base * *kin.frame_pose(f)).collect()
         })
         .collect()
 }
@@ -233,12 +239,12 @@ fn the_logged_base_puts_each_tracked_frame_where_the_runner_measured_it() {
     let (problem, log) = walk();
     let m = &problem.model;
     let poses = world_poses(m, log);
-    let ids: Vec<usize> = log.frames.iter().map(|f| m.frame_id(f).unwrap()).collect();
+    let ids: Vec<FrameId> = log.frames.iter().map(|f| m.frame_id(f).unwrap()).collect();
     let mut checked = 0;
     for (step, poses) in log.steps.iter().zip(&poses) {
         for (i, &f) in ids.iter().enumerate() {
             let Some(gd) = step.target[i] else { continue };
-            let g = poses[f];
+            let g = poses[f.index()];
             let position = (gd.translation - g.translation).norm();
             let orientation = so3::log(&(gd.rotation * g.rotation.transpose())).norm();
             let d = (position - step.position_error[i]).abs().max((orientation - step.orientation_error[i]).abs());
@@ -269,25 +275,25 @@ fn the_gripping_end_stays_at_its_handhold_through_its_phase_and_nothing_jumps() 
     for (p, &(from, base, hold)) in phases.iter().enumerate() {
         let until = phases.get(p + 1).map_or(f64::INFINITY, |next| next.0);
         let within: Vec<usize> = (0..log.steps.len()).filter(|&k| (from..until).contains(&log.steps[k].t)).collect();
-        let first = poses[within[0]][base];
+        let first = poses[within[0]][base.index()];
         // The switch comes when the end has come down onto its handhold.
         assert!((first.translation - hold).norm() < 1e-3, "phase {p}: the base is at {:?}", first.translation);
         for &k in &within {
-            let d = (poses[k][base].to_matrix() - first.to_matrix()).amax();
+            let d = (poses[k][base.index()].to_matrix() - first.to_matrix()).amax();
             assert!(d < 1e-9, "phase {p}: {} moved by {d:e} at {} s", m.frame(base).name, log.steps[k].t);
         }
     }
     // Across the switches too, every frame (E3, not tracked, as well) moves
     // less than 1 cm a step (6 mm at most here), never by a jump.
     for (k, pair) in poses.windows(2).enumerate() {
-        for (f, (before, after)) in pair[0].iter().zip(&pair[1]).enumerate() {
+        for (f, (before, after)) in m.frame_ids().zip(pair[0].iter().zip(&pair[1])) {
             let d = (after.translation - before.translation).norm();
             assert!(d < 0.01, "{} jumps by {d} m at {} s", m.frame(f).name, log.steps[k + 1].t);
         }
     }
     // The walk ends with E2 on H3.
     let e2 = m.frame_id("E2").unwrap();
-    let end = poses.last().unwrap()[e2].translation;
+    let end = poses.last().unwrap()[e2.index()].translation;
     assert!((end - handhold(3)).norm() < 1e-3, "E2 ends at {end:?}");
 }
 

@@ -27,8 +27,8 @@ use trident::problem::{pose_from_rows, ProblemError};
 use trident::resolve::qp::QpReport;
 use trident::resolve::Failure;
 use trident::{
-    forward_kinematics, solve_pose, Body, FrameId, IkSettings, KinData, PoseTarget, Problem, QpResolver, QpSolver,
-    Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, UrdfOptions, WristPartitioned,
+    forward_kinematics, solve_pose, Body, FrameId, IkSettings, JointId, KinData, PoseTarget, Problem, QpResolver,
+    QpSolver, Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, UrdfOptions, WristPartitioned,
 };
 
 create_exception!(_trident, TridentError, PyException, "Base class of every error trident raises.");
@@ -221,7 +221,7 @@ impl Model {
     }
 }
 
-fn joint_id(model: &trident::Model, name: &str) -> PyResult<usize> {
+fn joint_id(model: &trident::Model, name: &str) -> PyResult<JointId> {
     model.joint_id(name).ok_or_else(|| {
         let known: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
         invalid(format!("no joint `{name}`; joints are {}", known.join(", ")))
@@ -381,7 +381,7 @@ impl Model {
             Some(f) => Ok(pose_array(py, self.kin.frame_pose(f)).into_any()),
             None => {
                 let d = PyDict::new(py);
-                for (i, fr) in self.model().frames().iter().enumerate() {
+                for (i, fr) in self.model().frame_ids().zip(self.model().frames()) {
                     d.set_item(&fr.name, pose_array(py, self.kin.frame_pose(i)))?;
                 }
                 Ok(d.into_any())
@@ -684,7 +684,7 @@ impl PyResolverBase {
         }
     }
 
-    fn joint(&self, name: &str) -> PyResult<usize> {
+    fn joint(&self, name: &str) -> PyResult<JointId> {
         joint_id(&self.problem.model, name)
     }
 
@@ -850,9 +850,9 @@ impl PyResolverBase {
         Ok(qp
             .locked()
             .iter()
-            .enumerate()
-            .filter(|(_, &l)| l)
-            .map(|(j, _)| problem.model.joint(j).name.clone())
+            .zip(problem.model.joint_ids())
+            .filter(|(&l, _)| l)
+            .map(|(_, j)| problem.model.joint(j).name.clone())
             .collect())
     }
 
@@ -1412,7 +1412,7 @@ impl Report {
         d.set_item("active", active)?;
         let pairs = |v: &[(String, String)]| v.iter().map(|(a, b)| vec![a.clone(), b.clone()]).collect::<Vec<_>>();
         d.set_item("active_dampers", pairs(&self.clearance_pairs))?;
-        let joints = |v: &[usize]| v.iter().map(|&j| m.joint(j).name.clone()).collect::<Vec<_>>();
+        let joints = |v: &[JointId]| v.iter().map(|&j| m.joint(j).name.clone()).collect::<Vec<_>>();
         let c = &r.conflicts;
         let conflicts = PyDict::new(py);
         conflicts.set_item("braking", joints(&c.braking))?;

@@ -40,22 +40,24 @@ pub(super) fn composite_rigid_body(model: &Model, data: &mut DynData, m: &mut DM
     data.composite[..n].copy_from_slice(&data.inertia[..n]);
     compose(model, &mut data.composite[..n]);
     m.fill(0.0);
-    for j in 0..n {
-        let cj = model.coordinate(j);
+    for id in model.tree_joint_ids() {
+        let j = id.index();
+        let cj = model.coordinate(id);
         let force = data.composite[j] * data.kin.joint_twist[j];
-        let mut ancestor = Some(j);
+        let mut ancestor = Some(id);
         while let Some(i) = ancestor {
             let ci = model.coordinate(i);
-            let mij = data.kin.joint_twist[i].dot(&force) * ci.multiplier * cj.multiplier;
-            let (a, b) = (ci.variable, cj.variable);
+            let mij = data.kin.joint_twist[i.index()].dot(&force) * ci.multiplier * cj.multiplier;
+            let (a, b) = (ci.variable.index(), cj.variable.index());
             m[(a, b)] += mij;
             // M_θ[j, i], the other half of the symmetric pair.
-            if i != j {
+            if i != id {
                 m[(b, a)] += mij;
             }
-            ancestor = joints[i].parent;
+            ancestor = joints[i.index()].parent;
         }
         // The drive's own inertia, I_a θ̇_j², in the variable's coordinate.
-        m[(cj.variable, cj.variable)] += joints[j].armature * cj.multiplier * cj.multiplier;
+        let v = cj.variable.index();
+        m[(v, v)] += joints[j].armature * cj.multiplier * cj.multiplier;
     }
 }

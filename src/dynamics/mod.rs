@@ -104,7 +104,7 @@ impl DynData {
     /// Spatial inertia of link `j` (the link joint `j` moves) at the
     /// configuration of the last dynamics call.
     pub fn link_inertia(&self, j: JointId) -> &Matrix6<f64> {
-        &self.inertia[j]
+        &self.inertia[j.index()]
     }
 }
 
@@ -154,9 +154,9 @@ fn place_inertias(model: &Model, kin: &KinData, out: &mut [Matrix6<f64>]) {
 fn compose(model: &Model, links: &mut [Matrix6<f64>]) {
     let joints = model.tree_joints();
     for &j in model.tree_order().iter().rev() {
-        if let Some(p) = joints[j].parent {
-            let child = links[j];
-            links[p] += child;
+        if let Some(p) = joints[j.index()].parent {
+            let child = links[j.index()];
+            links[p.index()] += child;
         }
     }
 }

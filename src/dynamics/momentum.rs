@@ -17,7 +17,7 @@ use nalgebra::{Matrix6, Matrix6xX, Vector3};
 
 use super::{compose, place_inertias};
 use crate::kinematics::KinData;
-use crate::model::Model;
+use crate::model::{JointId, Model};
 
 /// The centre-of-mass and momentum workspace, sized once from the model;
 /// nothing allocates after [`Momentum::new`].
@@ -38,11 +38,11 @@ impl Momentum {
     pub fn new(model: &Model) -> Self {
         let joints = model.tree_joints();
         let mut moves_mass = vec![false; model.nq()];
-        for k in (0..joints.len()).filter(|&k| joints[k].inertia.mass > 0.0) {
+        for k in model.tree_joint_ids().filter(|&k| model.joint(k).inertia.mass > 0.0) {
             let mut at = Some(k);
             while let Some(j) = at {
-                moves_mass[model.coordinate(j).variable] = true;
-                at = joints[j].parent;
+                moves_mass[model.coordinate(j).variable.index()] = true;
+                at = model.joint(j).parent;
             }
         }
         Self {
@@ -55,8 +55,8 @@ impl Momentum {
 
     /// Does variable `k` move some mass, so that its column of A can be
     /// non-zero?
-    pub fn moves_mass(&self, k: usize) -> bool {
-        self.moves_mass[k]
+    pub fn moves_mass(&self, k: JointId) -> bool {
+        self.moves_mass[k.index()]
     }
 
     /// The total mass of the links (kg); the base of a fixed-base model is
@@ -71,10 +71,10 @@ impl Momentum {
         place_inertias(model, kin, &mut self.composite);
         compose(model, &mut self.composite);
         self.matrix.fill(0.0);
-        for (j, composite) in self.composite.iter().enumerate() {
+        for (j, composite) in model.tree_joint_ids().zip(&self.composite) {
             let c = model.coordinate(j);
             let column = composite * kin.joint_twist(j) * c.multiplier;
-            let mut out = self.matrix.column_mut(c.variable);
+            let mut out = self.matrix.column_mut(c.variable.index());
             out += column;
         }
     }
@@ -91,7 +91,7 @@ impl Momentum {
 pub fn center_of_mass(model: &Model, kin: &KinData) -> Option<Vector3<f64>> {
     let mut mass = 0.0;
     let mut moment = Vector3::zeros();
-    for (j, joint) in model.tree_joints().iter().enumerate() {
+    for (j, joint) in model.tree_joint_ids().zip(model.tree_joints()) {
         mass += joint.inertia.mass;
         moment += kin.joint_prefix(j).transform_point(&joint.inertia.com) * joint.inertia.mass;
     }

@@ -80,19 +80,20 @@ pub(super) fn newton_euler(
     let base_acceleration = Twist::new(-g.x, -g.y, -g.z, 0.0, 0.0, 0.0);
     let joints = model.tree_joints();
     let order = model.tree_order();
-    for &j in order {
+    for &id in order {
+        let j = id.index();
         let joint = &joints[j];
-        let c = model.coordinate(j);
+        let c = model.coordinate(id);
         let s = data.kin.joint_twist[j];
         let (v_parent, a_parent) = match joint.parent {
             None => (Twist::zeros(), base_acceleration),
-            Some(p) => (data.velocity[p], data.acceleration[p]),
+            Some(p) => (data.velocity[p.index()], data.acceleration[p.index()]),
         };
-        let rate = qd.map_or(0.0, |qd| c.multiplier * qd[c.variable]);
+        let rate = qd.map_or(0.0, |qd| c.multiplier * qd[c.variable.index()]);
         let v = v_parent + s * rate;
         let mut a = a_parent + bracket(&v, &(s * rate));
         if let Some(qdd) = qdd {
-            a += s * (c.multiplier * qdd[c.variable]);
+            a += s * (c.multiplier * qdd[c.variable.index()]);
         }
         let inertia = data.inertia[j];
         data.velocity[j] = v;
@@ -100,14 +101,15 @@ pub(super) fn newton_euler(
         data.wrench[j] = inertia * a - ad_transpose(&v, &(inertia * v));
     }
     tau.fill(0.0);
-    for &j in order.iter().rev() {
+    for &id in order.iter().rev() {
+        let j = id.index();
         let f = data.wrench[j];
-        let c = model.coordinate(j);
+        let c = model.coordinate(id);
         // The drive's own inertia turns with the joint alone: I_a θ̈_j.
-        let drive = qdd.map_or(0.0, |qdd| joints[j].armature * c.multiplier * qdd[c.variable]);
-        tau[c.variable] += c.multiplier * (data.kin.joint_twist[j].dot(&f) + drive);
+        let drive = qdd.map_or(0.0, |qdd| joints[j].armature * c.multiplier * qdd[c.variable.index()]);
+        tau[c.variable.index()] += c.multiplier * (data.kin.joint_twist[j].dot(&f) + drive);
         if let Some(p) = joints[j].parent {
-            data.wrench[p] += f;
+            data.wrench[p.index()] += f;
         }
     }
 }

@@ -389,8 +389,8 @@ impl SeedBench {
                     // its own axis, so the tip stays clear of the obstacles.
                     let j = m.frame(f).joint.expect("the tools are on joints");
                     let l = &m.joint(j).limits;
-                    let up = q[j] >= m.mid_range(j);
-                    q[j] = if up { l.upper - 0.02 } else { l.lower + 0.02 };
+                    let up = q[j.index()] >= m.mid_range(j);
+                    q[j.index()] = if up { l.upper - 0.02 } else { l.lower + 0.02 };
                     toward.push((j, if up { 1.0 } else { -1.0 }));
                 }
                 // Each frame's twist when its joint alone turns toward the limit at 0.2 rad/s:
@@ -404,7 +404,7 @@ impl SeedBench {
                     .zip(&toward)
                     .map(|(&f, &(j, sign))| {
                         spatial_jacobian_into(m, &data, f, &mut jac);
-                        jac.column(j) * (0.2 * sign)
+                        jac.column(j.index()) * (0.2 * sign)
                     })
                     .collect();
                 let motion = Motion::new(m, &q, &self.frames, screws, 8.0);
@@ -539,7 +539,8 @@ pub const TREE_SEED: u64 = 1;
 /// full pose, 6 rows each, and the joint limits; nothing grows with the
 /// number of joints but the columns.
 pub fn scaling_qp(model: &Model) -> QpResolver {
-    let tasks = (0..model.frames().len())
+    let tasks = model
+        .frame_ids()
         .map(|f| Box::new(FrameTask::new(model, f, FrameAxes::Full, DEFAULT_GAIN)) as Box<dyn Task>)
         .collect();
     QpResolver::new(model, vec![LevelSpec::new(tasks)], QpSettings::default()).expect("one frame task per effector")
@@ -562,7 +563,7 @@ pub fn scaling_motion(model: &Model) -> Motion {
             twist_at(frame.pose0.translation, v, w)
         })
         .collect();
-    let frames: Vec<FrameId> = (0..k).collect();
+    let frames: Vec<FrameId> = model.frame_ids().collect();
     Motion::new(model, &q0, &frames, screws, 4.0)
 }
 

@@ -19,7 +19,7 @@ use crate::experiment::CampaignError;
 use crate::geometry::World;
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::synthetic::{tree, SplitMix64, TreeShape};
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 use crate::problem::resolver::{BuildError, Form, LevelEntry, ObjectiveEntry, QpSpec, ResolverSpec, TaskEntry};
 use crate::problem::Problem;
 use crate::resolve::qp::{Mode, QpResolver};
@@ -69,7 +69,7 @@ impl Robot {
     /// zero configuration. `None` when no such tree can be built.
     pub fn tree(joints: usize, effectors: usize) -> Option<Self> {
         let model = tree(TreeShape::for_size(joints, effectors)?, crate::experiment::bench::TREE_SEED);
-        let frames: Vec<FrameId> = (0..model.frames().len()).collect();
+        let frames: Vec<FrameId> = model.frame_ids().collect();
         Some(Self {
             name: format!("tree {joints}x{effectors}"),
             q_start: vec![0.0; model.nq()],
@@ -272,8 +272,8 @@ struct Outcome {
 /// A fault part-way: a joint that brakes, or goes limp with some damping.
 #[derive(Clone, Copy)]
 enum Fault {
-    Lock(usize),
-    Free(usize, f64),
+    Lock(JointId),
+    Free(JointId, f64),
 }
 
 struct Scenario {
@@ -286,7 +286,7 @@ struct Scenario {
     jump: usize,
     dt: f64,
     fault: Option<(usize, Fault)>,
-    free: Vec<(usize, f64)>,
+    free: Vec<(JointId, f64)>,
     step: usize,
     dynamics: DynData,
     mass: nalgebra::DMatrix<f64>,
@@ -361,7 +361,8 @@ impl Scenario {
         // Built once: its broad phase over the world is the set-up.
         let mut clearance = crate::geometry::Clearance::new(m, robot.world.clone());
         for attempt in 0.. {
-            q = (0..n)
+            q = m
+                .joint_ids()
                 .map(|j| {
                     let l = &m.joint(j).limits;
                     if chance(rng, 0.4) {
@@ -372,7 +373,7 @@ impl Scenario {
                             l.lower + inside
                         }
                     } else {
-                        (robot.q_start[j] + 0.3 * uniform(rng, -1.0, 1.0)).clamp(l.lower + 0.05, l.upper - 0.05)
+                        (robot.q_start[j.index()] + 0.3 * uniform(rng, -1.0, 1.0)).clamp(l.lower + 0.05, l.upper - 0.05)
                     }
                 })
                 .collect();
@@ -384,10 +385,11 @@ impl Scenario {
         }
         // Moving at up to half the velocity limit, toward the nearer limit
         // more often than not.
-        let qd = (0..n)
+        let qd = m
+            .joint_ids()
             .map(|j| {
                 let l = &m.joint(j).limits;
-                let toward = if q[j] > m.mid_range(j) { 1.0 } else { -1.0 };
+                let toward = if q[j.index()] > m.mid_range(j) { 1.0 } else { -1.0 };
                 let sign = if chance(rng, 0.7) { toward } else { -toward };
                 sign * uniform(rng, 0.0, 0.5) * l.velocity
             })
@@ -396,7 +398,7 @@ impl Scenario {
         let twists = robot.frames.iter().map(|_| Twist::from_fn(|_, _| scale * uniform(rng, -1.0, 1.0))).collect();
         let poses = robot.frames.iter().map(|&f| *kin.frame_pose(f)).collect();
         let fault = chance(rng, 0.2).then(|| {
-            let (at, j) = (index(rng, steps.max(1)), index(rng, n));
+            let (at, j) = (index(rng, steps.max(1)), JointId::new(index(rng, n)));
             (at, if chance(rng, 0.5) { Fault::Lock(j) } else { Fault::Free(j, uniform(rng, 0.0, 1.0)) })
         });
         Ok(Self {
@@ -452,8 +454,9 @@ impl Scenario {
         let c = &report.conflicts;
         let mut excess = Excess::default();
         if !matches!(status, Status::Failed(_)) {
-            let free = |j: usize| self.free.iter().any(|&(f, _)| f == j);
-            for (j, joint) in m.joints().iter().enumerate().filter(|&(j, _)| !free(j)) {
+            let free = |j: JointId| self.free.iter().any(|&(f, _)| f == j);
+            for (id, joint) in m.joint_ids().zip(m.joints()).filter(|&(j, _)| !free(j)) {
+                let j = id.index();
                 let l = &joint.limits;
                 let (q, v) = (self.state.q[j], qd[j]);
                 let over = |x: f64| if x > 1e-9 { x } else { 0.0 };
@@ -462,7 +465,7 @@ impl Scenario {
                 if l.lower <= q && q <= l.upper {
                     excess.position = excess.position.max(over((l.lower - next).max(next - l.upper)));
                 }
-                let gave_way = c.braking.contains(&j) || c.outside.contains(&j) || c.released.contains(&j);
+                let gave_way = c.braking.contains(&id) || c.outside.contains(&id) || c.released.contains(&id);
                 if let (Some(a), false) = (l.acceleration, gave_way || self.qp.locked()[j]) {
                     let accel = (v - self.state.qd[j]).abs() / self.dt;
                     excess.acceleration = excess.acceleration.max(over(accel - a));
@@ -479,7 +482,8 @@ impl Scenario {
             if !self.free.is_empty() && c.free_residual == 0.0 {
                 mass_matrix_into(m, &mut self.dynamics, &self.state.q, &mut self.mass);
                 bias_into(m, &mut self.dynamics, &self.state.q, &self.state.qd, &mut self.bias);
-                for &(j, damping) in &self.free {
+                for &(joint, damping) in &self.free {
+                    let j = joint.index();
                     let inertial: Vec<f64> =
                         (0..n).map(|k| self.mass[(j, k)] * (qd[k] - self.state.qd[k]) / self.dt).collect();
                     let tau = inertial.iter().sum::<f64>() + self.bias[j] + damping * qd[j];

@@ -153,8 +153,9 @@ impl Metrics {
         let (mut violations, mut free_joints) = (Violations::default(), Violations::default());
         let mut prev: Option<&[f64]> = None;
         for s in &log.steps {
-            for (j, joint) in model.joints().iter().enumerate() {
-                let violations = if log.is_free(j, s.t) { &mut free_joints } else { &mut violations };
+            for (id, joint) in model.joint_ids().zip(model.joints()) {
+                let j = id.index();
+                let violations = if log.is_free(id, s.t) { &mut free_joints } else { &mut violations };
                 let l = &joint.limits;
                 // The position the step leads to, after integration.
                 let next = s.q[j] + s.qd[j] * log.dt;

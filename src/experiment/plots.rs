@@ -17,7 +17,7 @@ use plotters::prelude::*;
 
 use super::skeleton::sole_effector;
 use super::RunLog;
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 
 /// One curve: its label and its points (t, value).
 pub(crate) type Series = (String, Vec<(f64, f64)>);
@@ -96,7 +96,8 @@ pub(crate) fn block_style(family: usize, k: usize) -> Style {
 fn joint_styles(model: &Model, log: &RunLog) -> Vec<(String, Style)> {
     let frames: Vec<FrameId> = log.frames.iter().filter_map(|f| model.frame_id(f)).collect();
     let mut seen = vec![0usize; frames.len() + 1];
-    (0..model.nq())
+    model
+        .joint_ids()
         .map(|j| {
             let g = sole_effector(model, &frames, j);
             let slot = g.map_or(frames.len(), |e| e);
@@ -119,24 +120,25 @@ pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, Str
     let column = |value: &dyn Fn(&super::StepRecord) -> f64| -> Vec<(f64, f64)> {
         times().zip(log.steps.iter().map(value)).collect()
     };
-    let joint_curves = |joints: &[usize], value: &dyn Fn(&super::StepRecord, usize) -> f64| -> Vec<Curve> {
-        let mut order: Vec<usize> = joints.to_vec();
+    let joint_curves = |joints: &[JointId], value: &dyn Fn(&super::StepRecord, usize) -> f64| -> Vec<Curve> {
+        let mut order: Vec<JointId> = joints.to_vec();
+        let style = |j: JointId| &styles[j.index()];
         // Grouped per branch in the legend, the shared links first.
-        order.sort_by_key(|&j| (styles[j].0 != "shared (trunk)", styles[j].0.clone(), j));
+        order.sort_by_key(|&j| (style(j).0 != "shared (trunk)", style(j).0.clone(), j));
         order
             .into_iter()
             .map(|j| Curve {
                 label: model.joint(j).name.clone(),
-                group: styles[j].0.clone(),
-                style: styles[j].1,
-                points: column(&|s| value(s, j)),
+                group: style(j).0.clone(),
+                style: style(j).1,
+                points: column(&|s| value(s, j.index())),
             })
             .collect()
     };
-    let all: Vec<usize> = (0..model.nq()).collect();
+    let all: Vec<JointId> = model.joint_ids().collect();
     // Positions as a fraction of each joint's range: the limits are 0 and 1.
     let fraction = |s: &super::StepRecord, j: usize| {
-        let l = &model.joint(j).limits;
+        let l = &model.joint(JointId::new(j)).limits;
         let span = l.upper - l.lower;
         if span.is_finite() && span > 0.0 {
             (s.q[j] - l.lower) / span
@@ -188,7 +190,7 @@ pub fn plots(model: &Model, log: &RunLog, safety: f64) -> Vec<(&'static str, Str
         log_ok: false,
     };
     // Revolute joints carry torques (N·m), prismatic ones forces (N): a panel each.
-    let (revolute, prismatic): (Vec<usize>, Vec<usize>) =
+    let (revolute, prismatic): (Vec<JointId>, Vec<JointId>) =
         all.iter().partition(|&&j| model.joint(j).kind == crate::model::JointKind::Revolute);
     let mut torque = Vec::new();
     for (joints, quantity, unit) in [(&revolute, "torque", "N·m"), (&prismatic, "force", "N")] {

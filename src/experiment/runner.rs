@@ -7,7 +7,7 @@ use crate::dynamics::{inverse_dynamics_into, DynData};
 use crate::geometry::{Clearance, World};
 use crate::kinematics::{forward_kinematics, manipulability, KinData};
 use crate::math::{so3, Se3};
-use crate::model::{reroot_with_base, FrameId, Inertia, Model};
+use crate::model::{reroot_with_base, FrameId, Inertia, JointId, Model};
 use crate::resolve::{Resolver, ResolverError, State, Status, Target};
 use crate::scenario::{Fault, FaultMode, Scenario, Trajectory};
 
@@ -87,8 +87,8 @@ pub struct RunLog {
 /// (s; ∞: to the end).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FreeSpan {
-    /// The joint's index in the model's joint order.
-    pub joint: usize,
+    /// The joint, in the model's joint order.
+    pub joint: JointId,
     /// The time of the step at which the fault took effect, s.
     pub from: f64,
     /// The time of the step at which a later fault of the joint ended the
@@ -98,7 +98,7 @@ pub struct FreeSpan {
 
 impl RunLog {
     /// Was joint `joint` swinging freely at time `t`?
-    pub fn is_free(&self, joint: usize, t: f64) -> bool {
+    pub fn is_free(&self, joint: JointId, t: f64) -> bool {
         self.free.iter().any(|s| s.joint == joint && s.from <= t && t < s.until)
     }
 }
@@ -185,15 +185,15 @@ fn run_phases(
     let mut phase_resolver: Option<Box<dyn Resolver>> = None;
     let mut trajectories = scenario.trajectories.clone();
     let mut phase_start = 0.0;
-    let mut orig_of_cur: Vec<usize> = (0..n).collect();
+    let mut orig_of_cur: Vec<JointId> = model.joint_ids().collect();
     // The scenario's base (the station mount) has no modelled mass.
     let mut base_inertia = Inertia::zero();
     // Per joint of `model`: the current joint moving its link, and the pose of
     // the current zero configuration relative to `model`'s.
-    let mut link_mover: Vec<Option<usize>> = (0..n).map(Some).collect();
+    let mut link_mover: Vec<Option<JointId>> = model.joint_ids().map(Some).collect();
     let mut zero_pose = Se3::identity();
     // The current joint moving `model`'s base link (None while it is the base).
-    let mut base_mover: Option<usize> = None;
+    let mut base_mover: Option<JointId> = None;
     let mut kin = KinData::new(model);
     let mut dynamics = DynData::new(model);
     let mut clearance = Clearance::new(model, world.clone());
@@ -244,17 +244,17 @@ fn run_phases(
             state.q.copy_from_slice(&buffer);
             r.to_new(&state.qd, &mut buffer);
             state.qd.copy_from_slice(&buffer);
-            orig_of_cur = r.old_of_new.iter().map(|&o| orig_of_cur[o]).collect();
+            orig_of_cur = r.old_of_new.iter().map(|&o| orig_of_cur[o.index()]).collect();
             // From the scenario's world, so a link's shapes come back when it
             // stops being the base: each body to the joint now moving its link.
             link_mover = link_mover.iter().map(|&l| r.mover(l)).collect();
             base_mover = r.mover(base_mover);
             zero_pose = r.base_pose * zero_pose;
             phase_world = world.clone();
-            phase_world.bodies.retain(|b| b.joint.is_none_or(|j| link_mover[j].is_some()));
+            phase_world.bodies.retain(|b| b.joint.is_none_or(|j| link_mover[j.index()].is_some()));
             for body in &mut phase_world.bodies {
                 if let Some(j) = body.joint {
-                    body.joint = link_mover[j];
+                    body.joint = link_mover[j.index()];
                     body.shape = body.shape.transformed(&zero_pose);
                 }
             }
@@ -353,7 +353,7 @@ fn run_phases(
         let in_model_order = |v: &[f64]| {
             let mut out = vec![0.0; n];
             for (x, &o) in v.iter().zip(&orig_of_cur) {
-                out[o] = *x;
+                out[o.index()] = *x;
             }
             out
         };
@@ -386,7 +386,7 @@ fn trajectories_targets(trajectories: &[(FrameId, Trajectory)]) -> Vec<Target> {
 }
 
 /// Applies `fault` to `resolver`, for the joint that is `joint` in `model`.
-fn apply(resolver: &mut dyn Resolver, model: &Model, fault: &Fault, joint: usize) -> Result<(), ResolverError> {
+fn apply(resolver: &mut dyn Resolver, model: &Model, fault: &Fault, joint: JointId) -> Result<(), ResolverError> {
     match fault.mode {
         FaultMode::Lock => resolver.lock_joint(joint),
         FaultMode::Free { damping } => resolver.release_joint(model, joint, damping),
@@ -394,6 +394,6 @@ fn apply(resolver: &mut dyn Resolver, model: &Model, fault: &Fault, joint: usize
 }
 
 /// The current index of joint `orig` of the scenario's model.
-fn cur_of(orig_of_cur: &[usize], orig: usize) -> usize {
-    orig_of_cur.iter().position(|&o| o == orig).expect("a permutation")
+fn cur_of(orig_of_cur: &[JointId], orig: JointId) -> JointId {
+    JointId::new(orig_of_cur.iter().position(|&o| o == orig).expect("a permutation"))
 }

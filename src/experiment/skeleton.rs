@@ -42,8 +42,8 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
     let joints = model.tree_joints();
     let mut out: Vec<Vector3<f64>> = vec![Vector3::zeros(); joints.len()];
     for &j in model.tree_order() {
-        let joint = &joints[j];
-        let parent = joint.parent.map_or(Vector3::zeros(), |p| out[p]);
+        let joint = model.joint(j);
+        let parent = joint.parent.map_or(Vector3::zeros(), |p| out[p.index()]);
         let capsule = world.bodies.iter().find_map(|b| match (b.joint, b.shape) {
             (Some(k), Shape::Capsule { a, b, .. }) if k == j => Some((a, b)),
             _ => None,
@@ -63,7 +63,7 @@ pub(crate) fn joint_points(model: &Model, world: &World) -> Vec<Vector3<f64>> {
             }
             _ => capsule.map_or(parent, |(a, b)| (a + b) / 2.0),
         };
-        out[j] = point;
+        out[j.index()] = point;
     }
     out
 }
@@ -117,10 +117,10 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
             })
             .unwrap_or(DEFAULT_RADIUS)
     };
-    let joints = model.tree_joints();
-    for (j, joint) in joints.iter().enumerate() {
-        for (c, child) in joints.iter().enumerate().filter(|(_, c)| c.parent == Some(j)) {
-            let (start, end) = (points[j], points[c]);
+    let joints = || model.tree_joint_ids().zip(model.tree_joints());
+    for (j, joint) in joints() {
+        for (c, child) in joints().filter(|(_, c)| c.parent == Some(j)) {
+            let (start, end) = (points[j.index()], points[c.index()]);
             if (end - start).norm() < SAME || reaches(j, &end) {
                 continue;
             }
@@ -130,7 +130,7 @@ pub(crate) fn pieces(model: &Model, world: &World) -> Vec<Piece> {
     }
     for frame in model.frames() {
         let Some(j) = frame.joint else { continue };
-        let (start, end) = (points[j], frame.pose0.translation);
+        let (start, end) = (points[j.index()], frame.pose0.translation);
         let point = Shape::Sphere { center: end, radius: 0.0 };
         let reached = out.iter().any(|p| match p.shape {
             Shape::Capsule { a, b, .. } => {
@@ -155,7 +155,7 @@ mod tests {
     fn the_trinal16s_central_body_reaches_the_first_joints_of_both_branches() {
         let p = crate::load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal16.toml")).unwrap();
         let points = joint_points(&p.model, &p.world);
-        let at = |name: &str| points[p.model.joint_id(name).unwrap()];
+        let at = |name: &str| points[p.model.joint_id(name).unwrap().index()];
         // Each on its axis, where its capsule starts (problems/trinal16.toml).
         assert!((at("j5") - Vector3::new(0.0, -0.1, 0.83)).norm() < 1e-12, "{}", at("j5"));
         assert!((at("j6") - Vector3::new(0.0, -0.1, 1.21)).norm() < 1e-12, "{}", at("j6"));

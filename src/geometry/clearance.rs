@@ -298,7 +298,7 @@ impl Clearance {
                 self.gradient[(row, j)] = 0.0;
             }
             // Every joint of the tree; a mimic follower's adds to its variable's.
-            for j in 0..model.tree_joints().len() {
+            for j in model.tree_joint_ids() {
                 let tw = kin.joint_twist(j);
                 let (v, w) = (tw.fixed_rows::<3>(0), tw.fixed_rows::<3>(3));
                 let carries = |joint: Option<JointId>| joint.is_some_and(|l| model.is_ancestor(j, l));
@@ -310,7 +310,7 @@ impl Clearance {
                     g -= prox.normal.dot(&(v + w.cross(&prox.point_a)));
                 }
                 let c = model.coordinate(j);
-                self.gradient[(row, c.variable)] += c.multiplier * g;
+                self.gradient[(row, c.variable.index())] += c.multiplier * g;
             }
         }
     }

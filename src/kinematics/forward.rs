@@ -28,25 +28,25 @@ impl KinData {
 
     /// Pose of a frame in the space frame, from the last [`forward_kinematics`].
     pub fn frame_pose(&self, frame: FrameId) -> &Se3 {
-        &self.frame_pose[frame]
+        &self.frame_pose[frame.index()]
     }
 
     /// The current spatial twist of joint `j`: its spatial Jacobian column,
     /// or, for a mimic follower, its part of its variable's column (times
     /// the multiplier).
     pub fn joint_twist(&self, j: JointId) -> &Twist {
-        &self.joint_twist[j]
+        &self.joint_twist[j.index()]
     }
 
     /// Π exp(ξ̂_k θ_k) from the base through joint `j`.
     pub fn joint_prefix(&self, j: JointId) -> &Se3 {
-        &self.joint_prefix[j]
+        &self.joint_prefix[j.index()]
     }
 
     /// Π exp(ξ̂_k θ_k) from the base through the parent of the frame's link:
     /// the motion that carries the frame, g(θ) g(0)⁻¹.
     pub fn frame_prefix(&self, model: &Model, frame: FrameId) -> Se3 {
-        model.frame(frame).joint.map_or_else(Se3::identity, |j| self.joint_prefix[j])
+        model.frame(frame).joint.map_or_else(Se3::identity, |j| self.joint_prefix[j.index()])
     }
 }
 
@@ -61,9 +61,10 @@ impl KinData {
 pub fn forward_kinematics(model: &Model, data: &mut KinData, q: &[f64]) {
     assert_eq!(q.len(), model.nq(), "q has {} entries, the model {} joints", q.len(), model.nq());
     let joints = model.tree_joints();
-    for &j in model.tree_order() {
+    for &id in model.tree_order() {
+        let j = id.index();
         let joint = &joints[j];
-        let e = Se3::exp_joint(&joint.twist, model.coordinate(j).angle(q));
+        let e = Se3::exp_joint(&joint.twist, model.coordinate(id).angle(q));
         match joint.parent {
             None => {
                 data.joint_twist[j] = joint.twist;
@@ -71,7 +72,7 @@ pub fn forward_kinematics(model: &Model, data: &mut KinData, q: &[f64]) {
             }
             Some(p) => {
                 // Parent before child: data for p is already current.
-                let parent = data.joint_prefix[p];
+                let parent = data.joint_prefix[p.index()];
                 data.joint_twist[j] = parent.act_twist(&joint.twist);
                 data.joint_prefix[j] = parent * e;
             }
@@ -80,7 +81,7 @@ pub fn forward_kinematics(model: &Model, data: &mut KinData, q: &[f64]) {
     for (f, frame) in model.frames().iter().enumerate() {
         data.frame_pose[f] = match frame.joint {
             None => frame.pose0,
-            Some(j) => data.joint_prefix[j] * frame.pose0,
+            Some(j) => data.joint_prefix[j.index()] * frame.pose0,
         };
     }
 }

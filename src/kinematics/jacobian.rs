@@ -15,8 +15,8 @@ pub fn spatial_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out:
     out.fill(0.0);
     for &j in model.path(frame) {
         let c = model.coordinate(j);
-        let mut col = out.column_mut(c.variable);
-        col += data.joint_twist[j] * c.multiplier;
+        let mut col = out.column_mut(c.variable.index());
+        col += data.joint_twist[j.index()] * c.multiplier;
     }
 }
 
@@ -25,11 +25,11 @@ pub fn spatial_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out:
 pub fn body_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &mut Matrix6xX<f64>) {
     assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
     out.fill(0.0);
-    let ginv = data.frame_pose[frame].inverse();
+    let ginv = data.frame_pose[frame.index()].inverse();
     for &j in model.path(frame) {
         let c = model.coordinate(j);
-        let mut col = out.column_mut(c.variable);
-        col += ginv.act_twist(&data.joint_twist[j]) * c.multiplier;
+        let mut col = out.column_mut(c.variable.index());
+        col += ginv.act_twist(&data.joint_twist[j.index()]) * c.multiplier;
     }
 }
 
@@ -39,11 +39,11 @@ pub fn body_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &m
 pub fn point_jacobian_into(model: &Model, data: &KinData, frame: FrameId, out: &mut Matrix3xX<f64>) {
     assert_eq!(out.ncols(), model.nq(), "Jacobian needs {} columns", model.nq());
     out.fill(0.0);
-    let p = data.frame_pose[frame].translation;
+    let p = data.frame_pose[frame.index()].translation;
     for &j in model.path(frame) {
-        let t = &data.joint_twist[j];
+        let t = &data.joint_twist[j.index()];
         let c = model.coordinate(j);
-        let mut col = out.column_mut(c.variable);
+        let mut col = out.column_mut(c.variable.index());
         col += (t.fixed_rows::<3>(0) + t.fixed_rows::<3>(3).cross(&p)) * c.multiplier;
     }
 }

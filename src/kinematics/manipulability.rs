@@ -11,7 +11,7 @@ use nalgebra::Matrix6;
 
 use super::KinData;
 use crate::math::{bracket, Twist};
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 
 /// A = J Jᵀ below this (relative to its scale) counts as singular.
 const SINGULAR_TOL: f64 = 1e-14;
@@ -43,28 +43,29 @@ pub fn manipulability_gradient_into(model: &Model, data: &KinData, frame: FrameI
     let path = model.path(frame);
     for (pi, &i) in path.iter().enumerate() {
         let ci = model.coordinate(i);
-        let ji = &data.joint_twist[i];
+        let ji = &data.joint_twist[i.index()];
         let bi: Twist = chol.solve(&column(model, data, frame, ci.variable));
         for &k in &path[..pi] {
             let ck = model.coordinate(k);
-            grad[ck.variable] += w * ci.multiplier * ck.multiplier * bi.dot(&bracket(&data.joint_twist[k], ji));
+            grad[ck.variable.index()] +=
+                w * ci.multiplier * ck.multiplier * bi.dot(&bracket(&data.joint_twist[k.index()], ji));
         }
     }
     w
 }
 
 /// Column `variable` of the frame's spatial Jacobian.
-fn column(model: &Model, data: &KinData, frame: FrameId, variable: usize) -> Twist {
+fn column(model: &Model, data: &KinData, frame: FrameId, variable: JointId) -> Twist {
     // Without followers it is the variable's own twist: no walk of the path
     // per column (the Gram matrix and the gradient take every column).
     if model.followers().is_empty() {
-        return data.joint_twist[variable];
+        return data.joint_twist[variable.index()];
     }
     let mut col = Twist::zeros();
     for &j in model.path(frame) {
         let c = model.coordinate(j);
         if c.variable == variable {
-            col += data.joint_twist[j] * c.multiplier;
+            col += data.joint_twist[j.index()] * c.multiplier;
         }
     }
     col

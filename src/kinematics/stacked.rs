@@ -26,8 +26,10 @@ impl StackedJacobian {
     /// The pattern for `frames` stacked in the given order.
     pub fn new(model: &Model, frames: &[FrameId]) -> Self {
         let n = model.nq();
-        let blocks: Vec<Vec<usize>> =
-            (0..n).map(|j| (0..frames.len()).filter(|&k| model.supports(frames[k]).contains(&j)).collect()).collect();
+        let blocks: Vec<Vec<usize>> = model
+            .joint_ids()
+            .map(|j| (0..frames.len()).filter(|&k| model.supports(frames[k]).contains(&j)).collect())
+            .collect();
         let mut col_ptr = Vec::with_capacity(n + 1);
         let mut row_idx = Vec::new();
         col_ptr.push(0);
@@ -41,8 +43,8 @@ impl StackedJacobian {
         let symbolic = SymbolicSparseColMat::new_checked(6 * frames.len(), n, col_ptr, None, row_idx);
         let terms = blocks
             .iter()
-            .enumerate()
-            .flat_map(|(j, b)| {
+            .zip(model.joint_ids())
+            .flat_map(|(b, j)| {
                 b.iter().map(move |&k| {
                     let path = model.path(frames[k]).iter();
                     let on = path.filter(|&&t| model.coordinate(t).variable == j);
@@ -65,7 +67,7 @@ impl StackedJacobian {
         for (block, terms) in values.chunks_exact_mut(6).zip(&self.terms) {
             block.fill(0.0);
             for &(t, multiplier) in terms {
-                for (v, x) in block.iter_mut().zip(data.joint_twist[t].iter()) {
+                for (v, x) in block.iter_mut().zip(data.joint_twist[t.index()].iter()) {
                     *v += multiplier * x;
                 }
             }

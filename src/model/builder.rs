@@ -3,7 +3,7 @@
 use nalgebra::{SymmetricEigen, Vector3};
 use thiserror::Error;
 
-use super::{Coordinate, Frame, Inertia, Joint, JointKind, Limits, Model};
+use super::{Coordinate, Frame, Inertia, Joint, JointId, JointKind, Limits, Model};
 use crate::math::{so3, Se3, Twist};
 
 /// Tolerance on |ω| = 1, |v| = 1 and ω·v = 0 for joint twists.
@@ -528,7 +528,8 @@ impl ModelBuilder {
             let parent = match &def.parent {
                 None => None,
                 Some(p) => match self.joints.iter().position(|j| &j.name == p) {
-                    Some(k) if k < i => Some(k),
+                    // Builder order until `couple` lays the joints out.
+                    Some(k) if k < i => Some(JointId::new(k)),
                     Some(_) => return Err(ModelError::ParentAfterChild { joint: def.name.clone(), parent: p.clone() }),
                     None => {
                         return Err(ModelError::UnknownParent {
@@ -557,7 +558,7 @@ impl ModelBuilder {
             }
             let joint = match &def.joint {
                 None => None,
-                Some(p) => Some(joints.iter().position(|j| &j.name == p).ok_or_else(|| {
+                Some(p) => Some(joints.iter().position(|j| &j.name == p).map(JointId::new).ok_or_else(|| {
                     ModelError::UnknownFrameJoint { frame: def.name.clone(), parent: p.clone(), known: known.clone() }
                 })?),
             };
@@ -573,7 +574,7 @@ impl ModelBuilder {
         let coupled = couple(joints, &self.mimics)?;
         let (joints, nv, coordinates, new_of_old) = coupled;
         for f in &mut frames {
-            f.joint = f.joint.map(|j| new_of_old[j]);
+            f.joint = f.joint.map(|j| new_of_old[j.index()]);
         }
         Ok(Model::assemble(self.name, joints, nv, coordinates, frames, self.gravity, floating))
     }
@@ -587,7 +588,7 @@ impl ModelBuilder {
 fn couple(
     mut joints: Vec<Joint>,
     mimics: &[MimicDef],
-) -> Result<(Vec<Joint>, usize, Vec<Coordinate>, Vec<usize>), ModelError> {
+) -> Result<(Vec<Joint>, usize, Vec<Coordinate>, Vec<JointId>), ModelError> {
     let n = joints.len();
     // Per joint (builder index): the leader it directly follows.
     let mut follows: Vec<Option<(usize, f64, f64)>> = vec![None; n];
@@ -670,9 +671,9 @@ fn couple(
     let mut old_of_new: Vec<usize> = (0..n).filter(|&j| follows[j].is_none()).collect();
     let nv = old_of_new.len();
     old_of_new.extend((0..n).filter(|&j| follows[j].is_some()));
-    let mut new_of_old = vec![0; n];
+    let mut new_of_old = vec![JointId::new(0); n];
     for (k, &o) in old_of_new.iter().enumerate() {
-        new_of_old[o] = k;
+        new_of_old[o] = JointId::new(k);
     }
     let coordinates = old_of_new
         .iter()
@@ -686,7 +687,7 @@ fn couple(
         .iter()
         .map(|&o| {
             let mut joint = slots[o].take().expect("each joint is laid out once");
-            joint.parent = joint.parent.map(|p| new_of_old[p]);
+            joint.parent = joint.parent.map(|p| new_of_old[p.index()]);
             joint
         })
         .collect();

@@ -8,10 +8,10 @@
 //! A joint is either a *variable*, one coordinate of q, or a *mimic follower*
 //! whose angle is θ = multiplier · q_leader + offset (URDF `<mimic>`): it has
 //! no coordinate of its own, as in pinocchio's `mimic=True` models. The nq
-//! variables come first (`JointId` 0..nq is the coordinate in q), the
-//! followers after them; [`Model::tree_order`] visits every joint parent
-//! before child. Without followers the joints are stored parent before child
-//! (`parent[i] < i`) and the tree order is 0..nq.
+//! variables come first (a variable's [`JointId`] index is its coordinate
+//! in q), the followers after them; [`Model::tree_order`] visits every
+//! joint parent before child. Without followers the joints are stored
+//! parent before child (`parent[i] < i`) and the tree order is 0..nq.
 
 mod builder;
 pub mod reroot;
@@ -27,10 +27,39 @@ use nalgebra::{Matrix3, Vector3};
 use crate::math::{Se3, Twist};
 
 /// Index of a joint in the model: for a variable (below [`Model::nq`]) its
-/// coordinate in q; the mimic followers come after the variables.
-pub type JointId = usize;
-/// Index of a frame in the model.
-pub type FrameId = usize;
+/// coordinate in q; the mimic followers come after the variables. A type of
+/// its own so that a frame's index cannot be passed for a joint's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct JointId(usize);
+
+impl JointId {
+    /// The joint at `index` in [`Model::tree_joints`].
+    pub const fn new(index: usize) -> Self {
+        Self(index)
+    }
+
+    /// The joint's index in [`Model::tree_joints`]: for a variable, its
+    /// coordinate in q and its column in a Jacobian.
+    pub const fn index(self) -> usize {
+        self.0
+    }
+}
+
+/// Index of a frame in the model, in [`Model::frames`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct FrameId(usize);
+
+impl FrameId {
+    /// The frame at `index` in [`Model::frames`].
+    pub const fn new(index: usize) -> Self {
+        Self(index)
+    }
+
+    /// The frame's index in [`Model::frames`].
+    pub const fn index(self) -> usize {
+        self.0
+    }
+}
 
 /// The kind of a 1-DoF joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -140,7 +169,7 @@ impl Coordinate {
 
     /// The joint's angle (rad) or length (m) at `q`.
     pub fn angle(&self, q: &[f64]) -> f64 {
-        self.multiplier * q[self.variable] + self.offset
+        self.multiplier * q[self.variable.index()] + self.offset
     }
 }
 
@@ -197,13 +226,13 @@ impl Model {
         // with them, depth first from the base joints, children in index order.
         let n = joints.len();
         let order: Vec<JointId> = if nv == n {
-            (0..n).collect()
+            (0..n).map(JointId).collect()
         } else {
             let mut order = Vec::with_capacity(n);
-            let mut stack: Vec<JointId> = (0..n).rev().filter(|&j| joints[j].parent.is_none()).collect();
+            let mut stack: Vec<JointId> = (0..n).rev().filter(|&j| joints[j].parent.is_none()).map(JointId).collect();
             while let Some(j) = stack.pop() {
                 order.push(j);
-                stack.extend((0..n).rev().filter(|&c| joints[c].parent == Some(j)));
+                stack.extend((0..n).rev().filter(|&c| joints[c].parent == Some(j)).map(JointId));
             }
             order
         };
@@ -214,7 +243,7 @@ impl Model {
                 let mut j = f.joint;
                 while let Some(i) = j {
                     path.push(i);
-                    j = joints[i].parent;
+                    j = joints[i.0].parent;
                 }
                 path.reverse();
                 path
@@ -223,7 +252,7 @@ impl Model {
         let supports = paths
             .iter()
             .map(|path| {
-                let mut vars: Vec<JointId> = path.iter().map(|&j| coordinates[j].variable).collect();
+                let mut vars: Vec<JointId> = path.iter().map(|&j| coordinates[j.0].variable).collect();
                 vars.sort_unstable();
                 vars.dedup();
                 vars
@@ -253,7 +282,19 @@ impl Model {
 
     /// The joint `id`, a variable or a follower; panics if out of range.
     pub fn joint(&self, id: JointId) -> &Joint {
-        &self.joints[id]
+        &self.joints[id.0]
+    }
+
+    /// The variables' ids, `0..nq()` in order, as [`joints`](Self::joints)
+    /// lists them.
+    pub fn joint_ids(&self) -> impl ExactSizeIterator<Item = JointId> + DoubleEndedIterator + Clone {
+        (0..self.nv).map(JointId)
+    }
+
+    /// Every joint's id, the variables then the followers, as
+    /// [`tree_joints`](Self::tree_joints) lists them.
+    pub fn tree_joint_ids(&self) -> impl ExactSizeIterator<Item = JointId> + DoubleEndedIterator + Clone {
+        (0..self.joints.len()).map(JointId)
     }
 
     /// Every joint of the tree: the variables, then the mimic followers.
@@ -269,7 +310,7 @@ impl Model {
 
     /// How joint `id`'s angle follows q; panics if out of range.
     pub fn coordinate(&self, id: JointId) -> &Coordinate {
-        &self.coordinates[id]
+        &self.coordinates[id.0]
     }
 
     /// Every joint of the tree, parent before child.
@@ -284,7 +325,12 @@ impl Model {
 
     /// The frame `id`; panics if out of range.
     pub fn frame(&self, id: FrameId) -> &Frame {
-        &self.frames[id]
+        &self.frames[id.0]
+    }
+
+    /// The frames' ids, in order, as [`frames`](Self::frames) lists them.
+    pub fn frame_ids(&self) -> impl ExactSizeIterator<Item = FrameId> + DoubleEndedIterator + Clone {
+        (0..self.frames.len()).map(FrameId)
     }
 
     /// Gravity acceleration in the space frame (m/s²); zero in orbit.
@@ -292,9 +338,11 @@ impl Model {
         self.gravity
     }
 
-    /// The floating base's coordinates, joints 0..6 (x, y, z, yaw, pitch,
-    /// roll: see [`FloatingBase`]); `None` for a fixed base.
-    pub fn floating_base(&self) -> Option<std::ops::Range<JointId>> {
+    /// The floating base's coordinates in q, 0..6 (x, y, z, yaw, pitch,
+    /// roll: see [`FloatingBase`]), which are also its joints' indices;
+    /// `None` for a fixed base. Coordinates rather than [`JointId`]s, as a
+    /// range of them could not be iterated.
+    pub fn floating_base(&self) -> Option<std::ops::Range<usize>> {
         self.floating.then_some(0..6)
     }
 
@@ -302,30 +350,30 @@ impl Model {
     /// of its Jacobian that can be non-zero. Without followers, the joints
     /// on the path from the base to the frame.
     pub fn supports(&self, frame: FrameId) -> &[JointId] {
-        &self.supports[frame]
+        &self.supports[frame.0]
     }
 
     /// Every joint (variables and followers) on the path from the base to
     /// `frame`, base first. A variable's Jacobian column is the sum of
     /// multiplier × twist over the joints of the path that follow it.
     pub fn path(&self, frame: FrameId) -> &[JointId] {
-        &self.paths[frame]
+        &self.paths[frame.0]
     }
 
     /// The variable called `name`, if any (a follower has no coordinate:
     /// see [`tree_joint_id`](Self::tree_joint_id)).
     pub fn joint_id(&self, name: &str) -> Option<JointId> {
-        self.joints().iter().position(|j| j.name == name)
+        self.joints().iter().position(|j| j.name == name).map(JointId)
     }
 
     /// The joint called `name`, variable or follower, if any.
     pub fn tree_joint_id(&self, name: &str) -> Option<JointId> {
-        self.joints.iter().position(|j| j.name == name)
+        self.joints.iter().position(|j| j.name == name).map(JointId)
     }
 
     /// The frame called `name`, if any.
     pub fn frame_id(&self, name: &str) -> Option<FrameId> {
-        self.frames.iter().position(|f| f.name == name)
+        self.frames.iter().position(|f| f.name == name).map(FrameId)
     }
 
     /// Looks a frame up by name, with an error that lists the valid names.
@@ -350,14 +398,14 @@ impl Model {
             if i < ancestor && self.nv == self.joints.len() {
                 return false;
             }
-            j = self.joints[i].parent;
+            j = self.joints[i.0].parent;
         }
         false
     }
 
     /// The middle of joint `j`'s range (0 for an unbounded side).
     pub fn mid_range(&self, j: JointId) -> f64 {
-        let l = &self.joints[j].limits;
+        let l = &self.joints[j.0].limits;
         if l.lower.is_finite() && l.upper.is_finite() {
             0.5 * (l.lower + l.upper)
         } else {

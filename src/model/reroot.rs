@@ -47,7 +47,7 @@ impl Rerooted {
     pub fn to_new(&self, old: &[f64], new: &mut [f64]) {
         assert!(old.len() == self.old_of_new.len() && new.len() == old.len(), "one value per joint");
         for (n, &o) in new.iter_mut().zip(&self.old_of_new) {
-            *n = old[o];
+            *n = old[o.index()];
         }
     }
 
@@ -56,7 +56,7 @@ impl Rerooted {
     pub fn to_old(&self, new: &[f64], old: &mut [f64]) {
         assert!(new.len() == self.old_of_new.len() && old.len() == new.len(), "one value per joint");
         for (n, &o) in new.iter().zip(&self.old_of_new) {
-            old[o] = *n;
+            old[o.index()] = *n;
         }
     }
 
@@ -65,7 +65,7 @@ impl Rerooted {
     /// base link.
     pub fn mover(&self, link: Option<JointId>) -> Option<JointId> {
         match link {
-            Some(j) => self.mover_of_old[j],
+            Some(j) => self.mover_of_old[j.index()],
             None => self.old_base_mover,
         }
     }
@@ -78,10 +78,10 @@ impl Rerooted {
     /// the composed movers so such shapes come back when their link moves.)
     pub fn world(&self, world: &World) -> World {
         let mut out = world.clone();
-        out.bodies.retain(|b| b.joint.is_none_or(|j| self.mover_of_old[j].is_some()));
+        out.bodies.retain(|b| b.joint.is_none_or(|j| self.mover_of_old[j.index()].is_some()));
         for body in &mut out.bodies {
             if let Some(j) = body.joint {
-                body.joint = self.mover_of_old[j];
+                body.joint = self.mover_of_old[j.index()];
                 body.shape = body.shape.transformed(&self.base_pose);
             }
         }
@@ -113,9 +113,9 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
     if model.floating_base().is_some() {
         return Err(ModelError::FloatingBase { reason: "cannot be re-rooted: the base already moves".into() });
     }
-    if at >= model.frames().len() {
+    if at.index() >= model.frames().len() {
         let known = model.frame_names().join(", ");
-        return Err(ModelError::UnknownFrame { name: format!("#{at}"), known });
+        return Err(ModelError::UnknownFrame { name: format!("#{}", at.index()), known });
     }
     let mut kin = KinData::new(model);
     forward_kinematics(model, &mut kin, q);
@@ -140,18 +140,18 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
             Some(l) => Some(l),
         }
     };
-    let new_parent: Vec<Option<JointId>> = (0..n).map(|j| mover(parent_link(j))).collect();
+    let new_parent: Vec<Option<JointId>> = model.joint_ids().map(|j| mover(parent_link(j))).collect();
     // Depth first from the new base, children in input order: parents first.
     let mut order = Vec::with_capacity(n);
-    let mut stack: Vec<JointId> = (0..n).rev().filter(|&j| new_parent[j].is_none()).collect();
+    let mut stack: Vec<JointId> = model.joint_ids().rev().filter(|&j| new_parent[j.index()].is_none()).collect();
     while let Some(j) = stack.pop() {
         order.push(j);
-        stack.extend((0..n).rev().filter(|&c| new_parent[c] == Some(j)));
+        stack.extend(model.joint_ids().rev().filter(|&c| new_parent[c.index()] == Some(j)));
     }
     debug_assert_eq!(order.len(), n, "every joint is reached from the new base");
-    let mut new_of_old = vec![0; n];
+    let mut new_of_old = vec![JointId::new(0); n];
     for (k, &o) in order.iter().enumerate() {
-        new_of_old[o] = k;
+        new_of_old[o.index()] = JointId::new(k);
     }
     let carry = |i: &Inertia| Inertia {
         mass: i.mass,
@@ -167,7 +167,7 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
             Joint {
                 name: old.name.clone(),
                 kind: old.kind,
-                parent: new_parent[o].map(|p| new_of_old[p]),
+                parent: new_parent[o.index()].map(|p| new_of_old[p.index()]),
                 twist: t.act_twist(&old.twist) * sign,
                 limits: old.limits,
                 inertia,
@@ -175,16 +175,21 @@ pub fn reroot_with_base(model: &Model, base: &Inertia, q: &[f64], at: FrameId) -
             }
         })
         .collect();
-    let mover_of_old: Vec<Option<JointId>> = (0..n).map(|j| mover(Some(j)).map(|m| new_of_old[m])).collect();
+    let mover_of_old: Vec<Option<JointId>> =
+        model.joint_ids().map(|j| mover(Some(j)).map(|m| new_of_old[m.index()])).collect();
     let frames: Vec<Frame> = model
         .frames()
         .iter()
-        .map(|f| Frame { name: f.name.clone(), joint: mover(f.joint).map(|m| new_of_old[m]), pose0: t * f.pose0 })
+        .map(|f| Frame {
+            name: f.name.clone(),
+            joint: mover(f.joint).map(|m| new_of_old[m.index()]),
+            pose0: t * f.pose0,
+        })
         .collect();
-    let old_base_mover = mover(None).map(|m| new_of_old[m]);
+    let old_base_mover = mover(None).map(|m| new_of_old[m.index()]);
     let reversed = order.iter().map(|&o| on_path(o)).collect();
     let base_inertia = carry(new_base.map_or(base, |a| &model.joint(a).inertia));
-    let coordinates = (0..n).map(super::Coordinate::own).collect();
+    let coordinates = model.joint_ids().map(super::Coordinate::own).collect();
     let model = Model::assemble(model.name.clone(), joints, n, coordinates, frames, model.gravity, false);
     Ok(Rerooted { model, old_of_new: order, reversed, base_pose: t, base_inertia, mover_of_old, old_base_mover })
 }

@@ -480,7 +480,7 @@ fn urdf_bodies(robot: &UrdfRobot, file: &str, disabled: &[(String, String)]) -> 
 /// Every frame when `frames` chose them, else the leaf links.
 fn urdf_tips(robot: &UrdfRobot, options: &UrdfOptions) -> Vec<FrameId> {
     match options.frames {
-        Some(_) => (0..robot.model.frames().len()).collect(),
+        Some(_) => robot.model.frame_ids().collect(),
         None => robot.links.iter().filter(|l| l.leaf).filter_map(|l| robot.model.frame_id(&l.name)).collect(),
     }
 }
@@ -966,7 +966,7 @@ fn build_robot(
         .into_iter()
         .map(|(name, joints)| Branch { name, joints: joints.iter().filter_map(|j| model.joint_id(j)).collect() })
         .collect();
-    let tips = (0..model.frames().len()).collect();
+    let tips = model.frame_ids().collect();
     let bodies = link_shapes
         .into_iter()
         .map(|(joint, name, shape)| Body { joint: model.tree_joint_id(&joint), name, shape })

@@ -550,7 +550,7 @@ impl<'a> Tree<'a> {
             })
             .collect();
         // A floating base's last coordinate carries the base's links.
-        let on_base = model.floating_base().map(|b| b.end - 1);
+        let on_base = model.floating_base().map(|b| JointId::new(b.end - 1));
         let mut links = Vec::with_capacity(self.order.len());
         for &l in &self.order {
             links.push(UrdfLink {
@@ -564,7 +564,7 @@ impl<'a> Tree<'a> {
         }
         let mut ends = vec![robot.links[self.order[0]].name.clone(); model.tree_joints().len()];
         for &j in &order {
-            ends[position(j)] = robot.links[self.ends[j].1].name.clone();
+            ends[position(j).index()] = robot.links[self.ends[j].1].name.clone();
         }
         let branches = branches(&model, &ends);
         Ok(UrdfRobot { model, links, branches, mimics })
@@ -790,14 +790,16 @@ pub(super) fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
     let mut children = vec![0usize; joints.len()];
     for joint in joints {
         if let Some(p) = joint.parent {
-            children[p] += 1;
+            children[p.index()] += 1;
         }
     }
     let mut chains: Vec<Vec<JointId>> = Vec::new();
     for &j in model.tree_order() {
-        let joint = &joints[j];
-        let chain =
-            joint.parent.filter(|&p| children[p] == 1).and_then(|p| chains.iter_mut().find(|c| c.last() == Some(&p)));
+        let joint = model.joint(j);
+        let chain = joint
+            .parent
+            .filter(|&p| children[p.index()] == 1)
+            .and_then(|p| chains.iter_mut().find(|c| c.last() == Some(&p)));
         match chain {
             Some(chain) => chain.push(j),
             None => chains.push(vec![j]),
@@ -806,8 +808,8 @@ pub(super) fn branches(model: &Model, ends: &[String]) -> Vec<Branch> {
     chains
         .into_iter()
         .filter_map(|chain| {
-            let name = ends[*chain.last().expect("chains are not empty")].clone();
-            let joints: Vec<JointId> = chain.into_iter().filter(|&j| j < model.nq()).collect();
+            let name = ends[chain.last().expect("chains are not empty").index()].clone();
+            let joints: Vec<JointId> = chain.into_iter().filter(|&j| j.index() < model.nq()).collect();
             (!joints.is_empty()).then_some(Branch { name, joints })
         })
         .collect()

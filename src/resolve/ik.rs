@@ -95,7 +95,7 @@ pub fn solve_pose(model: &Model, targets: &[PoseTarget], seed: &[f64], settings:
     let frames_ok = targets
         .iter()
         .enumerate()
-        .all(|(i, t)| t.frame < model.frames().len() && targets[..i].iter().all(|u| u.frame != t.frame));
+        .all(|(i, t)| t.frame.index() < model.frames().len() && targets[..i].iter().all(|u| u.frame != t.frame));
     if seed.len() != n || !seed.iter().all(|x| x.is_finite()) || !targets.iter().all(|t| finite(&t.pose)) || !frames_ok
     {
         return IkSolution { q: seed.to_vec(), status: IkStatus::InvalidInput, residual: f64::INFINITY, iterations: 0 };
@@ -164,9 +164,9 @@ fn solve_from(model: &Model, targets: &[PoseTarget], seed: &[f64], settings: &Ik
                 let tw = data.joint_twist(j);
                 let w = tw.fixed_rows::<3>(3);
                 let v = tw.fixed_rows::<3>(0) + w.cross(&p);
-                let mut col = jac.fixed_view_mut::<3, 1>(6 * k, c.variable);
+                let mut col = jac.fixed_view_mut::<3, 1>(6 * k, c.variable.index());
                 col += v * c.multiplier;
-                let mut col = jac.fixed_view_mut::<3, 1>(6 * k + 3, c.variable);
+                let mut col = jac.fixed_view_mut::<3, 1>(6 * k + 3, c.variable.index());
                 col += w * c.multiplier;
             }
         }

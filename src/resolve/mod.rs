@@ -197,7 +197,7 @@ impl Status {
 /// Frames by index: `frame #3`.
 impl fmt::Display for Status {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        self.write(f, &|f, frame| write!(f, "frame #{frame}"))
+        self.write(f, &|f, frame| write!(f, "frame #{}", frame.index()))
     }
 }
 
@@ -210,9 +210,9 @@ pub struct NamedStatus<'a> {
 
 impl fmt::Display for NamedStatus<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        self.status.write(f, &|f, frame| match self.model.frames().get(frame) {
+        self.status.write(f, &|f, frame| match self.model.frames().get(frame.index()) {
             Some(named) => write!(f, "frame `{}`", named.name),
-            None => write!(f, "frame #{frame}"),
+            None => write!(f, "frame #{}", frame.index()),
         })
     }
 }

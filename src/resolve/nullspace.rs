@@ -38,11 +38,12 @@ impl NullSpace {
         match *self {
             NullSpace::Zero => {}
             NullSpace::JointCentering { gain } => {
-                for (j, joint) in model.joints().iter().enumerate() {
+                for (j, joint) in model.joint_ids().zip(model.joints()) {
                     let l = &joint.limits;
                     if l.lower.is_finite() && l.upper.is_finite() && l.upper > l.lower {
                         let range = l.upper - l.lower;
-                        z[j] = -gain * 2.0 * (q[j] - model.mid_range(j)) / (range * range);
+                        let i = j.index();
+                        z[i] = -gain * 2.0 * (q[i] - model.mid_range(j)) / (range * range);
                     }
                 }
             }

@@ -79,14 +79,14 @@ impl Resolver for Unified {
         for (k, t) in targets.iter().enumerate() {
             for &j in model.supports(t.frame) {
                 for r in 0..6 {
-                    a[(6 * k + r, j)] = 0.0;
+                    a[(6 * k + r, j.index())] = 0.0;
                 }
             }
             // A mimic follower's twist adds to its variable's column.
             for &j in model.path(t.frame) {
                 let c = model.coordinate(j);
                 for (r, v) in self.data.joint_twist(j).iter().enumerate() {
-                    a[(6 * k + r, c.variable)] += c.multiplier * *v;
+                    a[(6 * k + r, c.variable.index())] += c.multiplier * *v;
                 }
             }
             let v = reference_twist(t, self.data.frame_pose(t.frame), self.settings.gain);

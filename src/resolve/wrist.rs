@@ -80,7 +80,7 @@ impl WristPartitioned {
         for &f in frames {
             let b = wrist_branch(model, f)?;
             for &j in &b.wrist {
-                is_wrist[j] = true;
+                is_wrist[j.index()] = true;
             }
             branches.push(b);
         }
@@ -162,7 +162,7 @@ pub enum NotAWrist {
 
 fn wrist_branch(model: &Model, frame: FrameId) -> Result<Branch, NotAWrist> {
     let name = || model.frame(frame).name.clone();
-    if let Some(&f) = model.path(frame).iter().find(|&&j| j >= model.nq()) {
+    if let Some(&f) = model.path(frame).iter().find(|&&j| j.index() >= model.nq()) {
         return Err(NotAWrist::Mimic { frame: name(), joint: model.joint(f).name.clone() });
     }
     let path = model.supports(frame);
@@ -235,13 +235,13 @@ impl Resolver for WristPartitioned {
             let velocity = v + w.cross(&centre_d) + (centre_d - centre) * self.settings.gain;
             self.b[3 * k..3 * k + 3].copy_from_slice(velocity.as_slice());
             for &j in model.supports(t.frame) {
-                if self.is_wrist[j] {
+                if self.is_wrist[j.index()] {
                     continue;
                 }
                 let tw = self.data.joint_twist(j);
                 let col = tw.fixed_rows::<3>(0) + tw.fixed_rows::<3>(3).cross(&centre);
                 for r in 0..3 {
-                    a[(3 * k + r, j)] = col[r];
+                    a[(3 * k + r, j.index())] = col[r];
                 }
             }
         }
@@ -270,11 +270,11 @@ impl Resolver for WristPartitioned {
             let next: Se3 = Se3::exp(&(t.twist * dt)) * t.pose.unwrap_or_default();
             let pre = carried(&self.moved, branch.carrier).rotation;
             let r = pre.transpose() * next.rotation * model.frame(t.frame).pose0.rotation.transpose();
-            let current = branch.wrist.map(|j| state.q[j]);
+            let current = branch.wrist.map(|j| state.q[j.index()]);
             match branch.solver.solve_nearest(&r, current) {
                 Ok(angles) => {
                     for (k, &j) in branch.wrist.iter().enumerate() {
-                        self.result.qd[j] = (angles[k] - current[k]) / dt;
+                        self.result.qd[j.index()] = (angles[k] - current[k]) / dt;
                     }
                 }
                 Err(WristError::Singular) => return self.result.fail(Failure::WristSingular { frame: t.frame }),

@@ -43,7 +43,8 @@ pub fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, 
                 let l = &j.limits;
                 say!(
                     stdout,
-                    "  q[{i:>2}] {:<8} {:<9} [{:>7.3}, {:>7.3}]  |v| ≤ {}",
+                    "  q[{:>2}] {:<8} {:<9} [{:>7.3}, {:>7.3}]  |v| ≤ {}",
+                    i.index(),
                     j.name,
                     j.kind.as_str(),
                     l.lower,
@@ -55,7 +56,7 @@ pub fn joints(stdout: &mut Output, p: &Problem, json: bool) -> Result<ExitCode, 
         if followers > 0 {
             say!(stdout, "mimic followers (no coordinate of their own):");
         }
-        for f in m.nq()..m.tree_joints().len() {
+        for f in m.tree_joint_ids().skip(m.nq()) {
             let c = m.coordinate(f);
             let leader = &m.joint(c.variable).name;
             say!(stdout, "  {} = {} × {leader} + {}", m.joint(f).name, c.multiplier, c.offset);
@@ -73,7 +74,9 @@ fn variables_json(m: &Model) -> Value {
 
 /// The mimic followers, which have no coordinate: θ = multiplier · q[variable] + offset.
 fn followers_json(m: &Model) -> Value {
-    let followers: Vec<Value> = (m.nq()..m.tree_joints().len())
+    let followers: Vec<Value> = m
+        .tree_joint_ids()
+        .skip(m.nq())
         .map(|f| {
             let c = m.coordinate(f);
             json!({"name": m.joint(f).name, "variable": m.joint(c.variable).name,
@@ -88,7 +91,7 @@ pub fn fk(stdout: &mut Output, m: &Model, q: &[f64], shown: &[FrameId], json: bo
     let mut data = KinData::new(m);
     forward_kinematics(m, &mut data, q);
     let finite = |g: &Se3| g.rotation.iter().chain(g.translation.iter()).all(|x| x.is_finite());
-    if !(0..m.frames().len()).all(|f| finite(data.frame_pose(f))) {
+    if !m.frame_ids().all(|f| finite(data.frame_pose(f))) {
         return Err(Bad("--q is too large: forward kinematics overflowed".into()));
     }
     let mut jac = Matrix6xX::zeros(m.nq());
@@ -118,7 +121,7 @@ pub fn bodies(stdout: &mut Output, p: &Problem, q: &[f64], json: bool) -> Result
     let mut data = KinData::new(m);
     forward_kinematics(m, &mut data, q);
     // Every joint of the tree, the mimic followers too.
-    if !(0..m.tree_joints().len()).all(|j| data.joint_prefix(j).translation.iter().all(|x| x.is_finite())) {
+    if !m.tree_joint_ids().all(|j| data.joint_prefix(j).translation.iter().all(|x| x.is_finite())) {
         return Err(Bad("--q is too large: forward kinematics overflowed".into()));
     }
     let mut clearance = Clearance::new(m, p.world.clone());
@@ -205,7 +208,7 @@ pub fn fk_text(stdout: &mut Output, m: &Model, f: FrameId, pose: &nalgebra::Matr
     say!(stdout, "{pad} spatial Jacobian (rows v, ω per unit q̇; the columns of the {others} other joints are zero):");
     say!(stdout, "{pad}     {}", names.iter().map(|n| format!("{n:>width$}")).collect::<Vec<_>>().join(" "));
     for (i, row) in ["v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z"].iter().enumerate() {
-        let cells: Vec<String> = joints.iter().map(|&j| format!("{:>width$.4}", jac[(i, j)])).collect();
+        let cells: Vec<String> = joints.iter().map(|&j| format!("{:>width$.4}", jac[(i, j.index())])).collect();
         say!(stdout, "{pad} {row} {}", cells.join(" "));
     }
 }

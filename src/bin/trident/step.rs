@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use serde_json::{json, Map, Value};
 
 use trident::problem::resolver::{ResolverKind, ResolverSpec};
-use trident::{FrameId, Model, Problem, QpResolver, State, Status, StepResult, Target, Twist};
+use trident::{FrameId, JointId, Model, Problem, QpResolver, State, Status, StepResult, Target, Twist};
 
 use crate::input::{parse_numbers, parse_pose, split_frame, target_entry};
 use crate::output::{finite_or_null, join, number, Bad, Output};
@@ -122,7 +122,7 @@ fn qp_json(m: &Model, qp: &QpResolver, out: &mut Map<String, Value>) {
     out.insert("levels".into(), json!(levels));
     out.insert("active".into(), json!(active));
     let conflicts = &report.conflicts;
-    let names = |joints: &[usize]| joints.iter().map(|&j| m.joint(j).name.clone()).collect::<Vec<_>>();
+    let names = |joints: &[JointId]| joints.iter().map(|&j| m.joint(j).name.clone()).collect::<Vec<_>>();
     let dampers: Vec<Value> = conflicts
         .dampers
         .iter()

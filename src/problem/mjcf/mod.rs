@@ -316,7 +316,7 @@ impl<'a> Walk<'a> {
         self.bodies.push(MjcfBody { name: name.clone(), joint: carrier, pose0: pose, leaf: true });
         self.body_at.push((node.file, node.line));
         self.parent_joint.push(parent);
-        self.frames.push(FrameDef { name, joint: carrier.map(|j| self.joints[j].name.clone()), pose0: pose });
+        self.frames.push(FrameDef { name, joint: carrier.map(|j| self.joints[j.index()].name.clone()), pose0: pose });
         self.frame_at.push((node.file, node.line));
 
         let inertials: Vec<&Node> = node.all("inertial").collect();
@@ -356,7 +356,7 @@ impl<'a> Walk<'a> {
             } else {
                 Inertia::zero()
             };
-            self.parts[j].push(inertia);
+            self.parts[j.index()].push(inertia);
         }
         self.contents(node, &pose, carrier, class, id, Pass::Children, &mut geoms)
     }
@@ -396,7 +396,11 @@ impl<'a> Walk<'a> {
                     };
                     let pose0 = *pose * local;
                     self.sites.push(name.clone());
-                    self.frames.push(FrameDef { name, joint: carrier.map(|j| self.joints[j].name.clone()), pose0 });
+                    self.frames.push(FrameDef {
+                        name,
+                        joint: carrier.map(|j| self.joints[j.index()].name.clone()),
+                        pose0,
+                    });
                     self.frame_at.push((c.file, c.line));
                 }
                 ("body", Pass::Children) => self.body(c, pose, carrier, class, body)?,
@@ -471,7 +475,7 @@ impl<'a> Walk<'a> {
             ),
         );
         self.floating = Some(base);
-        Ok(5)
+        Ok(JointId::new(5))
     }
 
     /// A `<joint>` of the body `body` at `pose`, mounted on `parent`: its
@@ -561,7 +565,7 @@ impl<'a> Walk<'a> {
         self.joints.push(JointDef {
             name,
             kind,
-            parent: parent.map(|p| self.joints[p].name.clone()),
+            parent: parent.map(|p| self.joints[p.index()].name.clone()),
             screw: Screw::Axis { axis, point },
             limits: Limits { lower, upper, velocity: self.velocity, acceleration: None },
             inertia: Inertia::zero(),
@@ -569,7 +573,8 @@ impl<'a> Walk<'a> {
         });
         self.parts.push(Vec::new());
         self.joint_at.push((node.file, node.line));
-        Ok((id, Se3::exp_joint(&kind.unit_twist(&axis, &point), -reference)))
+        // No followers: the builder's order is the model's.
+        Ok((JointId::new(id), Se3::exp_joint(&kind.unit_twist(&axis, &point), -reference)))
     }
 
     /// The model and the rest, once every body is read.
@@ -668,7 +673,8 @@ impl<'a> Walk<'a> {
         let collision = self.collision_model()?;
         // A chain ends at the body its last joint moves (a joint before
         // another in the same body is named after itself).
-        let ends: Vec<String> = (0..model.nq())
+        let ends: Vec<String> = model
+            .joint_ids()
             .map(|j| {
                 let body = self.bodies.iter().find(|b| b.joint == Some(j));
                 body.map_or_else(|| model.joint(j).name.clone(), |b| b.name.clone())

@@ -35,7 +35,7 @@ pub fn load_mjcf_problem_with(
 fn tips(robot: &MjcfRobot, options: &MjcfOptions) -> Vec<FrameId> {
     let model = &robot.model;
     match options.frames {
-        Some(_) => (0..model.frames().len()).collect(),
+        Some(_) => model.frame_ids().collect(),
         None if !robot.sites.is_empty() => robot.sites.iter().filter_map(|s| model.frame_id(s)).collect(),
         None => robot
             .bodies

@@ -3,7 +3,7 @@
 //! acceleration bounds, and locked joints.
 
 use super::report::Conflicts;
-use crate::model::Model;
+use crate::model::{JointId, Model};
 
 /// Writes lower[j] ≤ θ̇_j ≤ upper[j]; without `accelerate`, the
 /// acceleration bounds are left out (the braking toward a limit stays).
@@ -72,7 +72,7 @@ pub(crate) fn joint_box(
                     // the speed nearest the way back, [lo, hi]. The window
                     // misses it, so its point nearest lo is nearest hi too.
                     if let Some(c) = conflicts.as_deref_mut() {
-                        c.outside.push(j);
+                        c.outside.push(JointId::new(j));
                     }
                     let back = lo.clamp(alo, ahi).clamp(-l.velocity, l.velocity);
                     lower[j] = back;
@@ -81,7 +81,7 @@ pub(crate) fn joint_box(
                     // Position and velocity win; of what they allow, take the
                     // speed nearest the acceleration bound.
                     if let Some(c) = conflicts.as_deref_mut() {
-                        c.braking.push(j);
+                        c.braking.push(JointId::new(j));
                     }
                     lower[j] = alo.clamp(lo, hi);
                     upper[j] = ahi.clamp(lo, hi);

@@ -332,7 +332,7 @@ mod tests {
                 hard.pair[i] = pair(i);
             }
             for r in 0..step.free.len() {
-                hard.free.free(r, 0.0);
+                hard.free.free(crate::model::JointId::new(r), 0.0);
             }
             for (r, (row, b)) in step.free.iter().enumerate() {
                 for j in 0..n {

@@ -42,7 +42,7 @@ impl FreeJoints {
     /// Frees joint `j` with viscous `damping` ≥ 0. True if it adds a row to
     /// the QP's pattern (the first time the joint is freed).
     pub fn free(&mut self, j: JointId, damping: f64) -> bool {
-        self.damping[j] = Some(damping);
+        self.damping[j.index()] = Some(damping);
         if self.joints.contains(&j) {
             return false;
         }
@@ -54,11 +54,11 @@ impl FreeJoints {
 
     /// Drives joint `j` again (or brakes it): its row becomes zero.
     pub fn hold(&mut self, j: JointId) {
-        self.damping[j] = None;
+        self.damping[j.index()] = None;
     }
 
     pub fn is_free(&self, j: JointId) -> bool {
-        self.damping[j].is_some()
+        self.damping[j.index()].is_some()
     }
 
     /// Is any joint free now?
@@ -82,7 +82,9 @@ impl FreeJoints {
     /// `locked` joints are left out, as their θ̇ is zero.
     pub fn write(&mut self, mass: &DMatrix<f64>, bias: &[f64], qd_prev: &[f64], dt: f64, locked: &[bool]) {
         let n = qd_prev.len();
-        for (row, &p) in self.joints.iter().enumerate() {
+        for (row, &joint) in self.joints.iter().enumerate() {
+            // A variable's index is its row and column of M.
+            let p = joint.index();
             let Some(damping) = self.damping[p] else {
                 self.a.row_mut(row).fill(0.0);
                 self.b[row] = 0.0;
@@ -101,8 +103,8 @@ impl FreeJoints {
     pub fn widen(&self, model: &Model, lower: &mut [f64], upper: &mut [f64]) {
         for &j in self.joints.iter().filter(|&&j| self.is_free(j)) {
             let wide = WIDE * model.joint(j).limits.velocity;
-            lower[j] = -wide;
-            upper[j] = wide;
+            lower[j.index()] = -wide;
+            upper[j.index()] = wide;
         }
     }
 }

@@ -35,7 +35,6 @@ use super::hard::Hard;
 use super::report::{Conflicts, LevelOutcome, LevelReport};
 use super::tolerance::{active_set_budget, ACTIVE};
 use super::Level;
-use crate::model::JointId;
 
 /// Whether a step's face `now` nearly repeats the last step's, `before`: a
 /// few constraints a step come and go as the motion goes on, but in a
@@ -49,8 +48,9 @@ fn steady(now: &[Held], before: &[Held]) -> bool {
 /// A constraint the answer sat on, kept from one step to the next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Held {
-    Upper(JointId),
-    Lower(JointId),
+    /// A box bound of column j (the QP's, as [`Constraint`] numbers them).
+    Upper(usize),
+    Lower(usize),
     /// The damper of a clearance pair.
     Damper(usize),
 }
@@ -379,6 +379,7 @@ mod tests {
     use super::super::fallback::{Layout, LevelQp};
     use super::super::{Level, QpSettings};
     use super::*;
+    use crate::model::JointId;
     use faer::Mat;
 
     /// A level of one task with these rows, each of weight 1.
@@ -585,7 +586,7 @@ mod tests {
         for free in [false, true] {
             let mut hard = boxed(&[-1.0; 2], &[0.6, 1.0]);
             if free {
-                hard.free.free(1, 0.0);
+                hard.free.free(JointId::new(1), 0.0);
                 (hard.free.a[(0, 1)], hard.free.b[0]) = (1.0, 0.1);
             }
             let mut hierarchy = Hierarchy::new(2, 0, hard.free.rows(), &[1, 1], 1e-9);
@@ -646,7 +647,7 @@ mod tests {
         for (free, answer) in [(false, [0.8, 0.2]), (true, [0.5, 0.5])] {
             let mut hard = boxed(&[-2.0; 2], &[2.0; 2]);
             if free {
-                hard.free.free(1, 0.0);
+                hard.free.free(JointId::new(1), 0.0);
                 (hard.free.a[(0, 0)], hard.free.a[(0, 1)]) = (1.0, -1.0);
             }
             let mut hierarchy = Hierarchy::new(2, 0, hard.free.rows(), &[1, 2], 1e-9);

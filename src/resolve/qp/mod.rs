@@ -265,7 +265,7 @@ struct TaskRows<'a> {
 }
 
 impl TaskRows<'_> {
-    fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool {
+    fn pattern(&self, model: &Model, row: usize, joint: JointId) -> bool {
         let k = self.offsets.iter().rposition(|&o| o <= row).unwrap_or(0);
         self.tasks[k].pattern(model, row - self.offsets[k], joint)
     }
@@ -282,7 +282,7 @@ impl Level {
     }
 
     /// Can kept row `r` have a coefficient on `joint`?
-    fn kept_pattern(&self, model: &Model, r: usize, joint: usize) -> bool {
+    fn kept_pattern(&self, model: &Model, r: usize, joint: JointId) -> bool {
         self.kept.is_some() || self.task_rows().pattern(model, r, joint)
     }
 }
@@ -301,15 +301,16 @@ fn level_qp(
     let layout =
         Layout { tasks: own.row_weight.len(), joints: model.nq(), held: higher.len(), dampers, free: free.rows() };
     let pattern = |row: Row, c: usize| -> bool {
+        let joint = JointId::new(c);
         match row {
-            Row::Task(r) => own.pattern(model, r, c),
+            Row::Task(r) => own.pattern(model, r, joint),
             Row::Upper(j) | Row::Lower(j) => j == c,
             Row::Held(i) => {
                 let (l, r) = higher[i];
-                above[l].kept_pattern(model, r, c)
+                above[l].kept_pattern(model, r, joint)
             }
             Row::Damper(_) => true,
-            Row::Free(r) => free.pattern(model, r, c),
+            Row::Free(r) => free.pattern(model, r, joint),
         }
     };
     LevelQp::new(layout, own.row_weight, pattern, settings)
@@ -468,13 +469,13 @@ impl QpResolver {
     /// the remaining redundancy serves the tasks.
     pub fn lock(&mut self, j: JointId) {
         self.hard.free.hold(j);
-        self.locked[j] = true;
+        self.locked[j.index()] = true;
         self.hierarchy.face.clear(); // the last step's face was another problem's
     }
 
     /// Lets joint `j` move again after [`lock`](Self::lock).
     pub fn unlock(&mut self, j: JointId) {
-        self.locked[j] = false;
+        self.locked[j.index()] = false;
         self.hierarchy.face.clear();
     }
 
@@ -499,7 +500,7 @@ impl QpResolver {
             }
         }
         self.hard.free = free;
-        self.locked[j] = false;
+        self.locked[j.index()] = false;
         self.hierarchy.face.clear();
         Ok(())
     }
@@ -735,15 +736,16 @@ impl QpResolver {
         }
         let hard = &self.hard;
         for (j, &v) in qd.iter().enumerate() {
+            let joint = JointId::new(j);
             let eps = tolerance::ACTIVE * (1.0 + hard.upper[j].abs().max(hard.lower[j].abs()));
             if v >= hard.upper[j] - eps {
-                self.report.active.push(ActiveBound { joint: j, upper: true });
+                self.report.active.push(ActiveBound { joint, upper: true });
             } else if v <= hard.lower[j] + eps {
-                self.report.active.push(ActiveBound { joint: j, upper: false });
+                self.report.active.push(ActiveBound { joint, upper: false });
             }
             let tight = tolerance::FEASIBLE * (1.0 + hard.tight_upper[j].abs().max(hard.tight_lower[j].abs()));
             if v > hard.tight_upper[j] + tight || v < hard.tight_lower[j] - tight {
-                self.report.conflicts.released.push(j);
+                self.report.conflicts.released.push(joint);
             }
         }
         let ineq = hard.inequalities();

@@ -8,7 +8,7 @@ use nalgebra::{Vector3, Vector6};
 use crate::dynamics::{center_of_mass, Momentum};
 use crate::kinematics::{manipulability, manipulability_gradient_into, KinData, StackedJacobian};
 use crate::math::so3;
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointId, Model};
 use crate::resolve::{reference_twist, Target};
 
 /// What a task may read in a step: kinematics at θ, and the dynamics when a
@@ -55,8 +55,9 @@ pub trait Task {
     /// How many rows it writes every step (a fixed number: the QP's pattern
     /// is made once).
     fn rows(&self, model: &Model) -> usize;
-    /// Can entry (row, joint) be non-zero in any step? Fixes the QP's pattern.
-    fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool;
+    /// Can entry (row, joint) be non-zero in any step? Fixes the QP's
+    /// pattern. `joint` is a variable; its column is its index.
+    fn pattern(&self, model: &Model, row: usize, joint: JointId) -> bool;
     /// Writes the rows into `a` (rows × nq, zeroed) and `b`.
     fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]);
     /// What the step must compute for it beyond kinematics. Default: nothing.
@@ -125,7 +126,7 @@ impl Task for FrameTask {
     fn rows(&self, _model: &Model) -> usize {
         self.rows.len()
     }
-    fn pattern(&self, model: &Model, _row: usize, joint: usize) -> bool {
+    fn pattern(&self, model: &Model, _row: usize, joint: JointId) -> bool {
         model.supports(self.frame).contains(&joint)
     }
     fn frame(&self) -> Option<FrameId> {
@@ -142,16 +143,16 @@ impl Task for FrameTask {
         // A mimic follower's twist adds to its variable's column.
         for &j in ctx.model.supports(self.frame) {
             for r in 0..self.rows.len() {
-                a[(r, j)] = 0.0;
+                a[(r, j.index())] = 0.0;
             }
         }
         for &j in ctx.model.path(self.frame) {
             let c = ctx.model.coordinate(j);
-            let tw = ctx.kin.joint_twist[j].as_slice();
+            let tw = ctx.kin.joint_twist[j.index()].as_slice();
             let w = nalgebra::Vector3::new(tw[3], tw[4], tw[5]);
             let point = nalgebra::Vector3::new(tw[0], tw[1], tw[2]) + w.cross(&p);
             for (r, &(k, is_point)) in self.rows.iter().enumerate() {
-                a[(r, c.variable)] += c.multiplier * if is_point { point[k] } else { tw[k] };
+                a[(r, c.variable.index())] += c.multiplier * if is_point { point[k] } else { tw[k] };
             }
         }
         match self.axes {
@@ -202,7 +203,8 @@ impl RelativeTask {
     pub fn new(model: &Model, frame: FrameId, reference: FrameId, gain: f64) -> Self {
         let name = format!("{} in {}", model.frame(frame).name, model.frame(reference).name);
         let (on, on_ref) = (model.path(frame), model.path(reference));
-        let signs: Vec<f64> = (0..model.tree_joints().len())
+        let signs: Vec<f64> = model
+            .tree_joint_ids()
             .map(|j| match (on.contains(&j), on_ref.contains(&j)) {
                 (true, false) => 1.0,
                 (false, true) => -1.0,
@@ -210,8 +212,8 @@ impl RelativeTask {
             })
             .collect();
         let mut moves = vec![false; model.nq()];
-        for (j, &s) in signs.iter().enumerate() {
-            moves[model.coordinate(j).variable] |= s != 0.0;
+        for (j, &s) in model.tree_joint_ids().zip(&signs) {
+            moves[model.coordinate(j).variable.index()] |= s != 0.0;
         }
         Self { name, frame, reference, gain, signs, moves, held: None }
     }
@@ -224,8 +226,8 @@ impl Task for RelativeTask {
     fn rows(&self, _model: &Model) -> usize {
         6
     }
-    fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
-        self.moves[joint]
+    fn pattern(&self, _model: &Model, _row: usize, joint: JointId) -> bool {
+        self.moves[joint.index()]
     }
     fn frame(&self) -> Option<FrameId> {
         Some(self.frame)
@@ -238,11 +240,11 @@ impl Task for RelativeTask {
                 a[(r, j)] = 0.0;
             }
         }
-        for (j, &sign) in self.signs.iter().enumerate().filter(|(_, &s)| s != 0.0) {
+        for (j, &sign) in ctx.model.tree_joint_ids().zip(&self.signs).filter(|(_, &s)| s != 0.0) {
             let c = ctx.model.coordinate(j);
             let col = inv.act_twist(ctx.kin.joint_twist(j)) * (sign * c.multiplier);
             for r in 0..6 {
-                a[(r, c.variable)] += col[r];
+                a[(r, c.variable.index())] += col[r];
             }
         }
         let find = |f: FrameId| ctx.targets.iter().find(|t| t.frame == f);
@@ -346,8 +348,8 @@ macro_rules! per_joint_task {
             fn rows(&self, model: &Model) -> usize {
                 model.nq()
             }
-            fn pattern(&self, _model: &Model, row: usize, joint: usize) -> bool {
-                row == joint
+            fn pattern(&self, _model: &Model, row: usize, joint: JointId) -> bool {
+                row == joint.index()
             }
             fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]) {
                 identity_rows(a);
@@ -393,8 +395,8 @@ impl<G: JointGoal> Task for Directional<G> {
     fn rows(&self, model: &Model) -> usize {
         model.nq()
     }
-    fn pattern(&self, _model: &Model, row: usize, joint: usize) -> bool {
-        row == joint
+    fn pattern(&self, _model: &Model, row: usize, joint: JointId) -> bool {
+        row == joint.index()
     }
     fn write(&mut self, ctx: &TaskContext<'_>, a: MatMut<'_, f64>, b: &mut [f64]) {
         identity_rows(a);
@@ -434,10 +436,10 @@ impl StartPosture {
 
 impl JointCentering {
     fn goal(&mut self, ctx: &TaskContext<'_>, b: &mut [f64]) {
-        for (j, joint) in ctx.model.joints().iter().enumerate() {
+        for (j, joint) in ctx.model.joint_ids().zip(ctx.model.joints()) {
             let l = &joint.limits;
-            b[j] = if l.lower.is_finite() && l.upper.is_finite() {
-                -self.gain * (ctx.q[j] - ctx.model.mid_range(j))
+            b[j.index()] = if l.lower.is_finite() && l.upper.is_finite() {
+                -self.gain * (ctx.q[j.index()] - ctx.model.mid_range(j))
             } else {
                 0.0
             };
@@ -511,8 +513,9 @@ impl Task for MinTorque {
     fn rows(&self, model: &Model) -> usize {
         model.nq()
     }
-    fn pattern(&self, model: &Model, row: usize, joint: usize) -> bool {
+    fn pattern(&self, model: &Model, row: usize, joint: JointId) -> bool {
         // M_ij ≠ 0 only when one joint is an ancestor of the other.
+        let row = JointId::new(row);
         model.is_ancestor(row, joint) || model.is_ancestor(joint, row)
     }
     fn needs(&self) -> Needs {
@@ -538,9 +541,9 @@ impl Task for MinKineticEnergy {
     fn rows(&self, model: &Model) -> usize {
         model.nq()
     }
-    fn pattern(&self, _model: &Model, row: usize, joint: usize) -> bool {
+    fn pattern(&self, _model: &Model, row: usize, joint: JointId) -> bool {
         // Lᵀ is upper triangular; with parents first, the factor fills in.
-        joint >= row
+        joint.index() >= row
     }
     fn needs(&self) -> Needs {
         Needs { dynamics: true, mass_factor: true }
@@ -581,7 +584,7 @@ impl Task for HoldMomentum {
     fn rows(&self, _model: &Model) -> usize {
         6
     }
-    fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
+    fn pattern(&self, _model: &Model, _row: usize, joint: JointId) -> bool {
         self.momentum.moves_mass(joint)
     }
     fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
@@ -623,7 +626,7 @@ impl Task for HoldCenterOfMass {
     fn rows(&self, _model: &Model) -> usize {
         3
     }
-    fn pattern(&self, _model: &Model, _row: usize, joint: usize) -> bool {
+    fn pattern(&self, _model: &Model, _row: usize, joint: JointId) -> bool {
         self.momentum.moves_mass(joint)
     }
     fn write(&mut self, ctx: &TaskContext<'_>, mut a: MatMut<'_, f64>, b: &mut [f64]) {
