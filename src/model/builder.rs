@@ -443,7 +443,9 @@ impl ModelError {
 ///     })
 ///     .build()?;
 /// assert_eq!(model.nq(), 2);
-/// assert_eq!(model.supports(0), &[0, 1]);
+/// let tool = model.find_frame("tool")?;
+/// let support: Vec<&str> = model.supports(tool).iter().map(|&j| model.joint(j).name.as_str()).collect();
+/// assert_eq!(support, ["shoulder", "elbow"]);
 /// # Ok::<(), trident::ModelError>(())
 /// ```
 #[derive(Clone, Debug, Default)]

@@ -28,7 +28,12 @@ use crate::math::{Se3, Twist};
 
 /// Index of a joint in the model: for a variable (below [`Model::nq`]) its
 /// coordinate in q; the mimic followers come after the variables. A type of
-/// its own so that a frame's index cannot be passed for a joint's.
+/// its own so that a frame's index cannot be passed for a joint's:
+///
+/// ```compile_fail
+/// fn lock(_joint: trident::JointId) {}
+/// lock(trident::FrameId::new(0));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct JointId(usize);
 
@@ -153,7 +158,7 @@ pub struct Joint {
 /// leader, through a chain of mimics composed into one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coordinate {
-    /// The variable the joint moves with: its index in q.
+    /// The variable the joint moves with; its index is its coordinate in q.
     pub variable: JointId,
     /// dθ/dq_variable.
     pub multiplier: f64,
