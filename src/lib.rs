@@ -42,6 +42,6 @@ pub use problem::{
 };
 pub use resolve::{
     solve_pose, IkSettings, IkSolution, IkStatus, LevelSpec, Mode, NamedStatus, NotAWrist, NullSpace, PinvSettings,
-    PoseTarget, QpError, QpResolver, QpSettings, QpSolver, Resolver, ResolverError, Shortfall, State, Status, StepInfo,
-    StepResult, Target, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    PoseTarget, QpError, QpResolver, QpSettings, QpSolver, ResolvedRateSettings, Resolver, ResolverError, Shortfall,
+    State, Status, StepInfo, StepResult, Target, Unified, WristPartitioned,
 };

@@ -13,8 +13,8 @@ use trident::kinematics::{
     body_jacobian_into, manipulability_gradient_into, point_jacobian_into, spatial_jacobian_into,
 };
 use trident::{
-    forward_kinematics, FrameId, JointId, KinData, Resolver, StackedJacobian, State, Target, Twist, Unified,
-    UnifiedSettings, WristPartitioned, WristSettings,
+    forward_kinematics, FrameId, JointId, KinData, ResolvedRateSettings, Resolver, StackedJacobian, State, Target,
+    Twist, Unified, WristPartitioned,
 };
 
 #[test]
@@ -60,8 +60,8 @@ fn resolver_steps_do_not_allocate() {
         .collect();
     let state = State::at_rest(q);
     let mut resolvers: Vec<Box<dyn Resolver>> = vec![
-        Box::new(Unified::new(&model, &frames, UnifiedSettings::default())),
-        Box::new(WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap()),
+        Box::new(Unified::new(&model, &frames, ResolvedRateSettings::default())),
+        Box::new(WristPartitioned::new(&model, &frames, ResolvedRateSettings::default()).unwrap()),
     ];
     for r in &mut resolvers {
         r.step(&model, &state, &targets, 0.01); // warm-up

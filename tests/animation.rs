@@ -14,7 +14,7 @@ use serde_json::Value;
 use trident::experiment::{animation, prepare, run_scenario, RunLog};
 use trident::geometry::Body;
 use trident::geometry::Shape;
-use trident::{load_problem, solve_pose, IkSettings, IkStatus, Problem, Unified, UnifiedSettings};
+use trident::{load_problem, solve_pose, IkSettings, IkStatus, Problem, ResolvedRateSettings, Unified};
 
 /// Tricky on purpose: the page must neither end its script early nor run it.
 const SPHERE_NAME: &str = "</script><script>window.bad = 1</script>";
@@ -37,7 +37,7 @@ fn cabinet_run() -> (Problem, RunLog) {
     });
     let scenario = p.scenario.as_ref().unwrap();
     let frames: Vec<_> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
-    let mut resolver = Unified::new(&p.model, &frames, UnifiedSettings::default());
+    let mut resolver = Unified::new(&p.model, &frames, ResolvedRateSettings::default());
     let log = run_scenario(&p.model, scenario, &p.world, &mut resolver, &start.q);
     (p, log)
 }

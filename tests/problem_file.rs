@@ -834,17 +834,17 @@ fn a_frame_tracked_after_a_switch_moves_along_segments_of_its_own() {
 #[test]
 fn a_resolver_table_deserializes_into_its_resolvers_own_settings() {
     use trident::problem::resolver::{QpSpec, ResolverKind, ResolverSpec};
-    use trident::{NullSpace, PinvSettings, QpSettings, UnifiedSettings};
+    use trident::{NullSpace, PinvSettings, QpSettings, ResolvedRateSettings};
     let qp: ResolverSpec = toml::from_str("kind = \"qp\"\nwarm_start = false\ngain = 4.0\nlocked = [\"j1\"]").unwrap();
     let settings = QpSettings { warm_start: false, ..QpSettings::default() };
     assert_eq!(qp, ResolverSpec::Qp(QpSpec { settings, gain: 4.0, locked: vec!["j1".into()], levels: Vec::new() }));
     // Without `kind`, the paper's unified resolver.
     let unified: ResolverSpec =
         toml::from_str("damping = 0.1\nnull_space = { kind = \"manipulability\", gain = 0.5 }").unwrap();
-    let expected = UnifiedSettings {
+    let expected = ResolvedRateSettings {
         pinv: PinvSettings { damping: 0.1, ..PinvSettings::default() },
         null_space: NullSpace::Manipulability { gain: 0.5 },
-        ..UnifiedSettings::default()
+        ..ResolvedRateSettings::default()
     };
     assert_eq!(unified, ResolverSpec::Unified(expected));
     assert_eq!((qp.gain(), unified.gain()), (4.0, trident::resolve::DEFAULT_GAIN));
@@ -1009,11 +1009,14 @@ fn problem_files_refuse_resolver_keys_that_would_be_ignored_or_are_not_numbers()
     // Every kind reads task_tolerance: the paper's resolvers as their
     // residual's tolerance, the QP as its level 1's; the rest stay defaults.
     use trident::problem::resolver::ResolverSpec;
-    use trident::{UnifiedSettings, WristSettings};
+    use trident::ResolvedRateSettings;
     let unified = ok("kind = \"unified\"\ntask_tolerance = 1e-6").unwrap().resolver.unwrap();
-    assert_eq!(unified, ResolverSpec::Unified(UnifiedSettings { tolerance: 1e-6, ..UnifiedSettings::default() }));
+    assert_eq!(
+        unified,
+        ResolverSpec::Unified(ResolvedRateSettings { tolerance: 1e-6, ..ResolvedRateSettings::default() })
+    );
     let wrist = ok("kind = \"wrist\"\ntask_tolerance = 1e-5\nrcond = 1e-7").unwrap().resolver.unwrap();
-    let mut expected = WristSettings { tolerance: 1e-5, ..WristSettings::default() };
+    let mut expected = ResolvedRateSettings { tolerance: 1e-5, ..ResolvedRateSettings::default() };
     expected.pinv.rcond = 1e-7;
     assert_eq!(wrist, ResolverSpec::Wrist(expected));
     let qp = ok("kind = \"qp\"\ntask_tolerance = 1e-6").unwrap().resolver.unwrap();

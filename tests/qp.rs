@@ -11,8 +11,8 @@ use trident::resolve::qp::{
     FrameAxes, FrameTask, JointCentering, MinTorque, MinVelocity, PostureTask, RelativeTask, Task,
 };
 use trident::{
-    forward_kinematics, FrameId, JointId, KinData, LevelSpec, Model, QpResolver, QpSettings, QpSolver, Resolver, Se3,
-    State, Status, Target, Twist, Unified, UnifiedSettings,
+    forward_kinematics, FrameId, JointId, KinData, LevelSpec, Model, QpResolver, QpSettings, QpSolver,
+    ResolvedRateSettings, Resolver, Se3, State, Status, Target, Twist, Unified,
 };
 
 fn tracking(model: &Model, frames: &[FrameId]) -> LevelSpec {
@@ -41,7 +41,7 @@ fn twists(rng: &mut Lcg, frames: &[FrameId], scale: f64) -> Vec<Target> {
 fn free_motion_tracks_exactly_and_equals_the_unified_pseudo_inverse() {
     let (model, frames, q) = seed_robot_at_start();
     let mut qp = QpResolver::new(&model, vec![tracking(&model, &frames)], QpSettings::default()).unwrap();
-    let mut unified = Unified::new(&model, &frames, UnifiedSettings::default());
+    let mut unified = Unified::new(&model, &frames, ResolvedRateSettings::default());
     let mut rng = Lcg(3);
     let j = stacked_jacobian(&model, &q, &frames);
     for _ in 0..10 {
@@ -83,7 +83,7 @@ fn fast_targets_keep_every_bound_and_degrade_to_the_least_error() {
     let j = stacked_jacobian(&model, &q, &frames);
     let mut rng = Lcg(5);
     let dt = 0.01;
-    let mut unified = Unified::new(&model, &frames, UnifiedSettings::default());
+    let mut unified = Unified::new(&model, &frames, ResolvedRateSettings::default());
     for trial in 0..4 {
         let targets = twists(&mut rng, &frames, 1.0); // far beyond the 0.6 rad/s limits
                                                       // At rest the acceleration bounds bind; moving at the (too fast)

@@ -11,7 +11,7 @@ use trident::math::so3;
 use trident::resolve::Failure;
 use trident::{
     forward_kinematics, solve_pose, FrameId, IkSettings, IkStatus, JointId, KinData, Model, NullSpace, PoseTarget,
-    Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned, WristSettings,
+    ResolvedRateSettings, Resolver, Se3, Shortfall, State, Status, Target, Twist, Unified, WristPartitioned,
 };
 
 fn random_twist(rng: &mut Lcg, scale: f64) -> Twist {
@@ -30,7 +30,7 @@ fn task_error(model: &Model, q: &[f64], qd: &[f64], target: &Target) -> f64 {
 #[test]
 fn unified_meets_both_task_twists() {
     let (model, [e2, e3], q) = seed_robot_at_start();
-    let mut resolver = Unified::new(&model, &[e2, e3], UnifiedSettings::default());
+    let mut resolver = Unified::new(&model, &[e2, e3], ResolvedRateSettings::default());
     let mut rng = Lcg(7);
     for _ in 0..20 {
         let targets = [
@@ -54,9 +54,9 @@ fn null_space_terms_change_no_task_velocity() {
     ];
     let state = State::at_rest(q.clone());
     let plain =
-        Unified::new(&model, &[e2, e3], UnifiedSettings::default()).step(&model, &state, &targets, 0.01).clone();
+        Unified::new(&model, &[e2, e3], ResolvedRateSettings::default()).step(&model, &state, &targets, 0.01).clone();
     for null_space in [NullSpace::JointCentering { gain: 5.0 }, NullSpace::Manipulability { gain: 50.0 }] {
-        let settings = UnifiedSettings { null_space, ..UnifiedSettings::default() };
+        let settings = ResolvedRateSettings { null_space, ..ResolvedRateSettings::default() };
         let r = Unified::new(&model, &[e2, e3], settings).step(&model, &state, &targets, 0.01).clone();
         assert_eq!(r.status, Status::Solved);
         let moved: f64 = r.qd.iter().zip(&plain.qd).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -71,7 +71,7 @@ fn null_space_terms_change_no_task_velocity() {
 fn unified_single_arm_form_leaves_the_other_arm_free() {
     let (model, [e2, _], q) = seed_robot_at_start();
     let targets = [Target { frame: e2, twist: Twist::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.1), pose: None }];
-    let r = Unified::new(&model, &[e2], UnifiedSettings::default())
+    let r = Unified::new(&model, &[e2], ResolvedRateSettings::default())
         .step(&model, &State::at_rest(q.clone()), &targets, 0.01)
         .clone();
     assert_eq!(r.status, Status::Solved);
@@ -127,7 +127,7 @@ fn offset_targets(model: &Model, q: &[f64], frames: [FrameId; 2]) -> Vec<Target>
 fn wrist_resolver_closes_pose_errors_on_both_end_effectors() {
     let (model, frames, q0) = seed_robot_at_start();
     let targets = offset_targets(&model, &q0, frames);
-    let mut resolver = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
+    let mut resolver = WristPartitioned::new(&model, &frames, ResolvedRateSettings::default()).unwrap();
     let mut q = q0.clone();
     // Gain 10/s at dt 0.01: the wrist-centre error shrinks by 0.9 a step.
     let err = close_pose_error(&model, &mut resolver, &mut q, &targets, 300);
@@ -138,7 +138,7 @@ fn wrist_resolver_closes_pose_errors_on_both_end_effectors() {
 fn unified_closes_pose_errors_with_feedback() {
     let (model, frames, q0) = seed_robot_at_start();
     let targets = offset_targets(&model, &q0, frames);
-    let mut resolver = Unified::new(&model, &frames, UnifiedSettings::default());
+    let mut resolver = Unified::new(&model, &frames, ResolvedRateSettings::default());
     let mut q = q0.clone();
     let err = close_pose_error(&model, &mut resolver, &mut q, &targets, 300);
     assert!(err < 1e-9, "pose error {err}");
@@ -159,7 +159,7 @@ fn wrist_resolver_follows_a_moving_target_to_first_order() {
         .map(|(&f, v)| Target { frame: f, twist: v, pose: Some(*data.frame_pose(f)) })
         .collect();
     let dt = 0.001;
-    let mut resolver = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
+    let mut resolver = WristPartitioned::new(&model, &frames, ResolvedRateSettings::default()).unwrap();
     let r = resolver.step(&model, &State::at_rest(q.clone()), &targets, dt).clone();
     assert_eq!(r.status, Status::Solved);
     let next: Vec<f64> = q.iter().zip(&r.qd).map(|(a, b)| a + b * dt).collect();
@@ -175,7 +175,7 @@ fn wrist_resolver_follows_a_moving_target_to_first_order() {
 #[test]
 fn wrist_decomposition_round_trips_random_angles_on_both_branches() {
     let (model, frames, _) = seed_robot_at_start();
-    let resolver = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
+    let resolver = WristPartitioned::new(&model, &frames, ResolvedRateSettings::default()).unwrap();
     assert_eq!(resolver.wrist_joints(frames[0]), Some([8, 9, 10].map(JointId::new)));
     assert_eq!(resolver.wrist_joints(frames[1]), Some([13, 14, 15].map(JointId::new)));
     let mut rng = Lcg(11);
@@ -204,7 +204,7 @@ fn wrist_singularity_is_reported_not_returned() {
     forward_kinematics(&model, &mut data, &q);
     let targets: Vec<Target> =
         frames.iter().map(|&f| Target { frame: f, twist: Twist::zeros(), pose: Some(*data.frame_pose(f)) }).collect();
-    let mut resolver = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
+    let mut resolver = WristPartitioned::new(&model, &frames, ResolvedRateSettings::default()).unwrap();
     let r = resolver.step(&model, &State::at_rest(q), &targets, 0.01);
     assert_eq!(r.status, Status::Failed(Failure::WristSingular { frame: frames[0] }));
     assert!(r.qd.iter().all(|&x| x == 0.0));
@@ -223,8 +223,8 @@ fn bad_inputs_give_a_status_and_zero_velocity() {
         (vec![f64::INFINITY; 16], ok, 0.01, Failure::NonFiniteState),
         (q.clone(), Target { frame: w3, ..ok }, 0.01, Failure::UnknownTarget { frame: w3 }),
     ];
-    let mut unified = Unified::new(&model, &frames, UnifiedSettings::default());
-    let mut wrist = WristPartitioned::new(&model, &frames, WristSettings::default()).unwrap();
+    let mut unified = Unified::new(&model, &frames, ResolvedRateSettings::default());
+    let mut wrist = WristPartitioned::new(&model, &frames, ResolvedRateSettings::default()).unwrap();
     for (q, target, dt, why) in cases {
         let with_pose = Target { pose: Some(Se3::identity()), ..target };
         for (resolver, t) in [(&mut unified as &mut dyn Resolver, target), (&mut wrist, with_pose)] {
@@ -252,7 +252,7 @@ fn a_damped_pseudo_inverse_at_full_rank_says_it_is_damped_not_singular() {
         Target { frame: e3, twist: Twist::new(0.0, 0.02, 0.0, 0.1, 0.0, 0.0), pose: None },
     ];
     let step = |damping: f64| {
-        let mut settings = UnifiedSettings::default();
+        let mut settings = ResolvedRateSettings::default();
         settings.pinv.damping = damping;
         let mut resolver = Unified::new(&model, &[e2, e3], settings);
         resolver.step(&model, &State::at_rest(q.clone()), &targets, 0.01).clone()
@@ -283,7 +283,7 @@ fn unified_with_more_task_rows_than_joints_degrades_to_least_squares() {
         Target { frame: e2, twist: Twist::new(0.01, 0.0, 0.0, 0.0, 0.0, 0.2), pose: None },
         Target { frame: w2, twist: Twist::new(0.0, 0.01, 0.0, 0.1, 0.0, 0.0), pose: None },
     ];
-    let mut resolver = Unified::new(&model, &[e2, w2], UnifiedSettings::default());
+    let mut resolver = Unified::new(&model, &[e2, w2], ResolvedRateSettings::default());
     let r = resolver.step(&model, &State::at_rest(q.clone()), &targets, 0.01);
     assert!(matches!(r.status, Status::Degraded { cause: Shortfall::Rank { rank: 9, rows: 12 }, .. }), "{}", r.status);
     // Normal equations: Jᵀ (J θ̇ − ẋ) = 0.

@@ -191,12 +191,12 @@ fn the_exponent_fit_recovers_a_power_law() {
 /// θ̇ equals the unified resolver's J⁺ẋ (from nalgebra's SVD) to 1e-9.
 #[test]
 fn the_free_step_on_every_tree_is_the_pseudo_inverse() {
-    use trident::{Resolver, State, Status, Target, Unified, UnifiedSettings};
+    use trident::{ResolvedRateSettings, Resolver, State, Status, Target, Unified};
     for s in [shape(4, 2, 6), shape(8, 8, 7), shape(4, 4, 31), shape(16, 16, 7)] {
         let m = tree(s, TREE_SEED);
         let mut qp = scaling_qp(&m);
         let motion = scaling_motion(&m);
-        let mut unified = Unified::new(&m, motion.frames(), UnifiedSettings::default());
+        let mut unified = Unified::new(&m, motion.frames(), ResolvedRateSettings::default());
         let steps = trajectory(&m, &mut qp, &vec![0.0; m.nq()], &motion, 200);
         for (state, targets) in steps.iter().step_by(10) {
             // Velocities alone (no pose feedback), from the pseudo-inverse's

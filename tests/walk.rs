@@ -15,7 +15,7 @@ use trident::kinematics::spatial_jacobian_into;
 use trident::math::so3;
 use trident::model::{reroot, reroot_with_base};
 use trident::{forward_kinematics, load_problem, solve_pose, FrameId, IkSettings, KinData, Model, Problem, Se3};
-use trident::{Unified, UnifiedSettings};
+use trident::{ResolvedRateSettings, Unified};
 
 fn robot() -> Model {
     load_problem(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/trinal15.toml")).expect("robot loads").model
@@ -303,7 +303,7 @@ fn without_switches_the_base_stays_at_the_origin_and_targets_are_the_trajectorie
     let scenario = p.scenario.as_ref().unwrap();
     let start = solve_pose(&p.model, &p.start.pose_targets(), p.start.seed.as_ref().unwrap(), &IkSettings::default());
     let frames: Vec<_> = scenario.trajectories.iter().map(|&(f, _)| f).collect();
-    let mut resolver = Unified::new(&p.model, &frames, UnifiedSettings::default());
+    let mut resolver = Unified::new(&p.model, &frames, ResolvedRateSettings::default());
     let log = run_scenario(&p.model, scenario, &p.world, &mut resolver, &start.q);
     assert_eq!(log.steps.len(), 2001);
     for step in &log.steps {

@@ -25,8 +25,8 @@ use crate::resolve::qp::{FrameAxes, FrameTask, JointCentering, Manipulability, M
 use crate::resolve::DEFAULT_GAIN;
 use crate::{
     forward_kinematics, parse_problem, solve_pose, IkSettings, IkStatus, KinData, LevelSpec, Model, PinvSettings,
-    QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist, Unified, UnifiedSettings, WristPartitioned,
-    WristSettings,
+    QpResolver, QpSettings, ResolvedRateSettings, Resolver, Se3, State, Status, Target, Twist, Unified,
+    WristPartitioned,
 };
 
 /// Control period of every workload (s).
@@ -483,13 +483,13 @@ impl SeedBench {
     pub fn resolver(&self, w: Workload) -> Box<dyn Resolver> {
         let (m, frames) = (&self.model, &self.frames);
         match w.method {
-            Method::Unified => Box::new(Unified::new(m, frames, UnifiedSettings::default())),
-            Method::Wrist => {
-                Box::new(WristPartitioned::new(m, frames, WristSettings::default()).expect("the seed robot has wrists"))
-            }
+            Method::Unified => Box::new(Unified::new(m, frames, ResolvedRateSettings::default())),
+            Method::Wrist => Box::new(
+                WristPartitioned::new(m, frames, ResolvedRateSettings::default()).expect("the seed robot has wrists"),
+            ),
             Method::DenseDls => {
                 let pinv = PinvSettings { damping: 0.01, ..PinvSettings::default() };
-                Box::new(Unified::new(m, frames, UnifiedSettings { pinv, ..UnifiedSettings::default() }))
+                Box::new(Unified::new(m, frames, ResolvedRateSettings { pinv, ..ResolvedRateSettings::default() }))
             }
             Method::Qp { secondary, obstacles } => Box::new(self.qp(secondary, obstacles, w.regime)),
         }
@@ -505,7 +505,7 @@ impl SeedBench {
         let (q0, motion) = self.start(regime);
         match regime {
             Regime::Free => {
-                let mut unified = Unified::new(&self.model, &self.frames, UnifiedSettings::default());
+                let mut unified = Unified::new(&self.model, &self.frames, ResolvedRateSettings::default());
                 trajectory(&self.model, &mut unified, &q0, &motion, steps)
             }
             _ => trajectory(&self.model, &mut self.qp(0, 4, regime), &q0, &motion, steps),

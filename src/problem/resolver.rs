@@ -35,9 +35,9 @@
 //!
 //! The table is read as written ([`ResolverTable`]), then becomes the chosen
 //! resolver's own settings over its defaults ([`ResolverSpec`]: the
-//! [`UnifiedSettings`], [`WristSettings`] or the QP's [`QpSpec`]); a key the
-//! chosen resolver does not read is refused there, as is a value out of
-//! range.
+//! paper's resolvers' [`ResolvedRateSettings`] or the QP's [`QpSpec`]); a
+//! key the chosen resolver does not read is refused there, as is a value
+//! out of range.
 
 use serde::Deserialize;
 use thiserror::Error;
@@ -51,8 +51,7 @@ use crate::resolve::qp::{
     QpResolver, QpSettings, QpSolver, RelativeTask, StartPosture, Task,
 };
 use crate::resolve::{
-    NullSpace, PinvSettings, Resolver, ResolverError, Unified, UnifiedSettings, WristPartitioned, WristSettings,
-    DEFAULT_GAIN,
+    NullSpace, PinvSettings, ResolvedRateSettings, Resolver, ResolverError, Unified, WristPartitioned, DEFAULT_GAIN,
 };
 
 /// Why a resolver spec could not build its resolver: a value of the spec
@@ -181,9 +180,9 @@ impl ResolverTable {
 #[serde(try_from = "ResolverTable")]
 pub enum ResolverSpec {
     /// `kind = "unified"`: the paper's unified pseudo-inverse (Eq. 7).
-    Unified(UnifiedSettings),
+    Unified(ResolvedRateSettings),
     /// `kind = "wrist"`: the paper's wrist-partitioned method (Eqs. 8–15).
-    Wrist(WristSettings),
+    Wrist(ResolvedRateSettings),
     /// `kind = "qp"`: the hierarchical QP.
     Qp(QpSpec),
 }
@@ -334,29 +333,16 @@ impl TryFrom<ResolverTable> for ResolverSpec {
             Some(NullSpaceSpec::JointCentering { gain }) => NullSpace::JointCentering { gain },
             Some(NullSpaceSpec::Manipulability { gain }) => NullSpace::Manipulability { gain },
         };
-        let pinv = |d: PinvSettings| PinvSettings {
-            rcond: t.rcond.unwrap_or(d.rcond),
-            damping: t.damping.unwrap_or(d.damping),
+        let d = ResolvedRateSettings::default();
+        let rate = ResolvedRateSettings {
+            pinv: PinvSettings { rcond: t.rcond.unwrap_or(d.pinv.rcond), damping: t.damping.unwrap_or(d.pinv.damping) },
+            gain: t.gain.unwrap_or(d.gain),
+            null_space,
+            tolerance: t.task_tolerance.unwrap_or(d.tolerance),
         };
         Ok(match t.kind {
-            ResolverKind::Unified => {
-                let d = UnifiedSettings::default();
-                ResolverSpec::Unified(UnifiedSettings {
-                    pinv: pinv(d.pinv),
-                    gain: t.gain.unwrap_or(d.gain),
-                    null_space,
-                    tolerance: t.task_tolerance.unwrap_or(d.tolerance),
-                })
-            }
-            ResolverKind::Wrist => {
-                let d = WristSettings::default();
-                ResolverSpec::Wrist(WristSettings {
-                    pinv: pinv(d.pinv),
-                    gain: t.gain.unwrap_or(d.gain),
-                    null_space,
-                    tolerance: t.task_tolerance.unwrap_or(d.tolerance),
-                })
-            }
+            ResolverKind::Unified => ResolverSpec::Unified(rate),
+            ResolverKind::Wrist => ResolverSpec::Wrist(rate),
             ResolverKind::Qp => {
                 let d = QpSpec::default();
                 let s = d.settings;
@@ -509,8 +495,8 @@ impl ResolverSpec {
     /// The spec of a resolver of this kind with every default.
     pub fn of_kind(kind: ResolverKind) -> Self {
         match kind {
-            ResolverKind::Unified => ResolverSpec::Unified(UnifiedSettings::default()),
-            ResolverKind::Wrist => ResolverSpec::Wrist(WristSettings::default()),
+            ResolverKind::Unified => ResolverSpec::Unified(ResolvedRateSettings::default()),
+            ResolverKind::Wrist => ResolverSpec::Wrist(ResolvedRateSettings::default()),
             ResolverKind::Qp => ResolverSpec::Qp(QpSpec::default()),
         }
     }

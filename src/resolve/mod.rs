@@ -19,8 +19,8 @@ pub use ik::{solve_pose, IkSettings, IkSolution, IkStatus, PoseTarget};
 pub use nullspace::NullSpace;
 pub use pinv::{PinvInfo, PinvSettings};
 pub use qp::{LevelSpec, Mode, QpError, QpResolver, QpSettings, QpSolver};
-pub use unified::{Unified, UnifiedSettings};
-pub use wrist::{NotAWrist, WristPartitioned, WristSettings};
+pub use unified::Unified;
+pub use wrist::{NotAWrist, WristPartitioned};
 
 use std::fmt;
 
@@ -32,6 +32,32 @@ use crate::model::{FrameId, JointId, Model};
 /// The pose feedback gain K (1/s) of every resolver and frame task when
 /// none is given: a pose error decays as e^(−K t), to 1/e in 0.1 s.
 pub const DEFAULT_GAIN: f64 = 10.0;
+
+/// Settings of the paper's two resolved-rate resolvers, [`Unified`] (Eq. 7)
+/// and [`WristPartitioned`] (Eqs. 8–15): θ̇ from the pseudo-inverse of the
+/// stacked rows they track (the frames' twists, or the wrist centres'
+/// velocities) plus a null-space term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResolvedRateSettings {
+    /// Pseudo-inverse of the stacked Jacobian.
+    pub pinv: PinvSettings,
+    /// Feedback gain K (1/s), used when a target has a pose: on the pose
+    /// error, V_ref = V_d + K·log(g_d g⁻¹) (unified), or on the wrist
+    /// centres' position error (wrist-partitioned). Default [`DEFAULT_GAIN`].
+    pub gain: f64,
+    /// The null-space term z (the wrist-partitioned resolver drops its wrist
+    /// joints' entries). Default `NullSpace::Zero` (minimum norm).
+    pub null_space: NullSpace,
+    /// A step counts as solved when its rows' |J θ̇ − ẋ|∞ ≤ tolerance ·
+    /// max(1, |ẋ|∞). Default 1e-9.
+    pub tolerance: f64,
+}
+
+impl Default for ResolvedRateSettings {
+    fn default() -> Self {
+        Self { pinv: PinvSettings::default(), gain: DEFAULT_GAIN, null_space: NullSpace::Zero, tolerance: 1e-9 }
+    }
+}
 
 /// The robot's state at the start of a step.
 #[derive(Clone, Debug, PartialEq)]

@@ -4,36 +4,15 @@
 //! Eqs. 2–3. It ignores joint limits: that is the baseline's point.
 
 use super::pinv::{pinv_status, PseudoInverse};
-use super::{check_inputs, reference_twist, NullSpace, PinvSettings, Resolver, State, StepResult, Target};
+use super::{check_inputs, reference_twist, ResolvedRateSettings, Resolver, State, StepResult, Target};
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::model::{FrameId, Model};
-
-/// Settings of [`Unified`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct UnifiedSettings {
-    /// Pseudo-inverse of the stacked Jacobian.
-    pub pinv: PinvSettings,
-    /// Pose feedback gain K (1/s) of V_ref = V_d + K·log(g_d g⁻¹), used when a
-    /// target has a pose. Default 10.
-    pub gain: f64,
-    /// The null-space term z. Default `NullSpace::Zero` (minimum norm).
-    pub null_space: NullSpace,
-    /// A step counts as solved when |J θ̇ − ẋ|∞ ≤ tolerance · max(1, |ẋ|∞).
-    /// Default 1e-9.
-    pub tolerance: f64,
-}
-
-impl Default for UnifiedSettings {
-    fn default() -> Self {
-        Self { pinv: PinvSettings::default(), gain: super::DEFAULT_GAIN, null_space: NullSpace::Zero, tolerance: 1e-9 }
-    }
-}
 
 /// The unified resolver (Eq. 7): one pseudo-inverse of the stacked 6-row
 /// spatial Jacobians of all targeted frames.
 pub struct Unified {
     frames: Vec<FrameId>,
-    settings: UnifiedSettings,
+    settings: ResolvedRateSettings,
     data: KinData,
     pinv: PseudoInverse,
     b: Vec<f64>,
@@ -44,7 +23,7 @@ pub struct Unified {
 
 impl Unified {
     /// A resolver for targets on `frames` (any subset of them per step).
-    pub fn new(model: &Model, frames: &[FrameId], settings: UnifiedSettings) -> Self {
+    pub fn new(model: &Model, frames: &[FrameId], settings: ResolvedRateSettings) -> Self {
         let n = model.nq();
         Self {
             frames: frames.to_vec(),
@@ -59,7 +38,7 @@ impl Unified {
     }
 
     /// The settings it was built with.
-    pub fn settings(&self) -> &UnifiedSettings {
+    pub fn settings(&self) -> &ResolvedRateSettings {
         &self.settings
     }
 }

@@ -13,30 +13,10 @@ use thiserror::Error;
 
 use super::pinv::{pinv_status, PseudoInverse};
 use super::spherical::{SphericalWrist, WristError};
-use super::{check_inputs, Failure, NullSpace, PinvSettings, Resolver, State, StepResult, Target};
+use super::{check_inputs, Failure, ResolvedRateSettings, Resolver, State, StepResult, Target};
 use crate::kinematics::{forward_kinematics, KinData};
 use crate::math::Se3;
 use crate::model::{FrameId, JointId, JointKind, Model};
-
-/// Settings of [`WristPartitioned`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WristSettings {
-    /// Pseudo-inverse of the stacked wrist-centre Jacobian.
-    pub pinv: PinvSettings,
-    /// Wrist-centre position feedback gain K (1/s). Default 10.
-    pub gain: f64,
-    /// Null-space term for the non-wrist joints (wrist entries are dropped).
-    pub null_space: NullSpace,
-    /// Residual tolerance on the wrist-centre velocity rows, as in
-    /// [`UnifiedSettings::tolerance`](super::UnifiedSettings). Default 1e-9.
-    pub tolerance: f64,
-}
-
-impl Default for WristSettings {
-    fn default() -> Self {
-        Self { pinv: PinvSettings::default(), gain: super::DEFAULT_GAIN, null_space: NullSpace::Zero, tolerance: 1e-9 }
-    }
-}
 
 /// One task branch: its frame, wrist joints and wrist centre.
 #[derive(Clone, Debug)]
@@ -59,7 +39,7 @@ pub struct WristPartitioned {
     branches: Vec<Branch>,
     frames: Vec<FrameId>,
     is_wrist: Vec<bool>,
-    settings: WristSettings,
+    settings: ResolvedRateSettings,
     data: KinData,
     moved: KinData,
     q_next: Vec<f64>,
@@ -73,7 +53,7 @@ pub struct WristPartitioned {
 impl WristPartitioned {
     /// Set up for `frames`, each at the end of a branch whose last three
     /// joints form a spherical wrist. The error says which frame does not.
-    pub fn new(model: &Model, frames: &[FrameId], settings: WristSettings) -> Result<Self, NotAWrist> {
+    pub fn new(model: &Model, frames: &[FrameId], settings: ResolvedRateSettings) -> Result<Self, NotAWrist> {
         let n = model.nq();
         let mut branches = Vec::new();
         let mut is_wrist = vec![false; n];
