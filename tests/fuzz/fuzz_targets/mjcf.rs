@@ -36,12 +36,12 @@ fuzz_target!(|data: &[u8]| {
             let model = &robot.model;
             let mut kin = KinData::new(model);
             forward_kinematics(model, &mut kin, &vec![0.0; model.nq()]);
-            for f in 0..model.frames().len() {
+            for f in model.frame_ids() {
                 let pose = kin.frame_pose(f);
                 assert!(
                     pose.translation.iter().chain(pose.rotation.iter()).all(|x| x.is_finite()),
                     "frame {} at zero: {pose:?}",
-                    model.frames()[f].name
+                    model.frame(f).name
                 );
             }
         }

@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 use libfuzzer_sys::fuzz_target;
 use trident::experiment::bench::SeedBench;
-use trident::{Mode, QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist};
+use trident::{JointId, Mode, QpResolver, QpSettings, Resolver, Se3, State, Status, Target, Twist};
 
 fn seed() -> &'static SeedBench {
     static SEED: OnceLock<SeedBench> = OnceLock::new();
@@ -58,12 +58,12 @@ fuzz_target!(|data: &[u8]| {
     let faults = input.byte();
     let mut free = vec![false; n];
     if faults & 1 != 0 {
-        qp.lock(usize::from(input.byte()) % n);
+        qp.lock(JointId::new(usize::from(input.byte()) % n));
     }
     if faults & 2 != 0 {
         let j = usize::from(input.byte()) % n;
         let damping = input.number(2.0);
-        free[j] = qp.release(m, j, damping).is_ok();
+        free[j] = qp.release(m, JointId::new(j), damping).is_ok();
     }
     let mut state = State::at_rest(bench.q_start.clone());
     for _ in 0..4 {
