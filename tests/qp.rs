@@ -830,3 +830,60 @@ fn a_required_level_below_the_first_degrades_the_step_that_falls_short_of_it() {
         assert!(judged.qd.len() == n && report.levels[0].residual < 1e-9);
     }
 }
+
+/// One joint about or along z, with no inertia of its own: M is its armature.
+fn one_joint(kind: trident::JointKind, limits: trident::Limits, armature: f64) -> Model {
+    use nalgebra::Vector3;
+    use trident::{Inertia, JointDef, ModelBuilder, Screw};
+    ModelBuilder::new("one joint")
+        .joint(JointDef {
+            name: "j".into(),
+            kind,
+            parent: None,
+            screw: Screw::Axis { axis: Vector3::z(), point: Vector3::zeros() },
+            limits,
+            inertia: Inertia::zero(),
+            armature,
+        })
+        .build()
+        .unwrap()
+}
+
+/// The kinetic-energy task reads the Cholesky factor L of M = L Lᵀ, which
+/// exists only where M is positive definite. A joint with no inertia and no
+/// armature has M = 0: the step fails as numerical rather than solving
+/// against a factor that is not one. With an armature (M = 1) it is solved.
+#[test]
+fn a_kinetic_energy_level_fails_the_step_where_the_mass_matrix_has_no_factor() {
+    use trident::resolve::qp::MinKineticEnergy;
+    use trident::resolve::Failure;
+    use trident::{JointKind, Limits};
+    let limits = Limits { lower: -1.0, upper: 1.0, velocity: 1.0, acceleration: None };
+    for (armature, want) in [(0.0, Status::Failed(Failure::Numerical)), (1.0, Status::Solved)] {
+        let model = one_joint(JointKind::Revolute, limits, armature);
+        let levels = vec![LevelSpec::new(vec![Box::new(MinKineticEnergy)])];
+        let mut qp = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
+        let r = qp.step(&model, &State::at_rest(vec![0.0]), &[], 0.01).clone();
+        assert_eq!(r.status, want, "armature {armature}");
+        assert_eq!(r.qd, [0.0]);
+    }
+}
+
+/// A level is met when |A θ̇ − b|∞ ≤ (task_tolerance + 2 level_tolerance) ·
+/// max(1, |b|∞): relative to its rows' size. clarabel's ½ ε |θ̇|² leaves a
+/// posture of b = 1000 short by about ε b = 1e-6, beyond the absolute
+/// 2.1e-7 but well within 2.1e-7 · 1000, so the step is solved.
+#[test]
+fn a_level_is_met_to_a_tolerance_scaled_by_its_largest_target() {
+    use trident::{JointKind, Limits};
+    let limits = Limits { lower: -1e6, upper: 1e6, velocity: 1e4, acceleration: None };
+    let model = one_joint(JointKind::Prismatic, limits, 1.0);
+    let settings = QpSettings { solver: QpSolver::Clarabel, ..QpSettings::default() };
+    let tolerance = settings.task_tolerance + 2.0 * settings.level_tolerance;
+    let levels = vec![LevelSpec::new(vec![Box::new(PostureTask { q_ref: vec![1000.0], gain: 1.0 })])];
+    let mut qp = QpResolver::new(&model, levels, settings).unwrap();
+    let r = qp.step(&model, &State::at_rest(vec![0.0]), &[], 0.01).clone();
+    let residual = qp.report().levels[0].residual;
+    assert!(residual > tolerance && residual < 1000.0 * tolerance, "{residual}");
+    assert_eq!(r.status, Status::Solved);
+}
