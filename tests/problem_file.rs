@@ -1108,6 +1108,12 @@ fn every_objective_is_known_by_its_name() {
         let src = format!("{ONE_JOINT}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"{name}\"]\n");
         parse(&src).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
+    // The momentum and the centre of mass need links with mass, which
+    // ONE_JOINT's have not; TRINAL16's have.
+    for name in ["momentum", "com"] {
+        let src = format!("{TRINAL16}\n[resolver]\nkind = \"qp\"\n\n[[resolver.level]]\ntasks = [\"{name}\"]\n");
+        parse(&src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
 }
 
 /// A relative task needs two frames: one relative to itself is refused.
