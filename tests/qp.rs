@@ -857,10 +857,9 @@ fn one_joint(kind: trident::JointKind, limits: trident::Limits, armature: f64) -
 fn a_kinetic_energy_level_fails_the_step_where_the_mass_matrix_has_no_factor() {
     use trident::resolve::qp::MinKineticEnergy;
     use trident::resolve::Failure;
-    use trident::{JointKind, Limits};
-    let limits = Limits { lower: -1.0, upper: 1.0, velocity: 1.0, acceleration: None };
+    use trident::JointKind;
     for (armature, want) in [(0.0, Status::Failed(Failure::Numerical)), (1.0, Status::Solved)] {
-        let model = one_joint(JointKind::Revolute, limits, armature);
+        let model = one_joint(JointKind::Revolute, common::limits(-1.0, 1.0), armature);
         let levels = vec![LevelSpec::new(vec![Box::new(MinKineticEnergy)])];
         let mut qp = QpResolver::new(&model, levels, QpSettings::default()).unwrap();
         let r = qp.step(&model, &State::at_rest(vec![0.0]), &[], 0.01).clone();

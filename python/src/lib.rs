@@ -135,7 +135,7 @@ fn read_vector3(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector3<f64>> {
 
 /// A `floating_base` dict: speeds and the body added to the root link.
 fn read_floating_base(d: &Bound<'_, PyDict>) -> PyResult<trident::FloatingOptions> {
-    let mut out = trident::FloatingOptions { linear: 1.0, angular: 1.0, body: trident::Inertia::zero() };
+    let mut out = trident::FloatingOptions::default();
     for (key, value) in d.iter() {
         let key: String = key.extract()?;
         match key.as_str() {
@@ -145,7 +145,7 @@ fn read_floating_base(d: &Bound<'_, PyDict>) -> PyResult<trident::FloatingOption
             "com" => out.body.com = read_vector3(&value, "floating_base com")?,
             "inertia" => {
                 let i = read_vec(&value, "floating_base inertia", 6)?;
-                out.body.rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
+                out.body.rotational = trident::Inertia::tensor(i.try_into().expect("`read_vec` read six"));
             }
             other => {
                 let message =

@@ -131,6 +131,13 @@ impl Inertia {
     pub fn zero() -> Self {
         Self { mass: 0.0, com: Vector3::zeros(), rotational: Matrix3::zeros() }
     }
+
+    /// The symmetric rotational inertia of its six entries [ixx, iyy, izz,
+    /// ixy, ixz, iyz], in the order problem files and MJCF's `fullinertia`
+    /// write them.
+    pub fn tensor(i: [f64; 6]) -> Matrix3<f64> {
+        Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2])
+    }
 }
 
 /// A validated joint of a [`Model`].

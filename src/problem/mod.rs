@@ -737,8 +737,7 @@ pub fn pose_from_rows(m: &[[f64; 4]; 4]) -> Result<Se3, String> {
 /// A body's inertia as a problem file writes it: mass, centre and
 /// [ixx, iyy, izz, ixy, ixz, iyz] about the centre.
 fn inertia(mass: f64, com: [f64; 3], i: [f64; 6]) -> Inertia {
-    let rotational = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
-    Inertia { mass, com: Vector3::from(com), rotational }
+    Inertia { mass, com: Vector3::from(com), rotational: Inertia::tensor(i) }
 }
 
 fn joint_def(j: &JointSpec, chained_parent: Option<String>) -> Result<JointDef, (&'static str, String)> {
@@ -996,10 +995,13 @@ fn urdf_robot(
         Some(MimicModeSpec::Independent) => MimicMode::Independent,
     };
     let gravity = Vector3::from(robot.gravity.unwrap_or_default());
-    let floating_base = robot.floating_base.map(|b| FloatingOptions {
-        linear: b.linear.unwrap_or(1.0),
-        angular: b.angular.unwrap_or(1.0),
-        body: inertia(b.mass, b.com, b.inertia),
+    let floating_base = robot.floating_base.map(|b| {
+        let d = FloatingOptions::default();
+        FloatingOptions {
+            linear: b.linear.unwrap_or(d.linear),
+            angular: b.angular.unwrap_or(d.angular),
+            body: inertia(b.mass, b.com, b.inertia),
+        }
     });
     let options = UrdfOptions { joint_order: robot.joint_order, frames: robot.frames, gravity, mimic, floating_base };
     let imported = load_urdf_with(&file, &options, limits).map_err(|e| match e {

@@ -93,7 +93,7 @@ pub struct UrdfOptions {
 }
 
 /// A floating base's speed limits, and a body it carries besides the root
-/// link.
+/// link. Default: 1 m/s and 1 rad/s, no body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FloatingOptions {
     /// Of x, y and z, each (m/s); finite and positive.
@@ -106,6 +106,12 @@ pub struct FloatingOptions {
     /// that cost nothing (the base moving one way, the first joint the
     /// other), which no kinetic-energy objective can settle.
     pub body: Inertia,
+}
+
+impl Default for FloatingOptions {
+    fn default() -> Self {
+        Self { linear: 1.0, angular: 1.0, body: Inertia::zero() }
+    }
 }
 
 /// What a URDF's `<mimic>` elements do to the model.

@@ -794,7 +794,7 @@ fn inertial(doc: &Document, node: &Node, body: &Se3) -> Result<Inertia, MjcfErro
             if ["quat", "axisangle", "euler", "xyaxes", "zaxis"].iter().any(|k| node.attribute(k).is_some()) {
                 return Err(doc.error(node, format!("{label}: give `fullinertia` or an orientation, not both")));
             }
-            Matrix3::new(f[0], f[3], f[4], f[3], f[1], f[5], f[4], f[5], f[2])
+            Inertia::tensor(f.try_into().expect("`numbers` read six"))
         }
         (Some(_), Some(_)) => {
             return Err(doc.error(node, format!("{label}: give `diaginertia` or `fullinertia`, not both")))

@@ -363,23 +363,25 @@ impl QpResolver {
         let n = model.nq();
         let clearance = Clearance::new(model, world);
         let dampers = clearance.capacity();
-        // Each level as (task, weight of its rows), and whether it is judged.
-        let required: Vec<bool> = match settings.mode {
-            Mode::Strict => levels.iter().enumerate().map(|(k, l)| k == 0 || l.required).collect(),
-            Mode::Weighted => vec![true],
-        };
-        let grouped: Vec<Vec<(Box<dyn Task>, f64)>> = match settings.mode {
-            Mode::Strict => levels.into_iter().map(|l| l.tasks.into_iter().map(|t| (t, 1.0)).collect()).collect(),
+        // Each level as its (task, weight of its rows) and whether the
+        // step's status judges it: level 1 always, weighted mode's one QP whole.
+        type Group = (Vec<(Box<dyn Task>, f64)>, bool);
+        let grouped: Vec<Group> = match settings.mode {
+            Mode::Strict => levels
+                .into_iter()
+                .enumerate()
+                .map(|(k, l)| (l.tasks.into_iter().map(|t| (t, 1.0)).collect(), k == 0 || l.required))
+                .collect(),
             Mode::Weighted => {
-                vec![levels.into_iter().flat_map(|l| l.tasks.into_iter().map(move |t| (t, l.weight))).collect()]
+                vec![(levels.into_iter().flat_map(|l| l.tasks.into_iter().map(move |t| (t, l.weight))).collect(), true)]
             }
         };
-        if grouped.iter().all(|l| l.is_empty()) {
+        if grouped.iter().all(|(l, _)| l.is_empty()) {
             return Err(QpError::NoTasks);
         }
         let mut frames: Vec<FrameId> = Vec::new();
         let mut needs = Needs::default();
-        for (t, w) in grouped.iter().flatten() {
+        for (t, w) in grouped.iter().flat_map(|(l, _)| l) {
             if !(w.is_finite() && *w > 0.0) {
                 return Err(QpError::Weight { task: t.name().to_string(), weight: *w });
             }
@@ -395,7 +397,7 @@ impl QpResolver {
 
         let hard = Hard::new(n, dampers);
         let mut built: Vec<Level> = Vec::with_capacity(grouped.len());
-        for (group, required) in grouped.into_iter().zip(required) {
+        for (group, required) in grouped {
             let mut offsets = Vec::new();
             let mut row_weight = Vec::new();
             let mut tasks = Vec::new();
