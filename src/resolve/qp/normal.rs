@@ -11,8 +11,9 @@
 //! block and one of the shared columns' t × t matrix (a Schur complement
 //! on the trunk), so the cost grows with the blocks, not with their square.
 //! A level that is one block, or whose blocks are not each of full rank on
-//! their own columns, is factored whole: A Aᵀ formed from A's non-zeros
-//! (Σ_c nnz(c)² products) and one Cholesky factor.
+//! their own columns, is factored whole: A Aᵀ formed from each column's
+//! span of rows, first to last non-zero (Σ_c span(c)² products), and one
+//! Cholesky factor.
 //!
 //! The normal matrix squares A's condition number, so the path is taken
 //! only where an estimate of it is small, and x is refined against A itself
@@ -53,16 +54,17 @@ pub(crate) struct NormalEquations {
     block: Vec<usize>,
     /// The shared columns (touching rows of more than one block).
     shared: Vec<usize>,
-    /// W = L_D⁻¹ S, column-major (column stride `cap`).
+    /// W = L_D⁻¹ S, row-major (row stride `cap`: fewer shared columns than
+    /// rows), so that the solve and Wᵀ W run along the shared columns.
     w: Vec<f64>,
     /// I + Wᵀ W, then its Cholesky factor (row-major, row stride `cap`:
     /// fewer shared columns than rows), and the reciprocals of its diagonal.
     c: Vec<f64>,
     c_inverse: Vec<f64>,
-    /// A's non-zeros as runs of consecutive rows [start, end), column by
-    /// column: column c's are `runs[first[c]..first[c + 1]]`.
-    runs: Vec<(usize, usize)>,
-    first: Vec<usize>,
+    /// Each column's rows from its first non-zero to its last, [start,
+    /// end) (empty for a zero column); the zeros inside cost a product
+    /// each, but a tree's columns have none or few.
+    span: Vec<(usize, usize)>,
     lambda: Vec<f64>,
     correction: Vec<f64>,
     /// Wᵀ y, one entry per shared column.
@@ -84,8 +86,7 @@ impl NormalEquations {
             w: vec![0.0; cap * cap],
             c: vec![0.0; cap * cap],
             c_inverse: vec![0.0; cap],
-            runs: Vec::with_capacity(cols * cap.div_ceil(2)),
-            first: Vec::with_capacity(cols + 1),
+            span: Vec::with_capacity(cols),
             lambda: vec![0.0; cap],
             correction: vec![0.0; cols],
             shared_y: vec![0.0; cap],
@@ -110,31 +111,22 @@ impl NormalEquations {
         self.factor(a) && self.refine(a, b, x)
     }
 
-    /// The runs of A's non-zeros; false if A is not finite.
+    /// The columns' spans; false if A is not finite (outside a span every
+    /// entry is zero, so only the spans are looked at).
     fn gather(&mut self, a: Columns<'_>) -> bool {
-        self.runs.clear();
-        self.first.clear();
+        self.span.clear();
         for c in 0..a.ncols() {
-            self.first.push(self.runs.len());
-            let mut open = None;
-            for (i, &v) in a.col(c).as_slice().iter().enumerate() {
-                if !v.is_finite() {
-                    return false;
-                }
-                match (open, v != 0.0) {
-                    (None, true) => open = Some(i),
-                    (Some(start), false) => {
-                        self.runs.push((start, i));
-                        open = None;
-                    }
-                    _ => {}
-                }
+            let column = a.col(c).as_slice();
+            // (A NaN is not zero: it lands in the span.)
+            let span = match column.iter().position(|&v| v != 0.0) {
+                Some(start) => (start, column.iter().rposition(|&v| v != 0.0).map_or(start, |last| last + 1)),
+                None => (0, 0),
+            };
+            if !column[span.0..span.1].iter().all(|v| v.is_finite()) {
+                return false;
             }
-            if let Some(start) = open {
-                self.runs.push((start, a.nrows()));
-            }
+            self.span.push(span);
         }
-        self.first.push(self.runs.len());
         true
     }
 
@@ -152,12 +144,9 @@ impl NormalEquations {
             start = end;
         }
         self.shared.clear();
-        for c in 0..a.ncols() {
-            let runs = &self.runs[self.first[c]..self.first[c + 1]];
-            if let (Some(&(from, _)), Some(&(_, to))) = (runs.first(), runs.last()) {
-                if self.block[from] != self.block[to - 1] {
-                    self.shared.push(c);
-                }
+        for (c, &(from, to)) in self.span.iter().enumerate() {
+            if from < to && self.block[from] != self.block[to - 1] {
+                self.shared.push(c);
             }
         }
         self.ends.len() > 1 && self.shared.len() < m
@@ -186,19 +175,14 @@ impl NormalEquations {
             if next_shared.next_if_eq(&&c).is_some() {
                 continue;
             }
-            // A private column's runs lie in one block: a_c a_cᵀ lands on
+            // A private column's span lies in one block: a_c a_cᵀ lands on
             // its diagonal block.
             let column = a.col(c).as_slice();
-            let runs = &self.runs[self.first[c]..self.first[c + 1]];
-            for &(from, to) in runs {
-                for i in from..to {
-                    let row = &mut self.l[i * cap..i * cap + i + 1];
-                    for &(from, to) in runs.iter().take_while(|&&(from, _)| from <= i) {
-                        let to = to.min(i + 1);
-                        for (g, a) in row[from..to].iter_mut().zip(&column[from..to]) {
-                            *g += column[i] * a;
-                        }
-                    }
+            let (from, to) = self.span[c];
+            for i in from..to {
+                let ci = column[i];
+                for (g, a) in self.l[i * cap + from..=i * cap + i].iter_mut().zip(&column[from..=i]) {
+                    *g += ci * a;
                 }
             }
         }
@@ -214,14 +198,37 @@ impl NormalEquations {
         }
         let t = self.shared.len();
         for (p, &c) in self.shared.iter().enumerate() {
-            let w = &mut self.w[p * cap..p * cap + m];
-            w.copy_from_slice(&a.col(c).as_slice()[..m]);
-            forward(&self.l, cap, &self.ends, &self.inverse, w);
+            for (i, &v) in a.col(c).as_slice()[..m].iter().enumerate() {
+                self.w[i * cap + p] = v;
+            }
+        }
+        // W ← L_D⁻¹ W, a row of W at a time, then I + Wᵀ W as a sum of the
+        // rows' outer products.
+        let mut start = 0;
+        for &end in &self.ends {
+            for i in start..end {
+                let (above, row) = self.w.split_at_mut(i * cap);
+                let row = &mut row[..t];
+                for (j, &lij) in (start..i).zip(&self.l[i * cap + start..i * cap + i]) {
+                    for (x, y) in row.iter_mut().zip(&above[j * cap..j * cap + t]) {
+                        *x -= lij * y;
+                    }
+                }
+                let inverse = self.inverse[i];
+                row.iter_mut().for_each(|x| *x *= inverse);
+            }
+            start = end;
         }
         for p in 0..t {
-            for q in 0..=p {
-                let dot = dot(&self.w[p * cap..p * cap + m], &self.w[q * cap..q * cap + m]);
-                self.c[p * cap + q] = dot + if p == q { 1.0 } else { 0.0 };
+            self.c[p * cap..p * cap + p].fill(0.0);
+            self.c[p * cap + p] = 1.0;
+        }
+        for i in 0..m {
+            let row = &self.w[i * cap..i * cap + t];
+            for (p, &wp) in row.iter().enumerate() {
+                for (g, wq) in self.c[p * cap..=p * cap + p].iter_mut().zip(row) {
+                    *g += wp * wq;
+                }
             }
         }
         cholesky(&mut self.c, cap, 0, t, &mut self.c_inverse)
@@ -234,15 +241,16 @@ impl NormalEquations {
         forward(&self.l, cap, &self.ends, &self.inverse, y);
         if t > 0 {
             let v = &mut self.shared_y[..t];
-            for (p, vp) in v.iter_mut().enumerate() {
-                *vp = dot(&self.w[p * cap..p * cap + m], y);
+            v.fill(0.0);
+            for (i, &yi) in y.iter().enumerate() {
+                for (vp, wp) in v.iter_mut().zip(&self.w[i * cap..i * cap + t]) {
+                    *vp += wp * yi;
+                }
             }
             lower_solve(&self.c, cap, 0, t, &self.c_inverse, v);
             upper_solve(&self.c, cap, 0, t, &self.c_inverse, v);
-            for (p, &vp) in v.iter().enumerate() {
-                for (yi, wi) in y.iter_mut().zip(&self.w[p * cap..p * cap + m]) {
-                    *yi -= wi * vp;
-                }
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi -= dot(&self.w[i * cap..i * cap + t], v);
             }
         }
         backward(&self.l, cap, &self.ends, &self.inverse, y);
@@ -258,21 +266,16 @@ impl NormalEquations {
             self.lambda[..m].copy_from_slice(&b[..m]);
             for (c, (xc, dc)) in x.iter().zip(&self.correction[..n]).enumerate() {
                 let v = xc + dc;
-                let column = a.col(c).as_slice();
-                for &(start, end) in &self.runs[self.first[c]..self.first[c + 1]] {
-                    for (r, a) in self.lambda[start..end].iter_mut().zip(&column[start..end]) {
-                        *r -= a * v;
-                    }
+                let (start, end) = self.span[c];
+                for (r, a) in self.lambda[start..end].iter_mut().zip(&a.col(c).as_slice()[start..end]) {
+                    *r -= a * v;
                 }
             }
             self.apply(m);
             let (mut step, mut size) = (0.0f64, 0.0f64);
             for (c, xc) in x.iter().enumerate() {
-                let column = a.col(c).as_slice();
-                let d: f64 = self.runs[self.first[c]..self.first[c + 1]]
-                    .iter()
-                    .map(|&(start, end)| dot(&column[start..end], &self.lambda[start..end]))
-                    .sum();
+                let (start, end) = self.span[c];
+                let d = dot(&a.col(c).as_slice()[start..end], &self.lambda[start..end]);
                 self.correction[c] += d;
                 let next = xc + self.correction[c];
                 // (f64::max would drop a NaN: test each value.)
