@@ -349,11 +349,18 @@ impl Hierarchy {
 }
 
 /// c if `a` is c·I with c > 0 (square, every diagonal entry c, nothing
-/// else).
+/// else); `None` also for a view whose columns are not contiguous (a
+/// level's matrix always is).
 fn identity_scale(a: faer::MatRef<'_, f64>) -> Option<f64> {
     let n = a.nrows();
     let c = if n > 0 && n == a.ncols() { a[(0, 0)] } else { return None };
-    let identity = (0..n).all(|j| a.col(j).iter().enumerate().all(|(i, &v)| v == if i == j { c } else { 0.0 }));
+    let a = a.try_as_col_major()?;
+    // Each column whole, without a branch per entry: the loops vectorise.
+    let zeros = |v: &[f64]| v.iter().fold(true, |zero, &v| zero & (v == 0.0));
+    let identity = (0..n).all(|j| {
+        let column = a.col(j).as_slice();
+        column[j] == c && zeros(&column[..j]) && zeros(&column[j + 1..])
+    });
     (c > 0.0 && identity).then_some(c)
 }
 
@@ -721,7 +728,10 @@ mod tests {
         assert_eq!(identity_scale(uneven.as_ref()), None, "a diagonal of different weights");
         let mut off = scaled(1.0, 3);
         off[(0, 2)] = 1e-300;
-        assert_eq!(identity_scale(off.as_ref()), None, "an entry off the diagonal");
+        assert_eq!(identity_scale(off.as_ref()), None, "an entry above the diagonal");
+        let mut below = scaled(1.0, 3);
+        below[(2, 0)] = -1e-300;
+        assert_eq!(identity_scale(below.as_ref()), None, "an entry below the diagonal");
         let mut locked = scaled(1.0, 3);
         locked[(1, 1)] = 0.0;
         assert_eq!(identity_scale(locked.as_ref()), None, "a locked joint's zero column");

@@ -721,7 +721,7 @@ impl QpResolver {
         self.report.task_residuals.clear();
         for (k, level) in self.levels.iter().enumerate() {
             let ax = &mut self.ax[..level.rows];
-            times(level.a.as_ref(), qd, ax);
+            times(&level.a, qd, ax);
             let mut worst = 0.0f64;
             for (t, &start) in level.offsets.iter().enumerate() {
                 let end = level.offsets.get(t + 1).copied().unwrap_or(level.rows);
@@ -865,11 +865,11 @@ impl Resolver for QpResolver {
     }
 }
 
-/// out ← A x, column by column (A column-major).
-fn times(a: faer::MatRef<'_, f64>, x: &[f64], out: &mut [f64]) {
+/// out ← A x, column by column (contiguous columns, so the loop vectorises).
+fn times(a: &Mat<f64>, x: &[f64], out: &mut [f64]) {
     out.fill(0.0);
     for (c, &xc) in x.iter().enumerate().filter(|(_, &xc)| xc != 0.0) {
-        for (o, a) in out.iter_mut().zip(a.col(c).iter()) {
+        for (o, a) in out.iter_mut().zip(a.col_as_slice(c)) {
             *o += a * xc;
         }
     }
