@@ -48,6 +48,15 @@ use faer::{Mat, MatRef};
 use super::dense::{dot, FaceBasis, MinNormLeastSquares};
 use super::normal::{cholesky, lower_solve, upper_solve, NormalEquations};
 
+/// res += a xc and terms += |a xc|, entry by entry.
+fn add_column<'a>(res: &mut [f64], terms: &mut [f64], a: impl Iterator<Item = &'a f64>, xc: f64) {
+    for ((r, t), aic) in res.iter_mut().zip(terms).zip(a) {
+        let term = aic * xc;
+        *r += term;
+        *t += term.abs();
+    }
+}
+
 /// The rows [first, last) of an m-row column widened to whole chunks of
 /// `dot` (multiples of 4, or on to the last row past the last whole
 /// chunk), so that `dot` over them groups the products as over the whole
@@ -394,8 +403,11 @@ impl ActiveSet {
         }
         self.factor(ineq, level.null, m);
         let Run { done, mut stalls, mut left } = run;
+        // The residual at x when a step left it there and a constraint then
+        // left W: x is where it was, so it is not recomputed.
+        let mut known = None;
         for iteration in done + 1..=budget {
-            let scale = self.residual(level, x);
+            let scale = known.take().unwrap_or_else(|| self.residual(level, x));
             if !scale.is_finite() {
                 return Err(Stop::Numerical);
             }
@@ -423,7 +435,7 @@ impl ActiveSet {
                     continue;
                 }
                 stalls = 0;
-                self.residual(level, x);
+                known = Some(self.residual(level, x));
             }
             // The multipliers: Zᵀ∇f = −Bᵀ res = −Σ μ_i Zᵀ n_i, in Q's
             // coordinates (B Q)ᵀ res, whose norm is |Bᵀ res|.
@@ -483,11 +495,14 @@ impl ActiveSet {
         // normal equations declined this level (rows short of rank)?
         let mut factored = false;
         let mut try_normal = true;
+        // (As in `solve`: the residual after a step that a leaving bound
+        // did not move.)
+        let mut known = None;
         while run.done < budget {
             if self.working.iter().any(|c| matches!(c, Constraint::Row(_))) {
                 return None;
             }
-            let scale = self.residual(level, x);
+            let scale = known.take().unwrap_or_else(|| self.residual(level, x));
             if !scale.is_finite() {
                 return Some(Err(Stop::Numerical));
             }
@@ -547,7 +562,7 @@ impl ActiveSet {
                     continue;
                 }
                 run.stalls = 0;
-                self.residual(level, x);
+                known = Some(self.residual(level, x));
             }
             // The multipliers: Aᵀ res = Σ μ_i n_i with n = ±e_j, as the
             // method's (B Q)ᵀ res at Z = I, whose norm is |Aᵀ res|.
@@ -721,10 +736,11 @@ impl ActiveSet {
                 for (c, &xc) in x.iter().enumerate().filter(|(_, &xc)| xc != 0.0) {
                     let (first, last) = self.reach[c];
                     let column = a.col(c).subrows(first, last - first);
-                    for ((r, t), aic) in res[first..last].iter_mut().zip(&mut terms[first..last]).zip(column.iter()) {
-                        let term = aic * xc;
-                        *r += term;
-                        *t += term.abs();
+                    let (res, terms) = (&mut res[first..last], &mut terms[first..last]);
+                    // Along a contiguous column the loop vectorises.
+                    match column.try_as_col_major() {
+                        Some(column) => add_column(res, terms, column.as_slice().iter(), xc),
+                        None => add_column(res, terms, column.iter(), xc),
                     }
                 }
             }
