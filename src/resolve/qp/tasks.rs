@@ -139,13 +139,8 @@ impl Task for FrameTask {
         let g = ctx.kin.frame_pose(self.frame);
         let p = g.translation;
         // The spatial Jacobian's columns are the twists of the joints that
-        // support the frame; the others stay zero.
-        // A mimic follower's twist adds to its variable's column.
-        for &j in ctx.model.supports(self.frame) {
-            for r in 0..self.rows.len() {
-                a[(r, j.index())] = 0.0;
-            }
-        }
+        // support the frame; the others stay zero (`a` comes zeroed). A
+        // mimic follower's twist adds to its variable's column.
         for &j in ctx.model.path(self.frame) {
             let c = ctx.model.coordinate(j);
             let tw = ctx.kin.joint_twist[j.index()].as_slice();
