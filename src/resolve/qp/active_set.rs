@@ -45,17 +45,8 @@
 
 use faer::{Mat, MatRef};
 
-use super::dense::{dot, FaceBasis, MinNormLeastSquares};
+use super::dense::{dot, nonzero_rows, FaceBasis, MinNormLeastSquares};
 use super::normal::{cholesky, lower_solve, upper_solve, NormalEquations};
-
-/// res += a xc and terms += |a xc|, entry by entry.
-fn add_column<'a>(res: &mut [f64], terms: &mut [f64], a: impl Iterator<Item = &'a f64>, xc: f64) {
-    for ((r, t), aic) in res.iter_mut().zip(terms).zip(a) {
-        let term = aic * xc;
-        *r += term;
-        *t += term.abs();
-    }
-}
 
 /// The rows [first, last) of an m-row column widened to whole chunks of
 /// `dot` (multiples of 4, or on to the last row past the last whole
@@ -736,11 +727,10 @@ impl ActiveSet {
                 for (c, &xc) in x.iter().enumerate().filter(|(_, &xc)| xc != 0.0) {
                     let (first, last) = self.reach[c];
                     let column = a.col(c).subrows(first, last - first);
-                    let (res, terms) = (&mut res[first..last], &mut terms[first..last]);
-                    // Along a contiguous column the loop vectorises.
-                    match column.try_as_col_major() {
-                        Some(column) => add_column(res, terms, column.as_slice().iter(), xc),
-                        None => add_column(res, terms, column.iter(), xc),
+                    for ((r, t), aic) in res[first..last].iter_mut().zip(&mut terms[first..last]).zip(column.iter()) {
+                        let term = aic * xc;
+                        *r += term;
+                        *t += term.abs();
                     }
                 }
             }
@@ -759,14 +749,11 @@ impl ActiveSet {
         scale
     }
 
-    /// Each column's reach in A: the rows outside which it is zero.
+    /// Each column's reach in A: the rows outside which it is zero (the
+    /// whole column where A's columns are not contiguous).
     fn reach(&mut self, a: MatRef<'_, f64>) {
-        let m = a.nrows();
         for (c, reach) in self.reach[..a.ncols()].iter_mut().enumerate() {
-            let column = a.col(c);
-            let first = (0..m).find(|&i| column[i] != 0.0).unwrap_or(m);
-            let last = (first..m).rev().find(|&i| column[i] != 0.0).map_or(first, |i| i + 1);
-            *reach = (first, last);
+            *reach = a.col(c).try_as_col_major().map_or((0, a.nrows()), |column| nonzero_rows(column.as_slice()));
         }
     }
 

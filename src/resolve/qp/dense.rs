@@ -25,6 +25,16 @@ fn reflector(x: &mut [f64]) -> (f64, f64) {
     ((beta - alpha) / beta, beta)
 }
 
+/// The rows of a column from its first non-zero to its last, [first,
+/// last); (0, 0) for a zero column. Outside them every entry is zero. (A
+/// NaN is not zero: it lands inside.)
+pub(crate) fn nonzero_rows(column: &[f64]) -> (usize, usize) {
+    match column.iter().position(|&v| v != 0.0) {
+        Some(first) => (first, column.iter().rposition(|&v| v != 0.0).map_or(first, |last| last + 1)),
+        None => (0, 0),
+    }
+}
+
 /// aᵀ b, in four independent sums so that the products pipeline.
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {

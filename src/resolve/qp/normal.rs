@@ -23,7 +23,7 @@
 
 use faer::{ContiguousFwd, MatRef};
 
-use super::dense::{condition, dot};
+use super::dense::{condition, dot, nonzero_rows};
 
 /// Largest estimated condition number of A (or of a block's own columns)
 /// taken through its normal matrix: its square costs at most 10 of the 16
@@ -117,11 +117,7 @@ impl NormalEquations {
         self.span.clear();
         for c in 0..a.ncols() {
             let column = a.col(c).as_slice();
-            // (A NaN is not zero: it lands in the span.)
-            let span = match column.iter().position(|&v| v != 0.0) {
-                Some(start) => (start, column.iter().rposition(|&v| v != 0.0).map_or(start, |last| last + 1)),
-                None => (0, 0),
-            };
+            let span = nonzero_rows(column);
             if !column[span.0..span.1].iter().all(|v| v.is_finite()) {
                 return false;
             }
